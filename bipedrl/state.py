@@ -1,0 +1,68 @@
+"""What the controller sees: :class:`State` (sensors) and :class:`Reference` (nominal).
+
+The controller never calls PyBullet; it gets a :class:`State` each control step
+and keeps its own model. All arrays of joint values are in the fixed URDF order
+of :data:`bipedrl.robot.joints.URDF_JOINTS`; the paper's numbering is a view.
+Frames: world = ground-fixed, z up against gravity (on a slope the ground plane is
+inclined in this frame). Units SI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+Support = Literal["left", "right", "double", "none"]
+FEET = ("left", "right")
+
+
+@dataclass
+class State:
+    """Sensor readings at one control step (SI units, world frame unless said)."""
+
+    t: float
+    """Simulated time, s."""
+    q: np.ndarray
+    """(18,) joint angles, rad (URDF order)."""
+    dq: np.ndarray
+    """(18,) joint velocities, rad/s."""
+    base_pos: np.ndarray
+    """(3,) position of the pelvis frame (its centre of mass) in the world, m."""
+    base_quat: np.ndarray
+    """(4,) orientation of the pelvis in the world, quaternion x, y, z, w."""
+    base_lin_vel: np.ndarray
+    """(3,) linear velocity of the pelvis frame origin, world frame, m/s."""
+    base_ang_vel: np.ndarray
+    """(3,) angular velocity of the pelvis, world frame, rad/s."""
+    sole_forces: np.ndarray
+    """(2, 4) the sensors F1..F4 of each sole [left, right]: force along the sole normal, N."""
+    corner_points: np.ndarray
+    """(2, 4, 3) world positions of the four sole corners of each foot, m."""
+    corner_forces: np.ndarray
+    """(2, 4, 3) full ground-reaction force at each corner, world frame, N."""
+    support: Support = "double"
+    """Which foot supports the robot (from the sole sensors, with hysteresis)."""
+
+    def foot_normal_force(self) -> np.ndarray:
+        """(2,) total sole-normal force of each foot [left, right], N."""
+        return self.sole_forces.sum(axis=1)
+
+
+@dataclass
+class Reference:
+    """The nominal motion at one control step (URDF order), from the gait."""
+
+    q0: np.ndarray
+    """(18,) nominal joint angles, rad."""
+    dq0: np.ndarray
+    """(18,) nominal joint velocities, rad/s."""
+    ddq0: np.ndarray
+    """(18,) nominal joint accelerations, rad/s²."""
+    zmp0: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    """(2,) nominal ZMP 0_zmp in the world x, y, m."""
+    sole_forces0: np.ndarray = field(default_factory=lambda: np.zeros((2, 4)))
+    """(2, 4) nominal sensor forces F_i^0 of each sole, N."""
+    support: Support = "double"
+    """Nominal support phase."""
