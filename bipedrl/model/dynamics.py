@@ -1,0 +1,207 @@
+"""The controller's dynamic model (Pinocchio): Ĥ, ĥ, Ĵ of eq. 1–3.
+
+Built from a URDF generated from the *estimated* parameters (``RobotParams``,
+possibly ``.scaled(...)`` to study model error). The plant never shares state with
+it: :meth:`RobotModel.update` reads only a :class:`~bipedrl.state.State`.
+
+Floating-base form of eq. 2. The paper takes the supporting foot as the base link
+and lets the model depend on the measured foot motion x_cf on the elastic pad. We
+take the pelvis as a free-flyer base instead: the 6 base coordinates then carry
+the foot motion x_cf (the foot's pose is a function of base pose and q), and the
+measured sole forces enter through the corner Jacobians. Both forms describe the
+same mechanism; the floating-base one needs no switch of the base at support
+changes and never assumes the foot to be fixed (which diverges on the pad, see
+``bipedrl/control/tracking.py``).
+
+Conventions, mapped once here:
+
+* generalized coordinates (Pinocchio): ``q_pin = [p (3), quat x y z w (4), q (18)]``
+  (25,), ``v_pin = [v_loc (3), ω_loc (3), q̇ (18)]`` (24,). The joint order of the
+  Pinocchio model equals :data:`~bipedrl.robot.joints.URDF_JOINTS` (checked at
+  construction), so joint arrays need no permutation.
+* the pelvis frame is at the pelvis centre of mass, so PyBullet's base (inertial)
+  frame is Pinocchio's root joint frame; ``State`` gives the base twist in the
+  WORLD frame (PyBullet's convention) while Pinocchio's free-flyer velocity is in
+  the LOCAL frame: ``v_loc = Rᵀ v_world``, ``ω_loc = Rᵀ ω_world``.
+* ``M`` (24, 24), ``h`` (24,): ``M v̇ + h = S P + Σ_c J_cᵀ f_c`` (eq. 1 with
+  S = [0; I] selecting the 18 joint rows), ``h`` = gravity + Coriolis + centrifugal.
+* corner Jacobians ``J_c`` (8, 3, 24): linear velocity of each sole corner in
+  world-aligned axes (``LOCAL_WORLD_ALIGNED``), corners ordered
+  [left F1..F4, right F1..F4] as ``State.corner_forces.reshape(8, 3)``.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from bipedrl.robot.joints import N_JOINTS, URDF_JOINTS
+from bipedrl.robot.params import RobotParams
+from bipedrl.robot.urdf import foot_sole_offset, write_urdf
+from bipedrl.state import FEET, State
+
+N_BASE = 6
+"""Base velocity coordinates of the free flyer."""
+NV = N_BASE + N_JOINTS  # 24
+NQ = 7 + N_JOINTS  # 25
+
+
+class ModelError(ValueError):
+    """The Pinocchio model does not match bipedrl's conventions."""
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    """(…, 3) -> (…, 3, 3) cross-product matrices, ``skew(r) @ x = r × x``."""
+    out = np.zeros(r.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -r[..., 2], r[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = r[..., 2], -r[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -r[..., 1], r[..., 0]
+    return out
+
+
+class RobotModel:
+    """Pinocchio model of the biped for ``params`` (the controller's estimate).
+
+    Call :meth:`update` once per control step; then :attr:`M`, :attr:`h`,
+    :attr:`J_corners`, :attr:`J_feet`, :attr:`corner_pos` hold that step's values.
+    """
+
+    def __init__(self, params: RobotParams | None = None, urdf_path: str | Path | None = None):
+        self.params = params if params is not None else RobotParams()
+        if urdf_path is None:
+            with tempfile.TemporaryDirectory() as tmp:
+                path = write_urdf(self.params, Path(tmp) / "model.urdf")
+                self.model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+        else:
+            self.model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+        self.data = self.model.createData()
+        names = tuple(self.model.names[2:])
+        if names != URDF_JOINTS or self.model.nv != NV or self.model.nq != NQ:
+            raise ModelError(f"Pinocchio joint order {names} differs from URDF_JOINTS")
+        # The foot link frame coincides with the ankle-roll joint frame (URDF joint
+        # origin rpy = 0, link frame = joint frame): Jacobians are taken at the joint.
+        self.foot_joint_ids = [self.model.getJointId(f"{s}_ankle_roll") for s in FEET]
+        for s, jid in zip(FEET, self.foot_joint_ids, strict=True):
+            frame = self.model.frames[self.model.getFrameId(f"{s}_foot")]
+            if frame.parentJoint != jid or not frame.placement.isIdentity(1e-12):
+                raise ModelError(f"{s}_foot frame is not the ankle-roll joint frame")
+        self.corners_in_foot = (
+            self.params.sole_sensor_positions() + foot_sole_offset(self.params)
+        )  # (4, 3) corner positions in the foot frame, m
+        self.total_mass = float(sum(i.mass for i in self.model.inertias))
+        self.gravity = -self.model.gravity.linear.copy()  # (3,) m/s², points up: [0, 0, 9.81]
+        # preallocated per-step values
+        self.q_pin = pin.neutral(self.model)  # (25,)
+        self.v_pin = np.zeros(NV)  # (24,)
+        self.M = np.zeros((NV, NV))  # (24, 24)
+        self.h = np.zeros(NV)  # (24,)
+        self.J_feet = np.zeros((2, 6, NV))  # (2, 6, 24) foot-frame Jacobians, world-aligned
+        self.foot_pos = np.zeros((2, 3))  # (2, 3) foot frame origins, world, m
+        self.foot_rot = np.zeros((2, 3, 3))  # (2, 3, 3) foot orientations, world
+        self.corner_pos = np.zeros((2, 4, 3))  # (2, 4, 3) corner positions, world, m
+        self._iu = np.triu_indices(NV, 1)
+        self._r_world = np.zeros((2, 3, 4))  # (2, 3, 4) R r_c of each corner, world axes, m
+        self._wrench = np.zeros((2, 6))
+
+    # --- conventions ------------------------------------------------------------
+    def configuration(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """(q_pin (25,), v_pin (24,)) of ``state``; base twist world -> local frame."""
+        q, v = self.q_pin, self.v_pin
+        q[0:3] = state.base_pos
+        q[3:7] = state.base_quat
+        q[3:7] /= np.linalg.norm(q[3:7])
+        q[7:] = state.q
+        R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()  # w, x, y, z
+        v[0:3] = R.T @ state.base_lin_vel  # v_loc = Rᵀ v_world
+        v[3:6] = R.T @ state.base_ang_vel  # ω_loc = Rᵀ ω_world
+        v[6:] = state.dq
+        return q, v
+
+    # --- the per-step update ------------------------------------------------------
+    def update(self, state: State) -> None:
+        """Compute Ĥ = M, ĥ = h, foot and corner Jacobians at ``state`` (once per step)."""
+        model, data = self.model, self.data
+        q, v = self.q_pin, self.v_pin
+        q[0:3] = state.base_pos
+        q[3:7] = state.base_quat
+        q[3:7] /= np.linalg.norm(q[3:7])
+        q[7:] = state.q
+        pin.computeJointJacobians(model, data, q)  # also forward kinematics (positions)
+        R = data.oMi[1].rotation  # (3, 3) pelvis orientation in the world
+        v[0:3] = state.base_lin_vel @ R  # v_loc = Rᵀ v_world
+        v[3:6] = state.base_ang_vel @ R  # ω_loc = Rᵀ ω_world
+        v[6:] = state.dq
+        pin.crba(model, data, q)  # fills the upper triangle of data.M
+        M = self.M
+        M[:] = data.M
+        M[self._iu[1], self._iu[0]] = M[self._iu]  # symmetrize
+        self.h[:] = pin.nonLinearEffects(model, data, q, v)
+        for k, jid in enumerate(self.foot_joint_ids):
+            self.J_feet[k] = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)
+            oMi = data.oMi[jid]
+            self.foot_pos[k] = oMi.translation
+            self.foot_rot[k] = oMi.rotation
+        # corners: p_c = p_foot + R r_c
+        self._r_world = self.foot_rot @ self.corners_in_foot.T  # (2, 3, 4) R r_c, m
+        self.corner_pos[:] = self.foot_pos[:, None, :] + self._r_world.transpose(0, 2, 1)
+
+    @property
+    def J_corners(self) -> np.ndarray:
+        """(8, 3, 24) linear Jacobians of the sole corners, world-aligned, [left 1..4, right 1..4].
+
+        ``J_c = J_lin − [R r_c]× J_ang`` from the foot Jacobian (valid after :meth:`update`).
+        """
+        r = self._r_world.transpose(0, 2, 1)  # (2, 4, 3)
+        J_lin, J_ang = self.J_feet[:, None, :3, :], self.J_feet[:, None, 3:, :]  # (2, 1, 3, 24)
+        return (J_lin - _skew(r) @ J_ang).reshape(8, 3, NV)
+
+    def contact_generalized_force(self, corner_forces: np.ndarray) -> np.ndarray:
+        """Σ_c J_cᵀ f_c (24,) for corner forces (2, 4, 3) in the world frame, N.
+
+        Computed per foot as J_footᵀ [Σ f_c; Σ (R r_c) × f_c] (cheaper than 8 Jacobians).
+        """
+        f = np.asarray(corner_forces, dtype=float).reshape(2, 4, 3)
+        r = self._r_world  # (2, 3, 4)
+        fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]  # (2, 4) each
+        rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
+        w = self._wrench  # (2, 6): force and moment about the foot origin, world axes
+        w[:, 0:3] = f.sum(axis=1)
+        w[:, 3] = (ry * fz - rz * fy).sum(axis=1)
+        w[:, 4] = (rz * fx - rx * fz).sum(axis=1)
+        w[:, 5] = (rx * fy - ry * fx).sum(axis=1)
+        return w[0] @ self.J_feet[0] + w[1] @ self.J_feet[1]
+
+    # --- named queries ------------------------------------------------------------
+    def com(self, state: State) -> np.ndarray:
+        """(3,) centre of mass of the whole robot in the world, m."""
+        q, _ = self.configuration(state)
+        return pin.centerOfMass(self.model, self.data, q, False).copy()
+
+    def foot_poses(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (2, 3) m, rotations (2, 3, 3)) of the foot frames [left, right], world."""
+        q, _ = self.configuration(state)
+        pin.forwardKinematics(self.model, self.data, q)
+        pos = np.array([self.data.oMi[j].translation for j in self.foot_joint_ids])
+        rot = np.array([self.data.oMi[j].rotation for j in self.foot_joint_ids])
+        return pos, rot
+
+    def corner_positions(self, state: State) -> np.ndarray:
+        """(2, 4, 3) world positions of the sole corners, m."""
+        pos, rot = self.foot_poses(state)
+        return pos[:, None, :] + np.einsum("kij,cj->kci", rot, self.corners_in_foot)
+
+    def forward_dynamics(self, state: State, tau: np.ndarray,
+                         corner_forces: np.ndarray | None = None) -> np.ndarray:
+        """v̇_pin (24,) from joint torques (18,) and corner forces (2, 4, 3): M⁻¹(S P + Jᵀf − h).
+
+        For tests and offline use; calls :meth:`update`.
+        """
+        self.update(state)
+        gen = np.zeros(NV)
+        gen[N_BASE:] = tau
+        if corner_forces is not None:
+            gen += self.contact_generalized_force(corner_forces)
+        return np.linalg.solve(self.M, gen - self.h)
