@@ -1,0 +1,294 @@
+"""Typed configuration: the schema behind ``conf/`` (Hydra ConfigStore).
+
+The root :class:`Config` is registered as ``schema`` and is the first entry of
+``conf/config.yaml``'s defaults list, so every YAML file and every command-line
+override is checked against these dataclasses: a typo (``controller.kpp=1``) or a
+wrong type (``seed=abc``) fails before anything runs. :func:`to_typed` turns
+Hydra's DictConfig into these objects at the entry point; nothing deeper in the
+code sees a DictConfig. Units SI (m, s, rad, N, N·m, kg) unless a name says ``_deg``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING, OmegaConf
+
+
+class ConfigError(ValueError):
+    """A configuration value is out of range or inconsistent; the message names the key."""
+
+
+def _choice(key: str, value: str, valid: tuple[str, ...]) -> None:
+    if value not in valid:
+        raise ConfigError(f"{key}={value!r} is not valid; choose one of: {', '.join(valid)}")
+
+
+@dataclass
+class RobotConfig:
+    """The robot (plant) and the controller's estimate of it."""
+
+    name: str = "table1"
+    """Parameter set; ``table1`` is the paper's Table 1 (78.66 kg as printed)."""
+    model_mass_scale: float = 1.0
+    """Factor on every link mass in the CONTROLLER's model (1.0 = exact); the plant keeps Table 1."""
+    model_inertia_scale: float = 1.0
+    """Factor on every inertia tensor in the controller's model."""
+    torque_limit_leg: float = 400.0
+    """Actuator limit of the 12 leg joints, N·m."""
+    torque_limit_upper: float = 200.0
+    """Actuator limit of waist and arm joints, N·m."""
+
+
+@dataclass
+class ContactConfig:
+    """Foot–ground contact of the plant."""
+
+    kind: str = "rigid"
+    """``footpad``: the paper's elastic pad computed by bipedrl (Fig. 1b); ``rigid``: PyBullet's own
+    contact on sole corner spheres."""
+    k: float = 1.5e5
+    """Footpad: vertical linear spring per corner, N/m."""
+    lam: float = 2.0e5
+    """Footpad: Hunt–Crossley damping per corner (F = lam·δ·δ̇), N·s/m²."""
+    d: float = 300.0
+    """Footpad: linear vertical damping per corner (active only in compression), N·s/m."""
+    thickness: float = 0.02
+    """Footpad: pad thickness; the spring stiffens as the deflection approaches it, m."""
+    k_t: float = 5.0e4
+    """Footpad: horizontal spring per corner, N/m."""
+    d_t: float = 200.0
+    """Footpad: horizontal damper per corner, N·s/m."""
+    mu: float = 0.8
+    """Coulomb friction coefficient (footpad and rigid)."""
+    sensor_noise: float = 0.0
+    """Standard deviation of Gaussian noise on each sole sensor F1..F4, N (0 = off)."""
+
+    def validate(self) -> None:
+        _choice("contact.kind", self.kind, ("footpad", "rigid"))
+        for key in ("k", "thickness", "mu"):
+            if getattr(self, key) <= 0:
+                raise ConfigError(f"contact.{key} must be > 0, got {getattr(self, key)}")
+
+
+@dataclass
+class TerrainConfig:
+    """The ground plane. The nominal gait is planned for flat ground; a slope is the unknown
+    perturbation of the paper's Sect. 5."""
+
+    slope_x_deg: float = 0.0
+    """γ1, longitudinal inclination (positive: uphill in +x), degrees."""
+    slope_y_deg: float = 0.0
+    """γ2, lateral inclination (positive: the ground rises towards +y), degrees."""
+
+    def validate(self) -> None:
+        for key in ("slope_x_deg", "slope_y_deg"):
+            if abs(getattr(self, key)) > 20.0:
+                raise ConfigError(f"terrain.{key} must be within ±20 degrees")
+
+
+@dataclass
+class GaitConfig:
+    """The nominal motion (issue 4). ``stand`` holds a posture."""
+
+    kind: str = "stand"
+    """``stand`` | ``halfstep`` | ``walk``."""
+    knee_bend: float = 0.0
+    """Stand: knee flexion of the standing posture, rad (hip and ankle compensate)."""
+    step_length: float = 0.40
+    """Step length l, m (paper: 0.40)."""
+    step_period: float = 0.75
+    """Step period T (single + double support), s (paper: 0.75)."""
+    ds_fraction: float = 0.2
+    """Fraction of the step period in double support."""
+    n_steps: int = 10
+    """Walk: number of steps from standing to standing."""
+    com_height: float = 1.0
+    """Cart-table model COM height, m."""
+    clearance: float = 0.05
+    """Swing-foot apex height above the ground, m."""
+    landing_velocity: float = 0.0
+    """Downward swing-foot velocity at touch-down, m/s."""
+    preview_horizon: float = 1.6
+    """ZMP preview-control horizon, s (must cover two steps)."""
+    arms: str = "still"
+    """``still`` | ``swing``."""
+
+    def validate(self) -> None:
+        _choice("gait.kind", self.kind, ("stand", "halfstep", "walk"))
+        _choice("gait.arms", self.arms, ("still", "swing"))
+
+
+@dataclass
+class CompensatorConfig:
+    """P2: the compensator of ZMP dynamic reactions (Sect. 4.2)."""
+
+    kind: str = "none"
+    """``none`` | ``pi`` (conventional PI of ΔM, ref. [27]) | ``garic`` (the paper's learner)."""
+    distribution: str = "ankle_hip_waist"
+    """``ankle`` (eq. 9) or ``ankle_hip_waist`` (eq. 10)."""
+    rule_base: str = "expert"
+    """ANFIS initial consequents: ``expert`` or ``zero``."""
+    load: str = ""
+    """Path of a ``policy.pt`` to resume from (empty: fresh learner)."""
+
+    def validate(self) -> None:
+        _choice("controller.compensator.kind", self.kind, ("none", "pi", "garic"))
+        _choice("controller.compensator.distribution", self.distribution,
+                ("ankle", "ankle_hip_waist"))
+        _choice("controller.compensator.rule_base", self.rule_base, ("expert", "zero"))
+
+
+@dataclass
+class ControllerConfig:
+    """The controller mix of Fig. 4."""
+
+    name: str = "stand_pd"
+    """Name of the mix (the file in conf/controller/)."""
+    tracking: str = "pd"
+    """P1: ``pd`` (joint PD + gravity compensation, the stand-in) or ``computed_torque`` (eq. 3)."""
+    kp_leg: float = 3000.0
+    """PD: stiffness of the leg joints, N·m/rad."""
+    kd_leg: float = 60.0
+    """PD: damping of the leg joints, N·m·s/rad."""
+    kd_ankle_roll: float = 5.0
+    """PD: damping of the ankle-roll joints, N·m·s/rad; at dt = 1 ms a light foot bounds it
+    (about 2·I/dt ≈ 12 N·m·s/rad, above which plain PD destabilises the foot)."""
+    kp_upper: float = 1500.0
+    """PD: stiffness of waist and arm joints, N·m/rad."""
+    kd_upper: float = 30.0
+    """PD: damping of waist and arm joints, N·m·s/rad."""
+    gravity_compensation: bool = True
+    """PD: add the model's static joint torques (feet on the ground) to the PD."""
+    compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
+    """P2."""
+    impact: bool = False
+    """P3: the impact-force PI at the landing foot (eq. 11–14)."""
+
+    def validate(self) -> None:
+        _choice("controller.tracking", self.tracking, ("pd", "computed_torque"))
+        if self.kd_ankle_roll > 12.0:
+            raise ConfigError("controller.kd_ankle_roll must be <= 12 N·m·s/rad at dt = 1 ms "
+                              "(2·I/dt of the foot); larger destabilises the foot")
+        self.compensator.validate()
+
+
+@dataclass
+class Push:
+    """A force applied to a body for a while (world frame)."""
+
+    link: str = "upper_trunk"
+    """Body the force acts on (a URDF link name)."""
+    force: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Force vector in the world frame, N."""
+    point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Application point in the link frame, m."""
+    start: float = 0.0
+    """Start time, s."""
+    duration: float = 0.1
+    """Duration, s."""
+
+
+@dataclass
+class DisturbanceConfig:
+    """Perturbations the controller does not know of."""
+
+    pushes: list[Push] = field(default_factory=list)
+    """Pushes applied during the run."""
+    dq0_paper: list[float] = field(default_factory=list)
+    """Initial joint deviations Δq in the paper's numbering 1..(≤18), rad (Sect. 5); empty = none."""
+    payload_kg: float = 0.0
+    """Mass added to the upper trunk of the plant only, kg."""
+
+
+@dataclass
+class FallConfig:
+    """When an episode counts as a fall."""
+
+    max_tilt_deg: float = 45.0
+    """Trunk tilt from vertical above which the robot has fallen, degrees."""
+    min_pelvis_height: float = 0.6
+    """Pelvis height above the ground below which the robot has fallen, m."""
+    non_foot_contact: bool = True
+    """Any non-foot body touching the ground is a fall."""
+
+
+@dataclass
+class BalanceConfig:
+    """ZMP safety zones (Fig. 3b) as inward margins from the support polygon edge, m."""
+
+    z0_margin: float = 0.04
+    """Margin of Z0, the innermost zone, m."""
+    z1_margin: float = 0.025
+    """Margin of Z1, the safety zone that ``in_safety_zone`` reports, m."""
+    z2_margin: float = 0.01
+    """Margin of Z2, m."""
+    zmp_error_limit: float = 0.02
+    """|ZMP error| above which the external reinforcement R = 1, m."""
+
+
+@dataclass
+class RecordingConfig:
+    """What a run writes."""
+
+    mcap: bool = True
+    """Write ``log.mcap``."""
+    tf_period: float = 0.01
+    """Period of ``/tf`` messages in the MCAP, s (every other topic: every control step)."""
+    progress: str = "auto"
+    """Progress bar: ``auto`` (only on a terminal, single run), ``on``, ``off``."""
+
+    def validate(self) -> None:
+        _choice("recording.progress", self.progress, ("auto", "on", "off"))
+
+
+@dataclass
+class Config:
+    """Root of a bipedrl run."""
+
+    name: str = MISSING
+    """Experiment name (set by the file in conf/experiment/)."""
+    seed: int = 0
+    """Seed of every random generator (noise, SAM, learner initialisation)."""
+    duration: float = 2.0
+    """Length of one episode, s."""
+    dt: float = 0.001
+    """Control and physics period, s (1 kHz)."""
+    episodes: int = 1
+    """Episodes run back to back; a learner keeps its weights across them."""
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    contact: ContactConfig = field(default_factory=ContactConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    gait: GaitConfig = field(default_factory=GaitConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    fall: FallConfig = field(default_factory=FallConfig)
+    balance: BalanceConfig = field(default_factory=BalanceConfig)
+    recording: RecordingConfig = field(default_factory=RecordingConfig)
+
+    def validate(self) -> Config:
+        if not (1e-4 <= self.dt <= 0.01):
+            raise ConfigError(f"dt must be within [1e-4, 0.01] s, got {self.dt}")
+        if self.duration <= 0:
+            raise ConfigError(f"duration must be > 0 s, got {self.duration}")
+        if self.episodes < 1:
+            raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
+        for part in (self.contact, self.terrain, self.gait, self.controller, self.recording):
+            part.validate()
+        return self
+
+
+def register() -> None:
+    """Register the schema in Hydra's ConfigStore (idempotent)."""
+    ConfigStore.instance().store(name="schema", node=Config)
+
+
+def to_typed(cfg: Any) -> Config:
+    """DictConfig -> validated :class:`Config` (the only place a DictConfig is read)."""
+    obj = OmegaConf.to_object(cfg)
+    if not isinstance(obj, Config):
+        obj = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(Config), cfg))
+    assert isinstance(obj, Config)
+    return obj.validate()

@@ -1,0 +1,122 @@
+"""The output contract: columns of ``metrics.csv`` and ``summary.csv``, with units.
+
+The control loop writes one float row per step into a buffer laid out as
+:data:`METRIC_COLUMNS`; the writer turns the coded columns (phase, support) into
+words. The README's column table is generated from :data:`METRIC_DOC` and
+:data:`SUMMARY_DOC` (``bipedrl.recording.columns.markdown_table``).
+"""
+
+from __future__ import annotations
+
+from bipedrl.robot.joints import URDF_JOINTS
+
+PHASES = ("stand", "ssp", "dsp", "flight")
+"""Gait phase codes: 0 stand, 1 single support, 2 double support, 3 no contact."""
+SUPPORTS = ("double", "left", "right", "none")
+"""Support codes as measured from the sole sensors."""
+
+_BASE = [
+    ("t", "s", "simulated time"),
+    ("episode", "-", "episode number (0-based)"),
+    ("phase", "-", "nominal gait phase: stand / ssp / dsp / flight"),
+    ("support", "-", "measured support: double / left / right / none"),
+    ("zmp_x", "m", "ZMP of the ground reaction (both feet), world x"),
+    ("zmp_y", "m", "ZMP, world y"),
+    ("zmp_err_x", "m", "ZMP minus nominal ZMP 0_zmp, x"),
+    ("zmp_err_y", "m", "ZMP minus nominal ZMP 0_zmp, y"),
+    ("zmp_margin", "m", "signed distance of the ZMP to the support polygon edge (negative outside)"),
+    ("in_safety_zone", "bool", "ZMP inside safety zone Z1 (1) or not (0)"),
+    ("com_x", "m", "whole-body centre of mass, world x"),
+    ("com_y", "m", "centre of mass, world y"),
+    ("com_z", "m", "centre of mass, world z"),
+    ("fz_left", "N", "sole-normal force of the left foot (F1+F2+F3+F4)"),
+    ("fz_right", "N", "sole-normal force of the right foot"),
+]
+_SENSORS = [(f"F{k}_{side}", "N", f"sensor F{k} of the {side} sole (Fig. 3a)")
+            for side in ("left", "right") for k in range(1, 5)]
+_LEARN = [
+    ("R", "-", "external reinforcement: 1 when |ZMP error| exceeds the limit (a penalty)"),
+    ("R_hat", "-", "internal reinforcement R̂ (TD error, eq. 4/7)"),
+    ("v", "-", "critic output v (AEN)"),
+    ("sigma", "N·m", "SAM standard deviation σ (eq. 8) times its torque scale"),
+    ("n_saturated", "-", "joints at their torque limit this step"),
+]
+_PAPER = [
+    col
+    for i in range(1, 19)
+    for col in (
+        (f"dq_{i}", "rad", f"q − q0 of paper joint {i} (numbering follows the support leg)"),
+        (f"dqd_{i}", "rad/s", f"q̇ − q̇0 of paper joint {i}"),
+        (f"tau_{i}", "N·m", f"applied torque P of paper joint {i}"),
+    )
+]
+_URDF = [
+    col
+    for name in URDF_JOINTS
+    for col in (
+        (f"q_{name}", "rad", f"angle of joint {name} (fixed URDF order)"),
+        (f"qd_{name}", "rad/s", f"velocity of joint {name}"),
+    )
+]
+
+METRIC_DOC: list[tuple[str, str, str]] = _BASE + _SENSORS + _LEARN + _PAPER + _URDF
+METRIC_COLUMNS: list[str] = [c for c, _, _ in METRIC_DOC]
+COL = {c: i for i, c in enumerate(METRIC_COLUMNS)}
+N_METRICS = len(METRIC_COLUMNS)
+
+SUMMARY_DOC: list[tuple[str, str, str]] = [
+    ("experiment", "-", "experiment name"),
+    ("controller", "-", "controller mix"),
+    ("contact", "-", "footpad or rigid"),
+    ("seed", "-", "seed"),
+    ("status", "-", "completed / fell / interrupted / diverged / error"),
+    ("robot_mass_kg", "kg", "plant mass (Table 1 sums to 78.66 kg; plus any payload)"),
+    ("slope_x_deg", "deg", "γ1"),
+    ("slope_y_deg", "deg", "γ2"),
+    ("duration_s", "s", "simulated time reached in the last episode"),
+    ("episodes", "-", "episodes run"),
+    ("fell", "bool", "the robot fell in the last episode"),
+    ("fall_time_s", "s", "time of the fall (empty if none)"),
+    ("zmp_err_rms_x", "m", "RMS of zmp_err_x over the last episode"),
+    ("zmp_err_rms_y", "m", "RMS of zmp_err_y"),
+    ("zmp_err_max", "m", "max |ZMP error| (Euclidean)"),
+    ("safety_zone_fraction", "-", "fraction of steps with the ZMP inside Z1"),
+    ("min_zmp_margin", "m", "smallest zmp_margin"),
+    ("dq_rms_final", "rad", "RMS over the 18 joints of q − q0 at the end"),
+    ("dqd_rms_final", "rad/s", "RMS over the 18 joints of q̇ − q̇0 at the end"),
+    ("saturated_fraction", "-", "fraction of steps with at least one torque at its limit"),
+    ("impact_peak_fz", "N", "peak sole-normal force of the landing foot (gait runs)"),
+    ("impact_zmp_recovery_s", "s", "time after touch-down until the ZMP is back in Z1"),
+    ("fz_mean_last_s", "N", "mean of fz_left + fz_right over the last second"),
+    ("pad_deflection_mm", "mm", "mean footpad deflection at the end (footpad runs)"),
+    ("step_length_m", "m", "step length of the nominal gait (gait runs)"),
+    ("step_period_s", "s", "step period of the nominal gait (gait runs)"),
+    ("wall_time_s", "s", "wall-clock time of the run"),
+    ("real_time_factor", "-", "simulated time / wall time"),
+]
+SUMMARY_COLUMNS: list[str] = [c for c, _, _ in SUMMARY_DOC]
+TIMING_COLUMNS = ("wall_time_s", "real_time_factor")
+
+
+def markdown_table(doc: list[tuple[str, str, str]], collapse_joints: bool = True) -> str:
+    """A README table of columns, units and meanings."""
+    lines = ["| column | unit | meaning |", "| --- | --- | --- |"]
+    seen = set()
+    for col, unit, meaning in doc:
+        if collapse_joints:
+            for prefix in ("dq_", "dqd_", "tau_", "q_", "qd_"):
+                if col.startswith(prefix):
+                    key = prefix
+                    if key in seen:
+                        break
+                    seen.add(key)
+                    tail = "i" if prefix in ("dq_", "dqd_", "tau_") else "name"
+                    col = f"{prefix}<{tail}>"
+                    meaning = meaning.replace(col, col)
+                    lines.append(f"| `{col}` | {unit} | {meaning} |")
+                    break
+            else:
+                lines.append(f"| `{col}` | {unit} | {meaning} |")
+            continue
+        lines.append(f"| `{col}` | {unit} | {meaning} |")
+    return "\n".join(lines)

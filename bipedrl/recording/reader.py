@@ -1,0 +1,75 @@
+"""Read a run's ``log.mcap`` back: a topic into a pandas DataFrame, the saved config."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+
+def _messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, Any]]:
+    """(topic, decoded JSON) for every message; tolerates a file cut short by a hard kill."""
+    from mcap.exceptions import McapError
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Channel, Message
+
+    channels: dict[int, str] = {}
+    with open(path, "rb") as f:
+        reader = StreamReader(f, skip_magic=False)
+        try:
+            for rec in reader.records:
+                if isinstance(rec, Channel):
+                    channels[rec.id] = rec.topic
+                elif isinstance(rec, Message):
+                    topic = channels.get(rec.channel_id, "")
+                    if topics is None or topic in topics:
+                        yield topic, json.loads(rec.data)
+        except (McapError, EOFError, ValueError):
+            return  # truncated: everything before the cut was yielded
+
+
+def read_topic(path: str | Path, topic: str) -> pd.DataFrame:
+    """One topic as a DataFrame: column ``t`` (s) from the message timestamp; list fields
+    expand to ``field_0 .. field_n``; nested dicts flatten with ``.``."""
+    rows = []
+    for _, msg in _messages(path, [topic]):
+        row: dict[str, Any] = {}
+        ts = msg.pop("timestamp", None)
+        if ts is not None:
+            row["t"] = ts["sec"] + ts["nsec"] * 1e-9
+        for k, v in msg.items():
+            if isinstance(v, list) and v and not isinstance(v[0], (dict, str)):
+                row.update({f"{k}_{i}": x for i, x in enumerate(v)})
+            elif isinstance(v, dict):
+                row.update({f"{k}.{kk}": vv for kk, vv in v.items()})
+            elif not isinstance(v, list):
+                row[k] = v
+            else:
+                row[k] = v
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def topics(path: str | Path) -> dict[str, str]:
+    """Topic -> schema name of every channel in the file."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    if summary is None:
+        return {}
+    return {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
+
+
+def read_config_yaml(path: str | Path) -> str:
+    """The resolved config stored in the file's metadata."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        for md in make_reader(f).iter_metadata():
+            if md.name == "config":
+                return md.metadata["yaml"]
+    raise KeyError(f"{path}: no 'config' metadata")

@@ -1,0 +1,329 @@
+"""The plant: the "real" biped in PyBullet, behind a narrow interface.
+
+This is the only module (with :mod:`bipedrl.sim.bare`) that imports pybullet.
+Controllers get a :class:`~bipedrl.state.State` from :meth:`Plant.sense` and send
+torques with :meth:`Plant.apply`; they never see the simulator.
+
+PyBullet settings that matter (each was a silent trap):
+
+* ``URDF_USE_INERTIA_FROM_FILE``: otherwise PyBullet recomputes inertias from the
+  collision shapes.
+* link and joint damping set to zero: PyBullet's default link damping (0.04) is a
+  hidden viscous force.
+* the default velocity motors are switched off (VELOCITY_CONTROL with force 0)
+  before TORQUE_CONTROL, and torques are sent every step (PyBullet clears them).
+* link states are read with ``computeForwardKinematics=1`` so positions are those
+  of the current step, not of the previous one.
+
+Ground: a large box whose top face is the plane through the world origin with
+rotation ``R_gw`` (ground→world): γ1 about the world y axis (uphill in +x for
+γ1 > 0), then γ2 about the world x axis (rising towards +y for γ2 > 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bipedrl.config import ContactConfig, DisturbanceConfig, TerrainConfig
+from bipedrl.robot.joints import URDF_JOINTS
+from bipedrl.robot.params import RobotParams
+from bipedrl.robot.urdf import foot_sole_offset, write_urdf
+from bipedrl.state import FEET, State
+
+GROUND_HALF = (50.0, 50.0, 0.5)  # m, half extents of the ground box
+
+
+def ground_rotation(slope_x_deg: float, slope_y_deg: float) -> np.ndarray:
+    """R_gw (3, 3): ground frame -> world. Ground z is its normal."""
+    g1, g2 = np.radians(slope_x_deg), np.radians(slope_y_deg)
+    # Rotation about y by -γ1 maps x to (cos γ1, 0, sin γ1): uphill forward.
+    ry = np.array([[np.cos(g1), 0, -np.sin(g1)], [0, 1, 0], [np.sin(g1), 0, np.cos(g1)]])
+    # Rotation about x by +γ2 maps y to (0, cos γ2, sin γ2): rising to the left.
+    rx = np.array([[1, 0, 0], [0, np.cos(g2), -np.sin(g2)], [0, np.sin(g2), np.cos(g2)]])
+    return rx @ ry
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) -> (3, 3) rotation matrix."""
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_to_quat(R: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation matrix -> (x, y, z, w), w >= 0."""
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
+                      (R[1, 0] - R[0, 1]) / s, 0.25 * s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.zeros(4)
+        q[i] = 0.25 * s
+        q[j] = (R[j, i] + R[i, j]) / s
+        q[k] = (R[k, i] + R[i, k]) / s
+        q[3] = (R[k, j] - R[j, k]) / s
+    return q if q[3] >= 0 else -q
+
+
+@dataclass
+class InitialState:
+    """Where the plant starts (world frame), before it is placed on the ground."""
+
+    q: np.ndarray
+    dq: np.ndarray
+    base_pos: np.ndarray
+    base_quat: np.ndarray
+    base_lin_vel: np.ndarray
+    base_ang_vel: np.ndarray
+
+
+class Plant:
+    """The PyBullet biped on (possibly inclined) ground, with its sole sensors."""
+
+    def __init__(self, params: RobotParams, contact: ContactConfig, terrain: TerrainConfig,
+                 disturbance: DisturbanceConfig, dt: float, urdf_dir: str, seed: int = 0,
+                 gui: bool = False):
+        import pybullet as pb  # lazily: nothing outside bipedrl.sim imports pybullet
+
+        self.pb = pb
+        self.params = params
+        self.contact = contact
+        self.dt = dt
+        self.rng = np.random.default_rng(seed)
+        self.R_gw = ground_rotation(terrain.slope_x_deg, terrain.slope_y_deg)
+        self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
+        c = self.cid
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=0, physicsClientId=c)
+        pb.setTimeStep(dt, physicsClientId=c)
+
+        ground_shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=GROUND_HALF,
+                                               physicsClientId=c)
+        ground_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=GROUND_HALF,
+                                          rgbaColor=[0.55, 0.6, 0.55, 1], physicsClientId=c)
+        # The box's top face is the ground plane through the origin.
+        center = self.R_gw @ np.array([0.0, 0.0, -GROUND_HALF[2]])
+        self.ground = pb.createMultiBody(0, ground_shape, ground_vis, center.tolist(),
+                                         matrix_to_quat(self.R_gw).tolist(), physicsClientId=c)
+        pb.changeDynamics(self.ground, -1, lateralFriction=contact.mu, restitution=0.0,
+                          physicsClientId=c)
+
+        self.urdf_path = write_urdf(params, f"{urdf_dir}/plant.urdf")
+        self.robot = pb.loadURDF(str(self.urdf_path), [0, 0, 1.5],
+                                 flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        self.n_links = pb.getNumJoints(self.robot, physicsClientId=c)
+        index = {pb.getJointInfo(self.robot, i, physicsClientId=c)[1].decode(): i
+                 for i in range(self.n_links)}
+        self.link_names = ["pelvis"] + [
+            pb.getJointInfo(self.robot, i, physicsClientId=c)[12].decode()
+            for i in range(self.n_links)
+        ]
+        self.joint_ids = [index[n] for n in URDF_JOINTS]  # URDF order -> pybullet index
+        self.foot_ids = [index[f"{s}_ankle_roll"] for s in FEET]  # child link = foot
+        self.upper_trunk_id = index["waist_roll"]
+        for link in range(-1, self.n_links):
+            pb.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
+                              jointDamping=0.0, lateralFriction=contact.mu, restitution=0.0,
+                              physicsClientId=c)
+        pb.setJointMotorControlArray(self.robot, self.joint_ids, pb.VELOCITY_CONTROL,
+                                     forces=[0.0] * len(self.joint_ids), physicsClientId=c)
+        if disturbance.payload_kg:
+            m = pb.getDynamicsInfo(self.robot, self.upper_trunk_id, physicsClientId=c)[0]
+            pb.changeDynamics(self.robot, self.upper_trunk_id, mass=m + disturbance.payload_kg,
+                              physicsClientId=c)
+        self.mass = sum(pb.getDynamicsInfo(self.robot, i, physicsClientId=c)[0]
+                        for i in range(-1, self.n_links))
+
+        # Sole corners in the foot frame (sensor positions F1..F4 shifted to the sole).
+        self.corners_foot = params.sole_sensor_positions() + foot_sole_offset(params)  # (4, 3)
+        self.pad = None
+        if contact.kind == "footpad":
+            from bipedrl.sim.footpad import make_pad
+
+            self.pad = make_pad(contact)
+            for f in self.foot_ids:
+                pb.setCollisionFilterPair(self.robot, self.ground, f, -1, 0, physicsClientId=c)
+        self._tau = np.zeros(len(self.joint_ids))
+        self._corner_f = np.zeros((2, 4, 3))
+        self._normal_f = np.zeros((2, 4))
+        self.t = 0.0
+
+    # ------------------------------------------------------------------ set-up
+    def reset(self, init: InitialState, pivot: np.ndarray | None = None,
+              sink: float = 0.0) -> None:
+        """Put the robot in ``init`` (planned on flat ground), rotated with the ground about
+        ``pivot`` (world point on the flat ground, default the origin) so the feet lie on the
+        inclined plane, and pushed ``sink`` m into it (the static pad deflection)."""
+        pb, c = self.pb, self.cid
+        pivot = np.zeros(3) if pivot is None else np.asarray(pivot, float)
+        R = self.R_gw
+        pos = pivot + R @ (init.base_pos - pivot) - sink * R[:, 2]
+        rot = R @ quat_to_matrix(init.base_quat)
+        pb.resetBasePositionAndOrientation(self.robot, pos.tolist(), matrix_to_quat(rot).tolist(),
+                                           physicsClientId=c)
+        pb.resetBaseVelocity(self.robot, (R @ init.base_lin_vel).tolist(),
+                             (R @ init.base_ang_vel).tolist(), physicsClientId=c)
+        for j, qi, dqi in zip(self.joint_ids, init.q, init.dq, strict=True):
+            pb.resetJointState(self.robot, j, float(qi), float(dqi), physicsClientId=c)
+        if self.pad is not None:
+            self.pad.reset()
+        self.t = 0.0
+
+    def sole_pose_in_base(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Sole-origin pose (p, R) of each foot in the pelvis frame at joint angles ``q``."""
+        pb, c = self.pb, self.cid
+        pb.resetBasePositionAndOrientation(self.robot, [0, 0, 0], [0, 0, 0, 1], physicsClientId=c)
+        for j, qi in zip(self.joint_ids, q, strict=True):
+            pb.resetJointState(self.robot, j, float(qi), 0.0, physicsClientId=c)
+        out = []
+        for f in self.foot_ids:
+            s = pb.getLinkState(self.robot, f, computeForwardKinematics=1, physicsClientId=c)
+            Rf = quat_to_matrix(np.array(s[5]))
+            out.append((np.array(s[4]) + Rf @ foot_sole_offset(self.params), Rf))
+        return out
+
+    # ------------------------------------------------------------------ loop
+    def sense(self) -> State:
+        """Read the sensors (the controller's only view of the plant)."""
+        pb, c, r = self.pb, self.cid, self.robot
+        js = pb.getJointStates(r, self.joint_ids, physicsClientId=c)
+        q = np.fromiter((s[0] for s in js), float, len(js))
+        dq = np.fromiter((s[1] for s in js), float, len(js))
+        pos, quat = pb.getBasePositionAndOrientation(r, physicsClientId=c)
+        lin, ang = pb.getBaseVelocity(r, physicsClientId=c)
+        points, _ = self.corner_kinematics(velocities=False)
+        normal = self._normal_f
+        if self.contact.sensor_noise > 0:
+            normal = np.maximum(0.0, normal + self.rng.normal(0, self.contact.sensor_noise,
+                                                              normal.shape))
+        return State(t=self.t, q=q, dq=dq, base_pos=np.array(pos), base_quat=np.array(quat),
+                     base_lin_vel=np.array(lin), base_ang_vel=np.array(ang),
+                     sole_forces=normal.copy(), corner_points=points,
+                     corner_forces=self._corner_f.copy())
+
+    def corner_kinematics(self, velocities: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """World positions and velocities (2, 4, 3) of the sole corners, this step."""
+        pb = self.pb
+        ls = pb.getLinkStates(self.robot, self.foot_ids, computeLinkVelocity=int(velocities),
+                              computeForwardKinematics=1, physicsClientId=self.cid)
+        p = np.empty((2, 4, 3))
+        v = np.zeros((2, 4, 3))
+        for i, s in enumerate(ls):
+            Rf = quat_to_matrix(np.array(s[5]))
+            p[i] = np.array(s[4]) + self.corners_foot @ Rf.T
+            if velocities:
+                w = np.array(s[7])
+                v[i] = np.array(s[6]) + np.cross(w, p[i] - np.array(s[0]))
+        return p, v
+
+    def apply(self, tau: np.ndarray) -> None:
+        """Joint torques (18,) in URDF order, N·m, held for the next step."""
+        self._tau = np.asarray(tau, float)
+
+    def step(self) -> None:
+        """Advance one control period dt."""
+        pb, c = self.pb, self.cid
+        pb.setJointMotorControlArray(self.robot, self.joint_ids, pb.TORQUE_CONTROL,
+                                     forces=self._tau.tolist(), physicsClientId=c)
+        if self.pad is not None:
+            p, v = self.corner_kinematics()
+            f, fn = self.pad.forces(p, v, self.R_gw)
+            for i, link in enumerate(self.foot_ids):
+                for k in range(4):
+                    if fn[i, k] > 0.0 or f[i, k].any():
+                        pb.applyExternalForce(self.robot, link, f[i, k].tolist(),
+                                              p[i, k].tolist(), pb.WORLD_FRAME,
+                                              physicsClientId=c)
+            self._corner_f, self._normal_f = f, fn
+        pb.stepSimulation(physicsClientId=c)
+        if self.pad is None:
+            self._read_rigid_contacts()
+        self.t += self.dt
+
+    def _read_rigid_contacts(self) -> None:
+        pb = self.pb
+        f = np.zeros((2, 4, 3))
+        fn = np.zeros((2, 4))
+        pts = pb.getContactPoints(self.robot, self.ground, physicsClientId=self.cid)
+        if pts:
+            ls = pb.getLinkStates(self.robot, self.foot_ids, computeForwardKinematics=1,
+                                  physicsClientId=self.cid)
+            n = self.R_gw[:, 2]
+            for cp in pts:
+                link = cp[3]
+                if link not in self.foot_ids:
+                    continue
+                i = self.foot_ids.index(link)
+                Rf = quat_to_matrix(np.array(ls[i][5]))
+                local = Rf.T @ (np.array(cp[5]) - np.array(ls[i][4]))
+                k = int(np.argmin(((self.corners_foot[:, :2] - local[:2]) ** 2).sum(1)))
+                force = (cp[9] * np.array(cp[7]) + cp[10] * np.array(cp[11])
+                         + cp[12] * np.array(cp[13]))
+                f[i, k] += force
+                fn[i, k] += float(force @ n)
+        self._corner_f, self._normal_f = f, fn
+
+    def push(self, link: str, force: np.ndarray, point_local: np.ndarray) -> None:
+        """Apply ``force`` (world, N) at ``point_local`` (link frame, m) for the next step."""
+        pb, c = self.pb, self.cid
+        idx = self.link_names.index(link) - 1
+        if idx < 0:
+            pos, quat = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
+        else:
+            s = pb.getLinkState(self.robot, idx, computeForwardKinematics=1, physicsClientId=c)
+            pos, quat = s[4], s[5]
+        world = np.array(pos) + quat_to_matrix(np.array(quat)) @ np.asarray(point_local, float)
+        pb.applyExternalForce(self.robot, idx, list(map(float, force)), world.tolist(),
+                              pb.WORLD_FRAME, physicsClientId=c)
+
+    # ------------------------------------------------------------------ queries
+    def link_frames(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Names, positions (L, 3) and quaternions (L, 4) of every link frame, world."""
+        pb, c = self.pb, self.cid
+        pos, quat = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
+        ls = pb.getLinkStates(self.robot, list(range(self.n_links)),
+                              computeForwardKinematics=1, physicsClientId=c)
+        P = np.array([pos] + [s[4] for s in ls])
+        Q = np.array([quat] + [s[5] for s in ls])
+        return self.link_names, P, Q
+
+    def com(self) -> np.ndarray:
+        """Whole-body centre of mass, world, m."""
+        pb, c = self.pb, self.cid
+        pos, _ = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
+        m0 = pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)[0]
+        acc = m0 * np.array(pos)
+        ls = pb.getLinkStates(self.robot, list(range(self.n_links)), physicsClientId=c)
+        for i, s in enumerate(ls):
+            acc += self._masses[i] * np.array(s[0])
+        return acc / self.mass
+
+    @property
+    def _masses(self) -> list[float]:
+        if not hasattr(self, "_masses_cache"):
+            self._masses_cache = [self.pb.getDynamicsInfo(self.robot, i, physicsClientId=self.cid)[0]
+                                  for i in range(self.n_links)]
+        return self._masses_cache
+
+    def ground_height(self, point: np.ndarray) -> float:
+        """Signed height of a world point above the ground plane, m."""
+        return float(self.R_gw[:, 2] @ point)
+
+    def non_foot_ground_contact(self) -> bool:
+        """True when any body other than the feet touches the ground."""
+        pts = self.pb.getContactPoints(self.robot, self.ground, physicsClientId=self.cid)
+        return any(cp[3] not in self.foot_ids for cp in pts)
+
+    def close(self) -> None:
+        if self.pb.isConnected(self.cid):
+            self.pb.disconnect(self.cid)

@@ -1,0 +1,2 @@
+kind: stand
+knee_bend: 0.0
