@@ -224,3 +224,24 @@ def test_static_force_balance_standing(model, yaw):
     f[:, 2] = fz
     P = (model.h - model.contact_generalized_force(f.reshape(2, 4, 3)))[6:]  # N·m
     assert np.all(np.isfinite(P))
+
+
+def test_foot_velocity_matches_pybullet(model, pb):
+    """J_foot v_pin = PyBullet's foot-frame twist: checks the world -> local base-twist map
+    (the base linear velocity cancels out of h, so only kinematics can catch its mistakes)."""
+    cid, body, rev = pb
+    rng = np.random.default_rng(5)
+    feet = [rev[5], rev[11]]
+    for _ in range(3):
+        s = _random_state(rng, _random_joints(rng, pb))
+        _set_pb(pb, s)
+        model.update(s)
+        for k, j in enumerate(feet):
+            ls = p.getLinkState(body, j, computeLinkVelocity=True, computeForwardKinematics=True,
+                                physicsClientId=cid)
+            # PyBullet gives the velocity of the link's COM; move it to the link frame origin
+            com = np.array(ls[0]) - np.array(ls[4])
+            v_origin = np.array(ls[6]) - np.cross(ls[7], com)
+            twist = model.J_feet[k] @ model.v_pin  # (6,) [v_origin, ω], world axes
+            assert np.allclose(twist[:3], v_origin, atol=1e-10)
+            assert np.allclose(twist[3:], ls[7], atol=1e-10)
