@@ -1,0 +1,211 @@
+"""ASN (actor) of Sect. 4.2: a zero-order Sugeno ANFIS from ΔM^(zmp) to the recommended P_dr.
+
+Layers (the paper's five):
+
+1. input: u = ΔM / input_scale, dimensionless, ΔM = (ΔMx, ΔMy) in N·m;
+2. fuzzification: per input five triangular membership functions NB NS ZE PS PB with
+   centres c_0 < … < c_4; each MF peaks (=1) at its centre and falls linearly to 0 at the
+   neighbouring centres; NB and PB are shoulders (=1 beyond c_0, c_4). This is a partition of
+   unity: Σ_k μ_k(u) = 1 for every real u and every ordered set of centres;
+3. rules: 25 rules "if ΔMx is A_i and ΔMy is B_j", firing w_ij = μ_i(u_x)·μ_j(u_y) (product
+   t-norm); because both partitions sum to 1, Σ_ij w_ij = 1 and the normalisation layer is the
+   identity (it is still written out in :meth:`Anfis.forward`);
+4. consequents: zero-order Sugeno, one constant p[o, i, j] per rule and per output o
+   (o = 0: P_dr about x, o = 1: P_dr about y), dimensionless, in units of ``torque_scale``;
+5. output: P_dr[o] = torque_scale · Σ_ij w_ij p[o, i, j]   (N·m).
+
+Learnable: the MF centres (antecedents, kept ordered by :func:`project_centres`) and the
+consequents. The torch module holds them (so a ``state_dict`` saves them); the learner in
+:mod:`.garic` computes forward and hand-derived gradients in numpy on views of the same memory
+(:func:`fuzzify`, :func:`eval_rules`), which the tests check against autograd and finite
+differences.
+
+Expert rule base: P_dr,x = −torque_scale·g(ΔMx), P_dr,y = −torque_scale·g(ΔMy), with the grades
+g = (−1, −½, 0, ½, 1) for NB … PB: a torque opposing the moment deviation, growing with it and
+saturating at ±torque_scale beyond the shoulders (a saturated proportional law of gain
+torque_scale/input_scale).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+MF_LABELS = ("NB", "NS", "ZE", "PS", "PB")
+N_MF = 5
+N_IN = 2  # ΔMx, ΔMy
+N_OUT = 2  # P_dr about x, about y
+GRADES = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])  # linguistic grade of NB … PB
+MIN_GAP = 0.05  # smallest distance between neighbouring MF centres (normalised units)
+
+RuleBase = Literal["expert", "zero"]
+RULE_BASES = ("expert", "zero")
+
+
+# ------------------------------------------------------------------ pure functions
+
+
+def partition(u: np.ndarray | float, centres: np.ndarray) -> np.ndarray:
+    """Triangular partition of unity: μ (…, 5) of the input(s) u (…,) for ordered centres (5,).
+
+    μ_0 = clip((c_1 − u)/(c_1 − c_0)), μ_4 = clip((u − c_3)/(c_4 − c_3)),
+    μ_k = clip(min((u − c_{k−1})/(c_k − c_{k−1}), (c_{k+1} − u)/(c_{k+1} − c_k))), clip to [0, 1].
+    """
+    u = np.asarray(u, dtype=float)[..., None]  # (…, 1)
+    c = np.asarray(centres, dtype=float)
+    h = np.diff(c)  # (4,)
+    if np.any(h <= 0):
+        raise ValueError(f"membership centres must be strictly increasing, got {c}")
+    rise = (u - c[:-1]) / h  # (…, 4): rising edge of MF k+1 on segment k
+    fall = (c[1:] - u) / h  # (…, 4): falling edge of MF k on segment k
+    mu = np.empty(u.shape[:-1] + (N_MF,))
+    mu[..., 0] = fall[..., 0]
+    mu[..., 1:-1] = np.minimum(rise[..., :-1], fall[..., 1:])
+    mu[..., -1] = rise[..., -1]
+    return np.clip(mu, 0.0, 1.0)
+
+
+def partition_torch(u: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+    """Differentiable torch twin of :func:`partition`: μ (…, 5) of u (…,), centres (5,)."""
+    u = u[..., None]
+    h = centres[1:] - centres[:-1]
+    rise = (u - centres[:-1]) / h
+    fall = (centres[1:] - u) / h
+    mid = torch.minimum(rise[..., :-1], fall[..., 1:])
+    mu = torch.cat([fall[..., :1], mid, rise[..., -1:]], dim=-1)
+    return mu.clamp(0.0, 1.0)
+
+
+def fuzzify(u: float, c: list[float]) -> tuple[int, float, float]:
+    """Fast scalar fuzzification on the partition of :func:`partition`.
+
+    Returns (k, t, inv_h): the input lies on segment k ∈ {0..3} between c_k and c_{k+1}, with
+    μ_k = 1 − t, μ_{k+1} = t and all other MFs 0; inv_h = 1/(c_{k+1} − c_k), or 0.0 when u is
+    on a shoulder (u ≤ c_0 or u ≥ c_4), where μ does not depend on the centres.
+    Derivatives (inside): ∂t/∂c_k = (t − 1)/h, ∂t/∂c_{k+1} = −t/h, ∂t/∂u = 1/h.
+    """
+    if u <= c[0]:
+        return 0, 0.0, 0.0
+    if u >= c[4]:
+        return 3, 1.0, 0.0
+    k = 0
+    while u >= c[k + 1]:
+        k += 1
+    inv_h = 1.0 / (c[k + 1] - c[k])
+    return k, (u - c[k]) * inv_h, inv_h
+
+
+def eval_rules(
+    ux: float, uy: float, cx: list[float], cy: list[float], p: np.ndarray
+) -> tuple[list[float], tuple]:
+    """Normalised ANFIS output y (2,) = Σ_ij w_ij p[:, i, j] and a cache for :func:`rule_grads`.
+
+    ``p`` is the (2, 5, 5) consequent array; only the 4 rules around (ux, uy) fire.
+    """
+    kx, tx, ihx = fuzzify(ux, cx)
+    ky, ty, ihy = fuzzify(uy, cy)
+    mx0, mx1 = 1.0 - tx, tx
+    my0, my1 = 1.0 - ty, ty
+    blk = p[:, kx : kx + 2, ky : ky + 2].tolist()  # (2, 2, 2) [o][a][b]
+    y = []
+    qx = []  # q_a = Σ_b μy_b p[o, a, b], per output
+    qy = []  # r_b = Σ_a μx_a p[o, a, b], per output
+    for o in range(N_OUT):
+        b = blk[o]
+        q0 = my0 * b[0][0] + my1 * b[0][1]
+        q1 = my0 * b[1][0] + my1 * b[1][1]
+        r0 = mx0 * b[0][0] + mx1 * b[1][0]
+        r1 = mx0 * b[0][1] + mx1 * b[1][1]
+        y.append(mx0 * q0 + mx1 * q1)
+        qx.append((q0, q1))
+        qy.append((r0, r1))
+    return y, (kx, tx, ihx, ky, ty, ihy, mx0, mx1, my0, my1, qx, qy)
+
+
+def rule_grads(cache: tuple, g_p: np.ndarray, g_c: np.ndarray, scale: float = 1.0) -> None:
+    """Add ``scale`` × the gradients of the normalised outputs to the accumulators, in place.
+
+    g_p (5, 5): ∂y_o/∂p[o, i, j] = w_ij, the same for both outputs o.
+    g_c (2, 2, 5): [o, input, k] ∂y_o/∂c_input,k. On segment k with q_a = Σ_b μy_b p[o, a, b]:
+    ∂y/∂c_k = (1 − t)(q_k − q_{k+1})/h, ∂y/∂c_{k+1} = t (q_k − q_{k+1})/h (0 on a shoulder).
+    """
+    kx, tx, ihx, ky, ty, ihy, mx0, mx1, my0, my1, qx, qy = cache
+    g_p[kx, ky] += scale * mx0 * my0
+    g_p[kx, ky + 1] += scale * mx0 * my1
+    g_p[kx + 1, ky] += scale * mx1 * my0
+    g_p[kx + 1, ky + 1] += scale * mx1 * my1
+    for o in range(N_OUT):
+        if ihx:
+            dq = (qx[o][0] - qx[o][1]) * ihx * scale
+            g_c[o, 0, kx] += (1.0 - tx) * dq
+            g_c[o, 0, kx + 1] += tx * dq
+        if ihy:
+            dr = (qy[o][0] - qy[o][1]) * ihy * scale
+            g_c[o, 1, ky] += (1.0 - ty) * dr
+            g_c[o, 1, ky + 1] += ty * dr
+
+
+def project_centres(c: np.ndarray, gap: float = MIN_GAP) -> None:
+    """Keep each row of centres (n, 5) ordered: c_{k+1} ≥ c_k + gap, in place (left to right)."""
+    for k in range(1, c.shape[-1]):
+        np.maximum(c[..., k], c[..., k - 1] + gap, out=c[..., k])
+
+
+def initial_consequents(rule_base: RuleBase) -> np.ndarray:
+    """(2, 5, 5) normalised consequents: the expert corrective law or all zeros."""
+    if rule_base not in RULE_BASES:
+        raise ValueError(f"rule_base must be one of {RULE_BASES}, got {rule_base!r}")
+    p = np.zeros((N_OUT, N_MF, N_MF))
+    if rule_base == "expert":
+        p[0] = -GRADES[:, None]  # P_dr,x opposes ΔMx, graded NB..PB
+        p[1] = -GRADES[None, :]  # P_dr,y opposes ΔMy
+    return p
+
+
+# ------------------------------------------------------------------ module
+
+
+class Anfis(nn.Module):
+    """Zero-order Sugeno ANFIS ΔM (N·m) → recommended P_dr (N·m), 2 inputs × 5 MFs, 25 rules.
+
+    Parameters (float64): ``centres`` (2, 5) normalised MF centres per input, initially
+    GRADES; ``consequents`` (2, 5, 5) [output, MF of ΔMx, MF of ΔMy], in torque_scale units.
+    Buffers: ``input_scale`` and ``torque_scale`` (N·m), saved with the state_dict.
+    """
+
+    def __init__(self, input_scale: float, torque_scale: float, rule_base: RuleBase = "expert"):
+        super().__init__()
+        if input_scale <= 0 or torque_scale <= 0:
+            raise ValueError("input_scale and torque_scale must be > 0 N·m")
+        dt = torch.float64
+        self.centres = nn.Parameter(torch.tensor(np.tile(GRADES, (N_IN, 1)), dtype=dt))
+        self.consequents = nn.Parameter(torch.tensor(initial_consequents(rule_base), dtype=dt))
+        self.register_buffer("input_scale", torch.tensor(float(input_scale), dtype=dt))
+        self.register_buffer("torque_scale", torch.tensor(float(torque_scale), dtype=dt))
+
+    def firing(self, dM: torch.Tensor) -> torch.Tensor:
+        """Normalised rule firing strengths w̄ (…, 5, 5) of ΔM (…, 2) in N·m."""
+        u = dM / self.input_scale
+        mx = partition_torch(u[..., 0], self.centres[0])  # (…, 5)
+        my = partition_torch(u[..., 1], self.centres[1])  # (…, 5)
+        w = mx[..., :, None] * my[..., None, :]  # (…, 5, 5), product t-norm
+        return w / w.sum(dim=(-2, -1), keepdim=True)  # layer 4 (identity: Σw = 1)
+
+    def forward(self, dM: torch.Tensor) -> torch.Tensor:
+        """Recommended P_dr (…, 2) in N·m for ΔM (…, 2) in N·m (autograd-differentiable)."""
+        w = self.firing(dM)
+        return self.torque_scale * torch.einsum("...ij,oij->...o", w, self.consequents)
+
+    def numpy_views(self) -> tuple[np.ndarray, np.ndarray]:
+        """(centres (2, 5), consequents (2, 5, 5)) as numpy arrays sharing the tensors' memory."""
+        return self.centres.detach().numpy(), self.consequents.detach().numpy()
+
+    def predict_np(self, dM: np.ndarray) -> np.ndarray:
+        """Fast numpy path of :meth:`forward` for one ΔM (2,) N·m → P_dr (2,) N·m."""
+        c, p = self.numpy_views()
+        s_in, s_out = float(self.input_scale), float(self.torque_scale)
+        y, _ = eval_rules(dM[0] / s_in, dM[1] / s_in, c[0].tolist(), c[1].tolist(), p)
+        return s_out * np.asarray(y)

@@ -1,0 +1,366 @@
+"""The learning compensator of Sect. 4.2: modified GARIC actor–critic (AEN + ASN + SAM, TD(λ)).
+
+Per learner tick t (every ``update_every`` control steps; one tick = one TD time step):
+
+* AEN (critic, :class:`Aen`): x = (e/error_scale, R̄, 1) → hidden y = sigmoid(A x) (5 units)
+  → v = B·x + C·y. A: input→hidden, B: input→output (direct links), C: hidden→output; the
+  last input is the bias neuron. v estimates the discounted future *penalty* (R = 1 when the
+  ZMP error exceeds its limit), so a low v is good.
+* eq. 4, TD error: R̂(t+1) = R(t) + γ v(t+1) − v(t), γ = 0.9. R(t) is the mean penalty R̄ seen
+  over the interval that followed tick t; positive R̂ = worse than expected.
+* eq. 5–7, eligibility: accumulating traces z ← γλ z + ∂v/∂w and w ← w + β R̂ z. With one-hot
+  (tabular) inputs ∂v/∂w is the indicator of the visited state, so this is exactly eq. 5–6
+  (e = 1 + γλ e if visited, γλ e otherwise); eq. 7's "R̂·e" is the product that moves each
+  weight. ∂v/∂B = x, ∂v/∂C = y, ∂v/∂A_ij = C_i y_i (1 − y_i) x_j: "products of R̂, a learning
+  constant and the input values from the previous layer" (true gradient; GARIC's original uses
+  sign(C_i) in place of C_i).
+* ASN (actor, :class:`~.anfis.Anfis`): μ = P_dr recommended from ΔM.
+* SAM, eq. 8: the commanded P_dr ~ N(μ, σ²) with σ = sigma_scale·(1 − exp(−|R̂|)), N·m; the
+  unit-variance sample n = (P_dr − μ)/σ is drawn once per tick and held over the interval.
+* actor learning (stochastic real-valued unit, R̂ a penalty):
+  θ ← θ − α R̂ z_θ, z_θ ← γλ z_θ + n ⊙ ∂(μ/torque_scale)/∂θ (∂μ averaged over the interval), so
+  exploration that lowered the penalty (R̂ < 0) is reinforced. With σ below 1e-9 of sigma_scale
+  no exploration happened and the trace gets no new term (guard σ → 0; n is used directly, so
+  nothing is divided by σ). Gradients are taken on the dimensionless output μ/torque_scale and
+  dimensionless centres, so the learning constants are dimensionless.
+
+Time order within :meth:`GaricCompensator.step` at control step k: add R(k) to the interval;
+if a tick is due: TD update of the critic and the actor with R̂, new σ, new sample n; then
+μ(k) = ASN(ΔM(k)) and P_dr(k) = μ(k) + σ n. The first step of an episode only starts a tick.
+
+Forward passes and gradients are hand-written numpy/python on views of the torch parameters'
+memory (``tensor.numpy()`` shares it), so one step costs tens of µs; see :func:`bench_step`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import torch
+from torch import nn
+
+from bipedrl.control.compensator.anfis import (
+    N_IN,
+    N_MF,
+    N_OUT,
+    RULE_BASES,
+    Anfis,
+    RuleBase,
+    eval_rules,
+    project_centres,
+    rule_grads,
+)
+
+N_HIDDEN = 5  # AEN hidden sigmoid units (Sect. 4.2)
+SIGMA_EPS = 1e-9  # relative σ below which the SAM does not explore (no actor trace term)
+
+
+@dataclass
+class GaricConfig:
+    """Settings of the GARIC compensator (Sect. 4.2)."""
+
+    gamma: float = 0.9
+    """γ, discount per learner tick (eq. 4), in [0, 1]. The paper uses 0.9."""
+    lam: float = 0.7
+    """λ of TD(λ) (eq. 5–7), in [0, 1]; used for the critic's and the actor's traces."""
+    lr_critic: float = 0.05
+    """β, learning constant of the AEN weights A, B, C (dimensionless)."""
+    lr_actor: float = 0.05
+    """α, learning constant of the ANFIS consequents (dimensionless; outputs in torque_scale)."""
+    lr_antecedent: float = 0.005
+    """Learning constant of the ANFIS MF centres (dimensionless, centres in input_scale units)."""
+    sigma_scale: float = 5.0
+    """N·m; σ = sigma_scale·(1 − exp(−|R̂|)) (eq. 8), the largest exploration std of the SAM."""
+    input_scale: float = 20.0
+    """N·m; ΔM is divided by it before fuzzification (the outer MF centres sit at ±input_scale)."""
+    torque_scale: float = 20.0
+    """N·m; the ANFIS consequents are in its units (expert rules saturate at ±torque_scale)."""
+    rule_base: RuleBase = "expert"
+    """Initial consequents: "expert" (torque opposing ΔM, graded NB..PB) or "zero"."""
+    seed: int = 0
+    """Seed of the SAM's Gaussian generator and of the AEN's initial hidden weights A."""
+    update_every: int = 10
+    """Control steps between learner ticks (TD steps); ≥ 1. At 1 kHz, 10 → one tick per 10 ms."""
+    error_scale: list[float] = field(default_factory=lambda: [0.05, 0.5])
+    """Scales of the AEN's tracking-error inputs e (k = len(error_scale) inputs), in the units of
+    e; the default suits e = (RMS position error, rad; RMS velocity error, rad/s)."""
+    init_weight_std: float = 0.5
+    """Std of the AEN's initial input→hidden weights A (B and C start at 0, so v(0) = 0)."""
+
+    def __post_init__(self) -> None:
+        for key in ("gamma", "lam"):
+            if not 0.0 <= getattr(self, key) <= 1.0:
+                raise ValueError(f"GaricConfig.{key} must be in [0, 1], got {getattr(self, key)}")
+        for key in ("sigma_scale", "input_scale", "torque_scale"):
+            if not getattr(self, key) > 0.0:
+                raise ValueError(f"GaricConfig.{key} must be > 0 N·m, got {getattr(self, key)}")
+        for key in ("lr_critic", "lr_actor", "lr_antecedent", "init_weight_std"):
+            if getattr(self, key) < 0.0:
+                raise ValueError(f"GaricConfig.{key} must be ≥ 0, got {getattr(self, key)}")
+        if self.rule_base not in RULE_BASES:
+            raise ValueError(f"GaricConfig.rule_base must be one of {RULE_BASES}, "
+                             f"got {self.rule_base!r}")
+        if int(self.update_every) < 1:
+            raise ValueError(f"GaricConfig.update_every must be ≥ 1, got {self.update_every}")
+        self.error_scale = [float(s) for s in self.error_scale]
+        if not self.error_scale or min(self.error_scale) <= 0.0:
+            raise ValueError(f"GaricConfig.error_scale must be non-empty and > 0, "
+                             f"got {self.error_scale}")
+
+
+def sam_sigma(R_hat: float, sigma_scale: float) -> float:
+    """eq. 8: σ = sigma_scale·|1 − exp(−|R̂|)|, N·m."""
+    return sigma_scale * abs(1.0 - math.exp(-abs(R_hat)))
+
+
+def trace_update(z: np.ndarray, grad: np.ndarray, gamma: float, lam: float) -> np.ndarray:
+    """Accumulating eligibility (eq. 5–6 for one-hot grad), in place: z ← γλ z + grad."""
+    z *= gamma * lam
+    z += grad
+    return z
+
+
+class Aen(nn.Module):
+    """AEN critic: n_in inputs + bias → 5 sigmoid units; v = B·x + C·y (A, B, C as in GARIC)."""
+
+    def __init__(self, n_in: int, init_std: float, rng: np.random.Generator):
+        super().__init__()
+        dt = torch.float64
+        a = rng.normal(0.0, init_std, (N_HIDDEN, n_in + 1))
+        self.A = nn.Parameter(torch.tensor(a, dtype=dt))  # (5, n_in + 1) input→hidden
+        self.B = nn.Parameter(torch.zeros(n_in + 1, dtype=dt))  # (n_in + 1,) input→output
+        self.C = nn.Parameter(torch.zeros(N_HIDDEN, dtype=dt))  # (5,) hidden→output
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """v (…,) of inputs x (…, n_in + 1) whose last entry is the bias 1."""
+        y = torch.sigmoid(x @ self.A.T)
+        return x @ self.B + y @ self.C
+
+
+def aen_value_grad(
+    x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """v and ∂v/∂A (5, n), ∂v/∂B (n,), ∂v/∂C (5,) for one input x (n,) (numpy, hand-derived)."""
+    y = 1.0 / (1.0 + np.exp(-(A @ x)))  # (5,)
+    v = float(B @ x + C @ y)
+    gA = np.outer(C * y * (1.0 - y), x)  # (5, n)
+    return v, gA, x, y
+
+
+def aen_value(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> float:
+    """v of one input x (n,) (numpy forward only)."""
+    return float(B @ x + C @ (1.0 / (1.0 + np.exp(-(A @ x)))))
+
+
+class GaricCompensator(nn.Module):
+    """P2 learner: ΔM (2,) N·m, tracking errors e (k,), penalty R → commanded P_dr (2,) N·m.
+
+    Exposes after each :meth:`step`: ``R_hat`` (last TD error, eq. 4), ``v`` (last critic
+    output), ``sigma`` (SAM std in use, N·m), ``mu`` (recommended P_dr, N·m).
+    ``state_dict()`` holds weights, traces, counters and the generator state, so a learner
+    loaded with :meth:`load_state_dict` continues exactly as the saved one would have.
+    """
+
+    def __init__(self, config: GaricConfig | None = None):
+        super().__init__()
+        cfg = config or GaricConfig()
+        self.config = cfg
+        self.n_err = len(cfg.error_scale)
+        n_x = self.n_err + 2  # errors, R, bias
+        self._rng = np.random.default_rng(cfg.seed)
+        self.anfis = Anfis(cfg.input_scale, cfg.torque_scale, cfg.rule_base)
+        self.aen = Aen(self.n_err + 1, cfg.init_weight_std, self._rng)
+        dt = torch.float64
+        for name, shape in (
+            ("z_A", (N_HIDDEN, n_x)), ("z_B", (n_x,)), ("z_C", (N_HIDDEN,)),  # critic traces
+            ("z_p", (N_OUT, N_MF, N_MF)), ("z_c", (N_IN, N_MF)),  # actor traces
+            ("x_prev", (n_x,)), ("noise", (N_OUT,)),  # last tick's input and SAM sample
+            ("g_p", (N_MF, N_MF)), ("g_c", (N_OUT, N_IN, N_MF)),  # interval ∂μ accumulators
+        ):
+            self.register_buffer(name, torch.zeros(shape, dtype=dt))
+        self._bind_views()
+        self.reset_episode()
+
+    # ---------------------------------------------------------------- state
+
+    def _bind_views(self) -> None:
+        """numpy views on the parameter/buffer memory (no copies)."""
+        v = _Views()
+        v.c, v.p = self.anfis.numpy_views()
+        v.A, v.B, v.C = (t.detach().numpy() for t in (self.aen.A, self.aen.B, self.aen.C))
+        for name in ("z_A", "z_B", "z_C", "z_p", "z_c", "x_prev", "noise", "g_p", "g_c"):
+            setattr(v, name, getattr(self, name).numpy())
+        v.s_in = float(self.anfis.input_scale)
+        v.s_out = float(self.anfis.torque_scale)
+        v.err_scale = np.asarray(self.config.error_scale, dtype=float)
+        self._w = v
+
+    def reset_episode(self) -> None:
+        """Start a new episode: clear traces and the pending tick; weights (learning) persist."""
+        w = self._w
+        for z in (w.z_A, w.z_B, w.z_C, w.z_p, w.z_c, w.g_p, w.g_c, w.noise):
+            z.fill(0.0)
+        self._r = _Run()
+
+    @property
+    def R_hat(self) -> float:
+        """Last internal reinforcement R̂ (eq. 4); positive = worse than expected."""
+        return self._r.R_hat
+
+    @property
+    def v(self) -> float:
+        """Last AEN output v: estimated discounted future penalty."""
+        return self._r.v
+
+    @property
+    def sigma(self) -> float:
+        """SAM standard deviation in use (eq. 8), N·m."""
+        return self._r.sigma
+
+    @property
+    def mu(self) -> np.ndarray:
+        """(2,) last recommended P_dr of the ASN, N·m."""
+        return np.array(self._r.mu)
+
+    def get_extra_state(self) -> dict:
+        r = self._r
+        return {**{k: getattr(r, k) for k in _Run.__slots__},
+                "rng": self._rng.bit_generator.state, "config": asdict(self.config)}
+
+    def set_extra_state(self, state: dict) -> None:
+        if list(state["config"]["error_scale"]) != list(self.config.error_scale):
+            raise ValueError("saved GARIC learner has a different error_scale (critic inputs)")
+        r = _Run()
+        for k in _Run.__slots__:
+            setattr(r, k, state[k])
+        r.mu = tuple(r.mu)
+        self._r = r
+        self._rng.bit_generator.state = state["rng"]
+
+    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
+        out = super().load_state_dict(state_dict, strict=strict, assign=assign)
+        self._bind_views()
+        return out
+
+    # ---------------------------------------------------------------- learning
+
+    def _tick(self, e: np.ndarray, learn: bool) -> None:
+        cfg, w, r = self.config, self._w, self._r
+        R_bar = r.R_acc / r.since if r.since else 0.0
+        n_e = len(w.err_scale)
+        x = np.empty(n_e + 2)  # (k + 2,) errors, R, bias
+        x[:n_e] = e / w.err_scale
+        x[n_e] = R_bar
+        x[n_e + 1] = 1.0
+        A, B, C = w.A, w.B, w.C
+        if r.has_prev:
+            v_old, gA, gB, gC = aen_value_grad(w.x_prev, A, B, C)
+            v_new = aen_value(x, A, B, C)
+            R_hat = R_bar + cfg.gamma * v_new - v_old  # eq. 4
+            if learn:
+                gl = cfg.gamma * cfg.lam
+                trace_update(w.z_A, gA, cfg.gamma, cfg.lam)  # eq. 5–6
+                trace_update(w.z_B, gB, cfg.gamma, cfg.lam)
+                trace_update(w.z_C, gC, cfg.gamma, cfg.lam)
+                step = cfg.lr_critic * R_hat  # eq. 7: weights move by β R̂ e
+                A += step * w.z_A
+                B += step * w.z_B
+                C += step * w.z_C
+                # actor (SRV unit): z_θ ← γλ z_θ + n ⊙ ∂μ̄/∂θ ; θ ← θ − α R̂ z_θ
+                zp, zc = w.z_p, w.z_c
+                zp *= gl
+                zc *= gl
+                if r.explored and r.n_g:
+                    inv = 1.0 / r.n_g
+                    n0, n1 = w.noise
+                    zp[0] += (n0 * inv) * w.g_p
+                    zp[1] += (n1 * inv) * w.g_p
+                    zc += (n0 * inv) * w.g_c[0] + (n1 * inv) * w.g_c[1]
+                p, c = w.p, w.c
+                p -= (cfg.lr_actor * R_hat) * zp
+                if cfg.lr_antecedent:
+                    c -= (cfg.lr_antecedent * R_hat) * zc
+                    project_centres(c)
+                v_new = aen_value(x, A, B, C)
+            r.R_hat = R_hat
+            r.v = v_new
+        else:
+            r.v = aen_value(x, A, B, C)
+        w.x_prev[:] = x
+        r.has_prev = True
+        # SAM, eq. 8: σ from the newest R̂; one unit-variance sample held for the interval
+        r.sigma = sam_sigma(r.R_hat, cfg.sigma_scale) if learn else 0.0
+        r.explored = r.sigma > SIGMA_EPS * cfg.sigma_scale
+        w.noise[:] = self._rng.standard_normal(N_OUT) if r.explored else 0.0
+        w.g_p.fill(0.0)
+        w.g_c.fill(0.0)
+        r.n_g = 0
+        r.R_acc = 0.0
+        r.since = 0
+
+    def step(self, dM: np.ndarray, e: np.ndarray, R: float, learn: bool = True) -> np.ndarray:
+        """One control step: ΔM (2,) N·m, tracking errors e (k,), penalty R ∈ {0, 1} → P_dr (2,).
+
+        R is the external reinforcement observed now (1 when |ZMP error| > limit, else 0).
+        ``learn=False``: no weight or trace change and no exploration (σ = 0, P_dr = μ); R̂ and v
+        are still evaluated for logging.
+        """
+        r, w = self._r, self._w
+        r.R_acc += float(R)
+        r.since += 1
+        if not r.has_prev or r.since >= self.config.update_every:
+            self._tick(np.asarray(e, dtype=float), learn)
+        c = w.c
+        y, cache = eval_rules(dM[0] / w.s_in, dM[1] / w.s_in, c[0].tolist(), c[1].tolist(), w.p)
+        if learn and r.explored:
+            rule_grads(cache, w.g_p, w.g_c)
+            r.n_g += 1
+        s = w.s_out
+        r.mu = (s * y[0], s * y[1])
+        if r.explored:
+            n = w.noise
+            return np.array((r.mu[0] + r.sigma * n[0], r.mu[1] + r.sigma * n[1]))
+        return np.array(r.mu)
+
+    def recommended(self, dM: np.ndarray) -> np.ndarray:
+        """The ASN's recommended P_dr (2,) N·m for ΔM (2,) N·m, without side effects."""
+        return self.anfis.predict_np(np.asarray(dM, dtype=float))
+
+
+class _Views:
+    """numpy views on the learner's tensors (plain object: no nn.Module attribute overhead)."""
+
+
+class _Run:
+    """Per-episode scalars of the learner (saved in the state_dict's extra state)."""
+
+    __slots__ = ("has_prev", "since", "R_acc", "n_g", "R_hat", "v", "sigma", "explored", "mu")
+
+    def __init__(self) -> None:
+        self.has_prev = False  # a previous tick exists in this episode
+        self.since = 0  # control steps since the last tick
+        self.R_acc = 0.0  # Σ R over the current interval
+        self.n_g = 0  # steps accumulated into g_p, g_c
+        self.R_hat = 0.0
+        self.v = 0.0
+        self.sigma = 0.0
+        self.explored = False  # the SAM sample of this interval is non-zero
+        self.mu = (0.0, 0.0)
+
+
+def bench_step(n: int = 5000, update_every: int = 1, seed: int = 0) -> float:
+    """Mean wall time of :meth:`GaricCompensator.step` in µs over n learning steps."""
+    comp = GaricCompensator(GaricConfig(update_every=update_every, seed=seed))
+    rng = np.random.default_rng(seed)
+    dM = rng.normal(0.0, 15.0, (n, 2))
+    e = np.abs(rng.normal(0.0, 0.05, (n, len(comp.config.error_scale))))
+    R = (np.abs(dM[:, 0]) > 15.0).astype(float)
+    for k in range(min(200, n)):  # warm-up
+        comp.step(dM[k], e[k], R[k])
+    t0 = time.perf_counter()
+    for k in range(n):
+        comp.step(dM[k], e[k], R[k])
+    return (time.perf_counter() - t0) / n * 1e6
