@@ -1,0 +1,261 @@
+"""The paper's elastic footpad (Sect. 3.1, Fig. 1b, eq. 2) as a pure, vectorised force law.
+
+Per sole, four corner units (the sensors F1..F4 of Fig. 3a) and, at the same corners,
+horizontal units in the walking and lateral directions. No PyBullet here: the plant reads
+the corner positions/velocities, calls :func:`pad_forces` every step and applies the
+returned world forces with ``applyExternalForce``.
+
+Vertical unit (per corner, along the ground normal n = R_gw[:, 2]), penetration δ = −n·p::
+
+    F_n = max(0, F_s(δ) + (c0 + λ·δ)·δ̇ + k_m·e)                          (never pulling)
+    F_s(δ) = k·δ / (1 − δ/t)            for δ ≤ 0.9 t, continued linearly (C¹) beyond
+    ė = δ̇ − e/τ,  τ = c_m/k_m           (Maxwell arm, integrated exactly over dt)
+
+* ``k·δ/(1−δ/t)`` is the linear spring of Fig. 1b that stiffens as the thickness t is
+  used up ("the nonlinear vertical springs prevent the elastic pad from being squeezed
+  more than is its thickness"); the force diverges as δ → t, and its C¹ linear continuation
+  past 0.9 t (slope 100 k) only guards a discrete step that overshoots.
+* ``λ·δ·δ̇`` is the Hunt–Crossley damper of [20] (no force jump at touch-down).
+* ``c0·δ̇`` is a small linear damper and ``k_m·e`` a Maxwell arm (spring k_m in series with
+  a damper c_m): together with k this is the standard linear solid (Zener) model of rubber.
+  The Maxwell arm is the answer to the damping problem of issue 3: at the slow rocking
+  frequencies of the whole robot (3–17 rad/s, ωτ ≪ 1) it is a damper c_m, at the fast mode
+  of the light foot (≈ 600–1000 rad/s, ωτ ≫ 1) a spring k_m that adds almost no damping. A
+  plain damper large enough to damp the robot (≈ 4000 N·s/m per corner) would make the
+  explicit 1 ms step of a 0.007 kg·m² foot unstable (c·dt/I ≫ 2).
+
+Horizontal unit (per corner, ground-frame tangent plane): spring k_t to the anchor a where
+the corner touched down plus a damper d_t; the total is capped by Coulomb friction μ·F_n.
+On slip the anchor is moved so that the spring force alone equals the capped force
+(stick–slip with re-anchoring), so a sliding corner never stores more than μ·F_n/k_t.
+
+Shapes: ``(2, 4, ...)`` = (foot: 0 left, 1 right — the caller's order; corner: the sensor
+order 1..4 of :meth:`RobotParams.sole_sensor_positions`). Everything SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+_FLIP = np.array([1.0, 1.0, -1.0])
+_KNEE = 0.9  # fraction of the thickness where the rational spring law is continued linearly
+
+
+@dataclass(frozen=True)
+class FootpadParams:
+    """Pad parameters, per corner unit. Defaults chosen for the 78.66 kg robot of Table 1.
+
+    Design numbers (robot m = 78.66 kg, COM h ≈ 1.14 m above the sole, m·g·h = 880 N·m;
+    corners at x = −0.08 / +0.17 m, y = ±0.06 m; light foot 1.15 kg + 1.53 kg ankle, foot
+    roll inertia ≈ 0.007 kg·m² about the ankle-roll axis, dt = 1 ms explicit):
+
+    * one foot is statically stable: roll stiffness 4·k·(l3/2)² = 1800 N·m/rad > m·g·h =
+      880 N·m/rad (margin ×2.05 with the linear k; ×2.4 with the stiffening at the static
+      one-foot load, δ ≈ 1.4 mm);
+    * explicit 1 ms step of the light foot (foot roll/pitch, vertical, lateral modes of a
+      1-DOF discrete model with the Maxwell state): spectral radius < 1 for every corner
+      load up to 10 m·g on one foot; ω·dt ≤ 1.1 and c·dt/I ≤ 1.3 there;
+    * damping of the robot's rocking modes (continuous-time, I = m·h²): one-foot roll
+      ζ ≈ 12 %, one-foot pitch ≈ 18 %, two-foot roll/pitch ≈ 19 % (issue 3's set: 1.5 %).
+    """
+
+    k: float = 1.25e5
+    """Vertical linear spring per corner, N/m. Static deflection 1.4 mm on one foot, 0.8 mm
+    standing; k = 5e4 was too soft for one foot (720 < 880 N·m/rad), ≥ 2e5 chattered."""
+    lam: float = 5e4
+    """Hunt–Crossley damping λ per corner, N·s/m² (F_d = λ·δ·δ̇): 70 N·s/m at the one-foot
+    static deflection, 220 N·s/m at a 3.6 m·g impact."""
+    c0: float = 100.0
+    """Linear vertical damper per corner, N·s/m (still never pulling: F_n is clipped at 0).
+    Kept small: it acts at full strength on the light foot's fast modes."""
+    k_m: float = 1.2e5
+    """Maxwell-arm spring per corner, N/m (high-frequency stiffening of the rubber)."""
+    tau_m: float = 0.05
+    """Maxwell-arm relaxation time τ = c_m/k_m, s (c_m = 6000 N·s/m per corner: the rocking
+    damper; ωτ ≤ 0.8 at the rocking modes, ≥ 30 at the foot modes)."""
+    thickness: float = 0.02
+    """Pad thickness t, m (a rubber sole); the spring stiffens as δ → t, so 10 m·g on one
+    foot compresses it by 8.7 mm only."""
+    k_t: float = 5e4
+    """Horizontal spring per corner (walking and lateral directions), N/m: 0.17 mm per corner
+    under the 67 N shear of a 5° slope."""
+    d_t: float = 100.0
+    """Horizontal damper per corner, N·s/m (ζ ≈ 5 % for the whole robot sliding on 8 units;
+    larger values eat the foot's explicit-step budget through the 0.16 m lever to the ankle)."""
+    mu: float = 0.8
+    """Coulomb friction coefficient, rubber on a dry floor, dimensionless."""
+
+    def __post_init__(self) -> None:
+        for name in ("k", "k_m", "tau_m", "thickness", "k_t"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"FootpadParams.{name} must be > 0, got {getattr(self, name)}")
+        for name in ("lam", "c0", "d_t", "mu"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"FootpadParams.{name} must be >= 0, got {getattr(self, name)}")
+
+
+def _zeros(*shape: int, dtype: type = float) -> np.ndarray:
+    return np.zeros(shape, dtype=dtype)
+
+
+@dataclass
+class PadState:
+    """Per-corner memory of both pads; ``PadState()`` is the state with no contact."""
+
+    anchor: np.ndarray = field(default_factory=lambda: _zeros(2, 4, 2))
+    """(2, 4, 2) tangential anchor of each corner in ground-frame (x, y), m."""
+    stuck: np.ndarray = field(default_factory=lambda: _zeros(2, 4, dtype=bool))
+    """(2, 4) in contact and sticking (the spring–damper force is below μ·F_n)."""
+    in_contact: np.ndarray = field(default_factory=lambda: _zeros(2, 4, dtype=bool))
+    """(2, 4) penetration δ > 0 at the last call."""
+    e_m: np.ndarray = field(default_factory=lambda: _zeros(2, 4))
+    """(2, 4) elongation of the Maxwell spring, m (force k_m·e_m; 0 out of contact)."""
+
+
+def spring_force(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
+    """Stiffening vertical spring F_s(δ), N, for δ ≥ 0 (0 for δ ≤ 0); same shape as δ."""
+    t, k = params.thickness, params.k
+    d = np.maximum(delta, 0.0)
+    dc = _KNEE * t
+    dr = np.minimum(d, dc)
+    f = k * dr / (1.0 - dr / t)
+    # C¹ continuation beyond 0.9 t: slope k/(1-0.9)² = 100 k.
+    return f + (k / (1.0 - _KNEE) ** 2) * (d - dr)
+
+
+def spring_energy(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
+    """Energy stored in the vertical spring, J: ∫₀^δ F_s = k·t²·(−ln(1−δ/t) − δ/t) (+ beyond 0.9 t)."""
+    t, k = params.thickness, params.k
+    d = np.maximum(delta, 0.0)
+    dc = _KNEE * t
+    dr = np.minimum(d, dc)
+    s = dr / t
+    u = k * t * t * (-np.log1p(-s) - s)
+    ex = d - dr
+    fc = k * dc / (1.0 - _KNEE)
+    return u + fc * ex + 0.5 * (k / (1.0 - _KNEE) ** 2) * ex * ex
+
+
+def pad_forces(
+    p: np.ndarray,
+    v: np.ndarray,
+    R_gw: np.ndarray,
+    params: FootpadParams,
+    st: PadState,
+    dt: float = 1e-3,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Forces of the elastic pads on the 8 sole corners.
+
+    p, v: (2, 4, 3) world positions / velocities of the sole corners, m and m/s. R_gw: (3, 3)
+    rotation ground → world; the ground plane passes through the world origin and its normal
+    is R_gw[:, 2]. dt: the step the forces will be held for, s (integrates the Maxwell arm).
+    Returns (f_world (2, 4, 3) force on each corner in the world frame, N; f_normal (2, 4)
+    the vertical-unit forces = sensors F1..F4 of each sole, N). Updates ``st`` in place.
+    """
+    P = params
+    Rn = R_gw * _FLIP  # (3, 3) ground frame with its z axis into the ground
+    pg = p.reshape(8, 3) @ Rn  # (8, 3) ground-frame (x, y) and penetration δ = −n·p
+    vg = v.reshape(8, 3) @ Rn  # (8, 3) ground-frame (ẋ, ẏ) and δ̇
+    d = np.maximum(pg[:, 2], 0.0)  # (8,) δ, 0 out of contact
+    ddelta = vg[:, 2]  # (8,) δ̇
+    contact = d > 0.0  # (8,)
+
+    # Vertical unit: stiffening spring + Hunt–Crossley + linear damper + Maxwell arm.
+    den = np.minimum(d, _KNEE * P.thickness)
+    den *= -1.0 / P.thickness
+    den += 1.0  # 1 − min(δ, 0.9 t)/t
+    fs = P.k * d
+    fs /= den  # k·δ/(1 − δ/t), linear with slope 10 k past 0.9 t
+    a = math.exp(-dt / P.tau_m)
+    b = P.tau_m * (1.0 - a)
+    e = st.e_m.reshape(8) * a
+    e += b * ddelta  # Maxwell arm, exact over dt for constant δ̇
+    e *= contact  # relaxed out of contact
+    c = P.lam * d
+    c += P.c0
+    c *= ddelta
+    fs += c
+    fs += P.k_m * e
+    fn = np.maximum(fs, 0.0)  # (8,) never pulling
+    fn *= contact
+
+    # Horizontal units: spring to the anchor + damper, capped by Coulomb friction.
+    s = pg[:, :2]  # (8, 2)
+    # A corner that touched down this step is anchored where it touched.
+    anchor = np.where(st.in_contact.reshape(8, 1), st.anchor.reshape(8, 2), s)  # (8, 2)
+    ft = anchor - s
+    ft -= (P.d_t / P.k_t) * vg[:, :2]
+    ft *= P.k_t  # (8, 2) trial force k_t·(a − s) − d_t·ṡ
+    mag = np.hypot(ft[:, 0], ft[:, 1])  # (8,)
+    cap = P.mu * fn
+    stuck = mag <= cap
+    stuck &= contact
+    # scale = 1 when stuck, cap/|f| when slipping (cap = 0 out of contact).
+    mag += 1e-12
+    ft *= np.minimum(cap / mag, 1.0)[:, None]
+    # Slip: move the anchor so the spring alone gives the capped force (a = s + f_t/k_t).
+    anchor = np.where(stuck[:, None], anchor, s + ft * (1.0 / P.k_t))
+
+    fg = np.empty((8, 3))
+    fg[:, :2] = ft
+    fg[:, 2] = fn
+    st.anchor = anchor.reshape(2, 4, 2)
+    st.stuck = stuck.reshape(2, 4)
+    st.in_contact = contact.reshape(2, 4)
+    st.e_m = e.reshape(2, 4)
+    return (fg @ R_gw.T).reshape(2, 4, 3), fn.reshape(2, 4)
+
+
+def pad_energy(p: np.ndarray, R_gw: np.ndarray, params: FootpadParams, st: PadState) -> float:
+    """Elastic energy stored in both pads, J: vertical springs, Maxwell springs and the
+    horizontal springs to their anchors (for corners in contact per ``st``)."""
+    pg = np.asarray(p).reshape(8, 3) @ R_gw
+    c = st.in_contact.reshape(8)
+    u = spring_energy(params, -pg[:, 2]) * c
+    um = 0.5 * params.k_m * st.e_m.reshape(8) ** 2
+    r = (pg[:, :2] - st.anchor.reshape(8, 2)) * c[:, None]
+    ut = 0.5 * params.k_t * np.sum(r * r, axis=1)
+    return float(np.sum(u + um + ut))
+
+
+def static_deflection(params: FootpadParams, load_N: float, n_corners: int = 4) -> float:
+    """Deflection δ, m, of a flat sole whose ``n_corners`` share ``load_N`` (N) equally.
+
+    Solves k·δ/(1 − δ/t) = F (F = load/n): δ = F / (k + F/t) on the rational branch.
+    """
+    f = load_N / n_corners
+    if f <= 0.0:
+        return 0.0
+    t, k = params.thickness, params.k
+    d = f / (k + f / t)
+    if d <= _KNEE * t:
+        return float(d)
+    fc = k * _KNEE * t / (1.0 - _KNEE)
+    return float(_KNEE * t + (f - fc) / (k / (1.0 - _KNEE) ** 2))
+
+
+def tangent_stiffness(params: FootpadParams, delta: float) -> float:
+    """dF_s/dδ at δ, N/m: k/(1 − δ/t)² on the rational branch."""
+    t = params.thickness
+    dr = min(max(delta, 0.0), _KNEE * t)
+    return float(params.k / (1.0 - dr / t) ** 2)
+
+
+def rocking_stiffness(
+    params: FootpadParams, sensor_positions: np.ndarray, load_N: float = 0.0
+) -> tuple[float, float]:
+    """Static tipping stiffness of one sole, (K_x, K_y) in N·m/rad about x and y.
+
+    Rotation of a rigid sole about the centroid of its corner springs (the vertical load
+    unchanged): K_x = Σ k_i (y_i − ȳ)², K_y = Σ k_i (x_i − x̄)². k_i is the linear k
+    (``load_N`` = 0) or the tangent stiffness at the static deflection under ``load_N``.
+    A foot is statically stable under a COM at height h when K > m·g·h.
+    """
+    xy = np.asarray(sensor_positions, dtype=float)[:, :2]  # (4, 2)
+    n = xy.shape[0]
+    kk = tangent_stiffness(params, static_deflection(params, load_N, n)) if load_N > 0 else params.k
+    r = xy - xy.mean(axis=0)
+    return float(kk * np.sum(r[:, 1] ** 2)), float(kk * np.sum(r[:, 0] ** 2))
