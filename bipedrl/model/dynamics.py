@@ -98,13 +98,16 @@ class RobotModel:
         self.v_pin = np.zeros(NV)  # (24,)
         self.M = np.zeros((NV, NV))  # (24, 24)
         self.h = np.zeros(NV)  # (24,)
-        self.J_feet = np.zeros((2, 6, NV))  # (2, 6, 24) foot-frame Jacobians, world-aligned
+        self.J_feet_local = np.zeros((2, 6, NV))  # (2, 6, 24) foot Jacobians, foot frame
         self.foot_pos = np.zeros((2, 3))  # (2, 3) foot frame origins, world, m
         self.foot_rot = np.zeros((2, 3, 3))  # (2, 3, 3) foot orientations, world
-        self.corner_pos = np.zeros((2, 4, 3))  # (2, 4, 3) corner positions, world, m
         self._iu = np.triu_indices(NV, 1)
-        self._r_world = np.zeros((2, 3, 4))  # (2, 3, 4) R r_c of each corner, world axes, m
-        self._wrench = np.zeros((2, 6))
+        # W (6, 12): the 4 corner forces of one foot (foot axes, stacked c1x c1y c1z c2x ...)
+        # -> the wrench [Σ f_c; Σ r_c × f_c] about the foot origin, foot axes (constant).
+        self._W = np.zeros((6, 12))
+        for c, r in enumerate(self.corners_in_foot):
+            self._W[0:3, 3 * c:3 * c + 3] = np.eye(3)
+            self._W[3:6, 3 * c:3 * c + 3] = _skew(r)
 
     # --- conventions ------------------------------------------------------------
     def configuration(self, state: State) -> tuple[np.ndarray, np.ndarray]:
@@ -140,13 +143,21 @@ class RobotModel:
         M[self._iu[1], self._iu[0]] = M[self._iu]  # symmetrize
         self.h[:] = pin.nonLinearEffects(model, data, q, v)
         for k, jid in enumerate(self.foot_joint_ids):
-            self.J_feet[k] = pin.getJointJacobian(model, data, jid, pin.LOCAL_WORLD_ALIGNED)
+            self.J_feet_local[k] = pin.getJointJacobian(model, data, jid, pin.LOCAL)
             oMi = data.oMi[jid]
             self.foot_pos[k] = oMi.translation
             self.foot_rot[k] = oMi.rotation
-        # corners: p_c = p_foot + R r_c
-        self._r_world = self.foot_rot @ self.corners_in_foot.T  # (2, 3, 4) R r_c, m
-        self.corner_pos[:] = self.foot_pos[:, None, :] + self._r_world.transpose(0, 2, 1)
+
+    @property
+    def J_feet(self) -> np.ndarray:
+        """(2, 6, 24) foot-frame Jacobians [v_origin; ω] in world axes (LOCAL_WORLD_ALIGNED)."""
+        R = self.foot_rot[:, None]  # (2, 1, 3, 3)
+        return (R @ self.J_feet_local.reshape(2, 2, 3, NV)).reshape(2, 6, NV)
+
+    @property
+    def corner_pos(self) -> np.ndarray:
+        """(2, 4, 3) world positions of the sole corners at the last update, m."""
+        return self.foot_pos[:, None, :] + self.corners_in_foot @ self.foot_rot.transpose(0, 2, 1)
 
     @property
     def J_corners(self) -> np.ndarray:
@@ -154,25 +165,20 @@ class RobotModel:
 
         ``J_c = J_lin − [R r_c]× J_ang`` from the foot Jacobian (valid after :meth:`update`).
         """
-        r = self._r_world.transpose(0, 2, 1)  # (2, 4, 3)
-        J_lin, J_ang = self.J_feet[:, None, :3, :], self.J_feet[:, None, 3:, :]  # (2, 1, 3, 24)
+        r = self.corners_in_foot @ self.foot_rot.transpose(0, 2, 1)  # (2, 4, 3) R r_c
+        J = self.J_feet
+        J_lin, J_ang = J[:, None, :3, :], J[:, None, 3:, :]  # (2, 1, 3, 24)
         return (J_lin - _skew(r) @ J_ang).reshape(8, 3, NV)
 
     def contact_generalized_force(self, corner_forces: np.ndarray) -> np.ndarray:
         """Σ_c J_cᵀ f_c (24,) for corner forces (2, 4, 3) in the world frame, N.
 
-        Computed per foot as J_footᵀ [Σ f_c; Σ (R r_c) × f_c] (cheaper than 8 Jacobians).
+        Computed per foot in the foot frame as J_footᵀ W Rᵀ f with the constant map W from
+        corner forces to the wrench about the foot origin (cheaper than 8 Jacobians).
         """
-        f = np.asarray(corner_forces, dtype=float).reshape(2, 4, 3)
-        r = self._r_world  # (2, 3, 4)
-        fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]  # (2, 4) each
-        rx, ry, rz = r[:, 0], r[:, 1], r[:, 2]
-        w = self._wrench  # (2, 6): force and moment about the foot origin, world axes
-        w[:, 0:3] = f.sum(axis=1)
-        w[:, 3] = (ry * fz - rz * fy).sum(axis=1)
-        w[:, 4] = (rz * fx - rx * fz).sum(axis=1)
-        w[:, 5] = (rx * fy - ry * fx).sum(axis=1)
-        return w[0] @ self.J_feet[0] + w[1] @ self.J_feet[1]
+        f_loc = np.asarray(corner_forces, dtype=float).reshape(2, 4, 3) @ self.foot_rot  # Rᵀ f
+        w = f_loc.reshape(2, 12) @ self._W.T  # (2, 6) wrench about each foot origin, foot axes
+        return w[0] @ self.J_feet_local[0] + w[1] @ self.J_feet_local[1]
 
     # --- named queries ------------------------------------------------------------
     def com(self, state: State) -> np.ndarray:
