@@ -176,6 +176,9 @@ class Anfis(nn.Module):
     Buffers: ``input_scale`` and ``torque_scale`` (N·m), saved with the state_dict.
     """
 
+    input_scale: torch.Tensor  # buffers (declared for type checkers)
+    torque_scale: torch.Tensor
+
     def __init__(self, input_scale: float, torque_scale: float, rule_base: RuleBase = "expert"):
         super().__init__()
         if input_scale <= 0 or torque_scale <= 0:

@@ -164,6 +164,16 @@ class GaricCompensator(nn.Module):
     loaded with :meth:`load_state_dict` continues exactly as the saved one would have.
     """
 
+    z_A: torch.Tensor  # buffers (declared for type checkers)
+    z_B: torch.Tensor
+    z_C: torch.Tensor
+    z_p: torch.Tensor
+    z_c: torch.Tensor
+    x_prev: torch.Tensor
+    noise: torch.Tensor
+    g_p: torch.Tensor
+    g_c: torch.Tensor
+
     def __init__(self, config: GaricConfig | None = None):
         super().__init__()
         cfg = config or GaricConfig()
@@ -227,7 +237,11 @@ class GaricCompensator(nn.Module):
 
     def get_extra_state(self) -> dict:
         r = self._r
-        return {**{k: getattr(r, k) for k in _Run.__slots__},
+        plain = {k: getattr(r, k) for k in _Run.__slots__}  # python scalars: weights_only loads
+        plain["mu"] = [float(m) for m in r.mu]
+        for k in ("R_acc", "R_hat", "v", "sigma"):
+            plain[k] = float(plain[k])
+        return {**plain,
                 "rng": self._rng.bit_generator.state, "config": asdict(self.config)}
 
     def set_extra_state(self, state: dict) -> None:
@@ -236,7 +250,7 @@ class GaricCompensator(nn.Module):
         r = _Run()
         for k in _Run.__slots__:
             setattr(r, k, state[k])
-        r.mu = tuple(r.mu)
+        r.mu = (float(r.mu[0]), float(r.mu[1]))
         self._r = r
         self._rng.bit_generator.state = state["rng"]
 
@@ -332,6 +346,24 @@ class GaricCompensator(nn.Module):
 
 class _Views:
     """numpy views on the learner's tensors (plain object: no nn.Module attribute overhead)."""
+
+    c: np.ndarray  # (2, 5) MF centres
+    p: np.ndarray  # (2, 5, 5) consequents
+    A: np.ndarray  # (5, k + 2) input→hidden
+    B: np.ndarray  # (k + 2,) input→output
+    C: np.ndarray  # (5,) hidden→output
+    z_A: np.ndarray
+    z_B: np.ndarray
+    z_C: np.ndarray
+    z_p: np.ndarray
+    z_c: np.ndarray
+    x_prev: np.ndarray
+    noise: np.ndarray
+    g_p: np.ndarray
+    g_c: np.ndarray
+    s_in: float
+    s_out: float
+    err_scale: np.ndarray
 
 
 class _Run:

@@ -43,6 +43,8 @@ class PIConfig:
 class PICompensator(nn.Module):
     """PI of ΔM (2,) N·m → P_dr (2,) N·m, with the integral term in a buffer (state_dict)."""
 
+    integral_term: torch.Tensor  # buffer (declared for type checkers)
+
     def __init__(self, config: PIConfig | None = None):
         super().__init__()
         self.config = config or PIConfig()
