@@ -245,3 +245,17 @@ def test_foot_velocity_matches_pybullet(model, pb):
             twist = model.J_feet[k] @ model.v_pin  # (6,) [v_origin, ω], world axes
             assert np.allclose(twist[:3], v_origin, atol=1e-10)
             assert np.allclose(twist[3:], ls[7], atol=1e-10)
+
+
+def test_com_matches_pybullet(model, pb):
+    cid, body, rev = pb
+    rng = np.random.default_rng(6)
+    s = _random_state(rng, _random_joints(rng, pb))
+    _set_pb(pb, s)
+    masses = [p.getDynamicsInfo(body, i, physicsClientId=cid)[0]
+              for i in range(-1, p.getNumJoints(body, physicsClientId=cid))]
+    coms = [p.getBasePositionAndOrientation(body, physicsClientId=cid)[0]] + [
+        p.getLinkState(body, i, computeForwardKinematics=True, physicsClientId=cid)[0]
+        for i in range(p.getNumJoints(body, physicsClientId=cid))]
+    com_pb = np.average(np.array(coms), axis=0, weights=masses)
+    assert np.allclose(model.com(s), com_pb, atol=1e-12)
