@@ -8,13 +8,14 @@ returned world forces with ``applyExternalForce``.
 Vertical unit (per corner, along the ground normal n = R_gw[:, 2]), penetration δ = −n·p::
 
     F_n = max(0, F_s(δ) + (c0 + λ·δ)·δ̇ + k_m·e)                          (never pulling)
-    F_s(δ) = k·δ / (1 − δ/t)            for δ ≤ 0.9 t, continued linearly (C¹) beyond
+    F_s(δ) = k·δ / (1 − min(δ, 0.9 t)/t)   (stiffening; the line 10 k·δ past 0.9 t)
     ė = δ̇ − e/τ,  τ = c_m/k_m           (Maxwell arm, integrated exactly over dt)
 
 * ``k·δ/(1−δ/t)`` is the linear spring of Fig. 1b that stiffens as the thickness t is
   used up ("the nonlinear vertical springs prevent the elastic pad from being squeezed
-  more than is its thickness"); the force diverges as δ → t, and its C¹ linear continuation
-  past 0.9 t (slope 100 k) only guards a discrete step that overshoots.
+  more than is its thickness"); the tangent stiffness grows as (1 − δ/t)⁻²
+  (×100 at 0.9 t); past 0.9 t the law becomes the line 10 k·δ, a guard for a discrete step
+  that overshoots: δ = t is reached only at 10·k·t = 25 kN per corner (130 m·g on one foot).
 * ``λ·δ·δ̇`` is the Hunt–Crossley damper of [20] (no force jump at touch-down).
 * ``c0·δ̇`` is a small linear damper and ``k_m·e`` a Maxwell arm (spring k_m in series with
   a damper c_m): together with k this is the standard linear solid (Zener) model of rubber.
@@ -49,17 +50,19 @@ class FootpadParams:
     """Pad parameters, per corner unit. Defaults chosen for the 78.66 kg robot of Table 1.
 
     Design numbers (robot m = 78.66 kg, COM h ≈ 1.14 m above the sole, m·g·h = 880 N·m;
-    corners at x = −0.08 / +0.17 m, y = ±0.06 m; light foot 1.15 kg + 1.53 kg ankle, foot
-    roll inertia ≈ 0.007 kg·m² about the ankle-roll axis, dt = 1 ms explicit):
+    corners at x = −0.08 / +0.17 m, y = ±0.06 m; light foot 1.15 kg + 1.53 kg ankle; dt = 1 ms
+    explicit, forces evaluated at the start of the step):
 
     * one foot is statically stable: roll stiffness 4·k·(l3/2)² = 1800 N·m/rad > m·g·h =
-      880 N·m/rad (margin ×2.05 with the linear k; ×2.4 with the stiffening at the static
-      one-foot load, δ ≈ 1.4 mm);
-    * explicit 1 ms step of the light foot (foot roll/pitch, vertical, lateral modes of a
-      1-DOF discrete model with the Maxwell state): spectral radius < 1 for every corner
-      load up to 10 m·g on one foot; ω·dt ≤ 1.1 and c·dt/I ≤ 1.3 there;
-    * damping of the robot's rocking modes (continuous-time, I = m·h²): one-foot roll
-      ζ ≈ 12 %, one-foot pitch ≈ 18 %, two-foot roll/pitch ≈ 19 % (issue 3's set: 1.5 %).
+      880 N·m/rad (margin ×2.05 with the linear k; ×2.37 with the stiffening at the static
+      one-foot load, δ = 1.43 mm); pitch 7810 N·m/rad (×8.9);
+    * explicit 1 ms step of the light foot (tests/test_footpad.py, a free 2.68 kg body with the
+      foot's effective inertia about its joints, roll 0.007 / pitch 0.036 / yaw 0.04 kg·m²):
+      kicks decay under 1 to 10 robot weights. Limitation: a body pitching about its own COM
+      with less than ≈ 0.02 kg·m² (the bare foot link, 0.0054) chatters at ≥ 3.6 m·g;
+    * damping of the rocking modes: the 78.66 kg rigid body on one foot, COM 1.14 m up,
+      measured ζ = 11 % (roll, 0.5 Hz) and 16 % (pitch); the 20 kg block ζ ≈ 16–17 %
+      (issue 3's set: 1.5 %). A 2 cm drop of the block dissipates without energy gain.
     """
 
     k: float = 1.25e5
@@ -116,27 +119,26 @@ class PadState:
 
 
 def spring_force(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
-    """Stiffening vertical spring F_s(δ), N, for δ ≥ 0 (0 for δ ≤ 0); same shape as δ."""
-    t, k = params.thickness, params.k
+    """Stiffening vertical spring F_s(δ) = k·δ / (1 − min(δ, 0.9 t)/t), N; 0 for δ ≤ 0.
+
+    Past 0.9 t the law is the straight line F = 10 k·δ (continuous, monotone), a guard for a
+    discrete step that overshoots: the sole bottoms through only above 10·k·t per corner.
+    """
+    t = params.thickness
     d = np.maximum(delta, 0.0)
-    dc = _KNEE * t
-    dr = np.minimum(d, dc)
-    f = k * dr / (1.0 - dr / t)
-    # C¹ continuation beyond 0.9 t: slope k/(1-0.9)² = 100 k.
-    return f + (k / (1.0 - _KNEE) ** 2) * (d - dr)
+    return params.k * d / (1.0 - np.minimum(d, _KNEE * t) / t)
 
 
 def spring_energy(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
-    """Energy stored in the vertical spring, J: ∫₀^δ F_s = k·t²·(−ln(1−δ/t) − δ/t) (+ beyond 0.9 t)."""
+    """Energy in the vertical spring, J: ∫₀^δ F_s = k·t²·(−ln(1 − δ/t) − δ/t) up to 0.9 t,
+    plus 5 k·(δ² − (0.9 t)²) beyond."""
     t, k = params.thickness, params.k
     d = np.maximum(delta, 0.0)
     dc = _KNEE * t
     dr = np.minimum(d, dc)
     s = dr / t
     u = k * t * t * (-np.log1p(-s) - s)
-    ex = d - dr
-    fc = k * dc / (1.0 - _KNEE)
-    return u + fc * ex + 0.5 * (k / (1.0 - _KNEE) ** 2) * ex * ex
+    return u + (0.5 * k / (1.0 - _KNEE)) * (d * d - dr * dr)
 
 
 def pad_forces(
@@ -224,24 +226,23 @@ def pad_energy(p: np.ndarray, R_gw: np.ndarray, params: FootpadParams, st: PadSt
 def static_deflection(params: FootpadParams, load_N: float, n_corners: int = 4) -> float:
     """Deflection δ, m, of a flat sole whose ``n_corners`` share ``load_N`` (N) equally.
 
-    Solves k·δ/(1 − δ/t) = F (F = load/n): δ = F / (k + F/t) on the rational branch.
+    Solves k·δ/(1 − δ/t) = F (F = load/n): δ = F / (k + F/t) on the stiffening branch.
     """
     f = load_N / n_corners
     if f <= 0.0:
         return 0.0
     t, k = params.thickness, params.k
     d = f / (k + f / t)
-    if d <= _KNEE * t:
-        return float(d)
-    fc = k * _KNEE * t / (1.0 - _KNEE)
-    return float(_KNEE * t + (f - fc) / (k / (1.0 - _KNEE) ** 2))
+    return float(d if d <= _KNEE * t else f * (1.0 - _KNEE) / k)
 
 
 def tangent_stiffness(params: FootpadParams, delta: float) -> float:
-    """dF_s/dδ at δ, N/m: k/(1 − δ/t)² on the rational branch."""
+    """dF_s/dδ at δ, N/m: k/(1 − δ/t)² on the stiffening branch, 10 k past 0.9 t."""
     t = params.thickness
-    dr = min(max(delta, 0.0), _KNEE * t)
-    return float(params.k / (1.0 - dr / t) ** 2)
+    if delta > _KNEE * t:
+        return float(params.k / (1.0 - _KNEE))
+    d = max(delta, 0.0)
+    return float(params.k / (1.0 - d / t) ** 2)
 
 
 def rocking_stiffness(
