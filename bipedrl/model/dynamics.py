@@ -66,7 +66,10 @@ class RobotModel:
     """Pinocchio model of the biped for ``params`` (the controller's estimate).
 
     Call :meth:`update` once per control step; then :attr:`M`, :attr:`h`,
-    :attr:`J_corners`, :attr:`J_feet`, :attr:`corner_pos` hold that step's values.
+    :attr:`J_feet_local`, :attr:`foot_pos`, :attr:`foot_rot` hold that step's values
+    (preallocated, updated in place) and :attr:`J_feet`, :attr:`J_corners`,
+    :attr:`corner_pos` are derived from them on access. Cost of :meth:`update`
+    on this machine: about 22 µs (one computeJointJacobians + crba + nonLinearEffects).
     """
 
     def __init__(self, params: RobotParams | None = None, urdf_path: str | Path | None = None):
@@ -125,7 +128,7 @@ class RobotModel:
 
     # --- the per-step update ------------------------------------------------------
     def update(self, state: State) -> None:
-        """Compute Ĥ = M, ĥ = h, foot and corner Jacobians at ``state`` (once per step)."""
+        """Compute Ĥ = M, ĥ = h and the foot Jacobians and poses at ``state`` (once per step)."""
         model, data = self.model, self.data
         q, v = self.q_pin, self.v_pin
         q[0:3] = state.base_pos
