@@ -1,0 +1,125 @@
+"""Support polygon and the safety zones Z0 ⊂ Z1 ⊂ Z2 of Sect. 3.3 (Fig. 3b). Pure numpy.
+
+The support polygon is the convex hull, in world (x, y), of the sole corners in contact:
+the foot in SSP, the hull of both feet (with the common tangents) in DSP. The safety zones
+are the polygon shrunk inwards by a margin; ``signed_distance`` is the ZMP margin of the
+output contract (positive inside, negative outside, m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SafetyZones:
+    """Inward margins of the safety zones from the support-polygon edge, m (Z0 innermost)."""
+
+    z0: float = 0.04
+    """Margin of Z0, the innermost zone, m (the sole is 0.12 m wide: Z0 is 0.04 m wide in SSP)."""
+    z1: float = 0.025
+    """Margin of Z1, m."""
+    z2: float = 0.01
+    """Margin of Z2, the outermost zone, m."""
+
+    def __post_init__(self) -> None:
+        if not self.z0 > self.z1 > self.z2 >= 0.0:
+            raise ValueError(
+                f"SafetyZones needs z0 > z1 > z2 >= 0 (Z0 ⊂ Z1 ⊂ Z2), got "
+                f"z0={self.z0}, z1={self.z1}, z2={self.z2}"
+            )
+
+    def margins(self) -> tuple[float, float, float]:
+        return (self.z0, self.z1, self.z2)
+
+
+def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """(m, 2) convex hull of (n, 2) points, counter-clockwise, no repeated vertex
+    (Andrew's monotone chain; collinear points dropped). m = 1 or 2 for degenerate input."""
+    pts = np.unique(np.asarray(points, dtype=float).reshape(-1, 2), axis=0)  # sorted by x, y
+    if len(pts) <= 2:
+        return pts
+    lower: list[np.ndarray] = []
+    for q in pts:
+        while len(lower) >= 2 and _cross(lower[-2], lower[-1], q) <= 0.0:
+            lower.pop()
+        lower.append(q)
+    upper: list[np.ndarray] = []
+    for q in pts[::-1]:
+        while len(upper) >= 2 and _cross(upper[-2], upper[-1], q) <= 0.0:
+            upper.pop()
+        upper.append(q)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def support_polygon(corner_points: np.ndarray, in_contact: np.ndarray) -> np.ndarray:
+    """(m, 2) support polygon: hull of the world (x, y) of the corners in contact.
+
+    corner_points: (2, 4, 3) or (2, 4, 2) world corner positions, m; in_contact: (2, 4) bool
+    per corner or (2,) per foot. Empty (0, 2) when nothing touches.
+    """
+    P = np.asarray(corner_points, dtype=float)[..., :2].reshape(-1, 2)  # (8, 2)
+    c = np.asarray(in_contact, dtype=bool)
+    if c.ndim == 1:
+        c = np.repeat(c[:, None], P.shape[0] // c.shape[0], axis=1)
+    P = P[c.reshape(-1)]
+    if len(P) == 0:
+        return np.zeros((0, 2))
+    return convex_hull(P)
+
+
+def _dist_to_segments(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance from q (2,) to the nearest of the segments a[i]→b[i], (k, 2) each."""
+    ab = b - a
+    L2 = np.einsum("ij,ij->i", ab, ab)
+    t = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.where(L2 > 0, L2, 1.0), 0.0, 1.0)
+    d = a + t[:, None] * ab - q
+    return float(np.sqrt(np.einsum("ij,ij->i", d, d)).min())
+
+
+def signed_distance(point: np.ndarray, polygon: np.ndarray) -> float:
+    """Signed distance of ``point`` (2,) to the edge of a convex CCW ``polygon`` (m, 2), m.
+
+    Positive inside (the distance to the nearest edge), 0 on the edge, negative outside (minus
+    the distance to the polygon). A degenerate polygon (a point or a segment) has no inside.
+    nan for an empty polygon or a nan point (no ZMP).
+    """
+    q = np.asarray(point, dtype=float)
+    V = np.asarray(polygon, dtype=float).reshape(-1, 2)
+    if len(V) == 0 or not np.all(np.isfinite(q)):
+        return float("nan")
+    if len(V) == 1:
+        return -float(np.hypot(*(q - V[0])))
+    W = np.roll(V, -1, axis=0)
+    if len(V) == 2:
+        return -_dist_to_segments(q, V[:1], V[1:])
+    e = W - V  # (m, 2) CCW edges: the inside is on their left
+    L = np.hypot(e[:, 0], e[:, 1])
+    left = (e[:, 0] * (q[1] - V[:, 1]) - e[:, 1] * (q[0] - V[:, 0])) / L  # (m,)
+    if np.all(left >= 0.0):
+        return float(left.min())
+    return -_dist_to_segments(q, V, W)
+
+
+def in_zone(point: np.ndarray, polygon: np.ndarray, margin: float) -> bool:
+    """True when ``point`` lies inside ``polygon`` shrunk inwards by ``margin`` (m)."""
+    d = signed_distance(point, polygon)
+    return bool(np.isfinite(d) and d >= margin)
+
+
+def zone_level(point: np.ndarray, polygon: np.ndarray, zones: SafetyZones) -> int:
+    """Innermost zone holding the point: 0 (Z0), 1 (Z1), 2 (Z2), 3 (inside the polygon but
+    outside Z2), 4 (outside the support polygon, or no ZMP)."""
+    d = signed_distance(point, polygon)
+    if not np.isfinite(d):
+        return 4
+    for i, m in enumerate(zones.margins()):
+        if d >= m:
+            return i
+    return 3 if d >= 0.0 else 4
