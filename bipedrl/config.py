@@ -16,6 +16,8 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
+from bipedrl.sim.footpad import FootpadParams
+
 
 class ConfigError(ValueError):
     """A configuration value is out of range or inconsistent; the message names the key."""
@@ -49,19 +51,23 @@ class ContactConfig:
     kind: str = "rigid"
     """``footpad``: the paper's elastic pad computed by bipedrl (Fig. 1b); ``rigid``: PyBullet's own
     contact on sole corner spheres."""
-    k: float = 1.5e5
-    """Footpad: vertical linear spring per corner, N/m."""
-    lam: float = 2.0e5
+    k: float = FootpadParams.k
+    """Footpad: vertical linear spring per corner, N/m (stiffens as δ → thickness)."""
+    lam: float = FootpadParams.lam
     """Footpad: Hunt–Crossley damping per corner (F = lam·δ·δ̇), N·s/m²."""
-    d: float = 300.0
-    """Footpad: linear vertical damping per corner (active only in compression), N·s/m."""
-    thickness: float = 0.02
+    c0: float = FootpadParams.c0
+    """Footpad: linear vertical damper per corner (never pulling), N·s/m."""
+    k_m: float = FootpadParams.k_m
+    """Footpad: Maxwell-arm spring per corner (rubber's high-frequency stiffening), N/m."""
+    tau_m: float = FootpadParams.tau_m
+    """Footpad: Maxwell-arm relaxation time c_m/k_m, s."""
+    thickness: float = FootpadParams.thickness
     """Footpad: pad thickness; the spring stiffens as the deflection approaches it, m."""
-    k_t: float = 5.0e4
-    """Footpad: horizontal spring per corner, N/m."""
-    d_t: float = 200.0
+    k_t: float = FootpadParams.k_t
+    """Footpad: horizontal spring per corner (heel/toe units), N/m."""
+    d_t: float = FootpadParams.d_t
     """Footpad: horizontal damper per corner, N·s/m."""
-    mu: float = 0.8
+    mu: float = FootpadParams.mu
     """Coulomb friction coefficient (footpad and rigid)."""
     sensor_noise: float = 0.0
     """Standard deviation of Gaussian noise on each sole sensor F1..F4, N (0 = off)."""
@@ -151,11 +157,14 @@ class ControllerConfig:
     """P1: ``pd`` (joint PD + gravity compensation, the stand-in) or ``computed_torque`` (eq. 3)."""
     kp_leg: float = 3000.0
     """PD: stiffness of the leg joints, N·m/rad."""
-    kd_leg: float = 60.0
-    """PD: damping of the leg joints, N·m·s/rad."""
-    kd_ankle_roll: float = 5.0
-    """PD: damping of the ankle-roll joints, N·m·s/rad; at dt = 1 ms a light foot bounds it
-    (about 2·I/dt ≈ 12 N·m·s/rad, above which plain PD destabilises the foot)."""
+    kd_leg: float = 20.0
+    """PD: damping of the leg joints, N·m·s/rad. On the footpad 60 made the standing robot
+    chatter at 1 ms (measured; the hip-yaw axis sees only the leg's small inertia about its
+    own length, ≈ 0.04 kg·m², so explicit damping is bounded by about 2·I/dt)."""
+    kd_ankle: float = 5.0
+    """PD: damping of the ankle roll and pitch joints, N·m·s/rad. At dt = 1 ms the light foot
+    bounds it: above about 2·I/dt ≈ 12 N·m·s/rad (I ≈ 0.006–0.009 kg·m² about the ankle axes)
+    explicit joint damping destabilises a foot that is not held by a rigid contact."""
     kp_upper: float = 1500.0
     """PD: stiffness of waist and arm joints, N·m/rad."""
     kd_upper: float = 30.0
@@ -169,8 +178,8 @@ class ControllerConfig:
 
     def validate(self) -> None:
         _choice("controller.tracking", self.tracking, ("pd", "computed_torque"))
-        if self.kd_ankle_roll > 12.0:
-            raise ConfigError("controller.kd_ankle_roll must be <= 12 N·m·s/rad at dt = 1 ms "
+        if self.kd_ankle > 12.0:
+            raise ConfigError("controller.kd_ankle must be <= 12 N·m·s/rad at dt = 1 ms "
                               "(2·I/dt of the foot); larger destabilises the foot")
         self.compensator.validate()
 

@@ -1,0 +1,1 @@
+"""Hydra configs of bipedrl (top-level conf/, packaged as bipedrl.conf in the wheel)."""

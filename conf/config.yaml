@@ -17,6 +17,7 @@ hydra:
     dir: runs/multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
+    name: bipedrl
     chdir: false
     config:
       override_dirname:

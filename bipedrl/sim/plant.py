@@ -74,6 +74,44 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     return q if q[3] >= 0 else -q
 
 
+class Pad:
+    """The two elastic footpads (:mod:`bipedrl.sim.footpad`) with their per-corner memory."""
+
+    def __init__(self, contact: ContactConfig, dt: float):
+        from bipedrl.sim.footpad import FootpadParams, PadState
+
+        self.params = FootpadParams(k=contact.k, lam=contact.lam, c0=contact.c0,
+                                    k_m=contact.k_m, tau_m=contact.tau_m,
+                                    thickness=contact.thickness, k_t=contact.k_t,
+                                    d_t=contact.d_t, mu=contact.mu)
+        self._new_state = PadState
+        self.state = PadState()
+        self.dt = dt
+        self._delta = np.zeros((2, 4))
+
+    def reset(self) -> None:
+        self.state = self._new_state()
+
+    def forces(self, p: np.ndarray, v: np.ndarray, R_gw: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """(f_world (2, 4, 3), f_normal (2, 4)) at corner positions/velocities p, v."""
+        from bipedrl.sim.footpad import pad_forces
+
+        self._delta = -(p @ R_gw[:, 2])
+        return pad_forces(p, v, R_gw, self.params, self.state, self.dt)
+
+    def static_deflection(self, total_load: float, n_corners: int = 8) -> float:
+        """Deflection when ``n_corners`` share ``total_load`` N equally, m."""
+        from bipedrl.sim.footpad import static_deflection
+
+        return static_deflection(self.params, total_load, n_corners)
+
+    def mean_deflection(self) -> float:
+        """Mean deflection of the corners in contact at the last call, m (nan if none)."""
+        d = self._delta[self._delta > 0]
+        return float(d.mean()) if d.size else float("nan")
+
+
 @dataclass
 class InitialState:
     """Where the plant starts (world frame), before it is placed on the ground."""
@@ -148,15 +186,14 @@ class Plant:
         self.corners_foot = params.sole_sensor_positions() + foot_sole_offset(params)  # (4, 3)
         self.pad = None
         if contact.kind == "footpad":
-            from bipedrl.sim.footpad import make_pad
-
-            self.pad = make_pad(contact)
+            self.pad = Pad(contact, dt)
             for f in self.foot_ids:
                 pb.setCollisionFilterPair(self.robot, self.ground, f, -1, 0, physicsClientId=c)
         self._tau = np.zeros(len(self.joint_ids))
         self._corner_f = np.zeros((2, 4, 3))
         self._normal_f = np.zeros((2, 4))
         self.t = 0.0
+        self._k = 0  # steps since reset; t = k·dt exactly
 
     # ------------------------------------------------------------------ set-up
     def reset(self, init: InitialState, pivot: np.ndarray | None = None,
@@ -175,9 +212,15 @@ class Plant:
                              (R @ init.base_ang_vel).tolist(), physicsClientId=c)
         for j, qi, dqi in zip(self.joint_ids, init.q, init.dq, strict=True):
             pb.resetJointState(self.robot, j, float(qi), float(dqi), physicsClientId=c)
-        if self.pad is not None:
-            self.pad.reset()
         self.t = 0.0
+        self._k = 0
+        self._corner_f = np.zeros((2, 4, 3))
+        self._normal_f = np.zeros((2, 4))
+        if self.pad is not None:
+            # sensors read the pad at the initial state, so step 0 already has forces
+            self.pad.reset()
+            p, v = self.corner_kinematics()
+            self._corner_f, self._normal_f = self.pad.forces(p, v, self.R_gw)
 
     def sole_pose_in_base(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Sole-origin pose (p, R) of each foot in the pelvis frame at joint angles ``q``."""
@@ -238,17 +281,22 @@ class Plant:
         if self.pad is not None:
             p, v = self.corner_kinematics()
             f, fn = self.pad.forces(p, v, self.R_gw)
-            for i, link in enumerate(self.foot_ids):
-                for k in range(4):
-                    if fn[i, k] > 0.0 or f[i, k].any():
-                        pb.applyExternalForce(self.robot, link, f[i, k].tolist(),
-                                              p[i, k].tolist(), pb.WORLD_FRAME,
-                                              physicsClientId=c)
-            self._corner_f, self._normal_f = f, fn
+            self.apply_pad_forces(p, f, fn)
         pb.stepSimulation(physicsClientId=c)
         if self.pad is None:
             self._read_rigid_contacts()
-        self.t += self.dt
+        self._k += 1
+        self.t = self._k * self.dt
+
+    def apply_pad_forces(self, p: np.ndarray, f: np.ndarray, fn: np.ndarray) -> None:
+        """Apply the pad's corner forces f (2, 4, 3) at the corners p (2, 4, 3), world."""
+        pb, c = self.pb, self.cid
+        for i, link in enumerate(self.foot_ids):
+            for k in range(4):
+                if fn[i, k] > 0.0 or f[i, k].any():
+                    pb.applyExternalForce(self.robot, link, f[i, k].tolist(), p[i, k].tolist(),
+                                          pb.WORLD_FRAME, physicsClientId=c)
+        self._corner_f, self._normal_f = f, fn
 
     def _read_rigid_contacts(self) -> None:
         pb = self.pb

@@ -1,0 +1,5 @@
+import sys
+
+from bipedrl.cli import main
+
+sys.exit(main())

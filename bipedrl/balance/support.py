@@ -1,0 +1,47 @@
+"""Which foot supports the robot, from the sole sensors, with hysteresis (Sect. 4.1).
+
+A foot is in contact once its normal force rises above ``on`` and stays so until
+it falls below ``off`` (``off < on``), so sensor noise and the pad's small
+rebounds do not make the support flicker at touch-down and lift-off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bipedrl.state import Support
+
+
+@dataclass
+class SupportDetector:
+    on: float = 50.0
+    """Normal force above which a foot is in contact, N."""
+    off: float = 20.0
+    """Normal force below which a foot leaves contact, N."""
+    contact: np.ndarray = field(default_factory=lambda: np.array([True, True]))
+    """(2,) current contact of [left, right]."""
+
+    def __post_init__(self) -> None:
+        if not self.off < self.on:
+            raise ValueError(f"hysteresis needs off < on, got off={self.off}, on={self.on}")
+
+    def reset(self, contact: tuple[bool, bool] = (True, True)) -> None:
+        self.contact = np.array(contact)
+
+    def update(self, fz: np.ndarray) -> Support:
+        """``fz`` (2,) normal force of [left, right], N -> the support."""
+        self.contact = np.where(self.contact, fz > self.off, fz > self.on)
+        return classify(self.contact)
+
+
+def classify(contact: np.ndarray) -> Support:
+    left, right = bool(contact[0]), bool(contact[1])
+    if left and right:
+        return "double"
+    if left:
+        return "left"
+    if right:
+        return "right"
+    return "none"

@@ -1,0 +1,141 @@
+"""``bipedrl bench``: where the time of one control step goes.
+
+Cases, each on the same robot and the same posture:
+
+* ``bare_step``: a plain PyBullet user's cost — ``stepSimulation`` of the robot on
+  PyBullet's rigid contact with constant torques, nothing else.
+* ``loop/<contact>/<controller>``: the real experiment loop
+  (:func:`bipedrl.experiment.run`, writer in its child process), µs per step from the
+  loop's own clock, and a breakdown measured by an instrumented copy of the loop:
+  sense, model + controller, pad forces, physics step, recording.
+
+Prints a markdown table, saves ``bench.csv`` and ``bench.md``, and ends with the
+line ``loop/bare_step ratio: X.XX`` (the full footpad + computed-torque loop, or the
+richest loop available, over the bare step).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bipedrl.config import Config, ContactConfig, ControllerConfig
+
+
+def _bare_step(seconds: float) -> float:
+    from bipedrl.experiment import build
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = Config(name="bench", contact=ContactConfig(kind="rigid")).validate()
+        b = build(cfg, Path(tmp))
+        pb, plant = b.plant.pb, b.plant
+        plant.reset(b.init, sink=b.sink)
+        tau = b.controller.torques(plant.sense(), b.reference.at(0))
+        pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
+                                     forces=tau.tolist(), physicsClientId=plant.cid)
+        n = int(seconds / cfg.dt)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
+                                         forces=tau.tolist(), physicsClientId=plant.cid)
+            pb.stepSimulation(physicsClientId=plant.cid)
+        dt = (time.perf_counter() - t0) / n
+        plant.close()
+    return dt * 1e6
+
+
+def _breakdown(cfg: Config, seconds: float) -> dict[str, float]:
+    """µs per step of each part, from an instrumented copy of the loop."""
+    from bipedrl.experiment import build
+
+    parts = {"sense": 0.0, "controller": 0.0, "pad": 0.0, "physics": 0.0}
+    with tempfile.TemporaryDirectory() as tmp:
+        b = build(cfg, Path(tmp))
+        plant = b.plant
+        plant.reset(b.init, sink=b.sink)
+        pb = plant.pb
+        n = int(seconds / cfg.dt)
+        for k in range(n):
+            t0 = time.perf_counter()
+            s = plant.sense()
+            t1 = time.perf_counter()
+            tau = b.controller.torques(s, b.reference.at(k))
+            t2 = time.perf_counter()
+            plant.apply(tau)
+            pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
+                                         forces=plant._tau.tolist(), physicsClientId=plant.cid)
+            if plant.pad is not None:
+                p, v = plant.corner_kinematics()
+                f, fn = plant.pad.forces(p, v, plant.R_gw)
+                plant.apply_pad_forces(p, f, fn)
+            t3 = time.perf_counter()
+            pb.stepSimulation(physicsClientId=plant.cid)
+            if plant.pad is None:
+                plant._read_rigid_contacts()
+            plant._k += 1
+            plant.t = plant._k * plant.dt
+            t4 = time.perf_counter()
+            parts["sense"] += t1 - t0
+            parts["controller"] += t2 - t1
+            parts["pad"] += t3 - t2
+            parts["physics"] += t4 - t3
+        plant.close()
+    return {k: v / n * 1e6 for k, v in parts.items()}
+
+
+def _loop(cfg: Config) -> tuple[float, dict]:
+    from bipedrl.experiment import run
+
+    with tempfile.TemporaryDirectory() as tmp:
+        s = run(cfg, Path(tmp))
+    return float(s["loop_us_per_step"]), s
+
+
+def cases() -> list[tuple[str, Config]]:
+    out = []
+    for contact in ("rigid", "footpad"):
+        out.append((f"loop/{contact}/stand_pd",
+                    Config(name="bench", contact=ContactConfig(kind=contact),
+                           controller=ControllerConfig(name="stand_pd"))))
+    return out
+
+
+def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFrame:
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bare = _bare_step(seconds)
+    rows = [{"case": "bare_step (rigid, stepSimulation only)", "us_per_step": bare,
+             "ratio_to_bare": 1.0, "real_time_factor": 1e6 / bare / 1000}]
+    for name, cfg in cases():
+        cfg.duration = seconds
+        cfg.recording.progress = "off"
+        cfg.validate()
+        total, _ = _loop(cfg)
+        parts = _breakdown(cfg, seconds)
+        rows.append({"case": name, "us_per_step": total, "ratio_to_bare": total / bare,
+                     "real_time_factor": 1e6 / total / 1000,
+                     **{f"{k}_us": v for k, v in parts.items()},
+                     "record_us": max(0.0, total - sum(parts.values()))})
+    df = pd.DataFrame(rows)
+    df.to_csv(out_dir / "bench.csv", index=False)
+    md = df.to_markdown(index=False, floatfmt=".1f") if _has_tabulate() else df.to_string()
+    (out_dir / "bench.md").write_text(md + "\n")
+    print(md)
+    full = rows[-1]
+    print(f"loop/bare_step ratio: {full['us_per_step'] / bare:.2f}")
+    return df
+
+
+def _has_tabulate() -> bool:
+    try:
+        import tabulate  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+__all__ = ["bench", "np"]

@@ -1,0 +1,223 @@
+"""``bipedrl run | report | bench`` — the command line.
+
+Hydra has no subcommands, so ``main`` dispatches on ``argv[1]``: ``run`` hands the
+rest of the arguments to a Hydra app (``-m`` for sweeps, ``--help``, ``--cfg job``
+work as usual); ``report`` and ``bench`` are plain argparse commands.
+
+Before Hydra runs, every ``key=value`` override is checked against the typed schema
+and the config groups (:func:`check_overrides`), so a typo, a wrong type or an
+unknown option stops with one line naming the key and the valid choices, and a
+non-zero exit status, before anything is simulated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+USAGE = """usage: bipedrl <command> [args]
+
+commands:
+  run     [overrides] [-m]   run an experiment (a Hydra app: `bipedrl run --help`)
+                             e.g. bipedrl run experiment=stand seed=1
+                                  bipedrl run -m experiment=stand seed=0,1
+  report  RUN_DIR [...]      figures/*.png + report.md from run folders (or a multirun folder)
+  bench   [--seconds S]      speed of each part of the control loop, printed and saved
+"""
+
+GROUPS = ("robot", "contact", "terrain", "gait", "controller", "experiment")
+
+
+def conf_dir() -> Path:
+    """The config directory: ``conf/`` of the checkout (editable install) or the copy packaged
+    in the wheel as ``bipedrl/conf``."""
+    here = Path(__file__).resolve().parent
+    for cand in (here.parent / "conf", here / "conf"):
+        if (cand / "config.yaml").is_file() and (cand / "experiment").is_dir():
+            return cand
+    raise FileNotFoundError("bipedrl's conf/ directory is not installed")
+
+
+def group_options(group: str) -> list[str]:
+    return sorted(p.stem for p in (conf_dir() / group).glob("*.yaml"))
+
+
+class OverrideError(ValueError):
+    pass
+
+
+def _schema_keys(path: list[str]) -> list[str]:
+    """Field names of the schema dataclass at ``path`` (``[]`` = the root)."""
+    import typing
+
+    import bipedrl.config as c
+
+    cls: type = c.Config
+    for part in path:
+        t = typing.get_type_hints(cls, vars(c)).get(part)
+        if t is None or not dataclasses.is_dataclass(t):
+            return []
+        cls = t  # type: ignore[assignment]
+    return [f.name for f in dataclasses.fields(cls)]
+
+
+def check_overrides(args: list[str]) -> None:
+    """Raise :class:`OverrideError` (one line) for a bad override in ``args``."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from bipedrl.config import ConfigError, register, to_typed
+
+    register()
+    plain = [a for a in args if "=" in a and not a.startswith("-")]
+    # drop the values of --cfg/--package/-c style flags
+    parser = OverridesParser.create()
+    try:
+        parsed = parser.parse_overrides(plain)
+    except Exception as e:  # syntax error
+        raise OverrideError(f"cannot parse overrides: {str(e).splitlines()[0]}") from None
+    base: list[str] = []
+    variants: list[tuple[str, list[str]]] = []
+    for ov, text in zip(parsed, plain, strict=True):
+        key = ov.key_or_group
+        if key.startswith("hydra") or key.startswith("+hydra"):
+            continue
+        values = list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [
+            text.split("=", 1)[1]]
+        if key in GROUPS:
+            valid = group_options(key)
+            for v in values:
+                if v not in valid:
+                    raise OverrideError(f"{key}={v}: no such option; choose one of: "
+                                        f"{', '.join(valid)}")
+        base.append(f"{key}={values[0]}")
+        variants.append((key, values))
+    combos = [base]
+    for i, (key, values) in enumerate(variants):
+        for v in values[1:]:
+            c = list(base)
+            c[i] = f"{key}={v}"
+            combos.append(c)
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        for combo in combos:
+            try:
+                to_typed(compose(config_name="config", overrides=combo))
+            except ConfigError as e:
+                raise OverrideError(str(e)) from None
+            except Exception as e:
+                raise OverrideError(_one_line(e, combo)) from None
+    GlobalHydra.instance().clear()
+
+
+def _one_line(e: BaseException, combo: list[str]) -> str:
+    inner = e
+    while inner.__cause__ is not None:
+        inner = inner.__cause__
+    msg = str(inner).splitlines()[0] if str(inner) else type(inner).__name__
+    full_key = getattr(inner, "full_key", None)
+    for line in str(inner).splitlines():
+        if line.strip().startswith("full_key:"):
+            full_key = line.split(":", 1)[1].strip()
+    if full_key:
+        parts = full_key.split(".")
+        ov = next((c for c in combo if c.split("=")[0].lstrip("+~") == full_key), full_key)
+        if "not in" in msg or "Could not override" in str(e):
+            keys = _schema_keys(parts[:-1])
+            valid = f"; valid keys{' under ' + '.'.join(parts[:-1]) if parts[:-1] else ''}: " \
+                    f"{', '.join(keys)}" if keys else ""
+            return f"{ov}: unknown key '{parts[-1]}'{valid}"
+        return f"{ov}: {msg}"
+    first = str(e).splitlines()[0]
+    return first if first else msg
+
+
+def _run(argv: list[str]) -> int:
+    import hydra
+    from omegaconf import DictConfig
+
+    from bipedrl.config import register
+
+    if not any(a in ("--help", "-h", "--hydra-help", "--info") or a.startswith("--cfg")
+               or a == "-c" for a in argv):
+        try:
+            check_overrides(argv)
+        except OverrideError as e:
+            print(f"bipedrl run: error: {e}", file=sys.stderr)
+            return 2
+    register()
+
+    @hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")
+    def app(cfg: DictConfig) -> None:
+        import logging
+
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        from bipedrl.config import to_typed
+        from bipedrl.experiment import run
+
+        hc = HydraConfig.get()
+        typed = to_typed(cfg)
+        multirun = hc.mode == RunMode.MULTIRUN
+        out = Path(hc.runtime.output_dir)
+        logging.getLogger("bipedrl").info("run folder: %s", out)
+        summary = run(typed, out, multirun=multirun)
+        if summary["status"] == "interrupted":
+            raise KeyboardInterrupt
+
+    sys.argv = ["bipedrl", *argv]
+    app()
+    return 0
+
+
+def _report(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="bipedrl report",
+                                description="Figures and report.md from run folders.")
+    p.add_argument("run_dirs", nargs="+", type=Path,
+                   help="run folders (with summary.csv) or a multirun folder")
+    a = p.parse_args(argv)
+    from bipedrl.report import make_report
+
+    for d in a.run_dirs:
+        if not d.is_dir():
+            print(f"bipedrl report: error: {d} is not a folder", file=sys.stderr)
+            return 2
+    for d in a.run_dirs:
+        for path in make_report(d):
+            print(path)
+    return 0
+
+
+def _bench(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(prog="bipedrl bench",
+                                description="µs per control step of each part of the loop.")
+    p.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per case")
+    p.add_argument("--out", type=Path, default=Path("runs/bench"),
+                   help="folder for bench.csv and bench.md")
+    a = p.parse_args(argv)
+    from bipedrl.bench import bench
+
+    bench(a.seconds, a.out)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(USAGE)
+        return 0 if argv else 2
+    cmd, rest = argv[0], argv[1:]
+    commands = {"run": _run, "report": _report, "bench": _bench}
+    if cmd not in commands:
+        print(f"bipedrl: unknown command '{cmd}'; choose one of: run, report, bench",
+              file=sys.stderr)
+        return 2
+    return commands[cmd](rest) or 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
