@@ -262,8 +262,8 @@ def plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
         i1 = int(round((seg.t1 + tail) / cfg.dt))
         sup_f = 0 if seg.support == "left" else 1
         x_shift = float(feet[i0, sup_f, 0])  # the support foot's sole origin at x = 0
-    sl = slice(i0, i1 + 1)
-    n = i1 - i0 + 1
+    sl = slice(i0, i1 + 1) if cfg.kind == "walk" else slice(i0, i1)  # window [t0, t0 + T)
+    n = sl.stop - sl.start
     shift3 = np.array([x_shift, 0.0, 0.0])
     quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
     in_win = (hs_times >= t[i0] - 1e-9) & (hs_times <= t[i1] + 1e-9)
