@@ -16,6 +16,8 @@ from typing import Any
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
+from bipedrl.control.compensator.garic import GaricConfig
+from bipedrl.control.compensator.pi import PIConfig
 from bipedrl.sim.footpad import FootpadParams
 
 
@@ -139,6 +141,32 @@ class CompensatorConfig:
     """ANFIS initial consequents: ``expert`` or ``zero``."""
     load: str = ""
     """Path of a ``policy.pt`` to resume from (empty: fresh learner)."""
+    gamma: float = GaricConfig.gamma
+    """γ, discount per learner tick (eq. 4)."""
+    lam: float = GaricConfig.lam
+    """λ of TD(λ) (eq. 5–7)."""
+    lr_critic: float = GaricConfig.lr_critic
+    """Learning constant of the AEN weights A, B, C (dimensionless)."""
+    lr_actor: float = GaricConfig.lr_actor
+    """Learning constant of the ANFIS consequents (dimensionless)."""
+    lr_antecedent: float = GaricConfig.lr_antecedent
+    """Learning constant of the ANFIS membership-function centres (dimensionless)."""
+    sigma_scale: float = GaricConfig.sigma_scale
+    """SAM: σ = sigma_scale·(1 − exp(−|R̂|)) (eq. 8), N·m."""
+    input_scale: float = GaricConfig.input_scale
+    """ΔM scale of the ANFIS inputs (outer MF centres), N·m."""
+    torque_scale: float = GaricConfig.torque_scale
+    """Unit of the ANFIS consequents (expert rules saturate there), N·m."""
+    update_every: int = GaricConfig.update_every
+    """Control steps between learner ticks (1 = every step)."""
+    error_scale: list[float] = field(default_factory=lambda: [0.05, 0.5])
+    """AEN input scales of (RMS position error rad, RMS velocity error rad/s)."""
+    pi_kp: float = PIConfig.kp
+    """PI compensator: proportional gain on ΔM (dimensionless)."""
+    pi_ki: float = PIConfig.ki
+    """PI compensator: integral gain on ΔM, 1/s."""
+    pi_max: float = PIConfig.p_max
+    """PI compensator: output and integral clamp, N·m."""
 
     def validate(self) -> None:
         _choice("controller.compensator.kind", self.kind, ("none", "pi", "garic"))
@@ -254,6 +282,23 @@ class RecordingConfig:
 
 
 @dataclass
+class ToyConfig:
+    """The reduced balance plant of issue 6: one foot on the footpad carrying an inverted
+    pendulum (the upper body of Table 1) on a 2-DOF ankle (roll, pitch)."""
+
+    mass: float = 50.06
+    """Pendulum mass: lower + upper trunk, head and arms of Table 1, kg."""
+    com_height: float = 0.6
+    """Height of the pendulum's centre of mass above the ankle axes, m."""
+    inertia: list[float] = field(default_factory=lambda: [3.0, 3.0, 0.4])
+    """Pendulum inertia about its COM (I_x, I_y, I_z), kg·m²."""
+    kp: float = 2000.0
+    """Ankle PD stiffness that holds the flat-ground posture, N·m/rad."""
+    kd: float = 5.0
+    """Ankle PD damping, N·m·s/rad (bounded by the light foot, see ControllerConfig.kd_ankle)."""
+
+
+@dataclass
 class Config:
     """Root of a bipedrl run."""
 
@@ -267,6 +312,10 @@ class Config:
     """Control and physics period, s (1 kHz)."""
     episodes: int = 1
     """Episodes run back to back; a learner keeps its weights across them."""
+    plant: str = "biped"
+    """``biped`` (the 20-DOF robot) or ``toy`` (the reduced balance plant of issue 6)."""
+    toy: ToyConfig = field(default_factory=ToyConfig)
+    """Parameters of the toy plant (``plant=toy``)."""
     robot: RobotConfig = field(default_factory=RobotConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
@@ -284,6 +333,7 @@ class Config:
             raise ConfigError(f"duration must be > 0 s, got {self.duration}")
         if self.episodes < 1:
             raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
+        _choice("plant", self.plant, ("biped", "toy"))
         for part in (self.contact, self.terrain, self.gait, self.controller, self.recording):
             part.validate()
         return self
