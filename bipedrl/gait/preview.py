@@ -49,7 +49,7 @@ class PreviewGains:
     zc: float  # m
 
 
-def _dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: float,
+def _dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
           tol: float = 1e-12, max_iter: int = 200_000) -> np.ndarray:
     """Stabilising solution of the discrete algebraic Riccati equation (fixed-point iteration)."""
     P = Q.copy()
