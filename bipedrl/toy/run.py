@@ -1,0 +1,250 @@
+"""Episodes of the toy balance plant with a compensator kept across them (issue 6).
+
+Per control step k (dt = cfg.dt), with S = plant.sense():
+
+    ΔM = (ΔM_x, ΔM_y)      from F1..F4 and the flat-ground nominal F⁰ (Sect. 3.3, zmp_deviation)
+    ZMP error  = ZMP(S) − 0_zmp (world x, y; 0_zmp = the flat nominal COP carried by the foot)
+    R = 1 if |ZMP error| > balance.zmp_error_limit else 0          (external reinforcement)
+    e = (RMS_j q_j, RMS_j q̇_j)   the tracking errors of the posture q0 = 0 (the AEN's inputs)
+    P_dr = compensator.step(ΔM, e, R)                              (GARIC, PI or none)
+    τ = −K_p q − K_d q̇  −  P_dr                                    (eq. 9: ankle only)
+
+Sign of P_dr (measured, tests/test_toy.py). P_dr is the requested change of the ground-reaction
+moment about x/y through 0_zmp (:mod:`bipedrl.control.compensator.distribute`). On an inverted
+pendulum held by a posture PD, an ankle torque moves the ZMP one way at once (the foot is pushed
+against the ground) and the OTHER way once the body has leaned (the COM shifts): a torque +τ on
+the pendulum about +x gives ΔM_x ≈ +τ for the first few ms and ΔM_x ≈ −τ·mgh/(K_p − mgh)
+(≈ −0.2 τ here) in steady state. A slope is a constant disturbance, so what the compensator must
+get right is the held (steady) effect: τ = −P_dr makes a held positive P_dr raise M_x (ZMP to
++y) and M_y (ZMP to −x). The fast opposite response remains (a non-minimum-phase plant), which
+is why the PI's proportional gain must stay below 1 here.
+
+Outputs in ``out_dir``: ``learning.csv`` (one row per episode), ``episode_first.csv`` and
+``episode_last.csv`` (per-step t, R, R̂, v, σ, ZMP error of the first and the last episode),
+``metrics.csv`` + ``log.mcap`` of the last episode (:class:`RunWriter`), ``summary.csv`` (last
+episode, :func:`bipedrl.experiment.summarize`), ``policy.pt`` when a compensator with state ran.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from omegaconf import OmegaConf
+
+from bipedrl.balance.polygon import convex_hull, signed_distance
+from bipedrl.balance.zmp import zmp_deviation, zmp_world
+from bipedrl.config import Config
+from bipedrl.control.compensator import GaricCompensator, GaricConfig, PICompensator, PIConfig
+from bipedrl.experiment import summarize
+from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
+from bipedrl.recording.writer import RunWriter
+from bipedrl.toy.plant import ToyPlant, nominal_forces, posture_pd
+
+log = logging.getLogger("bipedrl")
+
+LEARNING_COLUMNS = ["episode", "status", "zmp_err_rms", "zmp_err_rms_x", "zmp_err_rms_y",
+                    "r_fraction", "sigma_mean", "r_hat_mean", "r_hat_abs_mean", "v_mean",
+                    "p_dr_x_mean", "p_dr_y_mean"]
+"""learning.csv: per episode; ZMP errors in m, σ and P_dr in N·m, R̂ and v dimensionless."""
+TRACE_COLUMNS = ["t", "R", "R_hat", "v", "sigma", "zmp_err_x", "zmp_err_y", "p_dr_x", "p_dr_y"]
+"""episode_first.csv / episode_last.csv: per step; s, -, -, -, N·m, m, m, N·m, N·m."""
+FALL_TILT = 0.35  # rad: pendulum tilt from the ground normal beyond which the toy has fallen
+
+
+def make_compensator(cfg: Config) -> GaricCompensator | PICompensator | None:
+    """The compensator of ``cfg.controller.compensator`` (``none`` → None), loaded from
+    ``compensator.load`` when that is set."""
+    c = cfg.controller.compensator
+    comp: GaricCompensator | PICompensator | None
+    if c.kind == "none":
+        return None
+    if c.kind == "pi":
+        comp = PICompensator(PIConfig(kp=c.pi_kp, ki=c.pi_ki, dt=cfg.dt, p_max=c.pi_max))
+    else:
+        comp = GaricCompensator(GaricConfig(
+            gamma=c.gamma, lam=c.lam, lr_critic=c.lr_critic, lr_actor=c.lr_actor,
+            lr_antecedent=c.lr_antecedent, sigma_scale=c.sigma_scale, input_scale=c.input_scale,
+            torque_scale=c.torque_scale, rule_base=c.rule_base,  # type: ignore[arg-type]
+            seed=cfg.seed, update_every=c.update_every, error_scale=list(c.error_scale)))
+    if c.load:
+        comp.load_state_dict(torch.load(c.load, weights_only=False))
+    return comp
+
+
+class _Toy:
+    """Plant, nominal reactions and compensator of one run."""
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        self.plant = ToyPlant(cfg.toy, cfg.contact, cfg.terrain, cfg.dt)
+        g = self.plant.params.geometry
+        self.l123 = (g.l1, g.l2, g.l3)
+        self.F0, self.zmp0_sole = nominal_forces(cfg.toy, self.plant.params)  # (4,), (2,)
+        self.comp = make_compensator(cfg)
+
+
+def run_toy(cfg: Config, out_dir: Path | str, in_process_writer: bool = False) -> dict:
+    """Run ``cfg.episodes`` episodes of the toy into ``out_dir``; returns the summary row."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_wall0 = time.perf_counter()
+    toy = _Toy(cfg)
+    plant = toy.plant
+    yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    writer = RunWriter(out, yaml_text, plant.link_names, None, write_mcap=cfg.recording.mcap,
+                       in_process=in_process_writer)
+    learning: list[dict] = []
+    status, fall_time = "completed", math.nan
+    rows = np.zeros((0, N_METRICS))
+    loop_us = math.nan
+    try:
+        for ep in range(cfg.episodes):
+            last = ep == cfg.episodes - 1
+            ep_status, fall_time, rows, trace, loop_us = _episode(toy, ep, writer if last else None)
+            learning.append(_learning_row(ep, ep_status, rows, trace))
+            if ep == 0:
+                _trace_csv(trace, out / "episode_first.csv")
+            if last:
+                _trace_csv(trace, out / "episode_last.csv")
+            status = ep_status
+    except KeyboardInterrupt as stop:
+        status = "interrupted"
+        rows = getattr(stop, "rows", rows)
+        if len(rows):
+            writer.rows(rows)
+    finally:
+        writer.close()
+        plant.close()
+        if toy.comp is not None:
+            torch.save(toy.comp.state_dict(), out / "policy.pt")
+        pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv", index=False)
+        wall = time.perf_counter() - t_wall0
+        summary = summarize(cfg, rows, status, fall_time, wall, plant.mass, None)
+        summary["loop_us_per_step"] = loop_us
+        summary["pad_deflection_mm"] = 1e3 * plant.pad.mean_deflection()
+        pd.DataFrame([summary], columns=SUMMARY_COLUMNS).to_csv(out / "summary.csv", index=False)
+        log.info("toy: status=%s episodes=%d wall=%.1fs", status, len(learning), wall)
+    return summary
+
+
+def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
+    """One episode; returns (status, fall_time, metric rows (n, N_METRICS), trace, µs/step)."""
+    cfg, plant, comp = toy.cfg, toy.plant, toy.comp
+    n = int(round(cfg.duration / cfg.dt))
+    kp, kd = cfg.toy.kp, cfg.toy.kd
+    limit = cfg.balance.zmp_error_limit
+    learn = True
+    plant.reset()
+    if comp is not None:
+        comp.reset_episode()
+    rows = np.full((n, N_METRICS), np.nan)
+    trace = np.full((n, len(TRACE_COLUMNS)), np.nan)
+    tf_every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
+    tf_t, tf_p, tf_q = [], [], []
+    l1, l2, l3 = toy.l123
+    z0_sole = np.array([toy.zmp0_sole[0], toy.zmp0_sole[1], -plant.params.geometry.ankle_height])
+    normal = plant.R_gw[:, 2]
+    status, fall_time, k = "completed", math.nan, 0
+    e = np.zeros(2)
+    P = np.zeros(2)
+    t0 = time.perf_counter()
+    try:
+        for k in range(n):
+            s = plant.sense()
+            F = s.sole_forces
+            dMx, dMy, _, _, _ = zmp_deviation(F, toy.F0, l1, l2, l3)
+            zmp = zmp_world(s.corner_points[None], F[None], normal)  # (2,)
+            zmp0 = (s.foot_pos + s.foot_rot @ z0_sole)[:2]
+            err = zmp - zmp0
+            R = float(not math.hypot(err[0], err[1]) <= limit)  # nan (no contact) → penalty
+            e[0] = math.sqrt(0.5 * float(s.q @ s.q))
+            e[1] = math.sqrt(0.5 * float(s.dq @ s.dq))
+            if comp is not None:
+                P = comp.step(np.array([dMx, dMy]), e, R, learn)
+            tau = posture_pd(s.q, s.dq, kp, kd) - P  # eq. 9 on the toy: ankle only, τ = −P_dr
+            plant.apply(tau)
+            r_hat = comp.R_hat if comp is not None else 0.0
+            v = comp.v if comp is not None else 0.0
+            sigma = comp.sigma if comp is not None else 0.0
+            trace[k] = (s.t, R, r_hat, v, sigma, err[0], err[1], P[0], P[1])
+            _fill_row(rows[k], s, ep, zmp, err, R, r_hat, v, sigma, plant, cfg)
+            if writer is not None and k % tf_every == 0:
+                _, Pf, Qf = plant.link_frames()
+                tf_t.append(s.t)
+                tf_p.append(Pf)
+                tf_q.append(Qf)
+            plant.step()
+            tilt = math.acos(max(-1.0, min(1.0, float(_pendulum_axis(s) @ normal))))
+            if tilt > FALL_TILT or not np.isfinite(s.q).all():
+                status, fall_time = "fell", s.t
+                k += 1
+                break
+        else:
+            k = n
+    except KeyboardInterrupt as stop:
+        stop.rows = rows[:k]  # type: ignore[attr-defined]
+        if writer is not None and tf_t:
+            writer.tf(np.array(tf_t), np.array(tf_p), np.array(tf_q))
+        raise
+    loop_us = 1e6 * (time.perf_counter() - t0) / max(k, 1)
+    if writer is not None:
+        writer.rows(rows[:k])
+        if tf_t:
+            writer.tf(np.array(tf_t), np.array(tf_p), np.array(tf_q))
+    return status, fall_time, rows[:k], trace[:k], loop_us
+
+
+def _pendulum_axis(s) -> np.ndarray:
+    """(3,) world direction of the pendulum (ankle → COM): foot_rot · Rx(q1) Ry(q2) e_z."""
+    a, b = float(s.q[0]), float(s.q[1])
+    local = np.array([math.sin(b), -math.sin(a) * math.cos(b), math.cos(a) * math.cos(b)])
+    return s.foot_rot @ local
+
+
+def _fill_row(row, s, ep, zmp, err, R, r_hat, v, sigma, plant: ToyPlant, cfg: Config) -> None:
+    row[COL["t"]] = s.t
+    row[COL["episode"]] = ep
+    row[COL["phase"]] = PHASES.index("stand")
+    row[COL["support"]] = SUPPORTS.index("left")  # the toy's one foot is logged as the left
+    row[COL["zmp_x"]: COL["zmp_y"] + 1] = zmp
+    row[COL["zmp_err_x"]: COL["zmp_err_y"] + 1] = err
+    margin = math.nan
+    if np.isfinite(zmp).all():
+        margin = signed_distance(zmp, convex_hull(s.corner_points[:, :2]))
+    row[COL["zmp_margin"]] = margin
+    row[COL["in_safety_zone"]] = float(margin >= cfg.balance.z1_margin)
+    row[COL["com_x"]: COL["com_z"] + 1] = plant.com()
+    row[COL["fz_left"]] = float(s.sole_forces.sum())
+    row[COL["fz_right"]] = 0.0
+    row[COL["F1_left"]: COL["F4_left"] + 1] = s.sole_forces
+    row[COL["F1_right"]: COL["F4_right"] + 1] = 0.0
+    row[COL["R"]] = R
+    row[COL["R_hat"]] = r_hat
+    row[COL["v"]] = v
+    row[COL["sigma"]] = sigma
+    row[COL["n_saturated"]] = 0.0
+
+
+def _learning_row(ep: int, status: str, rows: np.ndarray, trace: np.ndarray) -> dict:
+    ex, ey = trace[:, 5], trace[:, 6]
+    ok = np.isfinite(ex) & np.isfinite(ey)
+    rx = float(np.sqrt(np.mean(ex[ok] ** 2))) if ok.any() else math.nan
+    ry = float(np.sqrt(np.mean(ey[ok] ** 2))) if ok.any() else math.nan
+    return {
+        "episode": ep, "status": status, "zmp_err_rms": math.hypot(rx, ry),
+        "zmp_err_rms_x": rx, "zmp_err_rms_y": ry, "r_fraction": float(np.mean(trace[:, 1])),
+        "sigma_mean": float(np.mean(trace[:, 4])), "r_hat_mean": float(np.mean(trace[:, 2])),
+        "r_hat_abs_mean": float(np.mean(np.abs(trace[:, 2]))),
+        "v_mean": float(np.mean(trace[:, 3])), "p_dr_x_mean": float(np.mean(trace[:, 7])),
+        "p_dr_y_mean": float(np.mean(trace[:, 8])),
+    }
+
+
+def _trace_csv(trace: np.ndarray, path: Path) -> None:
+    pd.DataFrame(trace, columns=TRACE_COLUMNS).to_csv(path, index=False)
