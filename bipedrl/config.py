@@ -18,6 +18,8 @@ from omegaconf import MISSING, OmegaConf
 
 from bipedrl.control.compensator.garic import GaricConfig
 from bipedrl.control.compensator.pi import PIConfig
+from bipedrl.control.gains import GainConfig
+from bipedrl.gait.config import GaitConfig
 from bipedrl.sim.footpad import FootpadParams
 
 
@@ -37,7 +39,8 @@ class RobotConfig:
     name: str = "table1"
     """Parameter set; ``table1`` is the paper's Table 1 (78.66 kg as printed)."""
     model_mass_scale: float = 1.0
-    """Factor on every link mass in the CONTROLLER's model (1.0 = exact); the plant keeps Table 1."""
+    """Factor on every link mass in the CONTROLLER's model (1.0 = exact); the plant keeps
+    Table 1."""
     model_inertia_scale: float = 1.0
     """Factor on every inertia tensor in the controller's model."""
     torque_limit_leg: float = 400.0
@@ -95,38 +98,6 @@ class TerrainConfig:
         for key in ("slope_x_deg", "slope_y_deg"):
             if abs(getattr(self, key)) > 20.0:
                 raise ConfigError(f"terrain.{key} must be within ±20 degrees")
-
-
-@dataclass
-class GaitConfig:
-    """The nominal motion (issue 4). ``stand`` holds a posture."""
-
-    kind: str = "stand"
-    """``stand`` | ``halfstep`` | ``walk``."""
-    knee_bend: float = 0.0
-    """Stand: knee flexion of the standing posture, rad (hip and ankle compensate)."""
-    step_length: float = 0.40
-    """Step length l, m (paper: 0.40)."""
-    step_period: float = 0.75
-    """Step period T (single + double support), s (paper: 0.75)."""
-    ds_fraction: float = 0.2
-    """Fraction of the step period in double support."""
-    n_steps: int = 10
-    """Walk: number of steps from standing to standing."""
-    com_height: float = 1.0
-    """Cart-table model COM height, m."""
-    clearance: float = 0.05
-    """Swing-foot apex height above the ground, m."""
-    landing_velocity: float = 0.0
-    """Downward swing-foot velocity at touch-down, m/s."""
-    preview_horizon: float = 1.6
-    """ZMP preview-control horizon, s (must cover two steps)."""
-    arms: str = "still"
-    """``still`` | ``swing``."""
-
-    def validate(self) -> None:
-        _choice("gait.kind", self.kind, ("stand", "halfstep", "walk"))
-        _choice("gait.arms", self.arms, ("still", "swing"))
 
 
 @dataclass
@@ -199,6 +170,8 @@ class ControllerConfig:
     """PD: damping of waist and arm joints, N·m·s/rad."""
     gravity_compensation: bool = True
     """PD: add the model's static joint torques (feet on the ground) to the PD."""
+    gains: GainConfig = field(default_factory=GainConfig)
+    """Computed torque (eq. 3): closed-loop poles per joint group, f(s) = s² + k_v s + k_p."""
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
@@ -235,7 +208,14 @@ class DisturbanceConfig:
     pushes: list[Push] = field(default_factory=list)
     """Pushes applied during the run."""
     dq0_paper: list[float] = field(default_factory=list)
-    """Initial joint deviations Δq in the paper's numbering 1..(≤18), rad (Sect. 5); empty = none."""
+    """Initial joint deviations Δq in the paper's numbering 1..(≤18), rad (Sect. 5); empty =
+    none."""
+    dq0_sign: float = -1.0
+    """Sign that maps the paper's Δq into bipedrl's joint convention. Applied as printed (+1),
+    every non-zero component of the paper's vector drives the swing foot into the ground at
+    lift-off (measured: 31 mm deep at the heel), which no real initial state of a half-step
+    has; with −1 (the paper's angles counted the other way round) the swing foot starts
+    11–36 mm above the ground. See the README."""
     payload_kg: float = 0.0
     """Mass added to the upper trunk of the plant only, kg."""
 
@@ -307,7 +287,7 @@ class Config:
     seed: int = 0
     """Seed of every random generator (noise, SAM, learner initialisation)."""
     duration: float = 2.0
-    """Length of one episode, s."""
+    """Length of one episode, s; 0 = the length of the nominal gait."""
     dt: float = 0.001
     """Control and physics period, s (1 kHz)."""
     episodes: int = 1
@@ -329,12 +309,13 @@ class Config:
     def validate(self) -> Config:
         if not (1e-4 <= self.dt <= 0.01):
             raise ConfigError(f"dt must be within [1e-4, 0.01] s, got {self.dt}")
-        if self.duration <= 0:
-            raise ConfigError(f"duration must be > 0 s, got {self.duration}")
+        if self.duration < 0 or (self.duration == 0 and self.gait.kind == "stand"):
+            raise ConfigError(f"duration must be > 0 s (or 0 with a gait: its length), "
+                              f"got {self.duration}")
         if self.episodes < 1:
             raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
         _choice("plant", self.plant, ("biped", "toy"))
-        for part in (self.contact, self.terrain, self.gait, self.controller, self.recording):
+        for part in (self.contact, self.terrain, self.controller, self.recording):
             part.validate()
         return self
 
@@ -346,7 +327,10 @@ def register() -> None:
 
 def to_typed(cfg: Any) -> Config:
     """DictConfig -> validated :class:`Config` (the only place a DictConfig is read)."""
-    obj = OmegaConf.to_object(cfg)
+    try:
+        obj = OmegaConf.to_object(cfg)
+    except ValueError as e:  # a __post_init__ check of a nested dataclass (e.g. GaitConfig)
+        raise ConfigError(str(e)) from None
     if not isinstance(obj, Config):
         obj = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(Config), cfg))
     assert isinstance(obj, Config)

@@ -26,12 +26,14 @@ from omegaconf import OmegaConf
 
 from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
-from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
+from bipedrl.control.hybrid import HybridController
+from bipedrl.gait.reference import GaitReference
+from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
 from bipedrl.recording.writer import RunWriter
 from bipedrl.robot.joints import URDF_JOINTS, from_paper, paper_to_urdf
 from bipedrl.robot.params import RobotParams
-from bipedrl.sim.plant import InitialState, Plant, matrix_to_quat
+from bipedrl.sim.plant import InitialState, Plant, matrix_to_quat, quat_to_matrix
 from bipedrl.state import Reference, State
 
 log = logging.getLogger("bipedrl")
@@ -62,6 +64,7 @@ class StandReference:
         self.ref = Reference(q0=q0, dq0=np.zeros_like(q0), ddq0=np.zeros_like(q0))
         self.step_length_m = math.nan
         self.step_period_s = math.nan
+        self.duration = math.nan
 
     def at(self, k: int) -> Reference:
         return self.ref
@@ -74,15 +77,15 @@ class StandReference:
 class Built:
     cfg: Config
     plant: Plant
-    controller: object
-    reference: StandReference
+    controller: HybridController
+    reference: StandReference | GaitReference
     init: InitialState
     sink: float
+    loop_us: float = math.nan
 
 
 def build(cfg: Config, out_dir: Path) -> Built:
     """Plant, model, controller and reference for ``cfg``."""
-    from bipedrl.control.pd import JointPD
     from bipedrl.model.dynamics import RobotModel
 
     plant_params = RobotParams()
@@ -90,36 +93,123 @@ def build(cfg: Config, out_dir: Path) -> Built:
     plant = Plant(plant_params, cfg.contact, cfg.terrain, cfg.disturbance, cfg.dt,
                   str(out_dir), seed=cfg.seed)
     model = RobotModel(model_params)
-    q0 = standing_posture(cfg.gait.knee_bend)
-    reference = StandReference(q0)
-    controller = JointPD(cfg.controller, model)
-    q_init = q0.copy()
-    if cfg.disturbance.dq0_paper:
-        dq = np.zeros(18)
-        dq[: len(cfg.disturbance.dq0_paper)] = cfg.disturbance.dq0_paper
-        q_init = q_init + from_paper(dq, "left")
-    # Feet flat on the flat ground: base height from the sole pose at q_init.
-    soles = plant.sole_pose_in_base(q_init)
-    z = -min(p[2] for p, _ in soles)
-    init = InitialState(q=q_init, dq=np.zeros(18), base_pos=np.array([0.0, 0.0, z]),
-                        base_quat=np.array([0.0, 0.0, 0.0, 1.0]), base_lin_vel=np.zeros(3),
-                        base_ang_vel=np.zeros(3))
-    sink = 0.0
-    if plant.pad is not None:
-        sink = plant.pad.static_deflection(plant.mass * 9.81)
-    # Nominal ZMP of the standing posture: the ground projection of the model's COM with
-    # the nominal q0 placed as the robot will be (on a slope too: projection along gravity).
-    plant.reset(dataclasses.replace(init, q=q0), sink=sink)
-    reference.ref.zmp0 = model.com(plant.sense())[:2].copy()
-    return Built(cfg, plant, controller, reference, init, sink)
+    dq_paper = np.zeros(18)
+    dq_paper[: len(cfg.disturbance.dq0_paper)] = cfg.disturbance.dq0_paper
+    dq_paper *= cfg.disturbance.dq0_sign
+    reference: StandReference | GaitReference
+    if cfg.gait.kind == "stand":
+        q0 = standing_posture(cfg.gait.knee_bend)
+        reference = StandReference(q0)
+        soles = plant.sole_pose_in_base(q0)
+        nominal = InitialState(q=q0, dq=np.zeros(18),
+                               base_pos=np.array([0.0, 0.0, -min(p[2] for p, _ in soles)]),
+                               base_quat=np.array([0.0, 0.0, 0.0, 1.0]),
+                               base_lin_vel=np.zeros(3), base_ang_vel=np.zeros(3))
+        support0, n_loaded = "left", 8
+    else:
+        from bipedrl.gait.cache import plan_cached
+
+        gait = plan_cached(plant_params, dataclasses.replace(cfg.gait, dt=cfg.dt))
+        support0 = str(gait.support[0])
+        n_loaded = 8 if support0 == "double" else 4
+        nominal = InitialState(q=gait.q0[0], dq=gait.dq0[0], base_pos=gait.base_pos[0],
+                               base_quat=gait.base_quat[0], base_lin_vel=gait.base_lin_vel[0],
+                               base_ang_vel=gait.base_ang_vel[0])
+        pivot = _support_sole(gait, support0)
+        reference = GaitReference(gait, plant.R_gw, pivot)
+    paper_side = support0 if support0 in ("left", "right") else "left"
+    init = _anchored(plant, nominal, nominal.q + from_paper(dq_paper, paper_side), paper_side)
+    pivot = _sole_world(plant, nominal, paper_side)
+    b = Built(cfg, plant, make_controller(cfg, model), reference, init,
+              plant.pad.static_deflection(plant.mass * 9.81, n_loaded) if plant.pad else 0.0)
+    b.pivot = pivot  # type: ignore[attr-defined]
+    b.paper_side = paper_side  # type: ignore[attr-defined]
+    if isinstance(reference, StandReference):
+        # Nominal ZMP of the standing posture: the ground projection of the model's COM with
+        # the nominal q0 placed as the robot will be (on a slope: projection along gravity).
+        plant.reset(nominal, pivot=pivot, sink=b.sink)
+        reference.ref.zmp0 = model.com(plant.sense())[:2].copy()
+    return b
 
 
-class _Stop(Exception):
-    pass
+def _support_sole(gait, support: str) -> np.ndarray:
+    if support == "double":
+        return gait.foot_pos[0].mean(axis=0)
+    return gait.foot_pos[0, 0 if support == "left" else 1]
+
+
+def _sole_world(plant: Plant, init: InitialState, side: str) -> np.ndarray:
+    """World position of the sole origin of ``side`` for ``init`` on flat ground."""
+    p_s, _ = plant.sole_pose_in_base(init.q)[0 if side == "left" else 1]
+    return init.base_pos + quat_to_matrix(init.base_quat) @ p_s
+
+
+def _anchored(plant: Plant, nominal: InitialState, q: np.ndarray, side: str) -> InitialState:
+    """``nominal`` with joint angles ``q``, the base moved so that the ``side`` sole keeps its
+    nominal pose (an initial joint deviation Δq tilts the body, not the support foot)."""
+    i = 0 if side == "left" else 1
+    p0, R0 = plant.sole_pose_in_base(nominal.q)[i]
+    p1, R1 = plant.sole_pose_in_base(q)[i]
+    Rb0 = quat_to_matrix(nominal.base_quat)
+    Rw = Rb0 @ R0  # world orientation of the sole (flat)
+    pw = nominal.base_pos + Rb0 @ p0
+    Rb = Rw @ R1.T
+    return dataclasses.replace(nominal, q=q, base_pos=pw - Rb @ p1, base_quat=matrix_to_quat(Rb))
+
+
+def make_controller(cfg: Config, model) -> HybridController:
+    """The mix of Fig. 4 named by ``cfg.controller``."""
+    from bipedrl.control.hybrid import Compensator
+
+    c = cfg.controller
+    P1: object
+    if c.tracking == "pd":
+        from bipedrl.control.pd import JointPD
+
+        P1 = JointPD(c, model)
+    else:
+        from bipedrl.control.gains import joint_gains
+        from bipedrl.control.tracking import ComputedTorque
+
+        P1 = ComputedTorque(model, *joint_gains(c.gains))
+    P2 = None
+    k = c.compensator
+    if k.kind != "none":
+        from bipedrl.control.compensator import (
+            GaricCompensator,
+            GaricConfig,
+            PICompensator,
+            PIConfig,
+        )
+
+        learner: object
+        if k.kind == "pi":
+            learner = PICompensator(PIConfig(kp=k.pi_kp, ki=k.pi_ki, dt=cfg.dt, p_max=k.pi_max))
+        else:
+            learner = GaricCompensator(GaricConfig(
+                gamma=k.gamma, lam=k.lam, lr_critic=k.lr_critic, lr_actor=k.lr_actor,
+                lr_antecedent=k.lr_antecedent, sigma_scale=k.sigma_scale,
+                input_scale=k.input_scale, torque_scale=k.torque_scale,
+                rule_base=k.rule_base,  # type: ignore[arg-type]
+                seed=cfg.seed, update_every=k.update_every, error_scale=list(k.error_scale)))
+        if k.load:
+            import torch
+
+            learner.load_state_dict(torch.load(k.load))  # type: ignore[attr-defined]
+        P2 = Compensator(learner, k.distribution, cfg.balance.zmp_error_limit)
+    return HybridController(P1, P2)  # type: ignore[arg-type]
 
 
 def _sigterm(signum, frame):  # turn SIGTERM into the same path as Ctrl-C
     raise KeyboardInterrupt
+
+
+@dataclass
+class EpisodeEnd:
+    status: str
+    fall_time: float
+    steps: int
+    loop_us: float
 
 
 def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
@@ -132,38 +222,47 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     built = build(cfg, out)
     plant = built.plant
     names, _, _ = plant.link_frames()
-    writer = RunWriter(out, yaml_text, names, scene_update(plant.params,
-                                                          matrix_to_quat(plant.R_gw)),
-                       write_mcap=cfg.recording.mcap, in_process=in_process_writer)
+    writer = RunWriter(out, yaml_text, names,
+                       scene_update(plant.params, matrix_to_quat(plant.R_gw)),
+                       write_mcap=cfg.recording.mcap, in_process=in_process_writer,
+                       z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
+                       zmp_error_limit=cfg.balance.zmp_error_limit)
     old = signal.signal(signal.SIGTERM, _sigterm) if _main_thread() else None
-    status, fall_time, rows = "completed", math.nan, np.zeros((0, N_METRICS))
+    end = EpisodeEnd("completed", math.nan, 0, math.nan)
     try:
         for ep in range(cfg.episodes):
-            status, fall_time, rows = _episode(built, writer, ep, multirun)
-            if status != "completed":
+            end = _episode(built, writer, ep, multirun)
+            if end.status != "completed":
                 break
     except KeyboardInterrupt:
-        status = "interrupted"
-        rows = getattr(writer, "_last_rows", rows)
+        end.status = "interrupted"
     except Diverged:
-        status = "diverged"
-        rows = getattr(writer, "_last_rows", rows)
-    except Exception:
-        status = "error"
-        rows = getattr(writer, "_last_rows", rows)
+        end.status = "diverged"
+    except BaseException:
+        end.status = "error"
         raise
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
-        writer.close()
+        meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
+        writer.close(meta)
         plant.close()
-        wall = time.perf_counter() - t_wall0
-        built.loop_us = getattr(writer, "loop_us", math.nan)  # type: ignore[attr-defined]
-        summary = summarize(cfg, rows, status, fall_time, wall, plant.mass, built)
-        pd.DataFrame([summary], columns=SUMMARY_COLUMNS).to_csv(out / "summary.csv",
-                                                                index=False)
-        log.info("status=%s  sim=%.2fs  wall=%.1fs", status, summary["duration_s"] or 0, wall)
-    return summary
+        log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
+                 meta["wall_time_s"], end.loop_us)
+    return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+
+
+def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:
+    pad = b.plant.pad
+    return {
+        "experiment": cfg.name, "controller": cfg.controller.name, "contact": cfg.contact.kind,
+        "seed": cfg.seed, "status": end.status, "robot_mass_kg": round(b.plant.mass, 6),
+        "slope_x_deg": cfg.terrain.slope_x_deg, "slope_y_deg": cfg.terrain.slope_y_deg,
+        "episodes": cfg.episodes, "fall_time_s": end.fall_time, "wall_time_s": wall,
+        "pad_deflection_mm": 1e3 * pad.mean_deflection() if pad is not None else math.nan,
+        "step_length_m": b.reference.step_length_m, "step_period_s": b.reference.step_period_s,
+        "loop_us_per_step": end.loop_us,
+    }
 
 
 def _main_thread() -> bool:
@@ -172,79 +271,74 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool):
+def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd:
+    """One episode of the 1 kHz loop; rows go to the writer every FLUSH steps."""
     cfg, plant, ctrl, ref_src = b.cfg, b.plant, b.controller, b.reference
-    n = int(round(cfg.duration / cfg.dt))
-    plant.reset(b.init, sink=b.sink)
+    n = int(round((cfg.duration or ref_src.duration) / cfg.dt))
+    plant.reset(b.init, pivot=b.pivot, sink=b.sink)  # type: ignore[attr-defined]
+    ctrl.reset_episode()
     support = SupportDetector()
     rows = np.full((n, N_METRICS), np.nan)
-    writer._last_rows = rows[:0]  # type: ignore[attr-defined]
     tf_every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
-    tf_t, tf_p, tf_q = [], [], []
+    tf: tuple[list, list, list] = ([], [], [])
     lim = _torque_limits(cfg)
-    perm_left, perm_right = paper_to_urdf("left"), paper_to_urdf("right")
+    perms = {"left": paper_to_urdf("left"), "right": paper_to_urdf("right")}
+    pushes = [(p.start, p.start + p.duration, p.link, np.array(p.force), np.array(p.point))
+              for p in cfg.disturbance.pushes]
     bar = _progress(cfg, n, multirun)
-    status, fall_time, flushed = "completed", math.nan, 0
-    k = 0
+    end = EpisodeEnd("completed", math.nan, n, math.nan)
+    flushed = k = 0
+    side = b.paper_side  # type: ignore[attr-defined]
     t_loop = time.perf_counter()
-    from bipedrl.balance.polygon import convex_hull, signed_distance
-    from bipedrl.balance.zmp import zmp_world
-
     try:
         for k in range(n):
             s = plant.sense()
             s.support = support.update(s.foot_normal_force())
             ref = ref_src.at(k)
             tau = ctrl.torques(s, ref)
-            if not (np.isfinite(tau).all() and np.isfinite(s.q).all()
-                    and np.isfinite(s.base_pos).all()):
-                writer._last_rows = rows[:k]  # type: ignore[attr-defined]
+            if not (np.isfinite(tau).all() and np.isfinite(s.q).all()):
                 raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
             tau_sat = np.clip(tau, -lim, lim)
             nsat = int(np.count_nonzero(np.abs(tau) > lim))
-            _fill_row(rows[k], s, ref, tau_sat, nsat, ep, ref_src.phase_at(k), cfg, plant,
-                      perm_left if s.support != "right" else perm_right,
-                      zmp_world, convex_hull, signed_distance)
-            for push in cfg.disturbance.pushes:
-                if push.start <= s.t < push.start + push.duration:
-                    plant.push(push.link, np.array(push.force), np.array(push.point))
+            if s.support in ("left", "right"):
+                side = s.support  # the paper's numbering follows the support leg
+            _fill_row(rows[k], s, ref, tau_sat, nsat, ep, ref_src.phase_at(k), plant,
+                      perms[side], ctrl.signals()[1:])
+            for t0, t1, link, force, point in pushes:
+                if t0 <= s.t < t1:
+                    plant.push(link, force, point)
             if k % tf_every == 0:
                 _, P, Q = plant.link_frames()
-                tf_t.append(s.t)
-                tf_p.append(P)
-                tf_q.append(Q)
+                tf[0].append(s.t)
+                tf[1].append(P)
+                tf[2].append(Q)
             plant.apply(tau_sat)
             plant.step()
             if _fallen(plant, s, cfg, check_contacts=(k % FALL_CHECK == 0)):
-                status, fall_time = "fell", s.t
-                k += 1
+                end = EpisodeEnd("fell", s.t, k + 1, math.nan)
                 break
             if (k + 1) % FLUSH == 0:
-                writer.rows(rows[flushed:k + 1])
-                writer.tf(np.array(tf_t), np.array(tf_p), np.array(tf_q))
-                tf_t, tf_p, tf_q = [], [], []
+                _flush(writer, rows[flushed:k + 1], tf)
                 flushed = k + 1
-                writer._last_rows = rows[:flushed]  # type: ignore[attr-defined]
                 if bar is not None:
                     bar.update(FLUSH)
-        else:
-            k = n
-    except KeyboardInterrupt:
-        writer._last_rows = rows[:k]  # type: ignore[attr-defined]
-        _flush_tail(writer, rows, flushed, k, tf_t, tf_p, tf_q)
+    except (KeyboardInterrupt, Diverged):
+        _flush(writer, rows[flushed:k], tf)  # the step that was cut is not recorded
         raise
     finally:
         if bar is not None:
             bar.close()
-        writer.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(k, 1)  # type: ignore[attr-defined]
-    _flush_tail(writer, rows, flushed, k, tf_t, tf_p, tf_q)
-    return status, fall_time, rows[:k]
+    end.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(end.steps, 1)
+    _flush(writer, rows[flushed:end.steps], tf)
+    return end
 
 
-def _flush_tail(writer, rows, flushed, k, tf_t, tf_p, tf_q) -> None:
-    writer.rows(rows[flushed:k])
-    if tf_t:
-        writer.tf(np.array(tf_t), np.array(tf_p), np.array(tf_q))
+def _flush(writer: RunWriter, batch: np.ndarray, tf: tuple[list, list, list]) -> None:
+    writer.rows(batch)
+    if tf[0]:
+        writer.tf(np.array(tf[0]), np.array(tf[1]), np.array(tf[2]))
+        for part in tf:
+            part.clear()
 
 
 def _torque_limits(cfg: Config) -> np.ndarray:
@@ -253,36 +347,32 @@ def _torque_limits(cfg: Config) -> np.ndarray:
     return np.where(leg, cfg.robot.torque_limit_leg, cfg.robot.torque_limit_upper)
 
 
-def _fill_row(row, s: State, ref: Reference, tau, nsat, ep, phase, cfg, plant, perm,
-              zmp_world, convex_hull, signed_distance) -> None:
-    fz = s.foot_normal_force()
-    row[COL["t"]] = s.t
+_BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
+_DQ, _Q = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"]
+
+
+def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
+              phase: str, plant: Plant, perm: np.ndarray, signals: tuple) -> None:
+    """Raw values of one step; the balance columns are derived per batch by the writer."""
+    row[_BASE_T] = s.t
     row[COL["episode"]] = ep
     row[COL["phase"]] = PHASES.index(phase)
     row[COL["support"]] = SUPPORTS.index(s.support)
-    zmp = zmp_world(s.corner_points, s.sole_forces)
-    row[COL["zmp_x"]: COL["zmp_y"] + 1] = zmp
-    err = zmp - ref.zmp0
-    row[COL["zmp_err_x"]: COL["zmp_err_y"] + 1] = err
-    feet = [i for i in range(2) if fz[i] > 1.0]
-    margin = math.nan  # no contact: the ZMP and its margin are undefined
-    if feet and np.isfinite(zmp).all():
-        hull = convex_hull(s.corner_points[feet, :, :2].reshape(-1, 2))
-        margin = signed_distance(zmp, hull)
-    row[COL["zmp_margin"]] = margin
-    row[COL["in_safety_zone"]] = float(margin >= cfg.balance.z1_margin)
     row[COL["com_x"]: COL["com_z"] + 1] = plant.com()
-    row[COL["fz_left"]], row[COL["fz_right"]] = fz
-    row[COL["F1_left"]: COL["F4_right"] + 1] = s.sole_forces.reshape(-1)
+    fz = s.sole_forces.sum(axis=1)
+    row[COL["fz_left"]] = fz[0]
+    row[COL["fz_right"]] = fz[1]
+    row[_F0: _F0 + 8] = s.sole_forces.ravel()
     row[COL["n_saturated"]] = nsat
+    row[COL["R_hat"]: COL["sigma"] + 1] = signals
     e, ed = s.q - ref.q0, s.dq - ref.dq0
-    base = COL["dq_1"]
-    row[base: base + 54: 3] = e[perm]
-    row[base + 1: base + 54: 3] = ed[perm]
-    row[base + 2: base + 54: 3] = tau[perm]
-    qb = COL[f"q_{URDF_JOINTS[0]}"]
-    row[qb: qb + 36: 2] = s.q
-    row[qb + 1: qb + 36: 2] = s.dq
+    row[_DQ: _DQ + 54: 3] = e[perm]
+    row[_DQ + 1: _DQ + 54: 3] = ed[perm]
+    row[_DQ + 2: _DQ + 54: 3] = tau[perm]
+    row[_Q: _Q + 36: 2] = s.q
+    row[_Q + 1: _Q + 36: 2] = s.dq
+    row[COL["zmp0_x"]: COL["zmp0_y"] + 1] = ref.zmp0
+    row[_C0: _C0 + 16] = s.corner_points[:, :, :2].ravel()
 
 
 def _fallen(plant: Plant, s: State, cfg: Config, check_contacts: bool) -> bool:
@@ -308,46 +398,21 @@ def _progress(cfg: Config, n: int, multirun: bool):
     return tqdm(total=n, unit="step", desc=cfg.name, leave=False)
 
 
+
+
 def summarize(cfg: Config, rows: np.ndarray, status: str, fall_time: float, wall: float,
               mass: float, built: Built | None = None) -> dict:
-    """One summary row from the metric rows of the last episode (values that do not apply
-    are empty)."""
-    nan = math.nan
-    out: dict = {c: nan for c in SUMMARY_COLUMNS}
-    out.update(experiment=cfg.name, controller=cfg.controller.name, contact=cfg.contact.kind,
-               seed=cfg.seed, status=status, robot_mass_kg=round(mass, 6),
-               slope_x_deg=cfg.terrain.slope_x_deg, slope_y_deg=cfg.terrain.slope_y_deg,
-               episodes=cfg.episodes, fell=status == "fell",
-               fall_time_s=fall_time if status == "fell" else nan, wall_time_s=wall)
-    if len(rows) == 0:
-        out["duration_s"] = 0.0
-        return out
-    C = COL
-    t = rows[:, C["t"]]
-    out["duration_s"] = float(t[-1] + cfg.dt)
-    ex, ey = rows[:, C["zmp_err_x"]], rows[:, C["zmp_err_y"]]
-    ok = np.isfinite(ex) & np.isfinite(ey)
-    if ok.any():
-        out["zmp_err_rms_x"] = float(np.sqrt(np.mean(ex[ok] ** 2)))
-        out["zmp_err_rms_y"] = float(np.sqrt(np.mean(ey[ok] ** 2)))
-        out["zmp_err_max"] = float(np.max(np.hypot(ex[ok], ey[ok])))
-    out["safety_zone_fraction"] = float(np.mean(rows[:, C["in_safety_zone"]] > 0.5))
-    margins = rows[:, C["zmp_margin"]]
-    if np.isfinite(margins).any():
-        out["min_zmp_margin"] = float(np.nanmin(margins))
-    last = rows[-1]
-    b = C["dq_1"]
-    out["dq_rms_final"] = float(np.sqrt(np.mean(last[b: b + 54: 3] ** 2)))
-    out["dqd_rms_final"] = float(np.sqrt(np.mean(last[b + 1: b + 54: 3] ** 2)))
-    out["saturated_fraction"] = float(np.mean(rows[:, C["n_saturated"]] > 0))
-    last_s = t >= t[-1] - 1.0 + 1e-9
-    out["fz_mean_last_s"] = float(np.mean(rows[last_s, C["fz_left"]] + rows[last_s, C["fz_right"]]))
-    if built is not None and built.plant.pad is not None:
-        out["pad_deflection_mm"] = 1e3 * built.plant.pad.mean_deflection()
+    """Summary row of ``rows`` (balance columns filled) for a run of ``cfg`` (used by plants
+    that run their own loop, e.g. :mod:`bipedrl.toy`)."""
+    from bipedrl.recording.summary import summarize as _summarize
+
+    meta = {
+        "experiment": cfg.name, "controller": cfg.controller.name, "contact": cfg.contact.kind,
+        "seed": cfg.seed, "status": status, "robot_mass_kg": round(mass, 6),
+        "slope_x_deg": cfg.terrain.slope_x_deg, "slope_y_deg": cfg.terrain.slope_y_deg,
+        "episodes": cfg.episodes, "fall_time_s": fall_time, "wall_time_s": wall,
+    }
     if built is not None:
-        out["step_length_m"] = built.reference.step_length_m
-        out["step_period_s"] = built.reference.step_period_s
-    wall = max(wall, 1e-9)
-    out["loop_us_per_step"] = getattr(built, "loop_us", math.nan)
-    out["real_time_factor"] = out["duration_s"] / wall
-    return out
+        meta.update(step_length_m=built.reference.step_length_m,
+                    step_period_s=built.reference.step_period_s)
+    return _summarize(rows, meta, cfg.dt)

@@ -35,7 +35,7 @@ def gains(omega_n: float, zeta: float) -> tuple[float, float]:
     return omega_n**2, 2.0 * zeta * omega_n
 
 
-@dataclass(frozen=True)
+@dataclass
 class PolePlacement:
     """Closed-loop poles of one joint group."""
 
@@ -45,7 +45,7 @@ class PolePlacement:
     """Damping ratio (1 = critically damped: k_v = 2 √k_p)."""
 
 
-@dataclass(frozen=True)
+@dataclass
 class GainConfig:
     """Poles per joint group for eq. 3."""
 

@@ -4,18 +4,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-KINDS = ("halfstep", "walk")
+KINDS = ("stand", "halfstep", "walk")
 ARMS = ("still", "swing")
 SIDES = ("left", "right")
 
 
-@dataclass(frozen=True)
+@dataclass
 class GaitConfig:
     """Nominal walking pattern on flat ground (Sect. 5: half-step l = 0.40 m, T = 0.75 s)."""
 
     kind: str = "halfstep"
     """"halfstep": one step window of a steady walk (Fig. 6, 7); "walk": n_steps from
-    standing to standing."""
+    standing to standing; "stand": hold a standing posture (no ``plan``)."""
+    knee_bend: float = 0.0
+    """Stand only: knee flexion of the standing posture, rad (hip and ankle compensate)."""
     step_length: float = 0.40
     """l, m: forward distance between the two sole origins at heel strike."""
     step_period: float = 0.75

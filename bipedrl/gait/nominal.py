@@ -200,6 +200,8 @@ def _standing(params: RobotParams, cfg: GaitConfig, body: BodyModel) -> tuple[fl
 
 def plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
     """The nominal gait for ``cfg`` (a half-step window of a steady walk, or a walk)."""
+    if cfg.kind == "stand":
+        raise ValueError("gait.kind='stand' has no planned motion; use a posture instead")
     if cfg.kind == "walk":
         fp = walk_plan(cfg, cfg.n_steps, cfg.first_swing)
     else:

@@ -24,7 +24,8 @@ _BASE = [
     ("zmp_y", "m", "ZMP, world y"),
     ("zmp_err_x", "m", "ZMP minus nominal ZMP 0_zmp, x"),
     ("zmp_err_y", "m", "ZMP minus nominal ZMP 0_zmp, y"),
-    ("zmp_margin", "m", "signed distance of the ZMP to the support polygon edge (negative outside)"),
+    ("zmp_margin", "m",
+     "signed distance of the ZMP to the support polygon edge (negative outside)"),
     ("in_safety_zone", "bool", "ZMP inside safety zone Z1 (1) or not (0)"),
     ("com_x", "m", "whole-body centre of mass, world x"),
     ("com_y", "m", "centre of mass, world y"),
@@ -59,7 +60,12 @@ _URDF = [
     )
 ]
 
-METRIC_DOC: list[tuple[str, str, str]] = _BASE + _SENSORS + _LEARN + _PAPER + _URDF
+_RAW = [("zmp0_x", "m", "nominal ZMP 0_zmp, world x"), ("zmp0_y", "m", "nominal ZMP, world y")] + [
+    (f"corner_{ax}_{side}_{k}", "m", f"world {ax} of sole corner {k} of the {side} foot")
+    for side in ("left", "right") for k in range(1, 5) for ax in ("x", "y")
+]
+
+METRIC_DOC: list[tuple[str, str, str]] = _BASE + _SENSORS + _LEARN + _PAPER + _URDF + _RAW
 METRIC_COLUMNS: list[str] = [c for c, _, _ in METRIC_DOC]
 COL = {c: i for i, c in enumerate(METRIC_COLUMNS)}
 N_METRICS = len(METRIC_COLUMNS)
@@ -105,13 +111,14 @@ def markdown_table(doc: list[tuple[str, str, str]], collapse_joints: bool = True
     seen = set()
     for col, unit, meaning in doc:
         if collapse_joints:
-            for prefix in ("dq_", "dqd_", "tau_", "q_", "qd_"):
+            for prefix in ("dq_", "dqd_", "tau_", "q_", "qd_", "corner_"):
                 if col.startswith(prefix):
                     key = prefix
                     if key in seen:
                         break
                     seen.add(key)
-                    tail = "i" if prefix in ("dq_", "dqd_", "tau_") else "name"
+                    tail = {"dq_": "i", "dqd_": "i", "tau_": "i", "corner_": "axis>_<foot>_<k"
+                            }.get(prefix, "name")
                     col = f"{prefix}<{tail}>"
                     meaning = meaning.replace(col, col)
                     lines.append(f"| `{col}` | {unit} | {meaning} |")

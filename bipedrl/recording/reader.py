@@ -13,8 +13,8 @@ import pandas as pd
 def _messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, Any]]:
     """(topic, decoded JSON) for every message; tolerates a file cut short by a hard kill."""
     from mcap.exceptions import McapError
-    from mcap.stream_reader import StreamReader
     from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
 
     channels: dict[int, str] = {}
     with open(path, "rb") as f:

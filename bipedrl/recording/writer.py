@@ -29,8 +29,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
-from bipedrl.recording.columns import COL, METRIC_COLUMNS, PHASES, SUPPORTS
+from bipedrl.balance.metrics import derive_balance
+from bipedrl.recording.columns import COL, METRIC_COLUMNS, PHASES, SUMMARY_COLUMNS, SUPPORTS
+from bipedrl.recording.summary import summarize
 from bipedrl.robot.joints import URDF_JOINTS
 
 CHUNK_SIZE = 256 * 1024  # bytes
@@ -136,10 +139,16 @@ class _Sink:
     """The part that really writes (runs in the child process, or inline)."""
 
     def __init__(self, out_dir: str, config_yaml: str, scene: dict[str, Any] | None,
-                 link_names: list[str], write_mcap: bool):
+                 link_names: list[str], write_mcap: bool, z1_margin: float, dt: float,
+                 zmp_error_limit: float):
         from mcap.writer import CompressionType, Writer
 
         self.out = Path(out_dir)
+        self.z1_margin = z1_margin
+        self.zmp_error_limit = zmp_error_limit
+        self.dt = dt
+        self.episode = -1
+        self.episode_rows: list[np.ndarray] = []  # batches of the current episode (summary)
         self.csv = open(self.out / "metrics.csv", "w", buffering=1 << 20)
         self.csv.write(",".join(METRIC_COLUMNS) + "\n")
         self.link_names = link_names
@@ -165,6 +174,11 @@ class _Sink:
                 self.mcap.add_message(self.channels["/scene"], 0, json.dumps(scene).encode(), 0)
 
     def rows(self, batch: np.ndarray) -> None:
+        derive_balance(batch, self.z1_margin, self.zmp_error_limit)
+        ep = int(batch[-1, COL["episode"]])
+        if ep != self.episode:
+            self.episode, self.episode_rows = ep, []
+        self.episode_rows.append(batch[batch[:, COL["episode"]] == ep])
         ip, isu = COL["phase"], COL["support"]
         lines = []
         for r in batch.tolist():
@@ -200,17 +214,23 @@ class _Sink:
             ]
             self.mcap.add_message(ch, ns, json.dumps({"transforms": tr}).encode(), ns)
 
-    def close(self) -> None:
+    def close(self, meta: dict[str, Any] | None = None) -> None:
         self.csv.close()
         if self.mcap is not None:
             self.mcap.finish()
             self.fh.close()
+        if meta is not None:
+            rows = (np.concatenate(self.episode_rows) if self.episode_rows
+                    else np.zeros((0, len(METRIC_COLUMNS))))
+            pd.DataFrame([summarize(rows, meta, self.dt)], columns=SUMMARY_COLUMNS).to_csv(
+                self.out / "summary.csv", index=False)
 
 
 def _serve(q: mp.Queue, args: tuple) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
     sink = _Sink(*args)
+    meta = None
     try:
         while True:
             try:
@@ -220,10 +240,11 @@ def _serve(q: mp.Queue, args: tuple) -> None:
                     break
                 continue
             if msg[0] == "close":
+                meta = msg[1]
                 break
             getattr(sink, msg[0])(*msg[1:])
     finally:
-        sink.close()
+        sink.close(meta)
 
 
 class RunWriter:
@@ -231,8 +252,10 @@ class RunWriter:
 
     def __init__(self, out_dir: str | Path, config_yaml: str, link_names: list[str],
                  scene: dict[str, Any] | None = None, write_mcap: bool = True,
-                 in_process: bool = False):
-        args = (str(out_dir), config_yaml, scene, link_names, write_mcap)
+                 in_process: bool = False, z1_margin: float = 0.025, dt: float = 0.001,
+                 zmp_error_limit: float = 0.02):
+        args = (str(out_dir), config_yaml, scene, link_names, write_mcap, z1_margin, dt,
+                zmp_error_limit)
         self._proc = None
         if in_process:
             self._sink: _Sink | None = _Sink(*args)
@@ -257,12 +280,14 @@ class RunWriter:
         if len(t):
             self._send("tf", np.array(t), np.array(P), np.array(Q))
 
-    def close(self) -> None:
-        """Finish both files; safe to call twice."""
+    def close(self, meta: dict[str, Any] | None = None) -> None:
+        """Finish metrics.csv and log.mcap; with ``meta`` (see
+        :data:`bipedrl.recording.summary.META_KEYS`) also write summary.csv from the rows of
+        the last episode. Safe to call twice."""
         if self._sink is not None:
-            self._sink.close()
+            self._sink.close(meta)
             self._sink = None
         elif self._proc is not None:
-            self._q.put(("close",))
-            self._proc.join(timeout=120)
+            self._q.put(("close", meta))
+            self._proc.join(timeout=300)
             self._proc = None

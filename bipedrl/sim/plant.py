@@ -179,8 +179,11 @@ class Plant:
             m = pb.getDynamicsInfo(self.robot, self.upper_trunk_id, physicsClientId=c)[0]
             pb.changeDynamics(self.robot, self.upper_trunk_id, mass=m + disturbance.payload_kg,
                               physicsClientId=c)
-        self.mass = sum(pb.getDynamicsInfo(self.robot, i, physicsClientId=c)[0]
-                        for i in range(-1, self.n_links))
+        masses = np.array([pb.getDynamicsInfo(self.robot, i, physicsClientId=c)[0]
+                           for i in range(-1, self.n_links)])
+        self.mass = float(masses.sum())
+        self._mass_fraction = masses / self.mass  # (L,) base first
+        self._all_links = list(range(self.n_links))
 
         # Sole corners in the foot frame (sensor positions F1..F4 shifted to the sole).
         self.corners_foot = params.sole_sensor_positions() + foot_sole_offset(params)  # (4, 3)
@@ -216,11 +219,9 @@ class Plant:
         self._k = 0
         self._corner_f = np.zeros((2, 4, 3))
         self._normal_f = np.zeros((2, 4))
+        self._pending = False
         if self.pad is not None:
-            # sensors read the pad at the initial state, so step 0 already has forces
             self.pad.reset()
-            p, v = self.corner_kinematics()
-            self._corner_f, self._normal_f = self.pad.forces(p, v, self.R_gw)
 
     def sole_pose_in_base(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Sole-origin pose (p, R) of each foot in the pelvis frame at joint angles ``q``."""
@@ -236,37 +237,56 @@ class Plant:
         return out
 
     # ------------------------------------------------------------------ loop
+    def _read_links(self) -> None:
+        """One read of every link state (this step's forward kinematics) shared by the
+        sensors, the pad, the COM and /tf."""
+        pb = self.pb
+        self._ls = pb.getLinkStates(self.robot, self._all_links, computeLinkVelocity=1,
+                                    computeForwardKinematics=1, physicsClientId=self.cid)
+        self._base = pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)
+
     def sense(self) -> State:
-        """Read the sensors (the controller's only view of the plant)."""
+        """Read the sensors (the controller's only view of the plant).
+
+        On the footpad the sole forces are those the pads exert at THIS state, which are also
+        the forces applied during the next :meth:`step` (a force sensor reads the present
+        load; forces one step old made the computed-torque law fall, see issue 5). On rigid
+        contact they are PyBullet's contact forces of the last step."""
         pb, c, r = self.pb, self.cid, self.robot
         js = pb.getJointStates(r, self.joint_ids, physicsClientId=c)
-        q = np.fromiter((s[0] for s in js), float, len(js))
-        dq = np.fromiter((s[1] for s in js), float, len(js))
-        pos, quat = pb.getBasePositionAndOrientation(r, physicsClientId=c)
+        q = np.array([s[0] for s in js])
+        dq = np.array([s[1] for s in js])
         lin, ang = pb.getBaseVelocity(r, physicsClientId=c)
-        points, _ = self.corner_kinematics(velocities=False)
+        self._read_links()
+        points, vel = self.corner_kinematics()
+        if self.pad is not None:
+            self._corner_f, self._normal_f = self.pad.forces(points, vel, self.R_gw)
+            self._pending = True
+            self._points = points
         normal = self._normal_f
         if self.contact.sensor_noise > 0:
             normal = np.maximum(0.0, normal + self.rng.normal(0, self.contact.sensor_noise,
                                                               normal.shape))
+        pos, quat = self._base
         return State(t=self.t, q=q, dq=dq, base_pos=np.array(pos), base_quat=np.array(quat),
                      base_lin_vel=np.array(lin), base_ang_vel=np.array(ang),
                      sole_forces=normal.copy(), corner_points=points,
                      corner_forces=self._corner_f.copy())
 
-    def corner_kinematics(self, velocities: bool = True) -> tuple[np.ndarray, np.ndarray]:
-        """World positions and velocities (2, 4, 3) of the sole corners, this step."""
-        pb = self.pb
-        ls = pb.getLinkStates(self.robot, self.foot_ids, computeLinkVelocity=int(velocities),
-                              computeForwardKinematics=1, physicsClientId=self.cid)
+    def corner_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions and velocities (2, 4, 3) of the sole corners, from the link states
+        of the last :meth:`_read_links`."""
         p = np.empty((2, 4, 3))
-        v = np.zeros((2, 4, 3))
-        for i, s in enumerate(ls):
-            Rf = quat_to_matrix(np.array(s[5]))
-            p[i] = np.array(s[4]) + self.corners_foot @ Rf.T
-            if velocities:
-                w = np.array(s[7])
-                v[i] = np.array(s[6]) + np.cross(w, p[i] - np.array(s[0]))
+        v = np.empty((2, 4, 3))
+        for i, f in enumerate(self.foot_ids):
+            s = self._ls[f]
+            Rf = quat_to_matrix(s[5])
+            p[i] = self.corners_foot @ Rf.T
+            p[i] += s[4]
+            wx, wy, wz = s[7]
+            W = np.array([[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]])  # ω×
+            v[i] = (p[i] - s[0]) @ W.T
+            v[i] += s[6]  # velocity of the link's COM (PyBullet's link velocity)
         return p, v
 
     def apply(self, tau: np.ndarray) -> None:
@@ -279,9 +299,13 @@ class Plant:
         pb.setJointMotorControlArray(self.robot, self.joint_ids, pb.TORQUE_CONTROL,
                                      forces=self._tau.tolist(), physicsClientId=c)
         if self.pad is not None:
-            p, v = self.corner_kinematics()
-            f, fn = self.pad.forces(p, v, self.R_gw)
-            self.apply_pad_forces(p, f, fn)
+            if not self._pending:  # step() without sense(): evaluate the pads now
+                self._read_links()
+                p, v = self.corner_kinematics()
+                self._corner_f, self._normal_f = self.pad.forces(p, v, self.R_gw)
+                self._points = p
+            self.apply_pad_forces(self._points, self._corner_f, self._normal_f)
+            self._pending = False
         pb.stepSimulation(physicsClientId=c)
         if self.pad is None:
             self._read_rigid_contacts()
@@ -290,31 +314,27 @@ class Plant:
 
     def apply_pad_forces(self, p: np.ndarray, f: np.ndarray, fn: np.ndarray) -> None:
         """Apply the pad's corner forces f (2, 4, 3) at the corners p (2, 4, 3), world."""
-        pb, c = self.pb, self.cid
+        pb, c, r = self.pb, self.cid, self.robot
+        F, P = f.tolist(), p.tolist()
         for i, link in enumerate(self.foot_ids):
             for k in range(4):
-                if fn[i, k] > 0.0 or f[i, k].any():
-                    pb.applyExternalForce(self.robot, link, f[i, k].tolist(), p[i, k].tolist(),
-                                          pb.WORLD_FRAME, physicsClientId=c)
-        self._corner_f, self._normal_f = f, fn
+                if fn[i, k] > 0.0:
+                    pb.applyExternalForce(r, link, F[i][k], P[i][k], pb.WORLD_FRAME,
+                                          physicsClientId=c)
 
     def _read_rigid_contacts(self) -> None:
-        pb = self.pb
         f = np.zeros((2, 4, 3))
         fn = np.zeros((2, 4))
-        pts = pb.getContactPoints(self.robot, self.ground, physicsClientId=self.cid)
-        if pts:
-            ls = pb.getLinkStates(self.robot, self.foot_ids, computeForwardKinematics=1,
-                                  physicsClientId=self.cid)
+        pts = self.pb.getContactPoints(self.robot, self.ground, physicsClientId=self.cid)
+        feet = [cp for cp in pts if cp[3] in self.foot_ids]
+        if feet:
+            self._read_links()
+            corners, _ = self.corner_kinematics()
             n = self.R_gw[:, 2]
-            for cp in pts:
-                link = cp[3]
-                if link not in self.foot_ids:
-                    continue
-                i = self.foot_ids.index(link)
-                Rf = quat_to_matrix(np.array(ls[i][5]))
-                local = Rf.T @ (np.array(cp[5]) - np.array(ls[i][4]))
-                k = int(np.argmin(((self.corners_foot[:, :2] - local[:2]) ** 2).sum(1)))
+            for cp in feet:
+                i = self.foot_ids.index(cp[3])
+                d = corners[i] - cp[5]
+                k = int(np.argmin(np.einsum("ij,ij->i", d, d)))
                 force = (cp[9] * np.array(cp[7]) + cp[10] * np.array(cp[11])
                          + cp[12] * np.array(cp[13]))
                 f[i, k] += force
@@ -336,32 +356,18 @@ class Plant:
 
     # ------------------------------------------------------------------ queries
     def link_frames(self) -> tuple[list[str], np.ndarray, np.ndarray]:
-        """Names, positions (L, 3) and quaternions (L, 4) of every link frame, world."""
-        pb, c = self.pb, self.cid
-        pos, quat = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
-        ls = pb.getLinkStates(self.robot, list(range(self.n_links)),
-                              computeForwardKinematics=1, physicsClientId=c)
-        P = np.array([pos] + [s[4] for s in ls])
-        Q = np.array([quat] + [s[5] for s in ls])
+        """Names, positions (L, 3) and quaternions (L, 4) of every link frame, world, as of the
+        last :meth:`sense`."""
+        if not hasattr(self, "_ls"):
+            self._read_links()
+        P = np.array([self._base[0]] + [s[4] for s in self._ls])
+        Q = np.array([self._base[1]] + [s[5] for s in self._ls])
         return self.link_names, P, Q
 
     def com(self) -> np.ndarray:
-        """Whole-body centre of mass, world, m."""
-        pb, c = self.pb, self.cid
-        pos, _ = pb.getBasePositionAndOrientation(self.robot, physicsClientId=c)
-        m0 = pb.getDynamicsInfo(self.robot, -1, physicsClientId=c)[0]
-        acc = m0 * np.array(pos)
-        ls = pb.getLinkStates(self.robot, list(range(self.n_links)), physicsClientId=c)
-        for i, s in enumerate(ls):
-            acc += self._masses[i] * np.array(s[0])
-        return acc / self.mass
-
-    @property
-    def _masses(self) -> list[float]:
-        if not hasattr(self, "_masses_cache"):
-            self._masses_cache = [self.pb.getDynamicsInfo(self.robot, i, physicsClientId=self.cid)[0]
-                                  for i in range(self.n_links)]
-        return self._masses_cache
+        """Whole-body centre of mass, world, m, as of the last :meth:`sense`."""
+        P = np.array([self._base[0]] + [s[0] for s in self._ls])  # (L, 3) link COMs
+        return self._mass_fraction @ P
 
     def ground_height(self, point: np.ndarray) -> float:
         """Signed height of a world point above the ground plane, m."""

@@ -1,0 +1,108 @@
+"""The hybrid controller of Fig. 4: P = P1 + P2 + K·P3.
+
+* P1 — trajectory tracking: computed torque, eq. 3 (:mod:`bipedrl.control.tracking`), or the
+  stand-in joint PD (:mod:`bipedrl.control.pd`);
+* P2 — compensator of the dynamic reactions at the ZMP (Sect. 4.2): a learner (GARIC) or a
+  PI of ΔM recommends P_dr about the ZMP axes (joints 1′, 2′), displaced to powered joints by
+  eq. 9 / 10 (:mod:`bipedrl.control.compensator`);
+* P3 — impact-force PI at the landing foot (eq. 11–14), switched by K (not in this file yet).
+
+The compensator's inputs come from the sensors only (State) and the nominal reactions
+(Reference): ΔM = M − M0 with M the moment of the measured sole forces about the nominal ZMP
+0_zmp (M_x = Σ F_i (y_i − y0), M_y = −Σ F_i (x_i − x0); M0 ≈ 0 since 0_zmp is where the
+nominal moments vanish), R = 1 when |ZMP − 0_zmp| exceeds ``zmp_error_limit``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from bipedrl.state import Reference, State
+
+
+class Term(Protocol):
+    def torques(self, state: State, ref: Reference) -> np.ndarray: ...
+
+
+def zmp_of(state: State) -> np.ndarray:
+    """(2,) ZMP of the measured sole forces (both feet), world x, y; nan without contact."""
+    f = state.sole_forces.reshape(-1)
+    F = f.sum()
+    if F <= 0.0:
+        return np.full(2, math.nan)
+    return f @ state.corner_points.reshape(-1, 3)[:, :2] / F
+
+
+def moment_deviation(state: State, zmp0: np.ndarray) -> np.ndarray:
+    """ΔM (2,) N·m: moment of the measured sole forces about the nominal ZMP 0_zmp,
+    about +x and +y (the nominal moment there is zero by definition of 0_zmp)."""
+    f = state.sole_forces.reshape(-1)  # (8,)
+    r = state.corner_points.reshape(-1, 3)[:, :2] - zmp0  # (8, 2)
+    return np.array([f @ r[:, 1], -(f @ r[:, 0])])
+
+
+class Compensator:
+    """P2: ΔM -> P_dr (learner or PI) -> joint torques (eq. 9 / 10)."""
+
+    def __init__(self, learner, mode: str, zmp_error_limit: float):
+        from bipedrl.control.compensator import distribute
+
+        self.learner = learner
+        self.mode = mode
+        self.limit = zmp_error_limit
+        self._distribute = distribute
+        self.R = 0.0
+        self.P_dr = np.zeros(2)
+
+    def torques(self, state: State, ref: Reference) -> np.ndarray:
+        if state.support == "none":
+            self.R = math.nan
+            return np.zeros(18)
+        err = zmp_of(state) - ref.zmp0
+        self.R = float(np.hypot(*err) > self.limit) if np.isfinite(err).all() else 1.0
+        dM = moment_deviation(state, ref.zmp0)
+        e = state.q - ref.q0
+        ed = state.dq - ref.dq0
+        track = np.array([math.sqrt(float(e @ e) / 18), math.sqrt(float(ed @ ed) / 18)])
+        self.P_dr = self.learner.step(dM, track, self.R)
+        return self._distribute(self.P_dr, self.mode, state.support)
+
+    @property
+    def signals(self) -> tuple[float, float, float, float]:
+        """(R, R̂, v, σ) of the last step."""
+        ln = self.learner
+        return (self.R, float(getattr(ln, "R_hat", math.nan)), float(getattr(ln, "v", math.nan)),
+                float(getattr(ln, "sigma", math.nan)))
+
+    def reset_episode(self) -> None:
+        self.learner.reset_episode()
+
+
+class HybridController:
+    """P = P1 + P2 (+ K·P3): one ``torques(state, ref)`` like each of its terms."""
+
+    def __init__(self, P1: Term, P2: Compensator | None = None):
+        self.P1 = P1
+        self.P2 = P2
+        self.last = (np.zeros(18), np.zeros(18))
+
+    def torques(self, state: State, ref: Reference) -> np.ndarray:
+        p1 = self.P1.torques(state, ref)
+        if self.P2 is None:
+            return p1
+        p2 = self.P2.torques(state, ref)
+        self.last = (p1, p2)
+        return p1 + p2
+
+    def signals(self) -> tuple[float, float, float, float]:
+        """(R, R̂, v, σ) for the metrics; nan where no learner runs."""
+        if self.P2 is None:
+            return (math.nan,) * 4
+        return self.P2.signals
+
+    def reset_episode(self) -> None:
+        if self.P2 is not None:
+            self.P2.reset_episode()

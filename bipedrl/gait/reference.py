@@ -1,0 +1,53 @@
+"""The nominal gait as the controller's :class:`~bipedrl.state.Reference`, step by step."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bipedrl.gait.nominal import NominalGait
+from bipedrl.state import Reference
+
+
+class GaitReference:
+    """Sample k of a :class:`NominalGait`, with the nominal ZMP moved onto the inclined ground.
+
+    The gait is planned on flat ground; on a slope the plant places the robot rotated by R_gw
+    about ``pivot`` (the support foot's sole origin at t = 0), so the nominal ZMP 0_zmp is
+    rotated the same way. Past the end of the gait the last sample is held at rest.
+    """
+
+    def __init__(self, gait: NominalGait, R_gw: np.ndarray | None = None,
+                 pivot: np.ndarray | None = None):
+        self.gait = gait
+        n = len(gait.t)
+        R = np.eye(3) if R_gw is None else R_gw
+        p = np.zeros(3) if pivot is None else np.asarray(pivot, float)
+        z = np.column_stack([gait.zmp_model, np.zeros(n)])  # (n, 3) on the flat ground
+        self.zmp0 = (p + (z - p) @ R.T)[:, :2]  # (n, 2) world x, y
+        self.phase = np.where(np.isin(gait.support, ("left", "right")), "ssp", "dsp")
+        self._refs = [
+            Reference(q0=gait.q0[k], dq0=gait.dq0[k], ddq0=gait.ddq0[k], zmp0=self.zmp0[k],
+                      sole_forces0=gait.sole_forces0[k], support=str(gait.support[k]))
+            for k in range(n)
+        ]
+        last = self._refs[-1]
+        self._rest = Reference(q0=last.q0, dq0=np.zeros(18), ddq0=np.zeros(18), zmp0=last.zmp0,
+                               sole_forces0=last.sole_forces0, support=last.support)
+        self.step_length_m = float(gait.step_length_m)
+        self.step_period_s = float(gait.step_period_s)
+        self.duration = float(gait.t[-1] + (gait.t[1] - gait.t[0])) if n > 1 else 0.0
+
+    def at(self, k: int) -> Reference:
+        return self._refs[k] if k < len(self._refs) else self._rest
+
+    def phase_at(self, k: int) -> str:
+        return str(self.phase[min(k, len(self.phase) - 1)])
+
+    def heel_strikes(self) -> np.ndarray:
+        """Times of the nominal heel strikes in the gait, s."""
+        return np.asarray(getattr(self.gait, "heel_strike_times", []), float)
+
+
+__all__ = ["GaitReference", "math"]

@@ -1,0 +1,53 @@
+"""``summary.csv``: one row per run, from the metric rows of its last episode (pure)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from bipedrl.recording.columns import COL, SUMMARY_COLUMNS
+
+META_KEYS = ("experiment", "controller", "contact", "seed", "status", "robot_mass_kg",
+             "slope_x_deg", "slope_y_deg", "episodes", "fall_time_s", "wall_time_s",
+             "pad_deflection_mm", "step_length_m", "step_period_s", "loop_us_per_step")
+"""What the caller knows and the rows do not (copied into the summary as given)."""
+
+
+def summarize(rows: np.ndarray, meta: dict[str, Any], dt: float) -> dict[str, Any]:
+    """The summary row. ``rows`` (n, N_METRICS) with the balance columns filled; ``meta`` holds
+    :data:`META_KEYS`. A value that does not apply is nan (an empty CSV cell), never invented."""
+    nan = math.nan
+    out: dict[str, Any] = {c: nan for c in SUMMARY_COLUMNS}
+    out.update({k: meta.get(k, nan) for k in META_KEYS})
+    out["fell"] = meta.get("status") == "fell"
+    if not out["fell"]:
+        out["fall_time_s"] = nan
+    if len(rows) == 0:
+        out["duration_s"] = 0.0
+        return out
+    C = COL
+    t = rows[:, C["t"]]
+    out["duration_s"] = float(t[-1] + dt)
+    ex, ey = rows[:, C["zmp_err_x"]], rows[:, C["zmp_err_y"]]
+    ok = np.isfinite(ex) & np.isfinite(ey)
+    if ok.any():
+        out["zmp_err_rms_x"] = float(np.sqrt(np.mean(ex[ok] ** 2)))
+        out["zmp_err_rms_y"] = float(np.sqrt(np.mean(ey[ok] ** 2)))
+        out["zmp_err_max"] = float(np.max(np.hypot(ex[ok], ey[ok])))
+    out["safety_zone_fraction"] = float(np.mean(rows[:, C["in_safety_zone"]] > 0.5))
+    margins = rows[:, C["zmp_margin"]]
+    if np.isfinite(margins).any():
+        out["min_zmp_margin"] = float(np.nanmin(margins))
+    last = rows[-1]
+    b = C["dq_1"]
+    out["dq_rms_final"] = float(np.sqrt(np.mean(last[b: b + 54: 3] ** 2)))
+    out["dqd_rms_final"] = float(np.sqrt(np.mean(last[b + 1: b + 54: 3] ** 2)))
+    out["saturated_fraction"] = float(np.mean(rows[:, C["n_saturated"]] > 0))
+    last_s = t >= t[-1] - 1.0 + 1e-9
+    out["fz_mean_last_s"] = float(np.mean(rows[last_s, C["fz_left"]]
+                                          + rows[last_s, C["fz_right"]]))
+    wall = meta.get("wall_time_s", nan)
+    out["real_time_factor"] = out["duration_s"] / wall if wall and wall > 0 else nan
+    return out
