@@ -293,7 +293,8 @@ class Config:
     episodes: int = 1
     """Episodes run back to back; a learner keeps its weights across them."""
     plant: str = "biped"
-    """``biped`` (the 20-DOF robot) or ``toy`` (the reduced balance plant of issue 6)."""
+    """``biped`` (the 20-DOF robot in PyBullet), ``toy`` (the reduced balance plant of issue 6)
+    or ``none`` (record the nominal gait alone, no physics: ``experiment=nominal``)."""
     toy: ToyConfig = field(default_factory=ToyConfig)
     """Parameters of the toy plant (``plant=toy``)."""
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -314,7 +315,7 @@ class Config:
                               f"got {self.duration}")
         if self.episodes < 1:
             raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
-        _choice("plant", self.plant, ("biped", "toy"))
+        _choice("plant", self.plant, ("biped", "toy", "none"))
         for part in (self.contact, self.terrain, self.controller, self.recording):
             part.validate()
         return self

@@ -215,6 +215,14 @@ class EpisodeEnd:
 def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         in_process_writer: bool = False) -> dict:
     """Run ``cfg`` into ``out_dir``; returns the summary row (also written to summary.csv)."""
+    if cfg.plant == "toy":
+        from bipedrl.toy.run import run_toy
+
+        return run_toy(cfg, Path(out_dir))
+    if cfg.plant == "none":
+        from bipedrl.gait.record import run_nominal
+
+        return run_nominal(cfg, Path(out_dir))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()

@@ -3,4 +3,5 @@
 defaults:
   - override /gait: halfstep
 name: nominal
+plant: none
 duration: 0.0
