@@ -1,0 +1,147 @@
+"""The runner: CLI errors, run folders, MCAP contract, interruption, determinism, packaging."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bipedrl.config import Config, ContactConfig
+from bipedrl.experiment import run
+from bipedrl.recording.columns import METRIC_COLUMNS, SUMMARY_COLUMNS, TIMING_COLUMNS
+from bipedrl.recording.reader import read_config_yaml, read_topic, topics
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "bipedrl", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.mark.parametrize(("override", "needle"), [
+    ("controller.kpp=1", "kpp"),
+    ("seed=abc", "seed"),
+    ("experiment=nope", "experiment=nope"),
+    ("contact.kind=soft", "contact.kind"),
+])
+def test_bad_overrides_stop_before_running(tmp_path: Path, override: str, needle: str) -> None:
+    r = _cli("run", "experiment=stand", override, cwd=tmp_path)
+    assert r.returncode != 0
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, r.stderr  # one line, naming the key
+    assert needle in lines[0]
+    assert not (tmp_path / "runs").exists()  # nothing ran
+
+
+def test_unknown_option_lists_the_choices(tmp_path: Path) -> None:
+    r = _cli("run", "experiment=nope", cwd=tmp_path)
+    assert "stand" in r.stderr and "flat_halfstep" in r.stderr
+
+
+def test_help_lists_subcommands(tmp_path: Path) -> None:
+    r = _cli("--help", cwd=tmp_path)
+    assert r.returncode == 0
+    for cmd in ("run", "report", "bench"):
+        assert cmd in r.stdout
+
+
+def test_stand_run_folder_and_contract(tmp_path: Path) -> None:
+    r = _cli("run", "experiment=stand", "duration=0.5", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    (folder,) = list((tmp_path / "runs" / "stand").iterdir())
+    for name in ("log.mcap", "metrics.csv", "summary.csv", ".hydra/config.yaml", "bipedrl.log"):
+        assert (folder / name).is_file(), name
+    m = pd.read_csv(folder / "metrics.csv")
+    assert list(m.columns) == METRIC_COLUMNS
+    assert len(m) == 500
+    s = pd.read_csv(folder / "summary.csv")
+    assert list(s.columns) == SUMMARY_COLUMNS
+    assert s.loc[0, "status"] == "completed" and not s.loc[0, "fell"]
+    assert s.loc[0, "robot_mass_kg"] == pytest.approx(78.66)
+    assert np.isnan(s.loc[0, "impact_peak_fz"])  # does not apply: empty, not invented
+    kinds = topics(folder / "log.mcap")
+    assert kinds["/tf"] == "foxglove.FrameTransforms"
+    assert kinds["/scene"] == "foxglove.SceneUpdate"
+    for t in ("/joint_states", "/sole_forces", "/zmp", "/torques"):
+        assert t in kinds
+    js = read_topic(folder / "log.mcap", "/joint_states")
+    assert len(js) == 500
+    np.testing.assert_allclose(js["position_3"].to_numpy(), m["q_left_knee"].to_numpy(),
+                               rtol=1e-6, atol=1e-9)
+    tf = read_topic(folder / "log.mcap", "/tf")
+    assert len(tf) == 50  # every 10 ms
+    assert "name: stand" in read_config_yaml(folder / "log.mcap")
+
+
+def test_multirun_writes_one_folder_per_job(tmp_path: Path) -> None:
+    r = _cli("run", "-m", "experiment=stand", "duration=0.2", "seed=0,1", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    jobs = sorted(p for p in next((tmp_path / "runs" / "multirun").iterdir()).iterdir()
+                  if p.is_dir())
+    assert [p.name for p in jobs] == ["0_duration=0.2,seed=0", "1_duration=0.2,seed=1"]
+    for j in jobs:
+        assert (j / "summary.csv").is_file() and (j / "log.mcap").is_file()
+
+
+def _cfg(**kw) -> Config:
+    cfg = Config(name="stand", duration=0.6, contact=ContactConfig(kind="footpad"), **kw)
+    cfg.recording.progress = "off"
+    return cfg.validate()
+
+
+def test_same_seed_same_summary(tmp_path: Path) -> None:
+    a = run(_cfg(seed=3), tmp_path / "a")
+    b = run(_cfg(seed=3), tmp_path / "b")
+    for k in SUMMARY_COLUMNS:
+        if k in TIMING_COLUMNS:
+            continue
+        va, vb = a[k], b[k]
+        assert (va == vb) or (pd.isna(va) and pd.isna(vb)), k
+    ma = pd.read_csv(tmp_path / "a" / "metrics.csv")
+    mb = pd.read_csv(tmp_path / "b" / "metrics.csv")
+    pd.testing.assert_frame_equal(ma, mb)
+
+
+def test_killed_run_leaves_readable_log(tmp_path: Path) -> None:
+    """SIGINT mid-run: status interrupted, every recorded step in metrics.csv and log.mcap."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    p = subprocess.Popen([sys.executable, "-m", "bipedrl", "run", "experiment=stand",
+                          "duration=60"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 60
+    folder = None
+    while time.time() < deadline:
+        runs = list((tmp_path / "runs" / "stand").glob("*/metrics.csv"))
+        if runs and runs[0].stat().st_size > 200_000:
+            folder = runs[0].parent
+            break
+        time.sleep(0.2)
+    assert folder is not None, "the run did not start"
+    p.send_signal(signal.SIGINT)
+    p.wait(timeout=60)
+    s = pd.read_csv(folder / "summary.csv")
+    assert s.loc[0, "status"] == "interrupted"
+    m = pd.read_csv(folder / "metrics.csv")
+    assert 0.2 < s.loc[0, "duration_s"] < 60
+    assert len(m) == round(s.loc[0, "duration_s"] / 0.001)
+    zmp = read_topic(folder / "log.mcap", "/zmp")
+    assert len(zmp) == len(m)
+
+
+def test_packaging_lists_every_package() -> None:
+    """pyproject's explicit package list (needed to ship conf/ as bipedrl.conf) is complete."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])
+    found = {".".join(p.relative_to(ROOT).parent.parts)
+             for p in (ROOT / "bipedrl").rglob("__init__.py")}
+    assert found | {"bipedrl.conf"} == listed
