@@ -145,3 +145,25 @@ def test_packaging_lists_every_package() -> None:
     found = {".".join(p.relative_to(ROOT).parent.parts)
              for p in (ROOT / "bipedrl").rglob("__init__.py")}
     assert found | {"bipedrl.conf"} == listed
+
+
+def test_wheel_install_finds_its_configs(tmp_path: Path) -> None:
+    """A plain wheel (no checkout around it) ships conf/ as bipedrl/conf and runs from any
+    working directory."""
+    whl = tmp_path / "whl"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps",
+                    "--no-build-isolation", "-q", "-w", str(whl)], check=True, timeout=300)
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target",
+                    str(target), *map(str, whl.glob("*.whl"))], check=True, timeout=300)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = dict(os.environ, PYTHONPATH=str(target))
+    r = subprocess.run([sys.executable, "-c", "import bipedrl.cli as c; print(c.conf_dir())"],
+                       cwd=work, env=env, capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == str(target / "bipedrl" / "conf"), r.stderr
+    r = subprocess.run([sys.executable, "-m", "bipedrl", "run", "experiment=stand",
+                        "duration=0.1"], cwd=work, env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert list((work / "runs" / "stand").glob("*/summary.csv"))
