@@ -10,8 +10,9 @@ frame origin, ``ankle_height`` (0.06 m) above the sole, the pitch axis one ankle
 chatters on the pad at dt = 1 ms (measured: heel and toe alternately unloaded within 20 ms);
 foot + ankle link pitching about the upper axis (≈ 0.036 kg·m²) is the case the pad was designed
 for. The sole corners are ``RobotParams().sole_sensor_positions()`` shifted down to the sole.
-The pendulum's COM is ``com_height`` above the pitch axis. Joint torques τ (2,) = (roll, pitch), URDF convention: +τ acts on
-the child (the pendulum side) about the joint axis, −τ on the foot.
+The pendulum's COM is ``com_height`` above the pitch axis.
+Joint torques τ (2,) = (roll, pitch), URDF convention: +τ acts on the child (the pendulum
+side) about the joint axis, −τ on the foot.
 
 PyBullet settings as in :mod:`bipedrl.sim.plant` (inertia from the file, zero damping, motors
 off, torques sent every step, the pad's corner forces by ``applyExternalForce`` in the world
@@ -142,9 +143,9 @@ def _rot_y(a: float) -> np.ndarray:
 def nominal_forces(toy: ToyConfig, params: RobotParams) -> tuple[np.ndarray, np.ndarray]:
     """Flat-ground nominal (F⁰ (4,) N, 0_zmp (2,) m in the sole frame) of the posture q0 = 0.
 
-    Ankle link and pendulum upright above the ankle axes, so the COP is the vertical projection of the whole
-    COM: only the foot's own COM, (l2 − l1)/2 forward of the axes, moves it off the origin. The
-    four pad units act as equal linear springs under a rigid sole (the stiffening is the same
+    Ankle link and pendulum upright above the ankle axes, so the COP is the vertical projection
+    of the whole COM: only the foot's own COM, (l2 − l1)/2 forward of the axes, moves it off
+    the origin. The four pad units act as equal linear springs under a rigid sole (the stiffening is the same
     at each corner to first order), hence F⁰ = the minimum-norm corner forces of that wrench.
     """
     from bipedrl.balance.zmp import corner_forces_from_wrench
@@ -159,7 +160,8 @@ def nominal_forces(toy: ToyConfig, params: RobotParams) -> tuple[np.ndarray, np.
 
 
 class ToyPlant:
-    """PyBullet toy balance plant: ``reset()``, ``sense()``, ``apply(tau)``, ``step()``, ``close()``."""
+    """PyBullet toy balance plant: ``reset()``, ``sense()``, ``apply(tau)``, ``step()``,
+    ``close()``."""
 
     def __init__(self, toy: ToyConfig, contact: ContactConfig, terrain: TerrainConfig,
                  dt: float, params: RobotParams | None = None):
@@ -216,7 +218,8 @@ class ToyPlant:
         h = self.params.geometry.ankle_height
         R_fw = self.R_gw @ R_fg
         # PyBullet's base frame is the foot's inertial (COM) frame
-        pos = self.R_gw @ np.array([0.0, 0.0, h - self._static_sink]) + R_fw @ self._foot_com_local()
+        pos = (self.R_gw @ np.array([0.0, 0.0, h - self._static_sink])
+               + R_fw @ self._foot_com_local())
         pb.resetBasePositionAndOrientation(self.body, pos.tolist(),
                                            matrix_to_quat(R_fw).tolist(), physicsClientId=c)
         pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=c)

@@ -57,6 +57,15 @@ TRACE_COLUMNS = ["t", "R", "R_hat", "v", "sigma", "zmp_err_x", "zmp_err_y", "p_d
 FALL_TILT = 0.35  # rad: pendulum tilt from the ground normal beyond which the toy has fallen
 
 
+def ankle_torque(q: np.ndarray, dq: np.ndarray, P_dr: np.ndarray, cfg: Config) -> np.ndarray:
+    """(2,) ankle torques (roll, pitch), N·m: posture PD minus P_dr (the sign of the module
+    docstring: a held P_dr changes the ground-reaction moment by +P_dr's sign), saturated at
+    ``robot.torque_limit_leg``."""
+    tau = posture_pd(q, dq, cfg.toy.kp, cfg.toy.kd) - np.asarray(P_dr, float)
+    lim = cfg.robot.torque_limit_leg
+    return np.clip(tau, -lim, lim)
+
+
 def make_compensator(cfg: Config) -> GaricCompensator | PICompensator | None:
     """The compensator of ``cfg.controller.compensator`` (``none`` → None), loaded from
     ``compensator.load`` when that is set."""
@@ -137,7 +146,6 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
     """One episode; returns (status, fall_time, metric rows (n, N_METRICS), trace, µs/step)."""
     cfg, plant, comp = toy.cfg, toy.plant, toy.comp
     n = int(round(cfg.duration / cfg.dt))
-    kp, kd = cfg.toy.kp, cfg.toy.kd
     limit = cfg.balance.zmp_error_limit
     learn = True
     plant.reset()
@@ -167,13 +175,15 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
             e[1] = math.sqrt(0.5 * float(s.dq @ s.dq))
             if comp is not None:
                 P = comp.step(np.array([dMx, dMy]), e, R, learn)
-            tau = posture_pd(s.q, s.dq, kp, kd) - P  # eq. 9 on the toy: ankle only, τ = −P_dr
+            tau = ankle_torque(s.q, s.dq, P, cfg)  # eq. 9 on the toy: ankle only, τ = −P_dr
             plant.apply(tau)
             r_hat = comp.R_hat if comp is not None else 0.0
             v = comp.v if comp is not None else 0.0
             sigma = comp.sigma if comp is not None else 0.0
             trace[k] = (s.t, R, r_hat, v, sigma, err[0], err[1], P[0], P[1])
             _fill_row(rows[k], s, ep, zmp, err, R, r_hat, v, sigma, plant, cfg)
+            rows[k, COL["n_saturated"]] = float(np.count_nonzero(
+                np.abs(tau) >= cfg.robot.torque_limit_leg))
             if writer is not None and k % tf_every == 0:
                 _, Pf, Qf = plant.link_frames()
                 tf_t.append(s.t)
@@ -228,7 +238,6 @@ def _fill_row(row, s, ep, zmp, err, R, r_hat, v, sigma, plant: ToyPlant, cfg: Co
     row[COL["R_hat"]] = r_hat
     row[COL["v"]] = v
     row[COL["sigma"]] = sigma
-    row[COL["n_saturated"]] = 0.0
 
 
 def _learning_row(ep: int, status: str, rows: np.ndarray, trace: np.ndarray) -> dict:

@@ -1,0 +1,80 @@
+"""Learning figures of a run folder with ``learning.csv`` (issue 6, Sect. 4.2, Fig. 12).
+
+* ``figures/learning_curve.png``: per episode, the RMS ZMP error (total, x, y), the fraction of
+  steps with the penalty R = 1, and the mean SAM σ (eq. 8) with the mean |R̂|;
+* ``figures/fig12_internal_reinforcement.png``: R̂ over time within the first and the last
+  episode (from ``episode_first.csv`` / ``episode_last.csv``), as Fig. 12 of the paper, with σ.
+
+Reads only the run folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+
+def learning_figures(run_dir: str | Path) -> list[Path]:
+    """Draw the learning figures of ``run_dir`` into ``run_dir/figures``; returns their paths
+    (empty when the folder has no ``learning.csv``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = Path(run_dir)
+    if not (run / "learning.csv").exists():
+        return []
+    fig_dir = run / "figures"
+    fig_dir.mkdir(exist_ok=True)
+    L = pd.read_csv(run / "learning.csv")
+    out: list[Path] = []
+
+    fig, ax = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    ep = L["episode"]
+    ax[0].plot(ep, 1e3 * L["zmp_err_rms"], "k-o", ms=3, label="|ZMP error| RMS")
+    ax[0].plot(ep, 1e3 * L["zmp_err_rms_x"], "C0-", label="x")
+    ax[0].plot(ep, 1e3 * L["zmp_err_rms_y"], "C1-", label="y")
+    ax[0].set_ylabel("ZMP error RMS [mm]")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(ep, L["r_fraction"], "C3-o", ms=3)
+    ax[1].set_ylabel("fraction of steps R = 1")
+    ax[1].set_ylim(-0.05, 1.05)
+    ax[2].plot(ep, L["sigma_mean"], "C2-o", ms=3, label="mean σ [N·m]")
+    ax[2].set_ylabel("SAM σ [N·m]")
+    if "r_hat_abs_mean" in L:
+        tw = ax[2].twinx()
+        tw.plot(ep, L["r_hat_abs_mean"], "C4--", label="mean |R̂|")
+        tw.set_ylabel("mean |R̂|", color="C4")
+    ax[2].set_xlabel("episode")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle("Learning curve")
+    fig.tight_layout()
+    p = fig_dir / "learning_curve.png"
+    fig.savefig(p, dpi=120)
+    plt.close(fig)
+    out.append(p)
+
+    traces = [(name, run / f"episode_{name}.csv") for name in ("first", "last")]
+    traces = [(n, f) for n, f in traces if f.exists()]
+    if traces:
+        fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+        for (name, f), c in zip(traces, ("C0", "C3"), strict=False):
+            T = pd.read_csv(f)
+            ax[0].plot(T["t"], T["R_hat"], c, lw=1, label=f"{name} episode")
+            ax[1].plot(T["t"], T["sigma"], c, lw=1, label=f"{name} episode")
+        ax[0].set_ylabel("internal reinforcement R̂")
+        ax[1].set_ylabel("SAM σ [N·m]")
+        ax[1].set_xlabel("t [s]")
+        for a in ax:
+            a.grid(alpha=0.3)
+            a.legend(fontsize=8)
+        fig.suptitle("Fig. 12: internal reinforcement within an episode, first vs last")
+        fig.tight_layout()
+        p = fig_dir / "fig12_internal_reinforcement.png"
+        fig.savefig(p, dpi=120)
+        plt.close(fig)
+        out.append(p)
+    return out
