@@ -8,6 +8,8 @@ words. The README's column table is generated from :data:`METRIC_DOC` and
 
 from __future__ import annotations
 
+import re
+
 from bipedrl.robot.joints import URDF_JOINTS
 
 PHASES = ("stand", "ssp", "dsp", "flight")
@@ -105,26 +107,30 @@ SUMMARY_COLUMNS: list[str] = [c for c, _, _ in SUMMARY_DOC]
 TIMING_COLUMNS = ("wall_time_s", "real_time_factor", "loop_us_per_step")
 
 
-def markdown_table(doc: list[tuple[str, str, str]], collapse_joints: bool = True) -> str:
-    """A README table of columns, units and meanings."""
+_FAMILIES = [
+    (re.compile(r"^dq_\d+$"), "`dq_<i>`",
+     "q − q0 of paper joint i = 1..18 (numbering follows the support leg)"),
+    (re.compile(r"^dqd_\d+$"), "`dqd_<i>`", "q̇ − q̇0 of paper joint i"),
+    (re.compile(r"^tau_\d+$"), "`tau_<i>`", "applied torque P of paper joint i"),
+    (re.compile(r"^q_"), "`q_<joint>`", "angle of a joint by URDF name (fixed order)"),
+    (re.compile(r"^qd_"), "`qd_<joint>`", "velocity of a joint by URDF name"),
+    (re.compile(r"^corner_"), "`corner_<x|y>_<foot>_<k>`",
+     "world x / y of sole corner k = 1..4 (the sensor positions) of the left / right foot"),
+]
+
+
+def markdown_table(doc: list[tuple[str, str, str]]) -> str:
+    """A README table of columns, units and meanings; per-joint and per-corner families are
+    collapsed to one row each."""
     lines = ["| column | unit | meaning |", "| --- | --- | --- |"]
-    seen = set()
+    seen: set[str] = set()
     for col, unit, meaning in doc:
-        if collapse_joints:
-            for prefix in ("dq_", "dqd_", "tau_", "q_", "qd_", "corner_"):
-                if col.startswith(prefix):
-                    key = prefix
-                    if key in seen:
-                        break
-                    seen.add(key)
-                    tail = {"dq_": "i", "dqd_": "i", "tau_": "i", "corner_": "axis>_<foot>_<k"
-                            }.get(prefix, "name")
-                    col = f"{prefix}<{tail}>"
-                    meaning = meaning.replace(col, col)
-                    lines.append(f"| `{col}` | {unit} | {meaning} |")
-                    break
-            else:
-                lines.append(f"| `{col}` | {unit} | {meaning} |")
-            continue
-        lines.append(f"| `{col}` | {unit} | {meaning} |")
+        for pat, name, text in _FAMILIES:
+            if pat.match(col):
+                if name not in seen:
+                    seen.add(name)
+                    lines.append(f"| {name.replace('|', chr(92) + '|')} | {unit} | {text} |")
+                break
+        else:
+            lines.append(f"| `{col}` | {unit} | {meaning.replace('|', chr(92) + '|')} |")
     return "\n".join(lines)
