@@ -145,8 +145,9 @@ def nominal_forces(toy: ToyConfig, params: RobotParams) -> tuple[np.ndarray, np.
 
     Ankle link and pendulum upright above the ankle axes, so the COP is the vertical projection
     of the whole COM: only the foot's own COM, (l2 − l1)/2 forward of the axes, moves it off
-    the origin. The four pad units act as equal linear springs under a rigid sole (the stiffening is the same
-    at each corner to first order), hence F⁰ = the minimum-norm corner forces of that wrench.
+    the origin. The four pad units act as equal linear springs under a rigid sole (the
+    stiffening is the same at each corner to first order), hence F⁰ = the minimum-norm corner
+    forces of that wrench.
     """
     from bipedrl.balance.zmp import corner_forces_from_wrench
 
