@@ -8,7 +8,7 @@ import pytest
 
 from bipedrl.balance.zmp import zmp_deviation
 from bipedrl.config import Config, ContactConfig, TerrainConfig, ToyConfig
-from bipedrl.toy.plant import ToyPlant, nominal_forces, posture_pd
+from bipedrl.sim.toy_plant import ToyPlant, nominal_forces, posture_pd
 from bipedrl.toy.run import ankle_torque, run_toy
 
 

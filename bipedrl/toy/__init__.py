@@ -1,7 +1,7 @@
 """The reduced balance plant of issue 6 (a foot on the pad carrying an inverted pendulum) and
 its episode runner, where the compensators of Sect. 4.2 are proven before the biped.
 
-* :class:`~bipedrl.toy.plant.ToyPlant` — ``reset()``, ``sense()``, ``apply(tau (2,))``,
+* :class:`~bipedrl.sim.toy_plant.ToyPlant` — ``reset()``, ``sense()``, ``apply(tau (2,))``,
   ``step()``, ``close()``;
 * :func:`~bipedrl.toy.run.run_toy` — ``run_toy(cfg, out_dir) -> summary row``.
 """

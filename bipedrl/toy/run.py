@@ -44,7 +44,7 @@ from bipedrl.control.compensator import GaricCompensator, GaricConfig, PICompens
 from bipedrl.experiment import summarize
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
 from bipedrl.recording.writer import RunWriter
-from bipedrl.toy.plant import ToyPlant, nominal_forces, posture_pd
+from bipedrl.sim.toy_plant import ToyPlant, nominal_forces, posture_pd
 
 log = logging.getLogger("bipedrl")
 

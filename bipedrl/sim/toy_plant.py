@@ -1,0 +1,353 @@
+"""The reduced balance plant of issue 6: a foot on the elastic pad carrying an inverted pendulum.
+
+    ground (inclined, R_gw) ─ pad (4 corners = sensors F1..F4) ─ foot (Table 1, 1.15 kg, free)
+        ─ ankle roll (x) ─ ankle link (Table 1, 1.53 kg, 0.1 m) ─ ankle pitch (y)
+        ─ pendulum (ToyConfig: m, h, I)
+
+The ankle is the biped's (:mod:`bipedrl.robot.urdf`): the roll axis passes through the foot
+frame origin, ``ankle_height`` (0.06 m) above the sole, the pitch axis one ankle-link length
+(0.1 m) higher. This matters: a foot pitching about an axis at its own height (0.009 kg·m²)
+chatters on the pad at dt = 1 ms (measured: heel and toe alternately unloaded within 20 ms);
+foot + ankle link pitching about the upper axis (≈ 0.036 kg·m²) is the case the pad was designed
+for. The sole corners are ``RobotParams().sole_sensor_positions()`` shifted down to the sole.
+The pendulum's COM is ``com_height`` above the pitch axis.
+Joint torques τ (2,) = (roll, pitch), URDF convention: +τ acts on the child (the pendulum
+side) about the joint axis, −τ on the foot.
+
+PyBullet settings as in :mod:`bipedrl.sim.plant` (inertia from the file, zero damping, motors
+off, torques sent every step, the pad's corner forces by ``applyExternalForce`` in the world
+frame, the foot–ground collision filtered out). This module lives in ``bipedrl/sim`` (the
+only package that imports PyBullet); PyBullet is imported lazily inside :class:`ToyPlant`, so the
+pure functions here (:func:`posture_pd`, :func:`nominal_forces`, :func:`equilibrium_posture`)
+load without it. ``bipedrl.toy.plant`` re-exports them.
+
+Posture holder (the "tracking" of this plant, :func:`posture_pd`): τ = −K_p q − K_d q̇ about the
+flat-ground posture q0 = 0 (pendulum upright in the foot frame). On a slope the foot lies on
+the incline, so that posture tilts the pendulum downhill and leaves a ZMP offset of about
+h·γ·K_p/(K_p − m g h) that only a compensator torque can remove.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bipedrl.config import ContactConfig, TerrainConfig, ToyConfig
+from bipedrl.robot.params import RobotParams
+from bipedrl.sim.plant import GROUND_HALF, Pad, ground_rotation, matrix_to_quat, quat_to_matrix
+
+G = 9.81  # m/s²
+ANKLE_LINK = "ankle"  # the Table 1 ankle link between the roll and the pitch joint
+
+
+@dataclass
+class ToySense:
+    """What the toy's sensors give (the compensator's whole view of the plant)."""
+
+    t: float
+    """Simulated time, s."""
+    q: np.ndarray
+    """(2,) ankle roll, pitch angles, rad (0 = pendulum upright in the foot frame)."""
+    dq: np.ndarray
+    """(2,) ankle joint velocities, rad/s."""
+    sole_forces: np.ndarray
+    """(4,) normal forces of the sensors F1..F4, N."""
+    corner_points: np.ndarray
+    """(4, 3) world positions of the sole corners (sensor points), m."""
+    foot_pos: np.ndarray
+    """(3,) world position of the foot frame (on the ankle axes), m."""
+    foot_rot: np.ndarray
+    """(3, 3) foot frame → world rotation."""
+
+
+def posture_pd(q: np.ndarray, dq: np.ndarray, kp: float, kd: float) -> np.ndarray:
+    """(2,) joint PD holding the flat-ground posture q0 = 0: τ = −K_p q − K_d q̇, N·m."""
+    return -kp * np.asarray(q, float) - kd * np.asarray(dq, float)
+
+
+def toy_urdf(toy: ToyConfig, params: RobotParams) -> str:
+    """URDF text of the toy: foot (base) → roll → ankle link → pitch → pendulum."""
+    foot, ankle = params.links["foot"], params.links["ankle"]
+    g = params.geometry
+    fx = (g.l2 - g.l1) / 2
+    fi = foot.inertia
+    pi = toy.inertia
+
+    def inertial(m: float, xyz: tuple[float, float, float], I: tuple | list) -> str:
+        return (f'<inertial><origin xyz="{xyz[0]:.6g} {xyz[1]:.6g} {xyz[2]:.6g}"/>'
+                f'<mass value="{m:.6g}"/><inertia ixx="{I[0]:.6g}" iyy="{I[1]:.6g}" '
+                f'izz="{I[2]:.6g}" ixy="0" ixz="0" iyz="0"/></inertial>')
+
+    def joint(name: str, parent: str, child: str, axis: str, z: float) -> str:
+        return (f'<joint name="{name}" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{child}"/><origin xyz="0 0 {z:.6g}"/><axis xyz="{axis}"/>'
+                '<limit lower="-1.2" upper="1.2" effort="1000" velocity="30"/>'
+                '<dynamics damping="0" friction="0"/></joint>')
+
+    h = toy.com_height
+    box = (f'<visual><origin xyz="{fx:.6g} 0 {-g.ankle_height / 2:.6g}"/><geometry>'
+           f'<box size="{g.l1 + g.l2:.6g} {g.l3:.6g} {0.6 * g.ankle_height:.6g}"/>'
+           '</geometry></visual>')
+    col = (f'<collision><origin xyz="{fx:.6g} 0 {-g.ankle_height / 2:.6g}"/><geometry>'
+           f'<box size="{g.l1 + g.l2:.6g} {g.l3:.6g} {0.6 * g.ankle_height:.6g}"/>'
+           '</geometry></collision>')
+    body = (f'<visual><origin xyz="0 0 {h:.6g}"/><geometry><cylinder radius="0.12" '
+            f'length="{1.2 * h:.6g}"/></geometry></visual>'
+            f'<collision><origin xyz="0 0 {h:.6g}"/><geometry><cylinder radius="0.12" '
+            f'length="{1.2 * h:.6g}"/></geometry></collision>')
+    return "".join([
+        '<?xml version="1.0"?><robot name="bipedrl_toy">',
+        f'<link name="foot">{inertial(foot.mass, (fx, 0.0, -g.ankle_height / 2), fi)}'
+        f'{box}{col}</link>',
+        joint("ankle_roll", "foot", ANKLE_LINK, "1 0 0", 0.0),
+        f'<link name="{ANKLE_LINK}">'
+        f'{inertial(ankle.mass, (0, 0, ankle.length / 2), ankle.inertia)}</link>',
+        joint("ankle_pitch", ANKLE_LINK, "pendulum", "0 1 0", ankle.length),
+        f'<link name="pendulum">{inertial(toy.mass, (0.0, 0.0, h), pi)}{body}</link>',
+        "</robot>",
+    ])
+
+
+def equilibrium_posture(toy: ToyConfig, R_gw: np.ndarray, params: RobotParams,
+                        tau_extra: np.ndarray | None = None, iters: int = 60) -> np.ndarray:
+    """(2,) static q of the pendulum under the posture PD (+ a constant joint τ) with the foot
+    flat on ground R_gw: the fixed point of K_p q = τ_gravity(q) + τ_extra, rad."""
+    tau_extra = np.zeros(2) if tau_extra is None else np.asarray(tau_extra, float)
+    ankle = params.links["ankle"]
+    g_f = R_gw.T @ np.array([0.0, 0.0, -G])  # (3,) gravity acceleration in the foot frame
+    q = np.zeros(2)
+    for _ in range(iters):
+        Rx = _rot_x(q[0])
+        P = Rx @ np.array([0.0, 0.0, ankle.length])  # pitch axis point, foot frame
+        c_p = P + Rx @ _rot_y(q[1]) @ np.array([0.0, 0.0, toy.com_height])  # pendulum COM
+        m_p = np.cross(c_p - P, toy.mass * g_f)  # about the pitch point
+        m_r = np.cross(c_p, toy.mass * g_f) + np.cross(P / 2, ankle.mass * g_f)  # about origin
+        tau_g = np.array([m_r[0], (Rx.T @ m_p)[1]])
+        q = (tau_g + tau_extra) / toy.kp
+    return q
+
+
+def _rot_x(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_y(a: float) -> np.ndarray:
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def nominal_forces(toy: ToyConfig, params: RobotParams) -> tuple[np.ndarray, np.ndarray]:
+    """Flat-ground nominal (F⁰ (4,) N, 0_zmp (2,) m in the sole frame) of the posture q0 = 0.
+
+    Ankle link and pendulum upright above the ankle axes, so the COP is the vertical projection
+    of the whole COM: only the foot's own COM, (l2 − l1)/2 forward of the axes, moves it off
+    the origin. The four pad units act as equal linear springs under a rigid sole (the
+    stiffening is the same at each corner to first order), hence F⁰ = the minimum-norm corner
+    forces of that wrench.
+    """
+    from bipedrl.balance.zmp import corner_forces_from_wrench
+
+    g = params.geometry
+    m_foot = params.links["foot"].mass
+    m_tot = m_foot + params.links["ankle"].mass + toy.mass
+    x_cop = m_foot * (g.l2 - g.l1) / 2 / m_tot
+    Fz = m_tot * G
+    F0 = corner_forces_from_wrench(Fz, 0.0, -Fz * x_cop, params.sole_sensor_positions())
+    return F0, np.array([x_cop, 0.0])
+
+
+class ToyPlant:
+    """PyBullet toy balance plant: ``reset()``, ``sense()``, ``apply(tau)``, ``step()``,
+    ``close()``."""
+
+    def __init__(self, toy: ToyConfig, contact: ContactConfig, terrain: TerrainConfig,
+                 dt: float, params: RobotParams | None = None):
+        import pybullet as pb  # lazily: the simulator stays behind this class
+
+        self.pb = pb
+        self.toy = toy
+        self.params = params or RobotParams()
+        self.dt = dt
+        self.R_gw = ground_rotation(terrain.slope_x_deg, terrain.slope_y_deg)
+        self.cid = c = pb.connect(pb.DIRECT)
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -G, physicsClientId=c)
+        pb.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=0, physicsClientId=c)
+        pb.setTimeStep(dt, physicsClientId=c)
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=GROUND_HALF, physicsClientId=c)
+        center = self.R_gw @ np.array([0.0, 0.0, -GROUND_HALF[2]])
+        self.ground = pb.createMultiBody(0, shape, -1, center.tolist(),
+                                         matrix_to_quat(self.R_gw).tolist(), physicsClientId=c)
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "toy.urdf"
+            path.write_text(toy_urdf(toy, self.params))
+            self.body = pb.loadURDF(str(path), [0, 0, 1.0], flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                                    physicsClientId=c)
+        self.joint_ids = [0, 1]  # ankle_roll, ankle_pitch
+        for link in (-1, 0, 1):
+            pb.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0,
+                              jointDamping=0.0, restitution=0.0, physicsClientId=c)
+        pb.setJointMotorControlArray(self.body, self.joint_ids, pb.VELOCITY_CONTROL,
+                                     forces=[0.0, 0.0], physicsClientId=c)
+        pb.setCollisionFilterPair(self.body, self.ground, -1, -1, 0, physicsClientId=c)
+        self.link_names = ["foot", ANKLE_LINK, "pendulum"]
+        self.mass = sum(pb.getDynamicsInfo(self.body, i, physicsClientId=c)[0]
+                        for i in (-1, 0, 1))  # kg: foot + ankle link + pendulum
+        self.corners_foot = self.params.sole_sensor_positions() + np.array(
+            [0.0, 0.0, -self.params.geometry.ankle_height])  # (4, 3) foot frame
+        self.pad = Pad(contact, dt)
+        self.sink = self.pad.static_deflection(self.mass * G, 4)
+        self._tau = np.zeros(2)
+        self._f = np.zeros((4, 3))
+        self._fn = np.zeros(4)
+        self.t = 0.0
+        self._k = 0
+
+    def reset(self, q: np.ndarray | None = None) -> None:
+        """Foot flat on the incline at the world origin, sunk by the static pad deflection;
+        pendulum at ``q`` (default: the static equilibrium of the posture PD on this slope),
+        everything at rest."""
+        pb, c = self.pb, self.cid
+        if q is None:
+            q = equilibrium_posture(self.toy, self.R_gw, self.params)
+        q = np.asarray(q, float)
+        R_fg = self.static_tilt(q)  # foot → ground: the small tilt of the loaded pad
+        h = self.params.geometry.ankle_height
+        R_fw = self.R_gw @ R_fg
+        # PyBullet's base frame is the foot's inertial (COM) frame
+        pos = (self.R_gw @ np.array([0.0, 0.0, h - self._static_sink])
+               + R_fw @ self._foot_com_local())
+        pb.resetBasePositionAndOrientation(self.body, pos.tolist(),
+                                           matrix_to_quat(R_fw).tolist(), physicsClientId=c)
+        pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        for j, qi in zip(self.joint_ids, q, strict=True):
+            pb.resetJointState(self.body, j, float(qi), 0.0, physicsClientId=c)
+        self.pad.reset()
+        self.t, self._k = 0.0, 0
+        self._tau = np.zeros(2)
+        p, v = self._corners()
+        self._f, self._fn = self._pad(p, v)
+
+    def static_forces(self, q: np.ndarray) -> np.ndarray:
+        """(4,) static sensor forces F1..F4 with the pendulum at rest at ``q`` on this ground, N:
+        the whole weight's normal component acting at the projection of the COM along gravity
+        onto the sole plane, shared by the four pad springs under a rigid sole."""
+        from bipedrl.balance.zmp import corner_forces_from_wrench
+
+        c_f = self._com_foot_frame(q) - np.array([0.0, 0.0, -self.params.geometry.ankle_height])
+        d = self.R_gw.T @ np.array([0.0, 0.0, -1.0])  # gravity direction, foot(=ground) frame
+        cop = c_f - (c_f[2] / d[2]) * d  # on the sole plane z = 0 (sole frame)
+        Fn = self.mass * G * float(self.R_gw[2, 2])
+        with warnings.catch_warnings():  # a lifted corner is expected on a slope
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return corner_forces_from_wrench(Fn, Fn * cop[1], -Fn * cop[0],
+                                             self.params.sole_sensor_positions())
+
+    def _com_foot_frame(self, q: np.ndarray) -> np.ndarray:
+        """(3,) whole COM in the foot frame (origin on the roll axis) at joint angles q."""
+        ankle = self.params.links["ankle"]
+        Rx = _rot_x(float(q[0]))
+        P = Rx @ np.array([0.0, 0.0, ankle.length])
+        c_p = P + Rx @ _rot_y(float(q[1])) @ np.array([0.0, 0.0, self.toy.com_height])
+        m_f = self.params.links["foot"].mass
+        acc = m_f * self._foot_com_local() + ankle.mass * P / 2 + self.toy.mass * c_p
+        return acc / self.mass
+
+    def static_tilt(self, q: np.ndarray) -> np.ndarray:
+        """(3, 3) foot → ground rotation of the statically loaded pad (sets ``_static_sink``):
+        each corner's deflection inverts the stiffening spring F = kδ/(1 − δ/t), and a plane
+        δ = δ0 + θ_x y − θ_y x is fitted through them."""
+        pp = self.pad.params
+        F = self.static_forces(q)
+        delta = F * pp.thickness / (pp.k * pp.thickness + F)  # (4,) m
+        xy = self.params.sole_sensor_positions()[:, :2]
+        on = F > 0.0  # a lifted corner does not constrain the plane
+        A = np.column_stack([np.ones(4), xy[:, 1], -xy[:, 0]])[on]
+        d0, tx, ty = np.linalg.lstsq(A, delta[on], rcond=None)[0]
+        # rotating the foot by Rx(a)·Ry(b) raises a corner by a·y − b·x, so the corners sink
+        # by δ0 + θ_x y − θ_y x for a = −θ_x, b = −θ_y
+        self._static_sink = float(d0)
+        return _rot_x(-tx) @ _rot_y(-ty)
+
+    def _corners(self) -> tuple[np.ndarray, np.ndarray]:
+        """World positions and velocities (4, 3) of the sole corners."""
+        pb, c = self.pb, self.cid
+        pos, quat = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        lin, ang = pb.getBaseVelocity(self.body, physicsClientId=c)
+        R = quat_to_matrix(np.array(quat))
+        p = np.array(pos) + (self.corners_foot - self._foot_com_local()) @ R.T
+        # PyBullet's base position is the foot's COM (inertial origin)
+        v = np.array(lin) + np.cross(np.array(ang), p - np.array(pos))
+        return p, v
+
+    def _pad(self, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, fn = self.pad.forces(np.stack([p, p + 10.0 * self.R_gw[:, 2]]),
+                                np.stack([v, v]), self.R_gw)  # second "foot" far above: no force
+        return f[0], fn[0]
+
+    def foot_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """(3,) world position of the foot frame (on the ankle axes) and (3, 3) its rotation."""
+        pos, quat = self.pb.getBasePositionAndOrientation(self.body, physicsClientId=self.cid)
+        R = quat_to_matrix(np.array(quat))
+        return np.array(pos) - R @ self._foot_com_local(), R
+
+    def _foot_com_local(self) -> np.ndarray:
+        g = self.params.geometry
+        return np.array([(g.l2 - g.l1) / 2, 0.0, -g.ankle_height / 2])
+
+    def sense(self) -> ToySense:
+        """Joint angles and velocities, the four sole forces and the corner points."""
+        pb, c = self.pb, self.cid
+        js = pb.getJointStates(self.body, self.joint_ids, physicsClientId=c)
+        p, _ = self._corners()
+        pos, R = self.foot_pose()
+        return ToySense(t=self.t, q=np.array([s[0] for s in js]), dq=np.array([s[1] for s in js]),
+                        sole_forces=self._fn.copy(), corner_points=p, foot_pos=pos, foot_rot=R)
+
+    def apply(self, tau: np.ndarray) -> None:
+        """Ankle torques (2,) = (roll, pitch), N·m, held for the next step."""
+        self._tau = np.asarray(tau, float)
+
+    def step(self) -> None:
+        """Advance one period dt: torques, pad forces at the corners, one PyBullet step."""
+        pb, c = self.pb, self.cid
+        pb.setJointMotorControlArray(self.body, self.joint_ids, pb.TORQUE_CONTROL,
+                                     forces=self._tau.tolist(), physicsClientId=c)
+        p, v = self._corners()
+        f, fn = self._pad(p, v)
+        for k in range(4):
+            if fn[k] > 0.0 or f[k].any():
+                pb.applyExternalForce(self.body, -1, f[k].tolist(), p[k].tolist(),
+                                      pb.WORLD_FRAME, physicsClientId=c)
+        self._f, self._fn = f, fn
+        pb.stepSimulation(physicsClientId=c)
+        self._k += 1
+        self.t = self._k * self.dt
+
+    def com(self) -> np.ndarray:
+        """(3,) centre of mass of the toy, world, m."""
+        pb, c = self.pb, self.cid
+        pos, _ = pb.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        ls = pb.getLinkStates(self.body, [0, 1], computeForwardKinematics=1, physicsClientId=c)
+        m = [pb.getDynamicsInfo(self.body, i, physicsClientId=c)[0] for i in (-1, 0, 1)]
+        acc = m[0] * np.array(pos) + m[1] * np.array(ls[0][0]) + m[2] * np.array(ls[1][0])
+        return acc / self.mass
+
+    def link_frames(self) -> tuple[list[str], np.ndarray, np.ndarray]:
+        """Names, positions (3, 3) and quaternions (3, 4) of the link frames, world."""
+        pb, c = self.pb, self.cid
+        pos, R = self.foot_pose()
+        ls = pb.getLinkStates(self.body, [0, 1], computeForwardKinematics=1, physicsClientId=c)
+        P = np.array([pos] + [s[4] for s in ls])
+        Q = np.array([matrix_to_quat(R)] + [s[5] for s in ls])
+        return self.link_names, P, Q
+
+    def close(self) -> None:
+        if self.pb.isConnected(self.cid):
+            self.pb.disconnect(self.cid)
