@@ -26,7 +26,9 @@ def _save(fig: plt.Figure, path: Path) -> Path:
 
 def _label(folder: Path) -> str:
     s = pd.read_csv(folder / "summary.csv").iloc[0]
-    return f"{s['controller']} (seed {s['seed']}, {s['status']})"
+    slope = f", γ=({s['slope_x_deg']:g}°, {s['slope_y_deg']:g}°)" if (
+        s["slope_x_deg"] or s["slope_y_deg"]) else ""
+    return f"{s['experiment']}, {s['controller']}{slope} (seed {s['seed']}, {s['status']})"
 
 
 def joints_figure(m: pd.DataFrame, path: Path) -> Path:
@@ -101,55 +103,162 @@ def zmp_error_figure(runs: list[tuple[str, pd.DataFrame]], axis: str, path: Path
 
 
 def tracking_figure(m: pd.DataFrame, prefix: str, path: Path, title: str, unit: str) -> Path:
-    """Fig. 10 (dq) / Fig. 11 (dqd): tracking errors of the paper's joints 1–14."""
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    groups = (range(1, 7), range(7, 13), range(13, 19))
-    names = ("support leg 1–6", "swing leg 7–12", "trunk 13–14, arms 15–18")
+    """Fig. 10 (dq) / Fig. 11 (dqd): tracking errors of the paper's joints, numbered as the
+    paper (from the support leg): (a) support leg 1–6, (b) swing leg 7–12, (c) trunk 13–14."""
+    from bipedrl.report.gait_figures import PAPER_JOINT_LABELS
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8.5), sharex=True)
+    groups = (range(1, 7), range(7, 13), range(13, 15))
+    names = ("a  support leg, joints 1–6", "b  swing leg, joints 7–12", "c  trunk, joints 13–14")
     for ax, idx, name in zip(axes, groups, names, strict=True):
         for i in idx:
-            ax.plot(m["t"], m[f"{prefix}_{i}"], label=str(i), lw=1)
-        ax.set_ylabel(f"{name} [{unit}]", fontsize=8)
-        ax.legend(ncol=6, fontsize=7)
+            ax.plot(m["t"], m[f"{prefix}_{i}"], label=PAPER_JOINT_LABELS[i - 1], lw=1)
+        ax.set_title(name, fontsize=9)
+        ax.set_ylabel(f"error [{unit}]")
+        ax.legend(ncol=3, fontsize=7)
         ax.grid(alpha=0.3)
-    axes[0].set_title(title)
+    fig.suptitle(title)
     axes[-1].set_xlabel("t [s]")
     return _save(fig, path)
 
 
+def _corners(m: pd.DataFrame) -> np.ndarray:
+    """(N, 2, 4, 2) sole corners [left, right] x corner 1..4 x (x, y), m."""
+    cols = [f"corner_{ax}_{s}_{k}" for s in ("left", "right") for k in range(1, 5)
+            for ax in ("x", "y")]
+    return m[cols].to_numpy().reshape(-1, 2, 4, 2)
+
+
+def topview_figure(m: pd.DataFrame, path: Path, z1_margin: float, title: str,
+                   ref_label: str) -> Path:
+    from bipedrl.report.gait_figures import zmp_topview
+
+    return zmp_topview(m["t"].to_numpy(), m[["zmp_x", "zmp_y"]].to_numpy(), _corners(m),
+                       m[["fz_left", "fz_right"]].to_numpy(), path, z1_margin, title,
+                       zmp_ref=m[["zmp0_x", "zmp0_y"]].to_numpy(), ref_label=ref_label)
+
+
+def _config(folder: Path) -> dict:
+    from omegaconf import OmegaConf
+
+    p = folder / ".hydra" / "config.yaml"
+    return OmegaConf.to_container(OmegaConf.load(p)) if p.is_file() else {}  # type: ignore
+
+
+def _z1(cfg: dict) -> float:
+    return float(cfg.get("balance", {}).get("z1_margin", 0.025))
+
+
+def nominal_figures(folder: Path, m: pd.DataFrame, cfg: dict) -> list[Path]:
+    """Fig. 6, Fig. 7 and the ZMP top view of a nominal-gait folder (``nominal.npz``)."""
+    from bipedrl.gait.nominal import link_positions
+    from bipedrl.gait.record import load_gait, paper_sides
+    from bipedrl.report.gait_figures import fig06_stick, fig07_nominal
+    from bipedrl.robot.joints import to_paper
+    from bipedrl.robot.params import RobotParams
+
+    gait = load_gait(folder / "nominal.npz")
+    figs = folder / "figures"
+    walk = cfg.get("gait", {}).get("kind") == "walk"
+    side = str(paper_sides(gait.support)[0])
+    what = f"{'walk' if walk else 'half-step'}, numbering with the {side} leg as support leg"
+    links = link_positions(RobotParams(), gait)
+    out = [fig06_stick(links, gait.t, figs / "fig06_stick.png", figs / "fig06_stick.gif",
+                       n_frames=13 if walk else 7, spread=0.0 if walk else 0.5,
+                       title=f"Fig. 6: nominal {'walk' if walk else 'half-step'} "
+                             "(left limbs blue, right red)"),
+           fig07_nominal(gait.t, to_paper(gait.q0, side), to_paper(gait.dq0, side),
+                         figs / "fig07_nominal.png",
+                         title=f"Fig. 7: nominal joint angles and velocities ({what})")]
+    out.append(topview_figure(m, figs / "zmp_topview.png", _z1(cfg),
+                              "Nominal gait: model ZMP of the nominal motion vs planned ZMP",
+                              "planned ZMP p_ref"))
+    return out
+
+
+def real_stick_figure(folder: Path, label: str) -> Path | None:
+    """Stick figure of the simulated motion from ``log.mcap`` /tf (side and front view)."""
+    from bipedrl.report.gait_figures import fig06_stick, tf_links, with_extras
+    from bipedrl.robot.params import RobotParams
+
+    mcap = folder / "log.mcap"
+    if not mcap.is_file():
+        return None
+    try:
+        t, P, Q = tf_links(mcap)
+    except FileNotFoundError:
+        return None
+    if len(t) < 2:
+        return None
+    links = with_extras(P, Q, RobotParams())
+    return fig06_stick(links, t, folder / "figures" / "stick_real.png", n_frames=7, spread=0.5,
+                       title=f"Simulated motion from /tf: {label}")
+
+
 def run_figures(folder: Path) -> list[Path]:
-    """All figures one run folder supports."""
+    """All figures one run folder supports (see ``bipedrl.report``)."""
     m = pd.read_csv(folder / "metrics.csv")
     s = pd.read_csv(folder / "summary.csv").iloc[0]
+    cfg = _config(folder)
     figs = folder / "figures"
     out = [
         joints_figure(m, figs / "joints.png"),
         sole_forces_figure(m, figs / "sole_forces.png", float(s["robot_mass_kg"])),
         zmp_figure(m, figs / "zmp.png"),
     ]
-    walking = (m["phase"] != "stand").any()
-    if walking:
-        label = _label(folder)
+    if (folder / "nominal.npz").is_file():
+        return out + nominal_figures(folder, m, cfg)
+    label = _label(folder)
+    if (m["phase"] != "stand").any():
         out.append(zmp_error_figure([(label, m)], "x", figs / "fig08_zmp_err_x.png", 8))
         out.append(zmp_error_figure([(label, m)], "y", figs / "fig09_zmp_err_y.png", 9))
         out.append(tracking_figure(m, "dq", figs / "fig10_dq.png",
-                                   "Fig. 10: errors of tracking nominal angles", "rad"))
+                                   f"Fig. 10: errors of tracking nominal angles, {label}",
+                                   "rad"))
         out.append(tracking_figure(m, "dqd", figs / "fig11_dqd.png",
-                                   "Fig. 11: errors of tracking nominal angular velocities",
-                                   "rad/s"))
-    if np.isfinite(m["R_hat"]).any():
-        fig, ax = plt.subplots(figsize=(8, 3.5))
-        ax.plot(m["t"], m["R_hat"])
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("R̂")
-        ax.set_title("Fig. 12: internal reinforcement")
-        ax.grid(alpha=0.3)
-        out.append(_save(fig, figs / "fig12_internal_reinforcement.png"))
+                                   "Fig. 11: errors of tracking nominal angular velocities, "
+                                   f"{label}", "rad/s"))
+        out.append(topview_figure(m, figs / "zmp_topview.png", _z1(cfg),
+                                  f"ZMP path over the footprints, {label}",
+                                  "nominal ZMP 0_zmp"))
+        stick = real_stick_figure(folder, label)
+        if stick is not None:
+            out.append(stick)
+    out += _learning(folder, m)
     return out
 
 
+def _learning(folder: Path, m: pd.DataFrame) -> list[Path]:
+    """Learning figures (``bipedrl.report.learning`` where a learner ran), else Fig. 12 from
+    the per-step R̂ when it was recorded."""
+    try:
+        from bipedrl.report.learning import learning_figures
+    except ImportError:
+        learning_figures = None  # type: ignore[assignment]
+    out = list(learning_figures(folder)) if learning_figures is not None else []
+    if not any(p.name.startswith("fig12") for p in out) and np.isfinite(m["R_hat"]).any():
+        fig, ax = plt.subplots(figsize=(8, 3.5))
+        ax.plot(m["t"], m["R_hat"])
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("R̂ [-]")
+        ax.set_title("Fig. 12: internal reinforcement")
+        ax.grid(alpha=0.3)
+        out.append(_save(fig, folder / "figures" / "fig12_internal_reinforcement.png"))
+    return out
+
+
+def sweep_label(run: Path) -> str:
+    """``<experiment> <controller> γ=(x°, y°) seed s [status]`` of a run folder."""
+    s = pd.read_csv(run / "summary.csv").iloc[0]
+    slope = f"γ=({s['slope_x_deg']:g}°, {s['slope_y_deg']:g}°)"
+    return f"{s['experiment']} {s['controller']} {slope} seed {s['seed']} [{s['status']}]"
+
+
 def sweep_figures(folder: Path, runs: list[Path]) -> list[Path]:
-    """Overlays across the runs of a sweep."""
-    data = [(f"{r.name}: {_label(r)}", pd.read_csv(r / "metrics.csv")) for r in runs]
+    """Fig. 8 / Fig. 9 overlays of the ZMP error across the runs of a sweep."""
+    data = [(sweep_label(r), pd.read_csv(r / "metrics.csv", usecols=["t", "zmp_err_x",
+                                                                      "zmp_err_y"]))
+            for r in runs]
     figs = folder / "figures"
     return [
         zmp_error_figure(data, "x", figs / "fig08_zmp_err_x.png", 8),

@@ -49,7 +49,8 @@ def _draw(ax, links: dict[str, np.ndarray], k: int, axes: tuple[int, int],
 
 def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str | Path,
                 gif_path: str | Path | None = None, n_frames: int = 7,
-                spread: float = 0.5) -> Path:
+                spread: float = 0.5,
+                title: str = "Fig. 6: nominal half-step (left limbs blue, right red)") -> Path:
     """Stick figure of the half-step at ``n_frames`` instants: side (x–z) and front (y–z)
     views, as Fig. 6. ``link_positions``: name -> (N, 3) world positions, m; ``t`` (N,) s.
     In the side view snapshot i is drawn ``i·spread`` m further right (legibility) on top
@@ -67,15 +68,15 @@ def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str 
         x_label = link_positions["pelvis"][k, 0] + i * spread
         ax_s.text(x_label, -0.12, f"{t[k]:.3f} s", ha="center", fontsize=8)
     ax_s.set_ylim(-0.2, None)
-    for ax, title, xl in ((ax_s, f"side view (snapshots spread by {spread} m)", "x [m]"),
-                          (ax_f, "front view", "y [m]")):
+    for ax, sub, xl in ((ax_s, f"side view (snapshot i drawn i·{spread} m further right)",
+                         "x [m]"), (ax_f, "front view", "y [m]")):
         ax.axhline(0.0, color="0.5", lw=0.8)
         ax.set_aspect("equal")
-        ax.set_title(title)
+        ax.set_title(sub)
         ax.set_xlabel(xl)
         ax.set_ylabel("z [m]")
         ax.grid(alpha=0.3)
-    fig.suptitle("Fig. 6: nominal half-step (left limbs blue, right red)")
+    fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
@@ -118,28 +119,175 @@ def _gif(links: dict[str, np.ndarray], t: np.ndarray, gif_path: Path, fps: int =
 
 
 def fig07_nominal(t: np.ndarray, q_paper: np.ndarray, dq_paper: np.ndarray,
-                  path: str | Path) -> Path:
+                  path: str | Path,
+                  title: str = "Fig. 7: nominal joint angles and angular velocities of the "
+                               "half-step") -> Path:
     """Nominal joint angles (rad) and velocities (rad/s) in the paper's numbering, as Fig. 7:
     (a) support leg joints 1–6, (b) swing leg joints 7–12 and trunk joints 13–14.
     ``q_paper``, ``dq_paper``: (N, 18) in paper order (bipedrl.robot.joints.to_paper)."""
     path = Path(path)
     fig, axs = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
     groups = (range(0, 6), range(6, 14))
-    for col, (grp, title) in enumerate(zip(groups, ("a  support leg, joints 1–6",
-                                                    "b  swing leg 7–12, trunk 13–14"),
-                                           strict=True)):
+    for col, (grp, sub) in enumerate(zip(groups, ("a  support leg, joints 1–6",
+                                                  "b  swing leg 7–12, trunk 13–14 (dashed)"),
+                                         strict=True)):
         for i in grp:
             style = "--" if i >= 12 else "-"
             axs[0, col].plot(t, q_paper[:, i], style, label=PAPER_JOINT_LABELS[i])
             axs[1, col].plot(t, dq_paper[:, i], style, label=PAPER_JOINT_LABELS[i])
-        axs[0, col].set_title(title)
+        axs[0, col].set_title(sub)
         axs[0, col].set_ylabel("q0 [rad]")
         axs[1, col].set_ylabel("dq0 [rad/s]")
         axs[1, col].set_xlabel("t [s]")
         axs[0, col].legend(fontsize=7, ncol=2)
         for ax in axs[:, col]:
             ax.grid(alpha=0.3)
-    fig.suptitle("Fig. 7: nominal joint angles and angular velocities of the half-step")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+# ---------------------------------------------------------------- recorded motion (/tf)
+def tf_links(mcap_path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray],
+                                               dict[str, np.ndarray]]:
+    """Times (N,) s, positions name -> (N, 3) m and quaternions name -> (N, 4) x, y, z, w of
+    every ``/tf`` frame of a run's ``log.mcap`` (world frame)."""
+    from bipedrl.recording.reader import read_topic
+
+    df = read_topic(mcap_path, "/tf")
+    if df.empty:
+        raise FileNotFoundError(f"{mcap_path}: no /tf messages")
+    t = np.array([m[0]["timestamp"]["sec"] + 1e-9 * m[0]["timestamp"]["nsec"]
+                  for m in df["transforms"]])
+    names = [tr["child_frame_id"] for tr in df["transforms"].iloc[0]]
+    P = {n: np.zeros((len(t), 3)) for n in names}
+    Q = {n: np.zeros((len(t), 4)) for n in names}
+    for k, msg in enumerate(df["transforms"]):
+        for tr in msg:
+            a, r = tr["translation"], tr["rotation"]
+            P[tr["child_frame_id"]][k] = (a["x"], a["y"], a["z"])
+            Q[tr["child_frame_id"]][k] = (r["x"], r["y"], r["z"], r["w"])
+    return t, P, Q
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(N, 3) vector v (3,) rotated by quaternions q (N, 4) x, y, z, w."""
+    u, w = q[:, :3], q[:, 3:4]
+    c = np.cross(u, v)
+    return v + 2.0 * (w * c + np.cross(u, c))
+
+
+def with_extras(P: dict[str, np.ndarray], Q: dict[str, np.ndarray],
+                params) -> dict[str, np.ndarray]:
+    """``P`` plus the points :func:`bipedrl.gait.nominal.link_positions` adds for the stick
+    figure (heel, toe, hand, head top), from the link frames' orientations."""
+    g = params.geometry
+    extra = {
+        "left_heel": ("left_foot", [-g.l1, 0.0, -g.ankle_height]),
+        "left_toe": ("left_foot", [g.l2, 0.0, -g.ankle_height]),
+        "right_heel": ("right_foot", [-g.l1, 0.0, -g.ankle_height]),
+        "right_toe": ("right_foot", [g.l2, 0.0, -g.ankle_height]),
+        "left_hand": ("left_forearm", [0.0, 0.0, -params.links["forearm"].length]),
+        "right_hand": ("right_forearm", [0.0, 0.0, -params.links["forearm"].length]),
+        "head_top": ("head", [0.0, 0.0, params.links["head"].length]),
+    }
+    out = dict(P)
+    for name, (parent, p) in extra.items():
+        if parent in P:
+            out[name] = P[parent] + _rotate(Q[parent], np.array(p, float))
+    return out
+
+
+# ---------------------------------------------------------------- ZMP top view
+def inset_polygon(poly: np.ndarray, margin: float) -> np.ndarray:
+    """Convex CCW polygon (m, 2) shrunk inwards by ``margin`` m (edges moved in, adjacent
+    lines intersected); empty (0, 2) when nothing is left."""
+    m = len(poly)
+    if m < 3:
+        return np.zeros((0, 2))
+    e = np.roll(poly, -1, axis=0) - poly
+    n = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.hypot(e[:, 0], e[:, 1])[:, None]  # inward
+    p = poly + margin * n  # a point on each moved edge line
+    out = []
+    for i in range(m):
+        j = (i - 1) % m  # previous edge
+        A = np.array([e[j], -e[i]]).T
+        if abs(np.linalg.det(A)) < 1e-12:
+            continue
+        s = np.linalg.solve(A, p[i] - p[j])
+        out.append(p[j] + s[0] * e[j])
+    out_a = np.array(out)
+    if len(out_a) < 3:
+        return np.zeros((0, 2))
+    # a margin larger than the polygon turns it inside out: the orientation flips
+    area = 0.5 * np.sum(out_a[:, 0] * np.roll(out_a[:, 1], -1)
+                        - np.roll(out_a[:, 0], -1) * out_a[:, 1])
+    return out_a if area > 0 else np.zeros((0, 2))
+
+
+def _support_phases(on: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) of the runs of constant contact state ``on`` (N, 2) bool."""
+    code = on[:, 0].astype(int) + 2 * on[:, 1].astype(int)
+    cuts = np.flatnonzero(np.diff(code)) + 1
+    edges = np.concatenate([[0], cuts, [len(code)]])
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)
+            if code[a] > 0]
+
+
+def zmp_topview(t: np.ndarray, zmp: np.ndarray, corners: np.ndarray, fz: np.ndarray,
+                path: str | Path, z1_margin: float, title: str,
+                zmp_ref: np.ndarray | None = None, ref_label: str = "nominal ZMP",
+                min_phase_s: float = 0.02) -> Path:
+    """Top view (x–y) of the ZMP path over the footprints.
+
+    ``zmp`` (N, 2) m, ``corners`` (N, 2, 4, 2) sole corners of [left, right], ``fz`` (N, 2) N
+    sole-normal forces (a foot with more than 1 N is in contact), ``zmp_ref`` (N, 2) drawn
+    dashed. Each run of constant contact lasting ``min_phase_s`` or more gets its footprints
+    (solid: left blue, right red) and its safety zone Z1 (support polygon shrunk by
+    ``z1_margin``, green dotted), drawn at the middle of the run.
+    """
+    from bipedrl.balance.polygon import convex_hull
+
+    path = Path(path)
+    on = fz > 1.0
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    fig, ax = plt.subplots(figsize=(10, 5.5))
+    drawn: list[np.ndarray] = []
+    z1_label = f"safety zone Z1 ({1e3 * z1_margin:.0f} mm inside the polygon)"
+    for a, b in _support_phases(on):
+        if (b - a) * dt < min_phase_s:
+            continue
+        k = (a + b) // 2
+        for f, c in ((0, "tab:blue"), (1, "tab:red")):
+            if not on[k, f]:
+                continue
+            rect = corners[k, f][[0, 1, 3, 2]]  # F1, F2, F4, F3 around the sole
+            if any(np.abs(rect - d).max() < 0.005 for d in drawn):
+                continue
+            drawn.append(rect)
+            ax.fill(rect[:, 0], rect[:, 1], color=c, alpha=0.12)
+            ax.plot(*np.vstack([rect, rect[:1]]).T, color=c, lw=1.2)
+        hull = convex_hull(corners[k][on[k]].reshape(-1, 2))
+        z1 = inset_polygon(hull, z1_margin)
+        if len(z1):
+            ax.plot(*np.vstack([z1, z1[:1]]).T, ":", color="tab:green", lw=1.2,
+                    label=z1_label)
+            z1_label = "_nolegend_"
+    if zmp_ref is not None:
+        ax.plot(zmp_ref[:, 0], zmp_ref[:, 1], "k--", lw=1.2, label=ref_label)
+    sc = ax.scatter(zmp[:, 0], zmp[:, 1], c=t, s=3, cmap="viridis", label="ZMP (colour = t)")
+    fig.colorbar(sc, ax=ax, label="t [s]")
+    ax.plot([], [], color="tab:blue", label="left footprint")
+    ax.plot([], [], color="tab:red", label="right footprint")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

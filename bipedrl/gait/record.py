@@ -1,0 +1,232 @@
+"""``experiment=nominal``: the nominal gait recorded like a run, with no physics (issue 4).
+
+The run folder gets what a physics run writes — ``metrics.csv``, ``log.mcap`` (``/tf`` of every
+URDF link, the scene, the per-step topics) and ``summary.csv`` — plus ``nominal.npz`` (every
+:class:`~bipedrl.gait.nominal.NominalGait` array) so that ``bipedrl report`` draws Fig. 6/7
+from the folder alone.
+
+Metric rows, per sample k of the gait:
+
+* ``q_*``, ``qd_*`` = q0, q̇0; ``dq_i``, ``dqd_i`` = 0 (the motion IS the nominal);
+* ``tau_i`` = nominal joint torques by Pinocchio inverse dynamics with the nominal foot
+  wrenches as external forces: τ0 = RNEA(q0, q̇0, q̈0) − Σ_f J_fᵀ w_f (``nominal_torques``);
+* F1..F4 of each sole = F_i⁰ (``sole_forces0``); sole corners from the nominal foot poses;
+* ``zmp0`` = the PLANNED ZMP p_ref, so the writer's ``zmp_err`` = model ZMP of the nominal
+  motion (from F_i⁰ and the corners) − planned ZMP, as issue 4 asks;
+* phase ``ssp`` / ``dsp`` and the support from the plan; the paper numbering of ``tau_i``
+  follows the support leg (held through double support, as in the physics loop).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pinocchio as pin
+from omegaconf import OmegaConf
+
+from bipedrl.config import Config
+from bipedrl.gait.cache import plan_cached
+from bipedrl.gait.nominal import BodyModel, NominalGait
+from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
+from bipedrl.recording.scene import scene_update
+from bipedrl.recording.writer import RunWriter
+from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
+from bipedrl.robot.params import RobotParams
+from bipedrl.robot.urdf import foot_sole_offset, write_urdf
+
+FEET = ("left_foot", "right_foot")
+FOOT_JOINTS = ("left_ankle_roll", "right_ankle_roll")
+
+
+def urdf_link_names(params: RobotParams) -> list[str]:
+    """``pelvis`` + the child link of every URDF joint in file order: the names PyBullet gives
+    the links (``Plant.link_names``), so nominal and physics runs share ``/tf`` frames."""
+    with tempfile.TemporaryDirectory() as d:
+        root = ET.parse(write_urdf(params, Path(d) / "biped.urdf")).getroot()
+    return ["pelvis"] + [j.find("child").get("link") for j in root.iter("joint")]  # type: ignore
+
+
+def save_gait(gait: NominalGait, path: Path) -> Path:
+    """Every field of ``gait`` into ``path`` (npz, no pickles)."""
+    np.savez_compressed(path, **{f.name: np.asarray(getattr(gait, f.name))
+                                 for f in dataclasses.fields(NominalGait)})
+    return path
+
+
+def load_gait(path: str | Path) -> NominalGait:
+    """Inverse of :func:`save_gait`."""
+    with np.load(path, allow_pickle=False) as z:
+        fields = {f.name: z[f.name] for f in dataclasses.fields(NominalGait) if f.name in z}
+    for k, v in fields.items():
+        if v.ndim == 0:
+            fields[k] = v.item()
+    return NominalGait(**fields)
+
+
+def _full(body: BodyModel, gait: NominalGait) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, nq), (N, nv), (N, nv) Pinocchio q, v, a of the nominal motion (upright base)."""
+    qf = body.q_full(gait.base_pos, gait.q0)
+    qf[:, 3:7] = gait.base_quat  # x, y, z, w (identity for the planned gait)
+    vf = body.v_full(gait.base_lin_vel, gait.dq0)
+    af = body.v_full(gait.base_lin_acc, gait.ddq0)
+    return qf, vf, af
+
+
+def nominal_torques(body: BodyModel, gait: NominalGait) -> tuple[np.ndarray, np.ndarray]:
+    """τ0 (N, 18) URDF order, N·m, and the base residual (N, 6) of the inverse dynamics.
+
+    τ = RNEA(q, v, a, f_ext) with f_ext the nominal wrench of each foot (``gait.wrench``:
+    world frame, about its sole origin) moved to the foot joint and expressed in the joint
+    frame (Pinocchio's convention for external forces). The base rows of τ are the residual:
+    ≈ 0 because the foot wrenches add up to the total ground wrench of the motion.
+    """
+    model, data = body.model, body.data
+    qf, vf, af = _full(body, gait)
+    jids = [model.getJointId(j) for j in FOOT_JOINTS]
+    off = foot_sole_offset(RobotParams())  # sole origin in the foot frame
+    tau = np.empty((qf.shape[0], 18))
+    res = np.empty((qf.shape[0], 6))
+    for k in range(qf.shape[0]):
+        pin.forwardKinematics(model, data, qf[k])
+        fext = pin.StdVec_Force()
+        for _ in range(model.njoints):
+            fext.append(pin.Force.Zero())
+        for f, jid in enumerate(jids):
+            oMi = data.oMi[jid]
+            R, o = oMi.rotation, oMi.translation
+            sole = o + R @ off
+            F = gait.wrench[k, f, :3]
+            M_o = gait.wrench[k, f, 3:] + np.cross(sole - o, F)
+            fext[jid] = pin.Force(R.T @ F, R.T @ M_o)
+        t = pin.rnea(model, data, qf[k], vf[k], af[k], fext)
+        tau[k] = t[body.iv]
+        res[k] = t[:6]
+    return tau, res
+
+
+def link_frames(body: BodyModel, gait: NominalGait, names: list[str],
+                idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World positions (n, L, 3) and quaternions x, y, z, w (n, L, 4) of the link frames
+    ``names`` at the samples ``idx`` (Pinocchio forward kinematics)."""
+    model, data = body.model, body.data
+    qf, _, _ = _full(body, gait)
+    fids = [model.getFrameId(n, pin.FrameType.BODY) for n in names]
+    P = np.empty((len(idx), len(names), 3))
+    Q = np.empty((len(idx), len(names), 4))
+    for r, k in enumerate(idx):
+        pin.framesForwardKinematics(model, data, qf[k])
+        for i, fid in enumerate(fids):
+            M = data.oMf[fid]
+            P[r, i] = M.translation
+            Q[r, i] = pin.Quaternion(M.rotation).coeffs()  # x, y, z, w
+    return P, Q
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    """(…, 3, 3) rotation matrices of quaternions (…, 4) x, y, z, w."""
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def paper_sides(support: np.ndarray) -> np.ndarray:
+    """(N,) the leg the paper numbering follows: the single-support leg, held through
+    double support; before the first single support, the first one that comes."""
+    sides = np.array([s if s in ("left", "right") else "" for s in support.astype(str)],
+                     dtype=object)
+    single = [s for s in sides if s]
+    last = single[0] if single else "left"
+    for k, s in enumerate(sides):
+        if s:
+            last = s
+        sides[k] = last
+    return sides.astype(str)
+
+
+def metric_rows(gait: NominalGait, tau: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+    """(N, N_METRICS) raw metric rows of the nominal motion (balance columns left to the
+    writer). ``tau`` (N, 18) URDF order; ``sensors`` (4, 3) sensor positions in the sole
+    frame."""
+    n = len(gait.t)
+    rows = np.full((n, N_METRICS), np.nan)
+    sup = gait.support.astype(str)
+    rows[:, COL["t"]] = gait.t
+    rows[:, COL["episode"]] = 0
+    rows[:, COL["phase"]] = np.where(np.isin(sup, ("left", "right")), PHASES.index("ssp"),
+                                     PHASES.index("dsp"))
+    rows[:, COL["support"]] = [SUPPORTS.index(s) for s in sup]
+    rows[:, COL["com_x"]: COL["com_z"] + 1] = gait.com
+    F = gait.sole_forces0  # (N, 2, 4)
+    rows[:, COL["F1_left"]: COL["F4_right"] + 1] = F.reshape(n, 8)
+    rows[:, COL["fz_left"]] = F[:, 0].sum(axis=1)
+    rows[:, COL["fz_right"]] = F[:, 1].sum(axis=1)
+    rows[:, COL["n_saturated"]] = 0
+    b = COL["dq_1"]
+    rows[:, b: b + 54: 3] = 0.0
+    rows[:, b + 1: b + 54: 3] = 0.0
+    sides = paper_sides(sup)
+    for side in ("left", "right"):
+        m = sides == side
+        rows[m, b + 2: b + 54: 3] = tau[m][:, paper_to_urdf(side)]  # type: ignore[arg-type]
+    bq = COL[f"q_{URDF_JOINTS[0]}"]
+    rows[:, bq: bq + 36: 2] = gait.q0
+    rows[:, bq + 1: bq + 36: 2] = gait.dq0
+    rows[:, COL["zmp0_x"]: COL["zmp0_y"] + 1] = gait.zmp_planned
+    R = _quat_matrix(gait.foot_quat)  # (N, 2, 3, 3)
+    corners = gait.foot_pos[:, :, None, :] + np.einsum("nfij,kj->nfki", R, sensors)
+    c0 = COL["corner_x_left_1"]
+    rows[:, c0: c0 + 16] = corners[..., :2].reshape(n, 16)  # left 1..4 (x, y), right 1..4
+    return rows
+
+
+def run_nominal(cfg: Config, out_dir: str | Path) -> dict:
+    """Plan ``cfg.gait`` at ``cfg.dt`` and record it into ``out_dir``; returns the summary row.
+
+    Writes ``metrics.csv``, ``log.mcap`` (if ``cfg.recording.mcap``), ``summary.csv`` (status
+    completed, ``step_length_m``, ``step_period_s``; ``zmp_err_*`` = model − planned ZMP) and
+    ``nominal.npz``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_wall0 = time.perf_counter()
+    params = RobotParams()
+    gait = plan_cached(params, dataclasses.replace(cfg.gait, dt=cfg.dt))
+    save_gait(gait, out / "nominal.npz")
+    body = BodyModel(params)
+    tau, _ = nominal_torques(body, gait)
+    rows = metric_rows(gait, tau, params.sole_sensor_positions())
+    names = urdf_link_names(params)
+    writer = RunWriter(out, OmegaConf.to_yaml(OmegaConf.structured(cfg)), names,
+                       scene_update(params, np.array([0.0, 0.0, 0.0, 1.0])),
+                       write_mcap=cfg.recording.mcap, in_process=True,
+                       z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
+                       zmp_error_limit=cfg.balance.zmp_error_limit)
+    status = "completed"
+    try:
+        writer.rows(rows)
+        every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
+        idx = np.arange(0, len(gait.t), every)
+        P, Q = link_frames(body, gait, names, idx)
+        writer.tf(gait.t[idx], P, Q)
+    except KeyboardInterrupt:
+        status = "interrupted"
+    finally:
+        meta = {
+            "experiment": cfg.name, "controller": "none", "contact": "none", "seed": cfg.seed,
+            "status": status, "robot_mass_kg": round(params.total_mass(), 6),
+            "slope_x_deg": 0.0, "slope_y_deg": 0.0, "episodes": 1, "fall_time_s": math.nan,
+            "wall_time_s": time.perf_counter() - t_wall0, "pad_deflection_mm": math.nan,
+            "step_length_m": float(gait.step_length_m),
+            "step_period_s": float(gait.step_period_s), "loop_us_per_step": math.nan,
+        }
+        writer.close(meta)
+    return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
