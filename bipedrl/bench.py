@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from bipedrl.config import Config, ContactConfig, ControllerConfig
+from bipedrl.config import Config, ContactConfig
 
 
 def _bare_step(seconds: float) -> float:
@@ -52,16 +52,17 @@ def _breakdown(cfg: Config, seconds: float) -> dict[str, float]:
     """µs per step of each part, from an instrumented copy of the loop."""
     from bipedrl.experiment import build
 
-    parts = {"sense": 0.0, "controller": 0.0, "pad": 0.0, "physics": 0.0}
+    parts = {"sense": 0.0, "controller": 0.0, "apply": 0.0, "physics": 0.0}
     with tempfile.TemporaryDirectory() as tmp:
         b = build(cfg, Path(tmp))
         plant = b.plant
-        plant.reset(b.init, sink=b.sink)
+        plant.reset(b.init, pivot=b.pivot, sink=b.sink)  # type: ignore[attr-defined]
         pb = plant.pb
-        n = int(seconds / cfg.dt)
+        n = int(round((cfg.duration or b.reference.duration) / cfg.dt))
         for k in range(n):
             t0 = time.perf_counter()
             s = plant.sense()
+            s.support = "left" if b.reference.phase_at(k) == "ssp" else "double"
             t1 = time.perf_counter()
             tau = b.controller.torques(s, b.reference.at(k))
             t2 = time.perf_counter()
@@ -69,9 +70,7 @@ def _breakdown(cfg: Config, seconds: float) -> dict[str, float]:
             pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
                                          forces=plant._tau.tolist(), physicsClientId=plant.cid)
             if plant.pad is not None:
-                p, v = plant.corner_kinematics()
-                f, fn = plant.pad.forces(p, v, plant.R_gw)
-                plant.apply_pad_forces(p, f, fn)
+                plant.apply_pad_forces(plant._points, plant._corner_f, plant._normal_f)
             t3 = time.perf_counter()
             pb.stepSimulation(physicsClientId=plant.cid)
             if plant.pad is None:
@@ -81,7 +80,7 @@ def _breakdown(cfg: Config, seconds: float) -> dict[str, float]:
             t4 = time.perf_counter()
             parts["sense"] += t1 - t0
             parts["controller"] += t2 - t1
-            parts["pad"] += t3 - t2
+            parts["apply"] += t3 - t2
             parts["physics"] += t4 - t3
         plant.close()
     return {k: v / n * 1e6 for k, v in parts.items()}
@@ -95,13 +94,35 @@ def _loop(cfg: Config) -> tuple[float, dict]:
     return float(s["loop_us_per_step"]), s
 
 
+def compose(overrides: list[str]) -> Config:
+    """A typed config from conf/ (as ``bipedrl run`` would build it)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    from bipedrl.cli import conf_dir
+    from bipedrl.config import register, to_typed
+
+    register()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        cfg = to_typed(hydra_compose(config_name="config", overrides=overrides))
+    GlobalHydra.instance().clear()
+    return cfg
+
+
+CASES = [
+    ("loop/rigid/stand_pd", ["experiment=stand", "contact=rigid"]),
+    ("loop/footpad/stand_pd", ["experiment=stand"]),
+    ("loop/footpad/tracking (flat_halfstep)", ["experiment=flat_halfstep"]),
+    ("loop/footpad/tracking_rl (flat_halfstep)", ["experiment=flat_halfstep",
+                                                  "controller=tracking_rl"]),
+]
+"""The last case is the full loop the ratio line reports."""
+
+
 def cases() -> list[tuple[str, Config]]:
-    out = []
-    for contact in ("rigid", "footpad"):
-        out.append((f"loop/{contact}/stand_pd",
-                    Config(name="bench", contact=ContactConfig(kind=contact),
-                           controller=ControllerConfig(name="stand_pd"))))
-    return out
+    return [(name, compose(ov)) for name, ov in CASES]
 
 
 def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFrame:
@@ -111,7 +132,7 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFr
     rows = [{"case": "bare_step (rigid, stepSimulation only)", "us_per_step": bare,
              "ratio_to_bare": 1.0, "real_time_factor": 1e6 / bare / 1000}]
     for name, cfg in cases():
-        cfg.duration = seconds
+        cfg.duration = seconds if cfg.gait.kind == "stand" else 0.0
         cfg.recording.progress = "off"
         cfg.validate()
         total, _ = _loop(cfg)

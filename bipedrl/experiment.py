@@ -384,13 +384,15 @@ def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: 
 
 
 def _fallen(plant: Plant, s: State, cfg: Config, check_contacts: bool) -> bool:
-    from bipedrl.sim.plant import quat_to_matrix
-
-    z_axis = quat_to_matrix(s.base_quat)[:, 2]
-    tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(z_axis @ plant.R_gw[:, 2])))))
-    if tilt > cfg.fall.max_tilt_deg:
+    """Trunk tilt, pelvis height above the ground, or (every few steps) a non-foot body on the
+    ground."""
+    x, y, z, w = s.base_quat
+    n = plant.R_gw[:, 2]
+    up = (2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y))  # pelvis z axis
+    cos_tilt = up[0] * n[0] + up[1] * n[1] + up[2] * n[2]
+    if cos_tilt < math.cos(math.radians(cfg.fall.max_tilt_deg)):
         return True
-    if plant.ground_height(s.base_pos) < cfg.fall.min_pelvis_height:
+    if float(n @ s.base_pos) < cfg.fall.min_pelvis_height:
         return True
     return bool(check_contacts and cfg.fall.non_foot_contact and plant.non_foot_ground_contact())
 

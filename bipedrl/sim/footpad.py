@@ -116,6 +116,8 @@ class PadState:
     """(2, 4) penetration δ > 0 at the last call."""
     e_m: np.ndarray = field(default_factory=lambda: _zeros(2, 4))
     """(2, 4) elongation of the Maxwell spring, m (force k_m·e_m; 0 out of contact)."""
+    delta: np.ndarray = field(default_factory=lambda: _zeros(2, 4))
+    """(2, 4) pad deflection δ at the last call, m (0 out of contact)."""
 
 
 def spring_force(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
@@ -208,6 +210,7 @@ def pad_forces(
     st.stuck = stuck.reshape(2, 4)
     st.in_contact = contact.reshape(2, 4)
     st.e_m = e.reshape(2, 4)
+    st.delta = d.reshape(2, 4)
     return (fg @ R_gw.T).reshape(2, 4, 3), fn.reshape(2, 4)
 
 

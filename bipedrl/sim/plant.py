@@ -77,7 +77,7 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
 class Pad:
     """The two elastic footpads (:mod:`bipedrl.sim.footpad`) with their per-corner memory."""
 
-    def __init__(self, contact: ContactConfig, dt: float):
+    def __init__(self, contact: ContactConfig, dt: float, R_gw: np.ndarray | None = None):
         from bipedrl.sim.footpad import FootpadParams, PadState
 
         self.params = FootpadParams(k=contact.k, lam=contact.lam, c0=contact.c0,
@@ -87,18 +87,22 @@ class Pad:
         self._new_state = PadState
         self.state = PadState()
         self.dt = dt
+        self.R_gw = R_gw
         self._delta = np.zeros((2, 4))
 
     def reset(self) -> None:
         self.state = self._new_state()
 
-    def forces(self, p: np.ndarray, v: np.ndarray, R_gw: np.ndarray
+    def forces(self, p: np.ndarray, v: np.ndarray, R_gw: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-        """(f_world (2, 4, 3), f_normal (2, 4)) at corner positions/velocities p, v."""
+        """(f_world (2, 4, 3), f_normal (2, 4)) at corner positions/velocities p, v (world);
+        ``R_gw`` defaults to the ground given at construction."""
         from bipedrl.sim.footpad import pad_forces
 
-        self._delta = -(p @ R_gw[:, 2])
-        return pad_forces(p, v, R_gw, self.params, self.state, self.dt)
+        R = self.R_gw if R_gw is None else R_gw
+        f, fn = pad_forces(p, v, R, self.params, self.state, self.dt)
+        self._delta = self.state.delta
+        return f, fn
 
     def static_deflection(self, total_load: float, n_corners: int = 8) -> float:
         """Deflection when ``n_corners`` share ``total_load`` N equally, m."""
@@ -189,7 +193,7 @@ class Plant:
         self.corners_foot = params.sole_sensor_positions() + foot_sole_offset(params)  # (4, 3)
         self.pad = None
         if contact.kind == "footpad":
-            self.pad = Pad(contact, dt)
+            self.pad = Pad(contact, dt, self.R_gw)
             for f in self.foot_ids:
                 pb.setCollisionFilterPair(self.robot, self.ground, f, -1, 0, physicsClientId=c)
         self._tau = np.zeros(len(self.joint_ids))
@@ -254,13 +258,12 @@ class Plant:
         contact they are PyBullet's contact forces of the last step."""
         pb, c, r = self.pb, self.cid, self.robot
         js = pb.getJointStates(r, self.joint_ids, physicsClientId=c)
-        q = np.array([s[0] for s in js])
-        dq = np.array([s[1] for s in js])
+        qdq = np.array([s[:2] for s in js])  # (18, 2)
         lin, ang = pb.getBaseVelocity(r, physicsClientId=c)
         self._read_links()
         points, vel = self.corner_kinematics()
         if self.pad is not None:
-            self._corner_f, self._normal_f = self.pad.forces(points, vel, self.R_gw)
+            self._corner_f, self._normal_f = self.pad.forces(points, vel)
             self._pending = True
             self._points = points
         normal = self._normal_f
@@ -268,25 +271,26 @@ class Plant:
             normal = np.maximum(0.0, normal + self.rng.normal(0, self.contact.sensor_noise,
                                                               normal.shape))
         pos, quat = self._base
-        return State(t=self.t, q=q, dq=dq, base_pos=np.array(pos), base_quat=np.array(quat),
-                     base_lin_vel=np.array(lin), base_ang_vel=np.array(ang),
-                     sole_forces=normal.copy(), corner_points=points,
-                     corner_forces=self._corner_f.copy())
+        return State(t=self.t, q=qdq[:, 0], dq=qdq[:, 1], base_pos=np.array(pos),
+                     base_quat=np.array(quat), base_lin_vel=np.array(lin),
+                     base_ang_vel=np.array(ang), sole_forces=normal.copy(),
+                     corner_points=points, corner_forces=self._corner_f.copy())
 
     def corner_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
         """World positions and velocities (2, 4, 3) of the sole corners, from the link states
-        of the last :meth:`_read_links`."""
-        p = np.empty((2, 4, 3))
-        v = np.empty((2, 4, 3))
-        for i, f in enumerate(self.foot_ids):
-            s = self._ls[f]
-            Rf = quat_to_matrix(s[5])
-            p[i] = self.corners_foot @ Rf.T
-            p[i] += s[4]
-            wx, wy, wz = s[7]
-            W = np.array([[0.0, -wz, wy], [wz, 0.0, -wx], [-wy, wx, 0.0]])  # ω×
-            v[i] = (p[i] - s[0]) @ W.T
-            v[i] += s[6]  # velocity of the link's COM (PyBullet's link velocity)
+        of the last :meth:`_read_links`: p = o + R r, v = v_com + ω × (p − p_com) (PyBullet's
+        link velocity is that of the link's centre of mass)."""
+        fl, fr = self._ls[self.foot_ids[0]], self._ls[self.foot_ids[1]]
+        mq = self.pb.getMatrixFromQuaternion
+        R = np.array([mq(fl[5]), mq(fr[5])]).reshape(2, 3, 3)  # (2, 3, 3) foot -> world
+        (ax, ay, az), (bx, by, bz) = fl[7], fr[7]
+        Wt = np.array([[[0.0, az, -ay], [-az, 0.0, ax], [ay, -ax, 0.0]],
+                       [[0.0, bz, -by], [-bz, 0.0, bx], [by, -bx, 0.0]]])  # (2, 3, 3) [ω×]ᵀ
+        kin = np.array([fl[4], fr[4], fl[0], fr[0], fl[6], fr[6]])  # (6, 3)
+        p = self.corners_foot @ R.transpose(0, 2, 1)  # (2, 4, 3) R r
+        p += kin[0:2, None, :]
+        v = (p - kin[2:4, None, :]) @ Wt  # ω × (p − p_com)
+        v += kin[4:6, None, :]
         return p, v
 
     def apply(self, tau: np.ndarray) -> None:
@@ -302,7 +306,7 @@ class Plant:
             if not self._pending:  # step() without sense(): evaluate the pads now
                 self._read_links()
                 p, v = self.corner_kinematics()
-                self._corner_f, self._normal_f = self.pad.forces(p, v, self.R_gw)
+                self._corner_f, self._normal_f = self.pad.forces(p, v)
                 self._points = p
             self.apply_pad_forces(self._points, self._corner_f, self._normal_f)
             self._pending = False
