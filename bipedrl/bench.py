@@ -147,7 +147,7 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFr
     (out_dir / "bench.md").write_text(md + "\n")
     print(md)
     full = rows[-1]
-    print(f"loop/bare_step ratio: {full['us_per_step'] / bare:.2f}")
+    print(f"loop/bare_step ratio: {total / bare:.2f}")  # the last case: the full loop
     return df
 
 

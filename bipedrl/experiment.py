@@ -118,7 +118,8 @@ def build(cfg: Config, out_dir: Path) -> Built:
         pivot = _support_sole(gait, support0)
         reference = GaitReference(gait, plant.R_gw, pivot)
     paper_side = support0 if support0 in ("left", "right") else "left"
-    init = _anchored(plant, nominal, nominal.q + from_paper(dq_paper, paper_side), paper_side)
+    init = _anchored(plant, nominal, nominal.q + from_paper(dq_paper, paper_side),  # type: ignore[arg-type]
+                     paper_side)
     pivot = _sole_world(plant, nominal, paper_side)
     b = Built(cfg, plant, make_controller(cfg, model), reference, init,
               plant.pad.static_deflection(plant.mass * 9.81, n_loaded) if plant.pad else 0.0)

@@ -68,7 +68,7 @@ class Compensator:
         ed = state.dq - ref.dq0
         track = np.array([math.sqrt(float(e @ e) / 18), math.sqrt(float(ed @ ed) / 18)])
         self.P_dr = self.learner.step(dM, track, self.R)
-        return self._distribute(self.P_dr, self.mode, state.support)
+        return self._distribute(self.P_dr, self.mode, state.support)  # type: ignore[arg-type]
 
     @property
     def signals(self) -> tuple[float, float, float, float]:

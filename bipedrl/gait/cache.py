@@ -42,7 +42,7 @@ def plan_cached(params: RobotParams, cfg: GaitConfig) -> NominalGait:
     gait = plan(params, cfg)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, **{f.name: np.asarray(getattr(gait, f.name))
-                     for f in dataclasses.fields(NominalGait)})
+    arrays = {f.name: np.asarray(getattr(gait, f.name)) for f in dataclasses.fields(NominalGait)}
+    np.savez(tmp, **arrays)  # type: ignore[arg-type]
     os.replace(tmp, path)  # atomic: parallel sweep jobs never read a half-written file
     return gait

@@ -29,7 +29,8 @@ class GaitReference:
         self.phase = np.where(np.isin(gait.support, ("left", "right")), "ssp", "dsp")
         self._refs = [
             Reference(q0=gait.q0[k], dq0=gait.dq0[k], ddq0=gait.ddq0[k], zmp0=self.zmp0[k],
-                      sole_forces0=gait.sole_forces0[k], support=str(gait.support[k]))
+                      sole_forces0=gait.sole_forces0[k],
+                      support=str(gait.support[k]))  # type: ignore[arg-type]
             for k in range(n)
         ]
         last = self._refs[-1]

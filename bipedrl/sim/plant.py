@@ -100,6 +100,7 @@ class Pad:
         from bipedrl.sim.footpad import pad_forces
 
         R = self.R_gw if R_gw is None else R_gw
+        assert R is not None, "Pad needs the ground rotation R_gw"
         f, fn = pad_forces(p, v, R, self.params, self.state, self.dt)
         self._delta = self.state.delta
         return f, fn
