@@ -105,13 +105,12 @@ def build(cfg: Config, out_dir: Path) -> Built:
                                base_pos=np.array([0.0, 0.0, -min(p[2] for p, _ in soles)]),
                                base_quat=np.array([0.0, 0.0, 0.0, 1.0]),
                                base_lin_vel=np.zeros(3), base_ang_vel=np.zeros(3))
-        support0, n_loaded = "left", 8
+        support0 = "left"
     else:
         from bipedrl.gait.cache import plan_cached
 
         gait = plan_cached(plant_params, dataclasses.replace(cfg.gait, dt=cfg.dt))
         support0 = str(gait.support[0])
-        n_loaded = 8 if support0 == "double" else 4
         nominal = InitialState(q=gait.q0[0], dq=gait.dq0[0], base_pos=gait.base_pos[0],
                                base_quat=gait.base_quat[0], base_lin_vel=gait.base_lin_vel[0],
                                base_ang_vel=gait.base_ang_vel[0])
@@ -121,14 +120,16 @@ def build(cfg: Config, out_dir: Path) -> Built:
     init = _anchored(plant, nominal, nominal.q + from_paper(dq_paper, paper_side),  # type: ignore[arg-type]
                      paper_side)
     pivot = _sole_world(plant, nominal, paper_side)
-    b = Built(cfg, plant, make_controller(cfg, model), reference, init,
-              plant.pad.static_deflection(plant.mass * 9.81, n_loaded) if plant.pad else 0.0)
+    target = None if isinstance(reference, StandReference) else reference.gait.sole_forces0[0]
+    sink, tilt = plant.preload(init, pivot, target)
+    b = Built(cfg, plant, make_controller(cfg, model), reference, init, sink)
     b.pivot = pivot  # type: ignore[attr-defined]
+    b.tilt = tilt  # type: ignore[attr-defined]
     b.paper_side = paper_side  # type: ignore[attr-defined]
     if isinstance(reference, StandReference):
         # Nominal ZMP of the standing posture: the ground projection of the model's COM with
         # the nominal q0 placed as the robot will be (on a slope: projection along gravity).
-        plant.reset(nominal, pivot=pivot, sink=b.sink)
+        plant.reset(nominal, pivot=pivot, sink=b.sink, tilt=tilt)
         reference.ref.zmp0 = model.com(plant.sense())[:2].copy()
     return b
 
@@ -284,7 +285,7 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
     """One episode of the 1 kHz loop; rows go to the writer every FLUSH steps."""
     cfg, plant, ctrl, ref_src = b.cfg, b.plant, b.controller, b.reference
     n = int(round((cfg.duration or ref_src.duration) / cfg.dt))
-    plant.reset(b.init, pivot=b.pivot, sink=b.sink)  # type: ignore[attr-defined]
+    plant.reset(b.init, pivot=b.pivot, sink=b.sink, tilt=b.tilt)  # type: ignore[attr-defined]
     ctrl.reset_episode()
     support = SupportDetector()
     rows = np.full((n, N_METRICS), np.nan)

@@ -205,13 +205,17 @@ class Plant:
 
     # ------------------------------------------------------------------ set-up
     def reset(self, init: InitialState, pivot: np.ndarray | None = None,
-              sink: float = 0.0) -> None:
+              sink: float = 0.0, tilt: tuple[float, float] = (0.0, 0.0)) -> None:
         """Put the robot in ``init`` (planned on flat ground), rotated with the ground about
         ``pivot`` (world point on the flat ground, default the origin) so the feet lie on the
-        inclined plane, and pushed ``sink`` m into it (the static pad deflection)."""
+        inclined plane, pushed ``sink`` m into it and tilted by ``tilt`` (rad about the ground's
+        x and y axes, the pad's rocking at equilibrium, see :meth:`preload`)."""
         pb, c = self.pb, self.cid
         pivot = np.zeros(3) if pivot is None else np.asarray(pivot, float)
-        R = self.R_gw
+        tx, ty = tilt
+        rx = np.array([[1, 0, 0], [0, np.cos(tx), -np.sin(tx)], [0, np.sin(tx), np.cos(tx)]])
+        ry = np.array([[np.cos(ty), 0, np.sin(ty)], [0, 1, 0], [-np.sin(ty), 0, np.cos(ty)]])
+        R = self.R_gw @ rx @ ry
         pos = pivot + R @ (init.base_pos - pivot) - sink * R[:, 2]
         rot = R @ quat_to_matrix(init.base_quat)
         pb.resetBasePositionAndOrientation(self.robot, pos.tolist(), matrix_to_quat(rot).tolist(),
@@ -227,6 +231,56 @@ class Plant:
         self._pending = False
         if self.pad is not None:
             self.pad.reset()
+
+    def preload(self, init: InitialState, pivot: np.ndarray, target: np.ndarray | None,
+                iterations: int = 6) -> tuple[float, tuple[float, float]]:
+        """(sink, tilt) that put the pads in equilibrium at t = 0, so a run starts without the
+        transient of a sole dropped flat onto its pad.
+
+        ``target`` (2, 4): the sensor forces wanted at t = 0 (the gait's nominal F_i⁰, which
+        include the dynamic reactions); ``None``: static equilibrium, the total normal force
+        m·g·cos and the centre of pressure under the centre of mass (the ZMP of a robot at
+        rest). Three unknowns (sink along the normal, tilt about the ground x and y axes) are
+        solved by Newton's method on the pad's spring law (no damping: the robot is at rest
+        relative to the pad). Returns the values to pass to :meth:`reset`.
+        """
+        from bipedrl.sim.footpad import PadState, pad_forces
+
+        if self.pad is None:
+            return 0.0, (0.0, 0.0)
+        n = self.R_gw[:, 2]
+        Rg = self.R_gw
+
+        def residual(x: np.ndarray) -> np.ndarray:
+            self.reset(init, pivot=pivot, sink=float(x[0]), tilt=(float(x[1]), float(x[2])))
+            self._read_links()
+            pts, _ = self.corner_kinematics()
+            _, fn = pad_forces(pts, np.zeros_like(pts), Rg, self.pad.params, PadState(),  # type: ignore[union-attr]
+                               self.dt)
+            xy = (pts.reshape(-1, 3) @ Rg)[:, :2]  # ground-frame corner positions
+            F = fn.reshape(-1)
+            if target is None:
+                com = self.com()
+                below = com - (float(n @ com) / float(n[2])) * np.array([0.0, 0.0, 1.0])
+                c = (below @ Rg)[:2]  # the static CoP: the ground point vertically below the COM
+                want = np.array([self.mass * 9.81 * float(n[2]), 0.0, 0.0])
+            else:
+                c = (pivot @ Rg)[:2]
+                Ft = np.asarray(target, float).reshape(-1)
+                want = np.array([Ft.sum(), Ft @ (xy[:, 1] - c[1]), Ft @ (xy[:, 0] - c[0])])
+            return np.array([F.sum(), F @ (xy[:, 1] - c[1]), F @ (xy[:, 0] - c[0])]) - want
+
+        x = np.array([self.pad.static_deflection(self.mass * 9.81, 8), 0.0, 0.0])
+        steps = np.array([1e-5, 1e-5, 1e-5])
+        for _ in range(iterations):
+            r = residual(x)
+            J = np.column_stack([(residual(x + np.eye(3)[i] * steps[i]) - r) / steps[i]
+                                 for i in range(3)])
+            dx = np.linalg.lstsq(J, -r, rcond=None)[0]
+            x = x + dx
+            if np.abs(dx).max() < 1e-9:
+                break
+        return float(x[0]), (float(x[1]), float(x[2]))
 
     def sole_pose_in_base(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Sole-origin pose (p, R) of each foot in the pelvis frame at joint angles ``q``."""
