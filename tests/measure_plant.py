@@ -94,7 +94,8 @@ def slope_start(b: Built, slope_x_deg: float, slope_y_deg: float
     (p_s, R_s), (p_r, R_r) = plant.sole_pose_in_base(q)
     assert np.allclose(R_s[:, 2], n, atol=1e-7) and np.allclose(R_r[:, 2], n, atol=1e-7)
     assert abs(n @ (p_s - p_r)) < 1e-7, "soles not in one plane"
-    z = (-b.sink - n @ p_s) / n[2]  # pelvis at (0, 0, z): left sole origin at −sink along n
+    sink = plant.pad.static_deflection(plant.mass * G * n[2], 8) if plant.pad else 0.0
+    z = (-sink - n @ p_s) / n[2]  # pelvis at (0, 0, z): left sole origin at −sink along n
     pos = np.array([0.0, 0.0, z])
     R_gw = plant.R_gw
     # reset() maps a flat-ground state through R_gw about the origin: hand it R_gwᵀ·(pose).
@@ -116,9 +117,12 @@ def simulate(b: Built, n: int, init: InitialState | None = None, q0: np.ndarray 
     ref = b.reference.at(0) if q0 is None else StandReference(q0).at(0)
     if q0 is not None:
         ref = dataclasses.replace(ref, zmp0=np.zeros(2))
+    kw = {}
+    if init is None and sink is None and hasattr(b, "tilt"):
+        kw["tilt"] = b.tilt  # the experiment's own pad preload (sink and tilt)
     plant.reset(b.init if init is None else init,
                 pivot=getattr(b, "pivot", None) if pivot is None else pivot,
-                sink=b.sink if sink is None else sink)
+                sink=b.sink if sink is None else sink, **kw)
     nrm = plant.R_gw[:, 2]
     out: dict[str, list] = {k: [] for k in ("t", "F", "cf", "cp", "zmp", "com", "defl", "E")}
     if energy:
@@ -202,6 +206,12 @@ def passive_drop(b: Built, n: int, height: float = 0.02) -> dict[str, np.ndarray
     return {"E": np.array(E), "fz": np.array(fz), "com": np.array(com)}
 
 
+def reset_experiment(b: Built) -> None:
+    """Reset the plant exactly as the experiment loop does (with the pad preload if any)."""
+    kw = {"tilt": b.tilt} if hasattr(b, "tilt") else {}  # type: ignore[attr-defined]
+    b.plant.reset(b.init, pivot=b.pivot, sink=b.sink, **kw)  # type: ignore[attr-defined]
+
+
 def built(*overrides: str, out: Path | None = None) -> Built:
     cfg = compose(*overrides)
     return build(cfg, Path(out or tempfile.mkdtemp(prefix="bipedrl_mp_")))
@@ -212,7 +222,7 @@ def step_us(contact: str, steps: int = 2000) -> float:
     contact read-out), constant torques, sense() excluded."""
     b = built("experiment=stand", f"contact={contact}")
     p = b.plant
-    p.reset(b.init, pivot=b.pivot, sink=b.sink)  # type: ignore[attr-defined]
+    reset_experiment(b)
     p.apply(b.controller.torques(p.sense(), b.reference.at(0)))
     t0 = time.perf_counter()
     for _ in range(steps):
@@ -237,7 +247,8 @@ def main() -> None:
     dm = (r["zmp"] - r["com"][:, :2])[last].mean(axis=0)
     print(f"   ZMP − COM (last 1 s): |mean vector| {1e3 * np.linalg.norm(dm):.3f} mm, mean |.| "
           f"{1e3 * d[last].mean():.3f} mm, max |.| {1e3 * d[last].max():.3f} mm")
-    print(f"   pad deflection {1e3 * r['defl'][-1]:.3f} mm (static formula {1e3 * b.sink:.3f})")
+    print(f"   pad deflection {1e3 * r['defl'][-1]:.3f} mm "
+          f"(static formula {1e3 * b.plant.pad.static_deflection(mg, 8):.3f})")
     b.plant.close()
     for g1, g2 in SLOPES:
         s = slope_check(g1, g2)
