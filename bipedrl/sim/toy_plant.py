@@ -63,6 +63,11 @@ class ToySense:
     """(3,) world position of the foot frame (on the ankle axes), m."""
     foot_rot: np.ndarray
     """(3, 3) foot frame → world rotation."""
+    dq_gyro: np.ndarray
+    """(2,) joint rates estimated from the trunk (pendulum) gyro with the foot taken as still on
+    the ground: ω_p in the ground frame projected on the roll axis e_x and the pitch axis
+    Rx(q1)·e_y, rad/s. Equal to dq to within the foot's pad rocking (the foot's rotation on the
+    pad, a few mrad at tens of Hz, is what makes the raw dq unusable for a large K_d)."""
 
 
 def posture_pd(q: np.ndarray, dq: np.ndarray, kp: float, kd: float) -> np.ndarray:
@@ -130,6 +135,13 @@ def equilibrium_posture(toy: ToyConfig, R_gw: np.ndarray, params: RobotParams,
         tau_g = np.array([m_r[0], (Rx.T @ m_p)[1]])
         q = (tau_g + tau_extra) / toy.kp
     return q
+
+
+def upright_posture(R_gw: np.ndarray) -> np.ndarray:
+    """(2,) q that puts the pendulum axis (ankle → COM) along the world vertical with the foot
+    flat on ground R_gw: Rx(q1)·Ry(q2)·e_z = R_gwᵀ·e_z, rad (q = 0 on flat ground)."""
+    d = R_gw.T @ np.array([0.0, 0.0, 1.0])  # (3,) world vertical in the foot frame
+    return np.array([math.atan2(-d[1], d[2]), math.asin(max(-1.0, min(1.0, d[0])))])
 
 
 def _rot_x(a: float) -> np.ndarray:
@@ -307,8 +319,13 @@ class ToyPlant:
         js = pb.getJointStates(self.body, self.joint_ids, physicsClientId=c)
         p, _ = self._corners()
         pos, R = self.foot_pose()
-        return ToySense(t=self.t, q=np.array([s[0] for s in js]), dq=np.array([s[1] for s in js]),
-                        sole_forces=self._fn.copy(), corner_points=p, foot_pos=pos, foot_rot=R)
+        q = np.array([s[0] for s in js])
+        w = pb.getLinkState(self.body, 1, computeLinkVelocity=1, physicsClientId=c)[7]
+        w_g = self.R_gw.T @ np.array(w)  # (3,) pendulum angular velocity, ground frame
+        dq_gyro = np.array([w_g[0], w_g[1] * math.cos(q[0]) + w_g[2] * math.sin(q[0])])
+        return ToySense(t=self.t, q=q, dq=np.array([s[1] for s in js]),
+                        sole_forces=self._fn.copy(), corner_points=p, foot_pos=pos, foot_rot=R,
+                        dq_gyro=dq_gyro)
 
     def apply(self, tau: np.ndarray) -> None:
         """Ankle torques (2,) = (roll, pitch), N·m, held for the next step."""

@@ -8,7 +8,9 @@ from bipedrl.sim.toy_plant import (
     nominal_forces,
     posture_pd,
     toy_urdf,
+    upright_posture,
 )
 
 __all__ = ["ToyPlant", "ToySense", "equilibrium_posture", "nominal_forces", "posture_pd",
-           "toy_urdf"]
+           "toy_urdf",
+           "upright_posture"]

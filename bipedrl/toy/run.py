@@ -44,7 +44,7 @@ from bipedrl.control.compensator import GaricCompensator, GaricConfig, PICompens
 from bipedrl.experiment import summarize
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
 from bipedrl.recording.writer import RunWriter
-from bipedrl.sim.toy_plant import ToyPlant, nominal_forces, posture_pd
+from bipedrl.sim.toy_plant import ToyPlant, nominal_forces, posture_pd, upright_posture
 
 log = logging.getLogger("bipedrl")
 
@@ -57,11 +57,44 @@ TRACE_COLUMNS = ["t", "R", "R_hat", "v", "sigma", "zmp_err_x", "zmp_err_y", "p_d
 FALL_TILT = 0.35  # rad: pendulum tilt from the ground normal beyond which the toy has fallen
 
 
-def ankle_torque(q: np.ndarray, dq: np.ndarray, P_dr: np.ndarray, cfg: Config) -> np.ndarray:
-    """(2,) ankle torques (roll, pitch), N·m: posture PD minus P_dr (the sign of the module
-    docstring: a held P_dr changes the ground-reaction moment by +P_dr's sign), saturated at
-    ``robot.torque_limit_leg``."""
+KD_TRUNK = 200.0
+"""N·m·s/rad, default of ``toy.kd_trunk``: the velocity gain of the tracking PD applied to the
+joint rates estimated from the trunk gyro (ToySense.dq_gyro). The posture PD's reference is
+q0 = 0, q̇0 = 0, so −K_d,trunk·q̇ is its own velocity term, not balance feedback (no ZMP or force
+enters it); it only uses a cleaner measurement of q̇ than the joint encoder, whose rate carries
+the foot's rocking on the pad and caps the encoder gain at ≈ 12 N·m·s/rad at 1 ms. 200 gives the
+pendulum mode (K_p − m g h ≈ 1650 N·m/rad on ≈ 28 kg·m², 1.2 Hz) a damping ratio ≈ 0.45 instead
+of ≈ 0.03 (measured settling: see the issue 6 note)."""
+P_DR_FILTER = 0.1
+"""s, default of ``toy.p_dr_filter``: time constant of a first-order low-pass between the
+compensator's commanded P_dr (GARIC's SAM output or the PI's) and the ankle. A step of P_dr
+first pushes the foot (ZMP the wrong way, within ≈ 25 ms) and only then leans the body (the held
+response); the lag keeps the wrong-way spike of a SAM sample small enough not to lift a sole
+edge, and is the same for every compensator. 0 = no filter."""
+
+
+START = "balance"
+"""Default of ``toy.start``, the pose every episode starts from (at rest): ``balance`` = the
+posture PD's static balance on the slope (the ZMP error of tracking alone is then constant);
+``upright`` = the pendulum along the world vertical, which the flat-ground PD snaps back with a
+≈ kp·slope ≈ 100 N·m step (measured: ZMP error 60 mm within 0.1 s, overshoot to 100 mm; the toy
+falls sideways at a 2° lateral slope), so it is not the default."""
+
+
+def loop_setting(cfg: Config, key: str, default: float) -> float:
+    """``cfg.toy.<key>`` when the config schema has it, else the documented default above."""
+    return float(getattr(cfg.toy, key, default))
+
+
+def ankle_torque(q: np.ndarray, dq: np.ndarray, P_dr: np.ndarray, cfg: Config,
+                 dq_gyro: np.ndarray | None = None) -> np.ndarray:
+    """(2,) ankle torques (roll, pitch), N·m: posture PD (encoder rates ``dq`` with
+    ``toy.kd``, and the trunk-gyro rates ``dq_gyro`` with ``toy.kd_trunk`` when given) minus
+    P_dr (the sign of the module docstring: a held P_dr changes the ground-reaction moment by
+    +P_dr's sign), saturated at ``robot.torque_limit_leg``."""
     tau = posture_pd(q, dq, cfg.toy.kp, cfg.toy.kd) - np.asarray(P_dr, float)
+    if dq_gyro is not None:
+        tau -= loop_setting(cfg, "kd_trunk", KD_TRUNK) * np.asarray(dq_gyro, float)
     lim = cfg.robot.torque_limit_leg
     return np.clip(tau, -lim, lim)
 
@@ -148,7 +181,8 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
     n = int(round(cfg.duration / cfg.dt))
     limit = cfg.balance.zmp_error_limit
     learn = True
-    plant.reset()
+    start = str(getattr(cfg.toy, "start", START))
+    plant.reset(upright_posture(plant.R_gw) if start == "upright" else None)
     if comp is not None:
         comp.reset_episode()
     rows = np.full((n, N_METRICS), np.nan)
@@ -160,7 +194,9 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
     normal = plant.R_gw[:, 2]
     status, fall_time, k = "completed", math.nan, 0
     e = np.zeros(2)
-    P = np.zeros(2)
+    P = np.zeros(2)  # (2,) P_dr reaching the ankle (after the low-pass), N·m
+    tau_f = loop_setting(cfg, "p_dr_filter", P_DR_FILTER)
+    a_f = 1.0 - math.exp(-cfg.dt / tau_f) if tau_f > 0 else 1.0
     t0 = time.perf_counter()
     try:
         for k in range(n):
@@ -174,8 +210,9 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
             e[0] = math.sqrt(0.5 * float(s.q @ s.q))
             e[1] = math.sqrt(0.5 * float(s.dq @ s.dq))
             if comp is not None:
-                P = comp.step(np.array([dMx, dMy]), e, R, learn)
-            tau = ankle_torque(s.q, s.dq, P, cfg)  # eq. 9 on the toy: ankle only, τ = −P_dr
+                P_cmd = comp.step(np.array([dMx, dMy]), e, R, learn)
+                P += a_f * (P_cmd - P)  # first-order low-pass (P_DR_FILTER), exact step
+            tau = ankle_torque(s.q, s.dq, P, cfg, s.dq_gyro)  # eq. 9, ankle only: τ = −P_dr
             plant.apply(tau)
             r_hat = comp.R_hat if comp is not None else 0.0
             v = comp.v if comp is not None else 0.0
