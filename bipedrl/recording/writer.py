@@ -151,6 +151,9 @@ class _Sink:
         self.episode_rows: list[np.ndarray] = []  # batches of the current episode (summary)
         self.csv = open(self.out / "metrics.csv", "w", buffering=1 << 20)
         self.csv.write(",".join(METRIC_COLUMNS) + "\n")
+        cells = ["%.9g"] * len(METRIC_COLUMNS)
+        cells[COL["phase"]] = cells[COL["support"]] = "%s"
+        self.csv_format = ",".join(cells)  # one C-level formatting call per row
         self.link_names = link_names
         self.mcap = None
         self.nan_text = "nan"
@@ -180,14 +183,12 @@ class _Sink:
             self.episode, self.episode_rows = ep, []
         self.episode_rows.append(batch[batch[:, COL["episode"]] == ep])
         ip, isu = COL["phase"], COL["support"]
+        fmt = self.csv_format
         lines = []
         for r in batch.tolist():
-            s = ",".join("%.9g" % x for x in r)
-            # phase and support are coded; write them as words
-            cells = s.split(",")
-            cells[ip] = PHASES[int(r[ip])]
-            cells[isu] = SUPPORTS[int(r[isu])]
-            lines.append(",".join(cells))
+            r[ip] = PHASES[int(r[ip])]  # coded columns are written as words
+            r[isu] = SUPPORTS[int(r[isu])]
+            lines.append(fmt % tuple(r))
         self.csv.write("\n".join(lines) + "\n")
         if self.mcap is None:
             return
