@@ -334,6 +334,15 @@ def rigid_vs_footpad(steps: int = 1500) -> dict[str, np.ndarray | float]:
         r = simulate(b, steps)
         b.plant.close()
         out[contact] = np.nanmean(r["zmp"][-500:], axis=0)
+        out[f"com_{contact}"] = r["com"][-500:].mean(axis=0)
+        if contact == "footpad":
+            from bipedrl.sim.footpad import rocking_stiffness
+
+            mg = b.plant.mass * G
+            _, ky = rocking_stiffness(b.plant.pad.params, b.plant.params.sole_sensor_positions(),
+                                      mg / 2)
+            out["pitch_stiffness"] = 2 * ky  # N·m/rad, both soles
+            out["corner_centroid_x"] = float(r["cp"][-1, :, :, 0].mean())
     out["diff"] = float(np.linalg.norm(out["rigid"] - out["footpad"]))  # type: ignore[operator]
     return out
 

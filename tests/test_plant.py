@@ -3,10 +3,11 @@ elastic footpad (and on rigid contact), under the stand-in controller, through t
 public interface. Helpers and the printed numbers: tests/measure_plant.py.
 
 Measured on this machine (python tests/measure_plant.py), for the record:
-standing 2 s: mean fz = m·g (−1.8e-6); ZMP − COM: mean vector 0.25 mm but the robot rocks
-(≈ 1 Hz, lightly damped) so the instantaneous |ZMP − COM| reaches 7.0 mm (mean 4.7 mm);
-deflection 0.74 mm. Slopes: forces within 0.3 %, creep ≤ 0.21 mm. Locked robot, 2 cm drop:
-peak 10.8 m·g. Topple: fell at 1.30 s (push at 0.5 s).
+standing 2 s: mean fz = m·g (+5e-9); ZMP − COM max 0.001 mm with the pad preload of build()
+(sink + tilt, work in progress in the checkout); without it (uniform sink) the robot rocked
+(≈ 1 Hz, lightly damped): mean vector 0.25 mm, max 7.0 mm. Deflection 0.74 mm. Slopes:
+forces within 0.3 %, creep ≤ 0.21 mm. Locked robot, 2 cm drop: peak 10.8 m·g. Topple: fell
+at 1.30 s (push at 0.5 s). Rigid vs footpad static ZMP: 2.41 mm (the pad lean).
 """
 
 from __future__ import annotations
@@ -44,9 +45,9 @@ def test_standing_force_sum_is_weight(stand) -> None:
 
 
 def test_standing_zmp_is_com_projection_on_average(stand) -> None:
-    """The mean over the last second of ZMP − COM_xy is within 2 mm (measured 0.25 mm). The
-    instantaneous distance is NOT: the robot rocks on the pads (measured max 7.0 mm, a ≈ 1 Hz
-    pitch mode of ≈ 1 mm COM amplitude, ZMP − COM = −(h/g)·ẍ), so the bound is on the mean;
+    """The mean over the last second of ZMP − COM_xy is within 2 mm. The bound is on the mean
+    because a robot started off equilibrium rocks on the pads (measured with a uniform sink:
+    max 7.0 mm, a ≈ 1 Hz pitch mode, ZMP − COM = −(h/g)·ẍ; with build()'s preload: 0.001 mm);
     the max is bounded loosely to catch a robot that starts to tip."""
     d = stand["zmp"][LAST_S] - stand["com"][LAST_S, :2]  # (n, 2)
     assert np.isfinite(d).all()
@@ -78,20 +79,19 @@ def test_slope_forces_and_creep(slope: tuple[float, float]) -> None:
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "placement bug: Plant.reset rotates the flat-ground state about `pivot` (build() passes "
-    "the left sole, y = +0.1 m); a point of the flat ground then lands n·pivot off the "
-    "inclined plane (−3.5 mm into it at γ2 = 2°, +8.7 mm above it at γ2 = −5°): the stand "
-    "on γ1 = 3°, γ2 = 2° starts at 7 m·g"))
-def test_experiment_start_on_slope_is_at_static_deflection() -> None:
+    "placement bug in Plant.reset: it rotates the flat-ground state about `pivot`, and build() "
+    "passes the left sole (y = +0.1 m), which is not on the inclined plane; every sole point "
+    "then lands n·pivot off the plane (3.49 mm INTO it at γ2 = 2°, 8.7 mm above it at "
+    "γ2 = −5°). Fix: translate by −(n·pivot)·n, or rotate about the origin. Since the "
+    "pad preload (sink −2.97 mm) absorbs the offset, runs now start near m·g"))
+def test_reset_puts_soles_on_the_inclined_plane() -> None:
     b = M.built("experiment=stand", "terrain.slope_x_deg=3", "terrain.slope_y_deg=2")
     p = b.plant
-    M.reset_experiment(b)
+    p.reset(b.init, pivot=b.pivot, sink=0.0)  # type: ignore[attr-defined]
     s = p.sense()
-    depth = -(s.corner_points @ p.R_gw[:, 2])  # (2, 4) penetration of every corner
-    static = p.pad.static_deflection(p.mass * G, 8)
+    height = s.corner_points @ p.R_gw[:, 2]  # (2, 4) height of every corner above the plane
     p.close()
-    assert depth.min() > 0.0 and depth.max() < 3 * static  # measured 4.2 mm (static 0.74)
-    assert s.sole_forces.sum() < 1.2 * p.mass * G  # measured 7 m·g
+    assert np.abs(height).max() < 1e-6
 
 
 # ----------------------------------------------------------------------- c. drops
@@ -156,12 +156,27 @@ def rigid_footpad() -> dict:
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "the standing robot rocks on the footpad (≈ 1 Hz pitch mode, ZMP 8–14 mm peak to peak "
-    "still at 1–1.5 s, decaying over ~8 s): the 0.5 s mean of the footpad ZMP is 5.1 mm "
-    "vs 1.3 mm on rigid contact (|Δ| 3.7 mm > 2 mm); the rocking starts because build() "
-    "sinks all 8 corners equally though the COM is not over their centroid"))
+    "pad compliance, not a bug: the stand posture has its COM 44 mm behind the "
+    "corner centroid (COM x = +1.3 mm, corners −0.08…0.17 m), so the heels carry more and the "
+    "robot leans back on the pads by m·g·e/(K_y − m·g·h) ≈ 2 mrad: footpad static ZMP −1.09 "
+    "mm, rigid +1.32 mm, |Δ| 2.41 mm > 2 mm (both static, ZMP = own COM within 1 µm)"))
 def test_static_zmp_rigid_equals_footpad(rigid_footpad) -> None:
     assert rigid_footpad["diff"] < 2e-3
+
+
+def test_static_zmp_difference_is_the_pad_lean(rigid_footpad) -> None:
+    """Each contact's static ZMP is its own COM projection, and the two differ by the lean of
+    the robot on the compliant pads: Δx = e·m·g·h / (K_y − m·g·h) with e the offset of the
+    corner centroid from the COM and K_y the pitch stiffness of both pads."""
+    r = rigid_footpad
+    for c in ("rigid", "footpad"):
+        assert np.linalg.norm(r[c] - r[f"com_{c}"][:2]) < 1e-4, c
+    mg, h = 78.66 * G, float(r["com_rigid"][2])
+    e = r["corner_centroid_x"] - r["com_rigid"][0]
+    lean = e * mg * h / (r["pitch_stiffness"] - mg * h)
+    dx = r["rigid"][0] - r["footpad"][0]
+    assert dx == pytest.approx(lean, rel=0.25)
+    assert abs(r["rigid"][1] - r["footpad"][1]) < 2e-4
 
 
 # ----------------------------------------------------------------------- f. support
