@@ -24,7 +24,8 @@ def nominal_config() -> Config:
 @pytest.fixture(scope="module")
 def stand_run(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("stand")
-    cfg = Config(name="stand", duration=0.3, contact=ContactConfig(kind="footpad"))
+    cfg = Config(name="stand", duration=0.3, contact=ContactConfig(kind="footpad"),
+                 gait=GaitConfig(kind="stand"))
     cfg.recording.progress = "off"
     run(cfg.validate(), out, in_process_writer=True)
     return out
@@ -45,7 +46,7 @@ def test_stand_run_report(stand_run):
     paths = make_report(stand_run)
     assert {"joints.png", "sole_forces.png", "zmp.png", "report.md"} <= _names(paths)
     assert not any(n.startswith("fig08") for n in _names(paths))  # no gait: no Fig. 8
-    assert all(p.is_file() and p.stat().st_size > 1000 for p in paths)
+    assert all(p.is_file() and (p.suffix != ".png" or p.stat().st_size > 5000) for p in paths)
     md = (stand_run / "report.md").read_text()
     assert "| stand |" in md or "stand" in md
     assert "figures/zmp.png" in md

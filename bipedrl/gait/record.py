@@ -25,6 +25,7 @@ import tempfile
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -55,8 +56,9 @@ def urdf_link_names(params: RobotParams) -> list[str]:
 
 def save_gait(gait: NominalGait, path: Path) -> Path:
     """Every field of ``gait`` into ``path`` (npz, no pickles)."""
-    np.savez_compressed(path, **{f.name: np.asarray(getattr(gait, f.name))
-                                 for f in dataclasses.fields(NominalGait)})
+    arrays: dict[str, Any] = {f.name: np.asarray(getattr(gait, f.name))
+                              for f in dataclasses.fields(NominalGait)}
+    np.savez_compressed(path, **arrays)
     return path
 
 

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bipedrl.robot.joints import URDF_JOINTS  # noqa: E402
+from bipedrl.robot.joints import URDF_JOINTS, Side  # noqa: E402
 
 LEG_KINDS = ("hip_roll", "hip_yaw", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 
@@ -160,11 +160,12 @@ def nominal_figures(folder: Path, m: pd.DataFrame, cfg: dict) -> list[Path]:
     gait = load_gait(folder / "nominal.npz")
     figs = folder / "figures"
     walk = cfg.get("gait", {}).get("kind") == "walk"
-    side = str(paper_sides(gait.support)[0])
+    side: Side = "right" if str(paper_sides(gait.support)[0]) == "right" else "left"
     what = f"{'walk' if walk else 'half-step'}, numbering with the {side} leg as support leg"
     links = link_positions(RobotParams(), gait)
     out = [fig06_stick(links, gait.t, figs / "fig06_stick.png", figs / "fig06_stick.gif",
-                       n_frames=13 if walk else 7, spread=0.0 if walk else 0.5,
+                       n_frames=11 if walk else 7, spread=0.0 if walk else 0.5,
+                       by_distance=walk,
                        title=f"Fig. 6: nominal {'walk' if walk else 'half-step'} "
                              "(left limbs blue, right red)"),
            fig07_nominal(gait.t, to_paper(gait.q0, side), to_paper(gait.dq0, side),

@@ -50,7 +50,8 @@ def _draw(ax, links: dict[str, np.ndarray], k: int, axes: tuple[int, int],
 def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str | Path,
                 gif_path: str | Path | None = None, n_frames: int = 7,
                 spread: float = 0.5,
-                title: str = "Fig. 6: nominal half-step (left limbs blue, right red)") -> Path:
+                title: str = "Fig. 6: nominal half-step (left limbs blue, right red)",
+                by_distance: bool = False) -> Path:
     """Stick figure of the half-step at ``n_frames`` instants: side (x–z) and front (y–z)
     views, as Fig. 6. ``link_positions``: name -> (N, 3) world positions, m; ``t`` (N,) s.
     In the side view snapshot i is drawn ``i·spread`` m further right (legibility) on top
@@ -59,6 +60,12 @@ def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str 
     path = Path(path)
     t = np.asarray(t)
     idx = np.linspace(0, len(t) - 1, n_frames).round().astype(int)
+    if by_distance:  # evenly spaced in pelvis travel (a walk stands still at its ends)
+        x = link_positions["pelvis"][:, 0]
+        travel = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(x)))])
+        idx = np.searchsorted(travel, np.linspace(0.0, travel[-1], n_frames))
+        idx = np.unique(np.clip(idx, 0, len(t) - 1))
+        n_frames = len(idx)
     fig, (ax_s, ax_f) = plt.subplots(1, 2, figsize=(13, 5),
                                      gridspec_kw={"width_ratios": [3.5, 1]})
     for i, k in enumerate(idx):
@@ -68,8 +75,8 @@ def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str 
         x_label = link_positions["pelvis"][k, 0] + i * spread
         ax_s.text(x_label, -0.12, f"{t[k]:.3f} s", ha="center", fontsize=8)
     ax_s.set_ylim(-0.2, None)
-    for ax, sub, xl in ((ax_s, f"side view (snapshot i drawn i·{spread} m further right)",
-                         "x [m]"), (ax_f, "front view", "y [m]")):
+    side = f"side view (snapshot i drawn i·{spread} m further right)" if spread else "side view"
+    for ax, sub, xl in ((ax_s, side, "x [m]"), (ax_f, "front view", "y [m]")):
         ax.axhline(0.0, color="0.5", lw=0.8)
         ax.set_aspect("equal")
         ax.set_title(sub)
@@ -86,35 +93,48 @@ def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str 
     return path
 
 
-def _gif(links: dict[str, np.ndarray], t: np.ndarray, gif_path: Path, fps: int = 20) -> None:
+def _gif(links: dict[str, np.ndarray], t: np.ndarray, gif_path: Path, fps: int = 20,
+         max_frames: int = 60) -> None:
+    """Animated side + front view; at most ``max_frames`` frames (played in real time)."""
     try:
         import PIL  # noqa: F401
         from matplotlib.animation import FuncAnimation, PillowWriter
     except ImportError:
         return
-    step = max(1, int(round(1.0 / (fps * (t[1] - t[0])))))
+    dt = float(t[1] - t[0])
+    step = max(1, int(round(1.0 / (fps * dt))), int(np.ceil(len(t) / max_frames)))
+    fps = max(1, int(round(1.0 / (step * dt))))
     frames = list(range(0, len(t), step))
     allp = np.concatenate([v for v in links.values()], axis=0)
     fig, (ax_s, ax_f) = plt.subplots(1, 2, figsize=(8, 4),
                                      gridspec_kw={"width_ratios": [2.2, 1]})
     lims = ((allp[:, 0].min() - 0.1, allp[:, 0].max() + 0.1),
             (allp[:, 1].min() - 0.1, allp[:, 1].max() + 0.1))
+    segs = [(a, b, c) for a, b, c in _segments() if a in links and b in links]
+    lines: list[tuple] = []
+    for ax, axes, xl, xlabel in ((ax_s, (0, 2), lims[0], "x [m]"),
+                                 (ax_f, (1, 2), lims[1], "y [m]")):
+        ax.axhline(0.0, color="0.5", lw=0.8)
+        ax.set_xlim(*xl)
+        ax.set_ylim(-0.05, allp[:, 2].max() + 0.1)
+        ax.set_aspect("equal")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("z [m]")
+        for a, b, c in segs:
+            (ln,) = ax.plot([], [], color=c, lw=1.5, solid_capstyle="round")
+            lines.append((ln, a, b, axes))
+    fig.tight_layout()
 
     def update(k: int) -> list:
-        out = []
-        for ax, axes, xl in ((ax_s, (0, 2), lims[0]), (ax_f, (1, 2), lims[1])):
-            ax.cla()
-            ax.axhline(0.0, color="0.5", lw=0.8)
-            ax.set_xlim(*xl)
-            ax.set_ylim(-0.05, allp[:, 2].max() + 0.1)
-            ax.set_aspect("equal")
-            out += _draw(ax, links, k, axes)
+        for ln, a, b, axes in lines:
+            p, q = links[a][k], links[b][k]
+            ln.set_data([p[axes[0]], q[axes[0]]], [p[axes[1]], q[axes[1]]])
         ax_s.set_title(f"t = {t[k]:.3f} s")
-        return out
+        return [ln for ln, *_ in lines]
 
     anim = FuncAnimation(fig, update, frames=frames, blit=False)
     gif_path.parent.mkdir(parents=True, exist_ok=True)
-    anim.save(gif_path, writer=PillowWriter(fps=fps))
+    anim.save(gif_path, writer=PillowWriter(fps=fps), dpi=80)
     plt.close(fig)
 
 
@@ -254,7 +274,10 @@ def zmp_topview(t: np.ndarray, zmp: np.ndarray, corners: np.ndarray, fz: np.ndar
     path = Path(path)
     on = fz > 1.0
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
-    fig, ax = plt.subplots(figsize=(10, 5.5))
+    pts = np.concatenate([corners.reshape(-1, 2), zmp[np.isfinite(zmp).all(axis=1)]])
+    span = np.ptp(pts, axis=0) + 0.05  # (2,) m
+    wide = span[0] > 3.0 * span[1]
+    fig, ax = plt.subplots(figsize=(14, 4.5) if wide else (11, 6))
     drawn: list[np.ndarray] = []
     z1_label = f"safety zone Z1 ({1e3 * z1_margin:.0f} mm inside the polygon)"
     for a, b in _support_phases(on):
@@ -279,7 +302,8 @@ def zmp_topview(t: np.ndarray, zmp: np.ndarray, corners: np.ndarray, fz: np.ndar
     if zmp_ref is not None:
         ax.plot(zmp_ref[:, 0], zmp_ref[:, 1], "k--", lw=1.2, label=ref_label)
     sc = ax.scatter(zmp[:, 0], zmp[:, 1], c=t, s=3, cmap="viridis", label="ZMP (colour = t)")
-    fig.colorbar(sc, ax=ax, label="t [s]")
+    fig.colorbar(sc, ax=ax, label="t [s]", orientation="horizontal" if wide else "vertical",
+                 fraction=0.05, pad=0.12 if wide else 0.02, aspect=40 if wide else 20)
     ax.plot([], [], color="tab:blue", label="left footprint")
     ax.plot([], [], color="tab:red", label="right footprint")
     ax.set_aspect("equal")
@@ -287,9 +311,11 @@ def zmp_topview(t: np.ndarray, zmp: np.ndarray, corners: np.ndarray, fz: np.ndar
     ax.set_ylabel("y [m]")
     ax.set_title(title)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
+    if wide:
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    else:
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path
