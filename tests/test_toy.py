@@ -79,6 +79,35 @@ def test_flat_ground_nominal_matches_the_settled_forces():
         pl.close()
 
 
+def _ring(kd_trunk: float, n: int = 1500) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q (n, 2), dq (n, 2), dq_gyro (n, 2) on flat ground after a 0.02 rad pitch offset."""
+    cfg = Config(name="t", plant="toy")
+    cfg.toy.kd_trunk = kd_trunk  # type: ignore[attr-defined]  # the loop reads it if present
+    pl = ToyPlant(cfg.toy, ContactConfig(kind="footpad"), TerrainConfig(), 0.001)
+    try:
+        pl.reset(np.array([0.0, 0.02]))
+        out = np.empty((n, 6))
+        for k in range(n):
+            s = pl.sense()
+            out[k] = (*s.q, *s.dq, *s.dq_gyro)
+            pl.apply(ankle_torque(s.q, s.dq, np.zeros(2), cfg, s.dq_gyro))
+            pl.step()
+    finally:
+        pl.close()
+    return out[:, :2], out[:, 2:4], out[:, 4:]
+
+
+def test_trunk_gyro_rates_match_the_joint_rates_and_damp_the_pendulum():
+    """dq_gyro is dq with the foot taken as still (equal up to the pad rocking), and the
+    tracking PD's velocity term on it damps the 1.2 Hz pendulum mode (ζ ≈ 0.45 vs ≈ 0.03)."""
+    q0, dq0, g0 = _ring(0.0)
+    q1, _, _ = _ring(200.0)
+    assert np.abs(g0[:, 1] - dq0[:, 1]).mean() < 0.1 * np.abs(dq0[:, 1]).max()
+    amp = lambda q: np.ptp(q[-300:, 1])  # noqa: E731  peak-to-peak of the last 0.3 s
+    assert amp(q0) > 0.5 * np.ptp(q0[:300, 1])  # undamped: still ringing after 1.5 s
+    assert amp(q1) < 0.1 * np.ptp(q1[:300, 1])  # damped
+
+
 def test_same_seed_same_learning_curve(tmp_path):
     a = run_toy(_cfg(), tmp_path / "a", in_process_writer=True)
     b = run_toy(_cfg(), tmp_path / "b", in_process_writer=True)

@@ -36,6 +36,10 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
     ax[0].plot(ep, 1e3 * L["zmp_err_rms"], "k-o", ms=3, label="|ZMP error| RMS")
     ax[0].plot(ep, 1e3 * L["zmp_err_rms_x"], "C0-", label="x")
     ax[0].plot(ep, 1e3 * L["zmp_err_rms_y"], "C1-", label="y")
+    if "status" in L:
+        fell = L["status"] == "fell"
+        if fell.any():
+            ax[0].plot(ep[fell], 1e3 * L["zmp_err_rms"][fell], "rx", ms=7, label="fell")
     ax[0].set_ylabel("ZMP error RMS [mm]")
     ax[0].legend(fontsize=8)
     ax[1].plot(ep, L["r_fraction"], "C3-o", ms=3)
