@@ -146,7 +146,6 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFr
     md = df.to_markdown(index=False, floatfmt=".1f") if _has_tabulate() else df.to_string()
     (out_dir / "bench.md").write_text(md + "\n")
     print(md)
-    full = rows[-1]
     print(f"loop/bare_step ratio: {total / bare:.2f}")  # the last case: the full loop
     return df
 

@@ -276,6 +276,15 @@ class ToyConfig:
     """Ankle PD stiffness that holds the flat-ground posture, N·m/rad."""
     kd: float = 5.0
     """Ankle PD damping, N·m·s/rad (bounded by the light foot, see ControllerConfig.kd_ankle)."""
+    kd_trunk: float = 200.0
+    """Velocity gain of the posture PD on the joint rates measured by the pendulum's gyro,
+    N·m·s/rad (the joint-rate damping the light foot forbids at the ankle encoder; raises the
+    pendulum's damping ratio from ≈ 0.03 to ≈ 0.45). No ZMP or force feedback."""
+    p_dr_filter: float = 0.1
+    """Time constant of the first-order low-pass between the compensator and the ankle, s."""
+    start: str = "balance"
+    """``balance``: at rest in the PD's static balance on the slope; ``upright``: pendulum along
+    the world vertical (a transient the flat-ground PD answers with a ≈ 100 N·m step)."""
 
 
 @dataclass
@@ -300,7 +309,7 @@ class Config:
     robot: RobotConfig = field(default_factory=RobotConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
-    gait: GaitConfig = field(default_factory=GaitConfig)
+    gait: GaitConfig = field(default_factory=lambda: GaitConfig(kind="stand"))
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     fall: FallConfig = field(default_factory=FallConfig)

@@ -55,6 +55,33 @@ def standing_posture(knee_bend: float) -> np.ndarray:
     return q
 
 
+def _centred(plant: Plant, q: np.ndarray, iterations: int = 4) -> np.ndarray:
+    """``q`` with the legs leaned forward at the ankles (the hips compensate, the trunk stays
+    upright) so that the COM stands above the centre of the soles. Standing with the COM
+    44 mm behind the sole centre (over the ankles) loads the heel pads more, tilts the robot
+    back by ≈ 2 mrad and moves the static ZMP 2.4 mm from where rigid feet would have it."""
+    target = (plant.corners_foot[:, 0].max() + plant.corners_foot[:, 0].min()) / 2  # x, foot
+    ia = [URDF_JOINTS.index(f"{s}_ankle_pitch") for s in ("left", "right")]
+    ih = [URDF_JOINTS.index(f"{s}_hip_pitch") for s in ("left", "right")]
+
+    def offset(lean: float) -> float:
+        qq = q.copy()
+        qq[ia] += lean
+        qq[ih] -= lean
+        (p_sole, _), _ = plant.sole_pose_in_base(qq)
+        plant._read_links()
+        return float(plant.com()[0] - p_sole[0] - target)
+
+    lean, h = 0.0, 1e-4
+    for _ in range(iterations):
+        e = offset(lean)
+        lean -= e * h / (offset(lean + h) - e)
+    out = q.copy()
+    out[ia] += lean
+    out[ih] -= lean
+    return out
+
+
 class StandReference:
     """A constant posture (the ``stand`` gait)."""
 
@@ -98,7 +125,7 @@ def build(cfg: Config, out_dir: Path) -> Built:
     dq_paper *= cfg.disturbance.dq0_sign
     reference: StandReference | GaitReference
     if cfg.gait.kind == "stand":
-        q0 = standing_posture(cfg.gait.knee_bend)
+        q0 = _centred(plant, standing_posture(cfg.gait.knee_bend))
         reference = StandReference(q0)
         soles = plant.sole_pose_in_base(q0)
         nominal = InitialState(q=q0, dq=np.zeros(18),

@@ -25,7 +25,8 @@ class GaitReference:
         R = np.eye(3) if R_gw is None else R_gw
         p = np.zeros(3) if pivot is None else np.asarray(pivot, float)
         z = np.column_stack([gait.zmp_model, np.zeros(n)])  # (n, 3) on the flat ground
-        self.zmp0 = (p + (z - p) @ R.T)[:, :2]  # (n, 2) world x, y
+        # as the plant places the robot: rotate about the pivot, then onto the plane
+        self.zmp0 = (p + (z - p) @ R.T - float(R[:, 2] @ p) * R[:, 2])[:, :2]  # (n, 2) world
         self.phase = np.where(np.isin(gait.support, ("left", "right")), "ssp", "dsp")
         self._refs = [
             Reference(q0=gait.q0[k], dq0=gait.dq0[k], ddq0=gait.ddq0[k], zmp0=self.zmp0[k],

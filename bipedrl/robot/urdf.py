@@ -16,8 +16,9 @@ same code. Frames, at q = 0 (standing straight):
 
 Collision shapes: the four sole corners carry small spheres (the rigid-contact
 configuration uses them; the footpad filters them out against the ground), and
-every other body has a cylinder (urdfdom, which Pinocchio uses, has no capsule) so a knee or the trunk touching the ground in a
-fall is a real contact that fall detection can see.
+every other body has a cylinder (urdfdom, which Pinocchio uses, has no capsule)
+so a knee or the trunk touching the ground in a fall is a real contact that fall
+detection can see.
 """
 
 from __future__ import annotations

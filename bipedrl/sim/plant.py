@@ -216,7 +216,11 @@ class Plant:
         rx = np.array([[1, 0, 0], [0, np.cos(tx), -np.sin(tx)], [0, np.sin(tx), np.cos(tx)]])
         ry = np.array([[np.cos(ty), 0, np.sin(ty)], [0, 1, 0], [-np.sin(ty), 0, np.cos(ty)]])
         R = self.R_gw @ rx @ ry
-        pos = pivot + R @ (init.base_pos - pivot) - sink * R[:, 2]
+        n = self.R_gw[:, 2]
+        # rotate about the pivot, then move the pivot onto the inclined plane (which passes
+        # through the world origin): without the last term a pivot off the x axis (the left
+        # sole at y = +0.1 m) put every sole point n·pivot off the plane (3.5 mm at γ2 = 2°)
+        pos = pivot + R @ (init.base_pos - pivot) - (sink + float(n @ pivot)) * R[:, 2]
         rot = R @ quat_to_matrix(init.base_quat)
         pb.resetBasePositionAndOrientation(self.robot, pos.tolist(), matrix_to_quat(rot).tolist(),
                                            physicsClientId=c)
