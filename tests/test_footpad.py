@@ -263,3 +263,26 @@ def test_robot_on_one_foot_stands_and_rocking_is_damped() -> None:
                     3000, soft, omega0=(0.02, 0.0, 0.0))
     r = np.abs(res["roll"])
     assert r[-1] > 5 * np.abs(roll).max() and r[-1] == r.max(), "k = 5e4 must tip over"
+
+
+def test_loop_and_vectorised_forms_agree() -> None:
+    """The fast per-corner loop and the numpy form are the same law (seeded random states
+    on an inclined ground, corners in and out of contact, sticking and slipping)."""
+    from bipedrl.sim.footpad import pad_forces_vectorised
+    from bipedrl.sim.plant import ground_rotation
+
+    rng = np.random.default_rng(1)
+    R = ground_rotation(3.0, -2.0)
+    st_a, st_b = PadState(), PadState()
+    for _ in range(300):
+        p = rng.normal(size=(2, 4, 3)) * 0.1
+        p[..., 2] = 0.0
+        p = p @ R.T - rng.uniform(-0.003, 0.003, (2, 4, 1)) * R[:, 2]
+        v = rng.normal(size=(2, 4, 3)) * 0.05
+        fa, na = pad_forces(p, v, R, PARAMS, st_a)
+        fb, nb = pad_forces_vectorised(p, v, R, PARAMS, st_b)
+        np.testing.assert_allclose(fa, fb, atol=1e-9)
+        np.testing.assert_allclose(na, nb, atol=1e-9)
+        np.testing.assert_allclose(st_a.anchor, st_b.anchor, atol=1e-12)
+        np.testing.assert_allclose(st_a.e_m, st_b.e_m, atol=1e-15)
+        assert (st_a.stuck == st_b.stuck).all() and (st_a.in_contact == st_b.in_contact).all()

@@ -143,7 +143,7 @@ def spring_energy(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
     return u + (0.5 * k / (1.0 - _KNEE)) * (d * d - dr * dr)
 
 
-def pad_forces(
+def pad_forces_vectorised(
     p: np.ndarray,
     v: np.ndarray,
     R_gw: np.ndarray,
@@ -212,6 +212,84 @@ def pad_forces(
     st.e_m = e.reshape(2, 4)
     st.delta = d.reshape(2, 4)
     return (fg @ R_gw.T).reshape(2, 4, 3), fn.reshape(2, 4)
+
+
+def pad_forces(
+    p: np.ndarray,
+    v: np.ndarray,
+    R_gw: np.ndarray,
+    params: FootpadParams,
+    st: PadState,
+    dt: float = 1e-3,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Forces of the elastic pads on the 8 sole corners (same law, arguments and result as
+    :func:`pad_forces_vectorised`, which documents it).
+
+    Written as a plain loop over the 8 corners in Python floats: with 8 elements numpy's
+    per-call overhead dominates, and this form costs about half (measured by ``bipedrl bench``;
+    ``tests/test_footpad.py`` checks both forms agree to 1e-12).
+    """
+    P = params
+    t, kk, lam, c0, km = P.thickness, P.k, P.lam, P.c0, P.k_m
+    kt, dt_, mu = P.k_t, P.d_t, P.mu
+    knee = _KNEE * t
+    a = math.exp(-dt / P.tau_m)
+    b = P.tau_m * (1.0 - a)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_gw.tolist()
+    pl = p.reshape(8, 3).tolist()
+    vl = v.reshape(8, 3).tolist()
+    e_old = st.e_m.reshape(8).tolist()
+    anc_old = st.anchor.reshape(8, 2).tolist()
+    was = st.in_contact.reshape(8).tolist()
+    f = [0.0] * 24
+    fn = [0.0] * 8
+    e_new = [0.0] * 8
+    anc = [[0.0, 0.0]] * 8
+    stuck = [False] * 8
+    contact = [False] * 8
+    delta = [0.0] * 8
+    for i in range(8):
+        px, py, pz = pl[i]
+        vx, vy, vz = vl[i]
+        x = px * r00 + py * r10 + pz * r20  # ground-frame tangential position
+        y = px * r01 + py * r11 + pz * r21
+        pen = -(px * r02 + py * r12 + pz * r22)  # δ = −n·p
+        gx = vx * r00 + vy * r10 + vz * r20
+        gy = vx * r01 + vy * r11 + vz * r21
+        dd = -(vx * r02 + vy * r12 + vz * r22)  # δ̇
+        if pen <= 0.0:
+            anc[i] = [x, y]  # out of contact: the anchor follows (touch-down anchors here)
+            continue
+        contact[i] = True
+        delta[i] = pen
+        fs = kk * pen / (1.0 - min(pen, knee) / t)
+        e = e_old[i] * a + b * dd
+        e_new[i] = e
+        fs += (lam * pen + c0) * dd + km * e
+        n_i = fs if fs > 0.0 else 0.0
+        fn[i] = n_i
+        ax, ay = anc_old[i] if was[i] else (x, y)
+        ftx = kt * (ax - x) - dt_ * gx
+        fty = kt * (ay - y) - dt_ * gy
+        mag = math.hypot(ftx, fty)
+        cap = mu * n_i
+        if mag <= cap:
+            stuck[i] = True
+            anc[i] = [ax, ay]
+        else:
+            scale = cap / (mag + 1e-12)
+            ftx *= scale
+            fty *= scale
+            anc[i] = [x + ftx / kt, y + fty / kt]
+        f[3 * i] = ftx * r00 + fty * r01 + n_i * r02
+        f[3 * i + 1] = ftx * r10 + fty * r11 + n_i * r12
+        f[3 * i + 2] = ftx * r20 + fty * r21 + n_i * r22
+    st.anchor = np.array(anc).reshape(2, 4, 2)
+    st.stuck = np.array(stuck).reshape(2, 4)
+    st.in_contact = np.array(contact).reshape(2, 4)
+    st.e_m = np.array(e_new).reshape(2, 4)
+    st.delta = np.array(delta).reshape(2, 4)
+    return np.array(f).reshape(2, 4, 3), np.array(fn).reshape(2, 4)
 
 
 def pad_energy(p: np.ndarray, R_gw: np.ndarray, params: FootpadParams, st: PadState) -> float:
