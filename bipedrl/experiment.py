@@ -335,8 +335,8 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
             tau = ctrl.torques(s, ref)
             if not (np.isfinite(tau).all() and np.isfinite(s.q).all()):
                 raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
-            tau_sat = np.clip(tau, -lim, lim)
-            nsat = int(np.count_nonzero(np.abs(tau) > lim))
+            tau_sat = np.minimum(np.maximum(tau, -lim), lim)
+            nsat = int(np.count_nonzero(tau_sat != tau))
             if s.support in ("left", "right"):
                 side = s.support  # the paper's numbering follows the support leg
             _fill_row(rows[k], s, ref, tau_sat, nsat, ep, ref_src.phase_at(k), plant,

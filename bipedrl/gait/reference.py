@@ -27,7 +27,7 @@ class GaitReference:
         z = np.column_stack([gait.zmp_model, np.zeros(n)])  # (n, 3) on the flat ground
         # as the plant places the robot: rotate about the pivot, then onto the plane
         self.zmp0 = (p + (z - p) @ R.T - float(R[:, 2] @ p) * R[:, 2])[:, :2]  # (n, 2) world
-        self.phase = np.where(np.isin(gait.support, ("left", "right")), "ssp", "dsp")
+        self.phase = ["ssp" if str(x) in ("left", "right") else "dsp" for x in gait.support]
         self._refs = [
             Reference(q0=gait.q0[k], dq0=gait.dq0[k], ddq0=gait.ddq0[k], zmp0=self.zmp0[k],
                       sole_forces0=gait.sole_forces0[k],
@@ -45,7 +45,7 @@ class GaitReference:
         return self._refs[k] if k < len(self._refs) else self._rest
 
     def phase_at(self, k: int) -> str:
-        return str(self.phase[min(k, len(self.phase) - 1)])
+        return self.phase[min(k, len(self.phase) - 1)]
 
     def heel_strikes(self) -> np.ndarray:
         """Times of the nominal heel strikes in the gait, s."""

@@ -329,11 +329,12 @@ class Plant:
         if self.contact.sensor_noise > 0:
             normal = np.maximum(0.0, normal + self.rng.normal(0, self.contact.sensor_noise,
                                                               normal.shape))
-        pos, quat = self._base
-        return State(t=self.t, q=qdq[:, 0], dq=qdq[:, 1], base_pos=np.array(pos),
-                     base_quat=np.array(quat), base_lin_vel=np.array(lin),
-                     base_ang_vel=np.array(ang), sole_forces=normal.copy(),
-                     corner_points=points, corner_forces=self._corner_f.copy())
+        base = np.array([self._base[0], lin, ang])  # (3, 3) position, velocities
+        # the force arrays are fresh each step (pad_forces / contact read), no copy needed
+        return State(t=self.t, q=qdq[:, 0], dq=qdq[:, 1], base_pos=base[0],
+                     base_quat=np.array(self._base[1]), base_lin_vel=base[1],
+                     base_ang_vel=base[2], sole_forces=normal, corner_points=points,
+                     corner_forces=self._corner_f)
 
     def corner_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
         """World positions and velocities (2, 4, 3) of the sole corners, from the link states
