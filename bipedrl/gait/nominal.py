@@ -286,16 +286,11 @@ def plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
     )
 
 
-def link_positions(params: RobotParams, gait: NominalGait) -> dict[str, np.ndarray]:
-    """World positions (N, 3) of every body frame (Pinocchio FK), plus the sole heel and toe
-    points ``<side>_heel``, ``<side>_toe``, ``<side>_hand`` and ``head_top``, for Fig. 6."""
-    body = BodyModel(params)
-    model, data = body.model, body.data
-    qf = body.q_full(gait.base_pos, gait.q0)
-    frames = [f for f in model.frames if f.type == pin.FrameType.BODY]
-    out = {f.name: np.zeros((qf.shape[0], 3)) for f in frames}
+def stick_points(params: RobotParams) -> dict[str, tuple[str, list[float]]]:
+    """Points of the stick figure that are not link frames: name -> (link, offset in the link
+    frame, m): the sole heel and toe, the hands and the top of the head."""
     g = params.geometry
-    extra = {
+    return {
         "left_heel": ("left_foot", [-g.l1, 0.0, -g.ankle_height]),
         "left_toe": ("left_foot", [g.l2, 0.0, -g.ankle_height]),
         "right_heel": ("right_foot", [-g.l1, 0.0, -g.ankle_height]),
@@ -304,6 +299,17 @@ def link_positions(params: RobotParams, gait: NominalGait) -> dict[str, np.ndarr
         "right_hand": ("right_forearm", [0.0, 0.0, -params.links["forearm"].length]),
         "head_top": ("head", [0.0, 0.0, params.links["head"].length]),
     }
+
+
+def link_positions(params: RobotParams, gait: NominalGait) -> dict[str, np.ndarray]:
+    """World positions (N, 3) of every body frame (Pinocchio FK), plus the sole heel and toe
+    points ``<side>_heel``, ``<side>_toe``, ``<side>_hand`` and ``head_top``, for Fig. 6."""
+    body = BodyModel(params)
+    model, data = body.model, body.data
+    qf = body.q_full(gait.base_pos, gait.q0)
+    frames = [f for f in model.frames if f.type == pin.FrameType.BODY]
+    out = {f.name: np.zeros((qf.shape[0], 3)) for f in frames}
+    extra = stick_points(params)
     for name in extra:
         out[name] = np.zeros((qf.shape[0], 3))
     fid = {f.name: model.getFrameId(f.name) for f in frames}

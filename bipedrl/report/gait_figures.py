@@ -204,16 +204,9 @@ def with_extras(P: dict[str, np.ndarray], Q: dict[str, np.ndarray],
                 params) -> dict[str, np.ndarray]:
     """``P`` plus the points :func:`bipedrl.gait.nominal.link_positions` adds for the stick
     figure (heel, toe, hand, head top), from the link frames' orientations."""
-    g = params.geometry
-    extra = {
-        "left_heel": ("left_foot", [-g.l1, 0.0, -g.ankle_height]),
-        "left_toe": ("left_foot", [g.l2, 0.0, -g.ankle_height]),
-        "right_heel": ("right_foot", [-g.l1, 0.0, -g.ankle_height]),
-        "right_toe": ("right_foot", [g.l2, 0.0, -g.ankle_height]),
-        "left_hand": ("left_forearm", [0.0, 0.0, -params.links["forearm"].length]),
-        "right_hand": ("right_forearm", [0.0, 0.0, -params.links["forearm"].length]),
-        "head_top": ("head", [0.0, 0.0, params.links["head"].length]),
-    }
+    from bipedrl.gait.nominal import stick_points
+
+    extra = stick_points(params)
     out = dict(P)
     for name, (parent, p) in extra.items():
         if parent in P:
