@@ -263,7 +263,9 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                        scene_update(plant.params, matrix_to_quat(plant.R_gw)),
                        write_mcap=cfg.recording.mcap, in_process=in_process_writer,
                        z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
-                       zmp_error_limit=cfg.balance.zmp_error_limit)
+                       zmp_error_limit=cfg.balance.zmp_error_limit,
+                       body_urdf=plant.urdf_path,
+                       tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
     old = signal.signal(signal.SIGTERM, _sigterm) if _main_thread() else None
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
     try:
@@ -316,8 +318,7 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
     ctrl.reset_episode()
     support = SupportDetector()
     rows = np.full((n, N_METRICS), np.nan)
-    tf_every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
-    tf: tuple[list, list, list] = ([], [], [])
+    tf: tuple[list, list, list] = ([], [], [])  # /tf comes from the writer (body_urdf)
     lim = _torque_limits(cfg)
     perms = {"left": paper_to_urdf("left"), "right": paper_to_urdf("right")}
     pushes = [(p.start, p.start + p.duration, p.link, np.array(p.force), np.array(p.point))
@@ -344,11 +345,6 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
             for t0, t1, link, force, point in pushes:
                 if t0 <= s.t < t1:
                     plant.push(link, force, point)
-            if k % tf_every == 0:
-                _, P, Q = plant.link_frames()
-                tf[0].append(s.t)
-                tf[1].append(P)
-                tf[2].append(Q)
             plant.apply(tau_sat)
             plant.step()
             if _fallen(plant, s, cfg, check_contacts=(k % FALL_CHECK == 0)):
@@ -385,7 +381,7 @@ def _torque_limits(cfg: Config) -> np.ndarray:
 
 
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
-_DQ, _Q = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"]
+_DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
 
 
 def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
@@ -395,7 +391,8 @@ def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: 
     row[COL["episode"]] = ep
     row[COL["phase"]] = PHASES.index(phase)
     row[COL["support"]] = SUPPORTS.index(s.support)
-    row[COL["com_x"]: COL["com_z"] + 1] = plant.com()
+    row[_B: _B + 3] = s.base_pos  # the writer derives the COM and /tf from pose + joints
+    row[_B + 3: _B + 7] = s.base_quat
     fz = s.sole_forces.sum(axis=1)
     row[COL["fz_left"]] = fz[0]
     row[COL["fz_right"]] = fz[1]

@@ -162,7 +162,9 @@ def mechanical_energy(plant, inertia: list[tuple[float, np.ndarray]],
     pb, c = plant.pb, plant.cid
     lin, ang = pb.getBaseVelocity(plant.robot, physicsClientId=c)
     pos, quat = plant._base
-    states = [(pos, quat, lin, ang)] + [(s[0], s[1], s[6], s[7]) for s in plant._ls]
+    links = pb.getLinkStates(plant.robot, list(range(plant.n_links)), computeLinkVelocity=1,
+                             computeForwardKinematics=1, physicsClientId=c)
+    states = [(pos, quat, lin, ang)] + [(s[0], s[1], s[6], s[7]) for s in links]
     E = 0.0
     for (m, I), (p, qc, v, w) in zip(inertia, states, strict=True):
         R = quat_to_matrix(np.asarray(qc))

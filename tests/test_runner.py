@@ -167,3 +167,23 @@ def test_wheel_install_finds_its_configs(tmp_path: Path) -> None:
                        timeout=120)
     assert r.returncode == 0, r.stderr
     assert list((work / "runs" / "stand").glob("*/summary.csv"))
+
+
+def test_recorded_com_and_tf_match_the_plant(tmp_path: Path) -> None:
+    """The writer derives com_* and /tf from the recorded base pose and joints with the plant's
+    URDF (Pinocchio); they equal PyBullet's own link states of the same state."""
+    from bipedrl.experiment import build
+
+    cfg = _cfg()
+    b = build(cfg, tmp_path / "b")
+    b.plant.reset(b.init, pivot=b.pivot, sink=b.sink, tilt=b.tilt)  # type: ignore[attr-defined]
+    com0 = b.plant.com()
+    names, P, _ = b.plant.link_frames()
+    b.plant.close()
+    run(cfg, tmp_path / "r")
+    m = pd.read_csv(tmp_path / "r" / "metrics.csv")
+    np.testing.assert_allclose(m[["com_x", "com_y", "com_z"]].iloc[0], com0, atol=1e-9)
+    tf = read_topic(tmp_path / "r" / "log.mcap", "/tf").iloc[0]["transforms"]
+    got = {f["child_frame_id"]: [f["translation"][c] for c in "xyz"] for f in tf}
+    for name, p in zip(names, P, strict=True):
+        np.testing.assert_allclose(got[name], p, atol=1e-9, err_msg=name)

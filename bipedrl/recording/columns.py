@@ -63,6 +63,10 @@ _URDF = [
 ]
 
 _RAW = [("zmp0_x", "m", "nominal ZMP 0_zmp, world x"), ("zmp0_y", "m", "nominal ZMP, world y")] + [
+    (f"base_{c}", "m" if c in "xyz" else "-",
+     f"pelvis frame {'position' if c in 'xyz' else 'orientation (quaternion)'} {c}, world")
+    for c in ("x", "y", "z", "qx", "qy", "qz", "qw")
+] + [
     (f"corner_{ax}_{side}_{k}", "m", f"world {ax} of sole corner {k} of the {side} foot")
     for side in ("left", "right") for k in range(1, 5) for ax in ("x", "y")
 ]
@@ -114,6 +118,9 @@ _FAMILIES = [
     (re.compile(r"^tau_\d+$"), "`tau_<i>`", "applied torque P of paper joint i"),
     (re.compile(r"^q_"), "`q_<joint>`", "angle of a joint by URDF name (fixed order)"),
     (re.compile(r"^qd_"), "`qd_<joint>`", "velocity of a joint by URDF name"),
+    (re.compile(r"^base_q"), "`base_qx, base_qy, base_qz, base_qw`",
+     "pelvis orientation in the world, quaternion"),
+    (re.compile(r"^base_[xyz]$"), "`base_x, base_y, base_z`", "pelvis frame position, world"),
     (re.compile(r"^corner_"), "`corner_<x|y>_<foot>_<k>`",
      "world x / y of sole corner k = 1..4 (the sensor positions) of the left / right foot"),
 ]

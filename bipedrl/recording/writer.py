@@ -140,7 +140,7 @@ class _Sink:
 
     def __init__(self, out_dir: str, config_yaml: str, scene: dict[str, Any] | None,
                  link_names: list[str], write_mcap: bool, z1_margin: float, dt: float,
-                 zmp_error_limit: float):
+                 zmp_error_limit: float, body_urdf: str | None = None, tf_every: int = 10):
         from mcap.writer import CompressionType, Writer
 
         self.out = Path(out_dir)
@@ -149,6 +149,12 @@ class _Sink:
         self.dt = dt
         self.episode = -1
         self.episode_rows: list[np.ndarray] = []  # batches of the current episode (summary)
+        self.kin = None
+        self.tf_every = tf_every
+        if body_urdf is not None:  # COM and /tf from the recorded base pose and joints
+            from bipedrl.recording.kinematics import BodyKinematics
+
+            self.kin = BodyKinematics(body_urdf, link_names)
         self.csv = open(self.out / "metrics.csv", "w", buffering=1 << 20)
         self.csv.write(",".join(METRIC_COLUMNS) + "\n")
         cells = ["%.9g"] * len(METRIC_COLUMNS)
@@ -178,6 +184,8 @@ class _Sink:
 
     def rows(self, batch: np.ndarray) -> None:
         derive_balance(batch, self.z1_margin, self.zmp_error_limit)
+        if self.kin is not None:
+            self._body(batch)
         ep = int(batch[-1, COL["episode"]])
         if ep != self.episode:
             self.episode, self.episode_rows = ep, []
@@ -199,6 +207,20 @@ class _Sink:
             for t, vals in zip(batch[:, COL["t"]].tolist(), sub, strict=True):
                 ns, sec, nsec = _stamp(t)
                 add(ch, ns, (fmt % (sec, nsec, *vals)).replace("nan", "null").encode(), ns)
+
+    def _body(self, batch: np.ndarray) -> None:
+        """COM columns of every row and /tf at every tf_every-th step (by the step index)."""
+        assert self.kin is not None
+        b = COL["base_x"]
+        pos, quat = batch[:, b:b + 3], batch[:, b + 3:b + 7]
+        qb = COL[f"q_{URDF_JOINTS[0]}"]
+        q = batch[:, qb:qb + 36:2]
+        batch[:, COL["com_x"]:COL["com_z"] + 1] = self.kin.com(pos, quat, q)
+        k = np.rint(batch[:, COL["t"]] / self.dt).astype(int)
+        sel = np.flatnonzero(k % self.tf_every == 0)
+        if len(sel) and self.mcap is not None:
+            P, Q = self.kin.frames(pos[sel], quat[sel], q[sel])
+            self.tf(batch[sel, COL["t"]], P, Q)
 
     def tf(self, t: np.ndarray, P: np.ndarray, Q: np.ndarray) -> None:
         if self.mcap is None:
@@ -254,9 +276,12 @@ class RunWriter:
     def __init__(self, out_dir: str | Path, config_yaml: str, link_names: list[str],
                  scene: dict[str, Any] | None = None, write_mcap: bool = True,
                  in_process: bool = False, z1_margin: float = 0.025, dt: float = 0.001,
-                 zmp_error_limit: float = 0.02):
+                 zmp_error_limit: float = 0.02, body_urdf: str | Path | None = None,
+                 tf_every: int = 10):
+        """``body_urdf``: the plant's URDF; the writer then fills the COM columns and writes
+        /tf itself from the rows' base pose and joint angles (``tf_every`` steps apart)."""
         args = (str(out_dir), config_yaml, scene, link_names, write_mcap, z1_margin, dt,
-                zmp_error_limit)
+                zmp_error_limit, None if body_urdf is None else str(body_urdf), tf_every)
         self._proc = None
         if in_process:
             self._sink: _Sink | None = _Sink(*args)

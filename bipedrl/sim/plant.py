@@ -22,7 +22,7 @@ rotation ``R_gw`` (ground→world): γ1 about the world y axis (uphill in +x for
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -161,6 +161,11 @@ class Plant:
         pb.changeDynamics(self.ground, -1, lateralFriction=contact.mu, restitution=0.0,
                           physicsClientId=c)
 
+        if disturbance.payload_kg:  # in the plant's URDF, unknown to the controller's model
+            ut = params.links["upper_trunk"]
+            params = replace(params, links={**params.links, "upper_trunk": replace(
+                ut, mass=ut.mass + disturbance.payload_kg)})
+            self.params = params
         self.urdf_path = write_urdf(params, f"{urdf_dir}/plant.urdf")
         self.robot = pb.loadURDF(str(self.urdf_path), [0, 0, 1.5],
                                  flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
@@ -180,10 +185,6 @@ class Plant:
                               physicsClientId=c)
         pb.setJointMotorControlArray(self.robot, self.joint_ids, pb.VELOCITY_CONTROL,
                                      forces=[0.0] * len(self.joint_ids), physicsClientId=c)
-        if disturbance.payload_kg:
-            m = pb.getDynamicsInfo(self.robot, self.upper_trunk_id, physicsClientId=c)[0]
-            pb.changeDynamics(self.robot, self.upper_trunk_id, mass=m + disturbance.payload_kg,
-                              physicsClientId=c)
         masses = np.array([pb.getDynamicsInfo(self.robot, i, physicsClientId=c)[0]
                            for i in range(-1, self.n_links)])
         self.mass = float(masses.sum())
@@ -301,12 +302,19 @@ class Plant:
 
     # ------------------------------------------------------------------ loop
     def _read_links(self) -> None:
-        """One read of every link state (this step's forward kinematics) shared by the
-        sensors, the pad, the COM and /tf."""
+        """The feet's link states (this step's forward kinematics) for the sensors and the
+        pad, and the base pose. The other links are read only on demand (:meth:`com`,
+        :meth:`link_frames`): the recorder derives the COM and /tf from the base pose and the
+        joint angles with the plant's URDF, off the control step."""
         pb = self.pb
-        self._ls = pb.getLinkStates(self.robot, self._all_links, computeLinkVelocity=1,
-                                    computeForwardKinematics=1, physicsClientId=self.cid)
+        ls = pb.getLinkStates(self.robot, self.foot_ids, computeLinkVelocity=1,
+                              computeForwardKinematics=1, physicsClientId=self.cid)
+        self._feet = ls
         self._base = pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)
+
+    def _read_all_links(self) -> list:
+        return self.pb.getLinkStates(self.robot, self._all_links, computeForwardKinematics=1,
+                                     physicsClientId=self.cid)
 
     def sense(self) -> State:
         """Read the sensors (the controller's only view of the plant).
@@ -340,7 +348,7 @@ class Plant:
         """World positions and velocities (2, 4, 3) of the sole corners, from the link states
         of the last :meth:`_read_links`: p = o + R r, v = v_com + ω × (p − p_com) (PyBullet's
         link velocity is that of the link's centre of mass)."""
-        fl, fr = self._ls[self.foot_ids[0]], self._ls[self.foot_ids[1]]
+        fl, fr = self._feet
         mq = self.pb.getMatrixFromQuaternion
         R = np.array([mq(fl[5]), mq(fr[5])]).reshape(2, 3, 3)  # (2, 3, 3) foot -> world
         (ax, ay, az), (bx, by, bz) = fl[7], fr[7]
@@ -420,17 +428,17 @@ class Plant:
 
     # ------------------------------------------------------------------ queries
     def link_frames(self) -> tuple[list[str], np.ndarray, np.ndarray]:
-        """Names, positions (L, 3) and quaternions (L, 4) of every link frame, world, as of the
-        last :meth:`sense`."""
-        if not hasattr(self, "_ls"):
-            self._read_links()
-        P = np.array([self._base[0]] + [s[4] for s in self._ls])
-        Q = np.array([self._base[1]] + [s[5] for s in self._ls])
+        """Names, positions (L, 3) and quaternions (L, 4) of every link frame, world."""
+        ls = self._read_all_links()
+        base = self.pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)
+        P = np.array([base[0]] + [s[4] for s in ls])
+        Q = np.array([base[1]] + [s[5] for s in ls])
         return self.link_names, P, Q
 
     def com(self) -> np.ndarray:
-        """Whole-body centre of mass, world, m, as of the last :meth:`sense`."""
-        P = np.array([self._base[0]] + [s[0] for s in self._ls])  # (L, 3) link COMs
+        """Whole-body centre of mass, world, m."""
+        base = self.pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)
+        P = np.array([base[0]] + [s[0] for s in self._read_all_links()])  # (L, 3) link COMs
         return self._mass_fraction @ P
 
     def ground_height(self, point: np.ndarray) -> float:
