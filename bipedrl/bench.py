@@ -7,7 +7,10 @@ Cases, each on the same robot and the same posture:
 * ``loop/<contact>/<controller>``: the real experiment loop
   (:func:`bipedrl.experiment.run`, writer in its child process), µs per step from the
   loop's own clock, and a breakdown measured by an instrumented copy of the loop:
-  sense, model + controller, pad forces, physics step, recording.
+  sense (joint and foot states, corner kinematics, the pad forces), controller (model
+  update + P1 + P2), apply (torques and pad forces into PyBullet), physics
+  (``stepSimulation``), and the rest of the real loop (recording rows, support detection,
+  fall checks, Python overhead) as ``other_us``.
 
 Prints a markdown table, saves ``bench.csv`` and ``bench.md``, and ends with the
 line ``loop/bare_step ratio: X.XX`` (the full footpad + computed-torque loop, or the
@@ -125,22 +128,28 @@ def cases() -> list[tuple[str, Config]]:
     return [(name, compose(ov)) for name, ov in CASES]
 
 
+REPEATS = 3
+"""Each figure is the minimum over this many repeats: on a shared virtual machine the noise
+(other processes, CPU steal) only ever adds time."""
+
+
 def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFrame:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    bare = _bare_step(seconds)
+    bare = min(_bare_step(seconds) for _ in range(REPEATS))
     rows = [{"case": "bare_step (rigid, stepSimulation only)", "us_per_step": bare,
              "ratio_to_bare": 1.0, "real_time_factor": 1e6 / bare / 1000}]
     for name, cfg in cases():
         cfg.duration = seconds if cfg.gait.kind == "stand" else 0.0
         cfg.recording.progress = "off"
         cfg.validate()
-        total, _ = _loop(cfg)
-        parts = _breakdown(cfg, seconds)
+        total = min(_loop(cfg)[0] for _ in range(REPEATS))
+        runs = [_breakdown(cfg, seconds) for _ in range(REPEATS)]
+        parts = {k: min(r[k] for r in runs) for k in runs[0]}
         rows.append({"case": name, "us_per_step": total, "ratio_to_bare": total / bare,
                      "real_time_factor": 1e6 / total / 1000,
                      **{f"{k}_us": v for k, v in parts.items()},
-                     "record_us": max(0.0, total - sum(parts.values()))})
+                     "other_us": max(0.0, total - sum(parts.values()))})
     df = pd.DataFrame(rows)
     df.to_csv(out_dir / "bench.csv", index=False)
     md = df.to_markdown(index=False, floatfmt=".1f") if _has_tabulate() else df.to_string()
