@@ -23,7 +23,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from bipedrl.config import Config, ContactConfig
@@ -152,19 +151,25 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFr
                      "other_us": max(0.0, total - sum(parts.values()))})
     df = pd.DataFrame(rows)
     df.to_csv(out_dir / "bench.csv", index=False)
-    md = df.to_markdown(index=False, floatfmt=".1f") if _has_tabulate() else df.to_string()
+    md = _markdown(df)
     (out_dir / "bench.md").write_text(md + "\n")
     print(md)
     print(f"loop/bare_step ratio: {total / bare:.2f}")  # the last case: the full loop
     return df
 
 
-def _has_tabulate() -> bool:
-    try:
-        import tabulate  # noqa: F401
-    except ImportError:
-        return False
-    return True
+def _markdown(df: pd.DataFrame) -> str:
+    """A markdown table, numbers to 0.1 (µs) / 0.01 (ratios)."""
+    def cell(col: str, x: object) -> str:
+        if isinstance(x, float):
+            if x != x:  # nan
+                return ""
+            return f"{x:.2f}" if col in ("ratio_to_bare", "real_time_factor") else f"{x:.1f}"
+        return str(x)
+    lines = ["| " + " | ".join(df.columns) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(cell(c, v) for c, v in zip(df.columns, row, strict=True)) + " |"
+              for row in df.itertuples(index=False)]
+    return "\n".join(lines)
 
 
-__all__ = ["bench", "np"]
+__all__ = ["bench"]
