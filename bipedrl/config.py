@@ -244,6 +244,14 @@ class BalanceConfig:
     """Margin of Z2, m."""
     zmp_error_limit: float = 0.02
     """|ZMP error| above which the external reinforcement R = 1, m."""
+    reinforcement: str = "binary"
+    """The learner's external reinforcement: ``binary`` (the paper: R = 1 when |ZMP error| >
+    zmp_error_limit, else 0) or ``graded`` (beyond the paper, the "fuzzy external
+    reinforcement" its conclusion names as future work: R = min(|ZMP error| / limit, 2)).
+    The ``R`` column of metrics.csv is always the binary one, so runs compare on one measure."""
+
+    def validate(self) -> None:
+        _choice("balance.reinforcement", self.reinforcement, ("binary", "graded"))
 
 
 @dataclass
@@ -325,7 +333,7 @@ class Config:
         if self.episodes < 1:
             raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
         _choice("plant", self.plant, ("biped", "toy", "none"))
-        for part in (self.contact, self.terrain, self.controller, self.recording):
+        for part in (self.contact, self.terrain, self.controller, self.recording, self.balance):
             part.validate()
         return self
 

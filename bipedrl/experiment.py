@@ -225,7 +225,8 @@ def make_controller(cfg: Config, model) -> HybridController:
             import torch
 
             learner.load_state_dict(torch.load(k.load))  # type: ignore[attr-defined]
-        P2 = Compensator(learner, k.distribution, cfg.balance.zmp_error_limit)
+        P2 = Compensator(learner, k.distribution, cfg.balance.zmp_error_limit,
+                         cfg.balance.reinforcement == "graded")
     return HybridController(P1, P2)  # type: ignore[arg-type]
 
 

@@ -44,15 +44,27 @@ def moment_deviation(state: State, zmp0: np.ndarray) -> np.ndarray:
     return np.array([f @ r[:, 1], -(f @ r[:, 0])])
 
 
+def reinforcement(err: float, limit: float, graded: bool = False) -> float:
+    """External reinforcement R of Sect. 4.2 for a ZMP error |err| (m): the paper's binary
+    penalty (1 above ``limit``), or graded, min(err/limit, 2); a nan error (no contact) is the
+    full penalty."""
+    if not math.isfinite(err):
+        return 2.0 if graded else 1.0
+    if graded:
+        return min(err / limit, 2.0)
+    return float(err > limit)
+
+
 class Compensator:
     """P2: ΔM -> P_dr (learner or PI) -> joint torques (eq. 9 / 10)."""
 
-    def __init__(self, learner, mode: str, zmp_error_limit: float):
+    def __init__(self, learner, mode: str, zmp_error_limit: float, graded: bool = False):
         from bipedrl.control.compensator import distribute
 
         self.learner = learner
         self.mode = mode
         self.limit = zmp_error_limit
+        self.graded = graded
         self._distribute = distribute
         self.R = 0.0
         self.P_dr = np.zeros(2)
@@ -62,7 +74,7 @@ class Compensator:
             self.R = math.nan
             return np.zeros(18)
         err = zmp_of(state) - ref.zmp0
-        self.R = float(np.hypot(*err) > self.limit) if np.isfinite(err).all() else 1.0
+        self.R = reinforcement(float(np.hypot(*err)), self.limit, self.graded)
         dM = moment_deviation(state, ref.zmp0)
         e = state.q - ref.q0
         ed = state.dq - ref.dq0

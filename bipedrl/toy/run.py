@@ -41,6 +41,7 @@ from bipedrl.balance.polygon import convex_hull, signed_distance
 from bipedrl.balance.zmp import zmp_deviation, zmp_world
 from bipedrl.config import Config
 from bipedrl.control.compensator import GaricCompensator, GaricConfig, PICompensator, PIConfig
+from bipedrl.control.hybrid import reinforcement
 from bipedrl.experiment import summarize
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
 from bipedrl.recording.writer import RunWriter
@@ -180,6 +181,7 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
     cfg, plant, comp = toy.cfg, toy.plant, toy.comp
     n = int(round(cfg.duration / cfg.dt))
     limit = cfg.balance.zmp_error_limit
+    graded = cfg.balance.reinforcement == "graded"
     learn = True
     start = str(getattr(cfg.toy, "start", START))
     plant.reset(upright_posture(plant.R_gw) if start == "upright" else None)
@@ -206,7 +208,7 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
             zmp = zmp_world(s.corner_points[None], F[None], normal)  # (2,)
             zmp0 = (s.foot_pos + s.foot_rot @ z0_sole)[:2]
             err = zmp - zmp0
-            R = float(not math.hypot(err[0], err[1]) <= limit)  # nan (no contact) → penalty
+            R = reinforcement(math.hypot(err[0], err[1]), limit, graded)
             e[0] = math.sqrt(0.5 * float(s.q @ s.q))
             e[1] = math.sqrt(0.5 * float(s.dq @ s.dq))
             if comp is not None:
@@ -218,7 +220,8 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
             v = comp.v if comp is not None else 0.0
             sigma = comp.sigma if comp is not None else 0.0
             trace[k] = (s.t, R, r_hat, v, sigma, err[0], err[1], P[0], P[1])
-            _fill_row(rows[k], s, ep, zmp, err, R, r_hat, v, sigma, plant, cfg)
+            R_bin = reinforcement(math.hypot(err[0], err[1]), limit)  # the metric: binary
+            _fill_row(rows[k], s, ep, zmp, err, R_bin, r_hat, v, sigma, plant, cfg)
             rows[k, COL["n_saturated"]] = float(np.count_nonzero(
                 np.abs(tau) >= cfg.robot.torque_limit_leg))
             if writer is not None and k % tf_every == 0:
