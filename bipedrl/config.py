@@ -144,6 +144,19 @@ class CompensatorConfig:
         _choice("controller.compensator.distribution", self.distribution,
                 ("ankle", "ankle_hip_waist"))
         _choice("controller.compensator.rule_base", self.rule_base, ("expert", "zero"))
+        try:  # the learners' own range checks, at start-up rather than when the run builds
+            PIConfig(kp=self.pi_kp, ki=self.pi_ki, p_max=self.pi_max)
+            GaricConfig(gamma=self.gamma, lam=self.lam, lr_critic=self.lr_critic,
+                        lr_actor=self.lr_actor, lr_antecedent=self.lr_antecedent,
+                        sigma_scale=self.sigma_scale, input_scale=self.input_scale,
+                        torque_scale=self.torque_scale, update_every=self.update_every,
+                        error_scale=list(self.error_scale))
+        except ValueError as e:
+            msg = str(e)
+            for a, b in (("PIConfig.kp", "pi_kp"), ("PIConfig.ki", "pi_ki"),
+                         ("PIConfig.p_max", "pi_max"), ("GaricConfig.", "")):
+                msg = msg.replace(a, b)
+            raise ConfigError(f"controller.compensator.{msg}") from None
 
 
 @dataclass
