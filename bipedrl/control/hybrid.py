@@ -70,7 +70,12 @@ class Compensator:
         self.P_dr = np.zeros(2)
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        if state.support == "none":
+        if state.support == "none" or (ref.support == "double" and state.support != "double"):
+            # No contact, or the nominal weight transfer to a foot that has not landed yet:
+            # the nominal ZMP then moves towards a foot that carries nothing, and joint torques
+            # of the support leg cannot put it there (measured: chasing it saturated the ankle
+            # at 400 N·m and threw the robot off the ground at heel strike). P2 pauses; the
+            # landing itself is the impact controller's part (P3, eq. 11–14).
             self.R = math.nan
             return np.zeros(18)
         err = zmp_of(state) - ref.zmp0
