@@ -49,6 +49,14 @@ class State:
         """(2,) total sole-normal force of each foot [left, right], N."""
         return self.sole_forces.sum(axis=1)
 
+    def foot_wrench(self, origin: np.ndarray | None = None) -> np.ndarray:
+        """(2, 6) ground-reaction wrench [F; M] on each foot, world axes, N and N·m, the moment
+        taken about ``origin`` (2, 3) (default: the centroid of each sole's corners)."""
+        o = self.corner_points.mean(axis=1) if origin is None else np.asarray(origin, float)
+        r = self.corner_points - o[:, None, :]  # (2, 4, 3)
+        f = self.corner_forces
+        return np.concatenate([f.sum(axis=1), np.cross(r, f).sum(axis=1)], axis=1)
+
 
 @dataclass
 class Reference:

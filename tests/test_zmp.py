@@ -168,3 +168,26 @@ def test_safety_zones_nested() -> None:
     assert zone_level([L2 + 0.005, 0.0], foot, z) == 4
     with pytest.raises(ValueError):
         SafetyZones(z0=0.01, z1=0.02, z2=0.03)
+
+
+def test_foot_wrench_of_known_corner_forces() -> None:
+    """State.foot_wrench: force sum and moment about the sole centre of known corner loads."""
+    from bipedrl.robot.params import RobotParams
+    from bipedrl.state import State
+
+    xy = RobotParams().sole_sensor_positions()
+    pts = np.stack([xy, xy + [0.0, -0.2, 0.0]])  # (2, 4, 3) two soles on z = 0
+    f = np.zeros((2, 4, 3))
+    f[0, :, 2] = [100.0, 100.0, 300.0, 300.0]  # toe-heavy left foot
+    f[1, 0] = [5.0, 0.0, 50.0]
+    s = State(t=0.0, q=np.zeros(18), dq=np.zeros(18), base_pos=np.zeros(3),
+              base_quat=np.array([0, 0, 0, 1.0]), base_lin_vel=np.zeros(3),
+              base_ang_vel=np.zeros(3), sole_forces=f[..., 2], corner_points=pts,
+              corner_forces=f)
+    w = s.foot_wrench()
+    np.testing.assert_allclose(w[0, :3], [0, 0, 800.0])
+    c = xy.mean(axis=0)
+    # My = −Σ (x − x_c) F_z: toe-heavy -> negative moment about +y; symmetric in y -> Mx = 0
+    np.testing.assert_allclose(w[0, 3:], [0.0, -np.sum((xy[:, 0] - c[0]) * f[0, :, 2]), 0.0],
+                               atol=1e-12)
+    np.testing.assert_allclose(w[1, :3], [5.0, 0.0, 50.0])
