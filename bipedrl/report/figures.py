@@ -11,17 +11,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from bipedrl.report.style import save_figure  # noqa: E402
 from bipedrl.robot.joints import URDF_JOINTS, Side  # noqa: E402
 
 LEG_KINDS = ("hip_roll", "hip_yaw", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
-
-
-def _save(fig: plt.Figure, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def _label(folder: Path) -> str:
@@ -45,7 +38,7 @@ def joints_figure(m: pd.DataFrame, path: Path) -> Path:
     axes[2].legend(ncol=3, fontsize=7)
     axes[2].grid(alpha=0.3)
     axes[2].set_xlabel("t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def sole_forces_figure(m: pd.DataFrame, path: Path, mass: float | None = None) -> Path:
@@ -65,7 +58,7 @@ def sole_forces_figure(m: pd.DataFrame, path: Path, mass: float | None = None) -
     axes[2].set_xlabel("t [s]")
     axes[2].legend(ncol=4, fontsize=8)
     axes[2].grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def zmp_figure(m: pd.DataFrame, path: Path) -> Path:
@@ -85,7 +78,7 @@ def zmp_figure(m: pd.DataFrame, path: Path) -> Path:
     axes[2].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def zmp_error_figure(runs: list[tuple[str, pd.DataFrame]], axis: str, path: Path,
@@ -99,7 +92,7 @@ def zmp_error_figure(runs: list[tuple[str, pd.DataFrame]], axis: str, path: Path
     ax.set_title(f"Fig. {number}: error of ZMP in {axis}-direction")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def tracking_figure(m: pd.DataFrame, prefix: str, path: Path, title: str, unit: str) -> Path:
@@ -119,7 +112,7 @@ def tracking_figure(m: pd.DataFrame, prefix: str, path: Path, title: str, unit: 
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     axes[-1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _corners(m: pd.DataFrame) -> np.ndarray:
@@ -244,7 +237,7 @@ def _learning(folder: Path, m: pd.DataFrame) -> list[Path]:
         ax.set_ylabel("R̂ [-]")
         ax.set_title("Fig. 12: internal reinforcement")
         ax.grid(alpha=0.3)
-        out.append(_save(fig, folder / "figures" / "fig12_internal_reinforcement.png"))
+        out.append(save_figure(fig, folder / "figures" / "fig12_internal_reinforcement.png"))
     return out
 
 

@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from bipedrl.report.style import save_figure  # noqa: E402
+
 #: Paper joint numbers 1–14 (Fig. 1): support leg 1–6, swing leg 7–12, trunk 13–14.
 PAPER_JOINT_LABELS = (
     "1 ankle roll", "2 ankle pitch", "3 knee", "4 hip pitch", "5 hip yaw", "6 hip roll",
@@ -84,10 +86,7 @@ def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str 
         ax.set_ylabel("z [m]")
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
     if gif_path is not None:
         _gif(link_positions, t, Path(gif_path))
     return path
@@ -163,10 +162,7 @@ def fig07_nominal(t: np.ndarray, q_paper: np.ndarray, dq_paper: np.ndarray,
         for ax in axs[:, col]:
             ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
     return path
 
 

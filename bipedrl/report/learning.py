@@ -14,6 +14,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from bipedrl.report.style import save_figure
+
 
 def learning_figures(run_dir: str | Path) -> list[Path]:
     """Draw the learning figures of ``run_dir`` into ``run_dir/figures``; returns their paths
@@ -55,10 +57,7 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
     for a in ax:
         a.grid(alpha=0.3)
     fig.suptitle("Learning curve")
-    fig.tight_layout()
-    p = fig_dir / "learning_curve.png"
-    fig.savefig(p, dpi=120)
-    plt.close(fig)
+    p = save_figure(fig, fig_dir / "learning_curve.png")
     out.append(p)
 
     traces = [(name, run / f"episode_{name}.csv") for name in ("first", "last")]
@@ -76,9 +75,6 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
             a.grid(alpha=0.3)
             a.legend(fontsize=8)
         fig.suptitle("Fig. 12: internal reinforcement within an episode, first vs last")
-        fig.tight_layout()
-        p = fig_dir / "fig12_internal_reinforcement.png"
-        fig.savefig(p, dpi=120)
-        plt.close(fig)
+        p = save_figure(fig, fig_dir / "fig12_internal_reinforcement.png")
         out.append(p)
     return out
