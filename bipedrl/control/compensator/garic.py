@@ -89,6 +89,16 @@ class GaricConfig:
     e; the default suits e = (RMS position error, rad; RMS velocity error, rad/s)."""
     init_weight_std: float = 0.5
     """Std of the AEN's initial input→hidden weights A (B and C start at 0, so v(0) = 0)."""
+    input_clip: float = 3.0
+    """Fall guard: the AEN's scaled error inputs e/error_scale are clipped to ±input_clip, so a
+    fall (ZMP error of metres, joint rates of rad/s) cannot blow up the critic's weights."""
+    p_max: float = math.inf
+    """N·m; the commanded P_dr (μ + σn) is clamped per axis to ±p_max (the actuator limit;
+    the toy passes ``robot.torque_limit_leg``). inf = no clamp."""
+    fall_penalty: float = 1.0
+    """Terminal value of a fall (:meth:`GaricCompensator.end_episode`): the critic's target
+    after a fall is R̄ + γ·fall_penalty/(1 − γ), i.e. the penalty ``fall_penalty`` for ever,
+    the worst a binary R can give."""
 
     def __post_init__(self) -> None:
         for key in ("gamma", "lam"):
@@ -97,12 +107,14 @@ class GaricConfig:
         for key in ("sigma_scale", "input_scale", "torque_scale"):
             if not getattr(self, key) > 0.0:
                 raise ValueError(f"GaricConfig.{key} must be > 0 N·m, got {getattr(self, key)}")
-        for key in ("lr_critic", "lr_actor", "lr_antecedent", "init_weight_std"):
+        for key in ("lr_critic", "lr_actor", "lr_antecedent", "init_weight_std", "fall_penalty"):
             if getattr(self, key) < 0.0:
                 raise ValueError(f"GaricConfig.{key} must be ≥ 0, got {getattr(self, key)}")
         if self.rule_base not in RULE_BASES:
             raise ValueError(f"GaricConfig.rule_base must be one of {RULE_BASES}, "
                              f"got {self.rule_base!r}")
+        if not (self.input_clip > 0.0 and self.p_max > 0.0):
+            raise ValueError("GaricConfig.input_clip and p_max must be > 0")
         if int(self.update_every) < 1:
             raise ValueError(f"GaricConfig.update_every must be ≥ 1, got {self.update_every}")
         self.error_scale = [float(s) for s in self.error_scale]
@@ -261,48 +273,64 @@ class GaricCompensator(nn.Module):
 
     # ---------------------------------------------------------------- learning
 
+    def _inputs(self, e: np.ndarray, R_bar: float) -> np.ndarray:
+        """AEN input x (k + 2,) = (clip(e/error_scale, ±input_clip), R̄, bias 1)."""
+        w = self._w
+        n_e = len(w.err_scale)
+        x = np.empty(n_e + 2)
+        np.clip(e / w.err_scale, -self.config.input_clip, self.config.input_clip, out=x[:n_e])
+        x[n_e] = R_bar
+        x[n_e + 1] = 1.0
+        return x
+
+    def _learn(self, R_bar: float, x: np.ndarray | None, v_terminal: float | None) -> None:
+        """TD update of the interval that ends now (eq. 4–7) for critic and actor.
+
+        Next state x (its value bootstraps the target), or ``x=None`` with the terminal value
+        ``v_terminal`` (a fall ends the TD chain)."""
+        cfg, w, r = self.config, self._w, self._r
+        A, B, C = w.A, w.B, w.C
+        v_old, gA, gB, gC = aen_value_grad(w.x_prev, A, B, C)
+        v_next = aen_value(x, A, B, C) if x is not None else float(v_terminal or 0.0)
+        R_hat = R_bar + cfg.gamma * v_next - v_old  # eq. 4
+        gl = cfg.gamma * cfg.lam
+        trace_update(w.z_A, gA, cfg.gamma, cfg.lam)  # eq. 5–6
+        trace_update(w.z_B, gB, cfg.gamma, cfg.lam)
+        trace_update(w.z_C, gC, cfg.gamma, cfg.lam)
+        step = cfg.lr_critic * R_hat  # eq. 7: weights move by β R̂ e
+        A += step * w.z_A
+        B += step * w.z_B
+        C += step * w.z_C
+        # actor (SRV unit): z_θ ← γλ z_θ + n ⊙ ∂μ̄/∂θ ; θ ← θ − α R̂ z_θ
+        zp, zc = w.z_p, w.z_c
+        zp *= gl
+        zc *= gl
+        if r.explored and r.n_g:
+            inv = 1.0 / r.n_g
+            n0, n1 = w.noise
+            zp[0] += (n0 * inv) * w.g_p
+            zp[1] += (n1 * inv) * w.g_p
+            zc += (n0 * inv) * w.g_c[0] + (n1 * inv) * w.g_c[1]
+        p, c = w.p, w.c
+        p -= (cfg.lr_actor * R_hat) * zp
+        if cfg.lr_antecedent:
+            c -= (cfg.lr_antecedent * R_hat) * zc
+            project_centres(c)
+        r.R_hat = R_hat
+        r.v = aen_value(x, A, B, C) if x is not None else v_next
+
     def _tick(self, e: np.ndarray, learn: bool) -> None:
         cfg, w, r = self.config, self._w, self._r
         R_bar = r.R_acc / r.since if r.since else 0.0
-        n_e = len(w.err_scale)
-        x = np.empty(n_e + 2)  # (k + 2,) errors, R, bias
-        x[:n_e] = e / w.err_scale
-        x[n_e] = R_bar
-        x[n_e + 1] = 1.0
-        A, B, C = w.A, w.B, w.C
-        if r.has_prev:
-            v_old, gA, gB, gC = aen_value_grad(w.x_prev, A, B, C)
-            v_new = aen_value(x, A, B, C)
-            R_hat = R_bar + cfg.gamma * v_new - v_old  # eq. 4
-            if learn:
-                gl = cfg.gamma * cfg.lam
-                trace_update(w.z_A, gA, cfg.gamma, cfg.lam)  # eq. 5–6
-                trace_update(w.z_B, gB, cfg.gamma, cfg.lam)
-                trace_update(w.z_C, gC, cfg.gamma, cfg.lam)
-                step = cfg.lr_critic * R_hat  # eq. 7: weights move by β R̂ e
-                A += step * w.z_A
-                B += step * w.z_B
-                C += step * w.z_C
-                # actor (SRV unit): z_θ ← γλ z_θ + n ⊙ ∂μ̄/∂θ ; θ ← θ − α R̂ z_θ
-                zp, zc = w.z_p, w.z_c
-                zp *= gl
-                zc *= gl
-                if r.explored and r.n_g:
-                    inv = 1.0 / r.n_g
-                    n0, n1 = w.noise
-                    zp[0] += (n0 * inv) * w.g_p
-                    zp[1] += (n1 * inv) * w.g_p
-                    zc += (n0 * inv) * w.g_c[0] + (n1 * inv) * w.g_c[1]
-                p, c = w.p, w.c
-                p -= (cfg.lr_actor * R_hat) * zp
-                if cfg.lr_antecedent:
-                    c -= (cfg.lr_antecedent * R_hat) * zc
-                    project_centres(c)
-                v_new = aen_value(x, A, B, C)
-            r.R_hat = R_hat
-            r.v = v_new
-        else:
+        x = self._inputs(e, R_bar)  # (k + 2,) errors, R, bias
+        if r.has_prev and learn:
+            self._learn(R_bar, x, None)
+        elif r.has_prev:
+            A, B, C = w.A, w.B, w.C
             r.v = aen_value(x, A, B, C)
+            r.R_hat = R_bar + cfg.gamma * r.v - aen_value(w.x_prev, A, B, C)  # eq. 4
+        else:
+            r.v = aen_value(x, w.A, w.B, w.C)
         w.x_prev[:] = x
         r.has_prev = True
         # SAM, eq. 8: σ from the newest R̂; one unit-variance sample held for the interval
@@ -314,6 +342,28 @@ class GaricCompensator(nn.Module):
         r.n_g = 0
         r.R_acc = 0.0
         r.since = 0
+
+    def end_episode(self, e: np.ndarray, fell: bool, learn: bool = True) -> None:
+        """Close the episode's last, partial interval (call after the last :meth:`step`).
+
+        Without it the steps after the last tick would never be learnt from (with ticks as long
+        as an episode, nothing would be). ``fell=False``: the episode was cut by its time limit,
+        so the target bootstraps on v(x_end) (the task goes on); ``fell=True``: a fall is
+        terminal, target R̄ + γ·fall_penalty/(1 − γ) (the fall guard that ends the TD chain).
+        """
+        r = self._r
+        if not (learn and r.has_prev and r.since):
+            return
+        cfg = self.config
+        R_bar = r.R_acc / r.since
+        if fell:
+            self._learn(R_bar, None, cfg.fall_penalty / (1.0 - cfg.gamma) if cfg.gamma < 1
+                        else cfg.fall_penalty)
+        else:
+            self._learn(R_bar, self._inputs(np.asarray(e, dtype=float), R_bar), None)
+        r.since = 0
+        r.R_acc = 0.0
+        r.explored = False
 
     def step(self, dM: np.ndarray, e: np.ndarray, R: float, learn: bool = True) -> np.ndarray:
         """One control step: ΔM (2,) N·m, tracking errors e (k,), penalty R ∈ {0, 1} → P_dr (2,).
@@ -334,10 +384,13 @@ class GaricCompensator(nn.Module):
             r.n_g += 1
         s = w.s_out
         r.mu = (s * y[0], s * y[1])
+        lim = self.config.p_max
         if r.explored:
             n = w.noise
-            return np.array((r.mu[0] + r.sigma * n[0], r.mu[1] + r.sigma * n[1]))
-        return np.array(r.mu)
+            P = (r.mu[0] + r.sigma * n[0], r.mu[1] + r.sigma * n[1])
+        else:
+            P = r.mu
+        return np.array((min(max(P[0], -lim), lim), min(max(P[1], -lim), lim)))
 
     def recommended(self, dM: np.ndarray) -> np.ndarray:
         """The ASN's recommended P_dr (2,) N·m for ΔM (2,) N·m, without side effects."""

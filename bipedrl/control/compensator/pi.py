@@ -58,6 +58,10 @@ class PICompensator(nn.Module):
         """Clear the integral (a PI has no learning to keep)."""
         self._I.fill(0.0)
 
+    def end_episode(self, e: np.ndarray | None = None, fell: bool = False,
+                    learn: bool = True) -> None:
+        """Nothing to close (same interface as the learner's)."""
+
     def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
         out = super().load_state_dict(state_dict, strict=strict, assign=assign)
         self._I = self.integral_term.numpy()
