@@ -5,7 +5,7 @@ Per control step k (dt = cfg.dt), with S = plant.sense():
     ΔM = (ΔM_x, ΔM_y)      from F1..F4 and the flat-ground nominal F⁰ (Sect. 3.3, zmp_deviation)
     ZMP error  = ZMP(S) − 0_zmp (world x, y; 0_zmp = the flat nominal COP carried by the foot)
     R = 1 if |ZMP error| > balance.zmp_error_limit else 0          (external reinforcement)
-    e = ZMP error (x, y), m        the AEN's "tracking error" inputs (TRACKING_ERROR below)
+    e = (|ZMP err x|, |ZMP err y|), m   the AEN's "tracking error" inputs (TRACKING_ERROR)
     P_dr = compensator.step(ΔM, e, R)                              (GARIC, PI or none)
     τ = −K_p q − K_d q̇  −  P_dr                                    (eq. 9: ankle only)
 
@@ -59,14 +59,16 @@ FALL_TILT = 0.35  # rad: pendulum tilt from the ground normal beyond which the t
 
 
 TRACKING_ERROR = "zmp"
-"""What the AEN sees as the tracking error e on the toy: the ZMP error (x, y) in m, scaled by
+"""What the AEN sees as the tracking error e on the toy: |ZMP error| per axis (x, y) in m, scaled by
 ``controller.compensator.error_scale`` (≈ balance.zmp_error_limit each). The paper's AEN maps
 "position and velocity tracking errors and R"; the balance compensator's task is to track the
 nominal ZMP, so its tracking error is the ZMP error. The joint errors of the posture PD (the
 earlier input, RMS q and q̇) barely move on the toy (the PD holds them near 0 whatever P_dr
 does) and left the critic blind to what the actor changes. The value of a state then rises
 with the error, so R̂ = R̄ + γv(x') − v(x) credits an interval that ended with a smaller error
-even when the binary R stays 1 throughout."""
+even when the binary R stays 1 throughout. Magnitudes, not signed errors (like the RMS joint
+errors before): with a signed input the critic's direct links B make v linear in the error, so
+it rated an overshoot past 0 as ever better (measured, graded R: P_dr,y ran to −248 N·m)."""
 
 
 KD_TRUNK = 200.0
@@ -121,13 +123,14 @@ def make_compensator(cfg: Config) -> GaricCompensator | PICompensator | None:
     if c.kind == "pi":
         comp = PICompensator(PIConfig(kp=c.pi_kp, ki=c.pi_ki, dt=cfg.dt, p_max=c.pi_max))
     else:
+        r_max = 2.0 if cfg.balance.reinforcement == "graded" else 1.0  # hybrid.reinforcement
         comp = GaricCompensator(GaricConfig(
             gamma=c.gamma, lam=c.lam, lr_critic=c.lr_critic, lr_actor=c.lr_actor,
             lr_antecedent=c.lr_antecedent, sigma_scale=c.sigma_scale, input_scale=c.input_scale,
             torque_scale=c.torque_scale, rule_base=c.rule_base,  # type: ignore[arg-type]
             seed=cfg.seed, update_every=c.update_every, error_scale=list(c.error_scale),
             p_max=cfg.robot.torque_limit_leg,  # fall guard: P_dr within the actuator limit
-            fall_penalty=2.0 if cfg.balance.reinforcement == "graded" else 1.0))  # max of R
+            fall_penalty=r_max, td_clip=r_max))  # r_max: the largest one-step penalty R
     if c.load:
         comp.load_state_dict(torch.load(c.load, weights_only=False))
     return comp
@@ -222,7 +225,7 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
             zmp0 = (s.foot_pos + s.foot_rot @ z0_sole)[:2]
             err = zmp - zmp0
             R = reinforcement(math.hypot(err[0], err[1]), limit, graded)
-            e[:] = err  # the AEN's "tracking error": the ZMP error (see TRACKING_ERROR)
+            e[0], e[1] = abs(err[0]), abs(err[1])  # the AEN's "tracking error" (TRACKING_ERROR)
             if comp is not None:
                 P_cmd = comp.step(np.array([dMx, dMy]), e, R, learn)
                 P += a_f * (P_cmd - P)  # first-order low-pass (P_DR_FILTER), exact step

@@ -95,6 +95,12 @@ class GaricConfig:
     p_max: float = math.inf
     """N·m; the commanded P_dr (μ + σn) is clamped per axis to ±p_max (the actuator limit;
     the toy passes ``robot.torque_limit_leg``). inf = no clamp."""
+    td_clip: float = math.inf
+    """Fall guard: the R̂ that moves the weights (eq. 7 and the actor's step) is clipped to
+    ±td_clip (σ of eq. 8 still sees the raw R̂). A fall's terminal R̂ is ≈ γ/(1 − γ) times the
+    penalty and, times the accumulated traces, threw the ANFIS consequents to the actuator
+    limit in one tick (measured: P_dr,x 72 → 351 N·m at the first fall). The toy passes the
+    largest one-step penalty (1 binary, 2 graded). inf = the paper's unclipped rule."""
     fall_penalty: float = 1.0
     """Terminal value of a fall (:meth:`GaricCompensator.end_episode`): the critic's target
     after a fall is R̄ + γ·fall_penalty/(1 − γ), i.e. the penalty ``fall_penalty`` for ever,
@@ -113,8 +119,8 @@ class GaricConfig:
         if self.rule_base not in RULE_BASES:
             raise ValueError(f"GaricConfig.rule_base must be one of {RULE_BASES}, "
                              f"got {self.rule_base!r}")
-        if not (self.input_clip > 0.0 and self.p_max > 0.0):
-            raise ValueError("GaricConfig.input_clip and p_max must be > 0")
+        if not (self.input_clip > 0.0 and self.p_max > 0.0 and self.td_clip > 0.0):
+            raise ValueError("GaricConfig.input_clip, p_max and td_clip must be > 0")
         if int(self.update_every) < 1:
             raise ValueError(f"GaricConfig.update_every must be ≥ 1, got {self.update_every}")
         self.error_scale = [float(s) for s in self.error_scale]
@@ -297,7 +303,8 @@ class GaricCompensator(nn.Module):
         trace_update(w.z_A, gA, cfg.gamma, cfg.lam)  # eq. 5–6
         trace_update(w.z_B, gB, cfg.gamma, cfg.lam)
         trace_update(w.z_C, gC, cfg.gamma, cfg.lam)
-        step = cfg.lr_critic * R_hat  # eq. 7: weights move by β R̂ e
+        R_step = min(max(R_hat, -cfg.td_clip), cfg.td_clip)  # fall guard (td_clip)
+        step = cfg.lr_critic * R_step  # eq. 7: weights move by β R̂ e
         A += step * w.z_A
         B += step * w.z_B
         C += step * w.z_C
@@ -312,9 +319,12 @@ class GaricCompensator(nn.Module):
             zp[1] += (n1 * inv) * w.g_p
             zc += (n0 * inv) * w.g_c[0] + (n1 * inv) * w.g_c[1]
         p, c = w.p, w.c
-        p -= (cfg.lr_actor * R_hat) * zp
+        p -= (cfg.lr_actor * R_step) * zp
+        if math.isfinite(cfg.p_max):  # consequents within the actuator limit
+            lim = cfg.p_max / w.s_out
+            np.clip(p, -lim, lim, out=p)
         if cfg.lr_antecedent:
-            c -= (cfg.lr_antecedent * R_hat) * zc
+            c -= (cfg.lr_antecedent * R_step) * zc
             project_centres(c)
         r.R_hat = R_hat
         r.v = aen_value(x, A, B, C) if x is not None else v_next
