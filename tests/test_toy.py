@@ -128,3 +128,20 @@ def test_policy_reload_continues_the_curve(tmp_path):
     rest = pd.read_csv(tmp_path / "rest" / "learning.csv")
     cols = ["zmp_err_rms", "r_fraction", "sigma_mean", "r_hat_mean", "v_mean"]
     assert np.allclose(full[cols].to_numpy()[2], rest[cols].to_numpy()[0], rtol=0, atol=1e-12)
+
+
+def test_short_learning_run_from_zero_rules_reduces_the_zmp_error(tmp_path):
+    """GARIC from an all-zero rule base on the 3°/1° slope (the experiment's learner settings):
+    within 10 episodes of 2 s the ZMP error falls to ≤ 0.8 × the first episode's, without a
+    fall, and the SAM's σ (eq. 8) shrinks with |R̂|. Fails with lr_actor = 0 (no learning)."""
+    cfg = _cfg(episodes=10, duration=2.0, torque_scale=100.0, input_scale=200.0,
+               sigma_scale=30.0, update_every=500, lr_actor=0.3, lr_critic=0.1,
+               lr_antecedent=0.0, lam=0.9, error_scale=[0.04, 0.04])
+    cfg.balance.zmp_error_limit = 0.04
+    cfg.balance.reinforcement = "binary"
+    run_toy(cfg, tmp_path, in_process_writer=True)
+    L = pd.read_csv(tmp_path / "learning.csv")
+    err = L["zmp_err_rms"].to_numpy()
+    assert (L["status"] == "completed").all()
+    assert err[-4:].mean() <= 0.8 * err[0]
+    assert L["sigma_mean"].to_numpy()[-4:].mean() < 0.5 * L["sigma_mean"].iloc[0]
