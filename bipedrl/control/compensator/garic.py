@@ -28,6 +28,24 @@ Time order within :meth:`GaricCompensator.step` at control step k: add R(k) to t
 if a tick is due: TD update of the critic and the actor with R̂, new σ, new sample n; then
 μ(k) = ASN(ΔM(k)) and P_dr(k) = μ(k) + σ n. The first step of an episode only starts a tick.
 
+Episode end and fall guard (beyond the paper's text, measured on the toy of issue 6):
+
+* :meth:`GaricCompensator.end_episode` closes the last, partial interval (before, its steps
+  were dropped, so with ticks of 1 s on 2-s episodes half the data never reached the learner);
+  a time-limit end bootstraps on v(x_end), a fall ends the TD chain with the terminal value
+  fall_penalty/(1 − γ).
+* the critic's scaled inputs are clipped to ±input_clip; the R̂ that moves the weights to
+  ±td_clip; P_dr and the consequents to ±p_max (the actuator limit). Unclipped, one fall's R̂
+  times the traces threw P_dr,x from 72 to 351 N·m in one tick, and the toy kept falling.
+
+Learner settings that worked on the toy (3°/1° slope, 2-s episodes; issue 6 note): ticks of
+1 s (update_every 1000: the ZMP answers an ankle torque the wrong way first and the right way
+only after ≈ 0.3 s, so shorter ticks credit helpful exploration as harmful), λ = 0.9 (the
+held response of a tick's sample shows in the next interval too), sigma_scale 20 N·m,
+lr_actor 0.2, input_scale 200 N·m (the ANFIS output then varies gently with ΔM: its slope
+dP_dr/dΔM is a feedback gain on a non-minimum-phase plant, and steep learnt slopes made the
+toy oscillate and fall), the graded reinforcement, and |ZMP error| as the AEN's tracking error.
+
 Forward passes and gradients are hand-written numpy/python on views of the torch parameters'
 memory (``tensor.numpy()`` shares it), so one step costs tens of µs; see :func:`bench_step`.
 """
