@@ -187,7 +187,12 @@ def _report(argv: list[str]) -> int:
             print(f"bipedrl report: error: {d} is not a folder", file=sys.stderr)
             return 2
     for d in a.run_dirs:
-        for path in make_report(d):
+        try:
+            paths = make_report(d)
+        except FileNotFoundError as e:
+            print(f"bipedrl report: error: {e}", file=sys.stderr)
+            return 2
+        for path in paths:
             print(path)
     return 0
 
