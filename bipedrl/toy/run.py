@@ -167,6 +167,11 @@ def run_toy(cfg: Config, out_dir: Path | str, in_process_writer: bool = False) -
             last = ep == cfg.episodes - 1
             ep_status, fall_time, rows, trace, loop_us = _episode(toy, ep, writer if last else None)
             learning.append(_learning_row(ep, ep_status, rows, trace))
+            if ep % 10 == 9 or last or ep == 0:  # progress (also in bipedrl.log)
+                L = learning[-1]
+                log.info("toy: episode %d/%d %s  ZMP error RMS %.1f mm  R %.2f  σ %.2f N·m",
+                         ep + 1, cfg.episodes, ep_status, 1e3 * L["zmp_err_rms"],
+                         L["r_fraction"], L["sigma_mean"])
             if ep == 0:
                 _trace_csv(trace, out / "episode_first.csv")
             if last:
