@@ -310,7 +310,7 @@ def _learning_row(ep: int, status: str, rows: np.ndarray, trace: np.ndarray) -> 
     return {
         "episode": ep, "status": status, "zmp_err_rms": math.hypot(rx, ry),
         "zmp_err_rms_x": rx, "zmp_err_rms_y": ry,
-        "r_fraction": float(np.nanmean(rows[:, COL["R"]])),  # the binary R, whatever the learner saw
+        "r_fraction": float(np.nanmean(rows[:, COL["R"]])),  # binary R, whatever the learner saw
         "sigma_mean": float(np.mean(trace[:, 4])), "r_hat_mean": float(np.mean(trace[:, 2])),
         "r_hat_abs_mean": float(np.mean(np.abs(trace[:, 2]))),
         "v_mean": float(np.mean(trace[:, 3])), "p_dr_x_mean": float(np.mean(trace[:, 7])),
