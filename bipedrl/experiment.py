@@ -108,7 +108,6 @@ class Built:
     reference: StandReference | GaitReference
     init: InitialState
     sink: float
-    loop_us: float = math.nan
 
 
 def build(cfg: Config, out_dir: Path) -> Built:
@@ -319,7 +318,6 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
     ctrl.reset_episode()
     support = SupportDetector()
     rows = np.full((n, N_METRICS), np.nan)
-    tf: tuple[list, list, list] = ([], [], [])  # /tf comes from the writer (body_urdf)
     lim = _torque_limits(cfg)
     perms = {"left": paper_to_urdf("left"), "right": paper_to_urdf("right")}
     pushes = [(p.start, p.start + p.duration, p.link, np.array(p.force), np.array(p.point))
@@ -352,27 +350,19 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
                 end = EpisodeEnd("fell", s.t, k + 1, math.nan)
                 break
             if (k + 1) % FLUSH == 0:
-                _flush(writer, rows[flushed:k + 1], tf)
+                writer.rows(rows[flushed:k + 1])
                 flushed = k + 1
                 if bar is not None:
                     bar.update(FLUSH)
     except (KeyboardInterrupt, Diverged):
-        _flush(writer, rows[flushed:k], tf)  # the step that was cut is not recorded
+        writer.rows(rows[flushed:k])  # the step that was cut is not recorded
         raise
     finally:
         if bar is not None:
             bar.close()
     end.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(end.steps, 1)
-    _flush(writer, rows[flushed:end.steps], tf)
+    writer.rows(rows[flushed:end.steps])  # COM and /tf: the writer derives them
     return end
-
-
-def _flush(writer: RunWriter, batch: np.ndarray, tf: tuple[list, list, list]) -> None:
-    writer.rows(batch)
-    if tf[0]:
-        writer.tf(np.array(tf[0]), np.array(tf[1]), np.array(tf[2]))
-        for part in tf:
-            part.clear()
 
 
 def _torque_limits(cfg: Config) -> np.ndarray:
