@@ -258,8 +258,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
     built = build(cfg, out)
     plant = built.plant
-    names, _, _ = plant.link_frames()
-    writer = RunWriter(out, yaml_text, names,
+    writer = RunWriter(out, yaml_text, plant.link_names,
                        scene_update(plant.params, matrix_to_quat(plant.R_gw)),
                        write_mcap=cfg.recording.mcap, in_process=in_process_writer,
                        z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
