@@ -188,7 +188,8 @@ class ControllerConfig:
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
-    """P3: the impact-force PI at the landing foot (eq. 11–14)."""
+    """P3: the impact-force PI at the landing foot (eq. 11–14). Not built yet: ``true`` is
+    refused at start-up rather than silently ignored."""
 
     def validate(self) -> None:
         _choice("controller.tracking", self.tracking, ("pd", "computed_torque"))
@@ -196,6 +197,9 @@ class ControllerConfig:
             raise ConfigError("controller.kd_ankle must be <= 12 N·m·s/rad at dt = 1 ms "
                               "(2·I/dt of the foot); larger destabilises the foot")
         self.compensator.validate()
+        if self.impact:
+            raise ConfigError("controller.impact=true: the impact-force controller P3 "
+                              "(eq. 11–14) is not implemented yet")
 
 
 @dataclass
