@@ -139,18 +139,28 @@ class CompensatorConfig:
     pi_max: float = PIConfig.p_max
     """PI compensator: output and integral clamp, N·m."""
 
+    def pi_config(self, dt: float = 1e-3) -> PIConfig:
+        """The PI compensator's settings (the one place that maps these fields)."""
+        return PIConfig(kp=self.pi_kp, ki=self.pi_ki, dt=dt, p_max=self.pi_max)
+
+    def garic_config(self, seed: int = 0, **extra: Any) -> GaricConfig:
+        """The GARIC learner's settings; ``extra`` sets fields these keys do not cover."""
+        return GaricConfig(gamma=self.gamma, lam=self.lam, lr_critic=self.lr_critic,
+                           lr_actor=self.lr_actor, lr_antecedent=self.lr_antecedent,
+                           sigma_scale=self.sigma_scale, input_scale=self.input_scale,
+                           torque_scale=self.torque_scale,
+                           rule_base=self.rule_base,  # type: ignore[arg-type]
+                           seed=seed, update_every=self.update_every,
+                           error_scale=list(self.error_scale), **extra)
+
     def validate(self) -> None:
         _choice("controller.compensator.kind", self.kind, ("none", "pi", "garic"))
         _choice("controller.compensator.distribution", self.distribution,
                 ("ankle", "ankle_hip_waist"))
         _choice("controller.compensator.rule_base", self.rule_base, ("expert", "zero"))
         try:  # the learners' own range checks, at start-up rather than when the run builds
-            PIConfig(kp=self.pi_kp, ki=self.pi_ki, p_max=self.pi_max)
-            GaricConfig(gamma=self.gamma, lam=self.lam, lr_critic=self.lr_critic,
-                        lr_actor=self.lr_actor, lr_antecedent=self.lr_antecedent,
-                        sigma_scale=self.sigma_scale, input_scale=self.input_scale,
-                        torque_scale=self.torque_scale, update_every=self.update_every,
-                        error_scale=list(self.error_scale))
+            self.pi_config()
+            self.garic_config()
         except ValueError as e:
             msg = str(e)
             for a, b in (("PIConfig.kp", "pi_kp"), ("PIConfig.ki", "pi_ki"),

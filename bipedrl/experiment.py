@@ -203,30 +203,31 @@ def make_controller(cfg: Config, model) -> HybridController:
     P2 = None
     k = c.compensator
     if k.kind != "none":
-        from bipedrl.control.compensator import (
-            GaricCompensator,
-            GaricConfig,
-            PICompensator,
-            PIConfig,
-        )
-
-        learner: object
-        if k.kind == "pi":
-            learner = PICompensator(PIConfig(kp=k.pi_kp, ki=k.pi_ki, dt=cfg.dt, p_max=k.pi_max))
-        else:
-            learner = GaricCompensator(GaricConfig(
-                gamma=k.gamma, lam=k.lam, lr_critic=k.lr_critic, lr_actor=k.lr_actor,
-                lr_antecedent=k.lr_antecedent, sigma_scale=k.sigma_scale,
-                input_scale=k.input_scale, torque_scale=k.torque_scale,
-                rule_base=k.rule_base,  # type: ignore[arg-type]
-                seed=cfg.seed, update_every=k.update_every, error_scale=list(k.error_scale)))
-        if k.load:
-            import torch
-
-            learner.load_state_dict(torch.load(k.load))  # type: ignore[attr-defined]
+        learner = make_learner(cfg)
         P2 = Compensator(learner, k.distribution, cfg.balance.zmp_error_limit,
                          cfg.balance.reinforcement == "graded")
     return HybridController(P1, P2)  # type: ignore[arg-type]
+
+
+def make_learner(cfg: Config, **garic_extra):
+    """The compensator's learner for ``cfg.controller.compensator`` (PI or GARIC; ``None``
+    for ``none``), resumed from ``compensator.load`` when set. ``garic_extra``: GARIC settings
+    a plant adds (the toy's fall guard)."""
+    from bipedrl.control.compensator import GaricCompensator, PICompensator
+
+    k = cfg.controller.compensator
+    if k.kind == "none":
+        return None
+    learner: PICompensator | GaricCompensator
+    if k.kind == "pi":
+        learner = PICompensator(k.pi_config(cfg.dt))
+    else:
+        learner = GaricCompensator(k.garic_config(cfg.seed, **garic_extra))
+    if k.load:
+        import torch
+
+        learner.load_state_dict(torch.load(k.load, weights_only=False))
+    return learner
 
 
 def _sigterm(signum, frame):  # turn SIGTERM into the same path as Ctrl-C

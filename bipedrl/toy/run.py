@@ -40,9 +40,9 @@ from omegaconf import OmegaConf
 from bipedrl.balance.polygon import convex_hull, signed_distance
 from bipedrl.balance.zmp import zmp_deviation, zmp_world
 from bipedrl.config import Config
-from bipedrl.control.compensator import GaricCompensator, GaricConfig, PICompensator, PIConfig
+from bipedrl.control.compensator import GaricCompensator, PICompensator
 from bipedrl.control.hybrid import reinforcement
-from bipedrl.experiment import summarize
+from bipedrl.experiment import make_learner, summarize
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
 from bipedrl.recording.writer import RunWriter
 from bipedrl.sim.toy_plant import ToyPlant, nominal_forces, posture_pd, upright_posture
@@ -116,24 +116,9 @@ def ankle_torque(q: np.ndarray, dq: np.ndarray, P_dr: np.ndarray, cfg: Config,
 def make_compensator(cfg: Config) -> GaricCompensator | PICompensator | None:
     """The compensator of ``cfg.controller.compensator`` (``none`` → None), loaded from
     ``compensator.load`` when that is set."""
-    c = cfg.controller.compensator
-    comp: GaricCompensator | PICompensator | None
-    if c.kind == "none":
-        return None
-    if c.kind == "pi":
-        comp = PICompensator(PIConfig(kp=c.pi_kp, ki=c.pi_ki, dt=cfg.dt, p_max=c.pi_max))
-    else:
-        r_max = 2.0 if cfg.balance.reinforcement == "graded" else 1.0  # hybrid.reinforcement
-        comp = GaricCompensator(GaricConfig(
-            gamma=c.gamma, lam=c.lam, lr_critic=c.lr_critic, lr_actor=c.lr_actor,
-            lr_antecedent=c.lr_antecedent, sigma_scale=c.sigma_scale, input_scale=c.input_scale,
-            torque_scale=c.torque_scale, rule_base=c.rule_base,  # type: ignore[arg-type]
-            seed=cfg.seed, update_every=c.update_every, error_scale=list(c.error_scale),
-            p_max=cfg.robot.torque_limit_leg,  # fall guard: P_dr within the actuator limit
-            fall_penalty=r_max, td_clip=r_max))  # r_max: the largest one-step penalty R
-    if c.load:
-        comp.load_state_dict(torch.load(c.load, weights_only=False))
-    return comp
+    r_max = 2.0 if cfg.balance.reinforcement == "graded" else 1.0  # hybrid.reinforcement
+    return make_learner(cfg, p_max=cfg.robot.torque_limit_leg,  # fall guard: P_dr in limits
+                        fall_penalty=r_max, td_clip=r_max)  # r_max: the largest one-step R
 
 
 class _Toy:
