@@ -409,7 +409,7 @@ def _fallen(plant: Plant, s: State, cfg: Config, check_contacts: bool) -> bool:
     cos_tilt = up[0] * n[0] + up[1] * n[1] + up[2] * n[2]
     if cos_tilt < math.cos(math.radians(cfg.fall.max_tilt_deg)):
         return True
-    if float(n @ s.base_pos) < cfg.fall.min_pelvis_height:
+    if plant.ground_height(s.base_pos) < cfg.fall.min_pelvis_height:
         return True
     return bool(check_contacts and cfg.fall.non_foot_contact and plant.non_foot_ground_contact())
 

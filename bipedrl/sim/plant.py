@@ -178,7 +178,6 @@ class Plant:
         ]
         self.joint_ids = [index[n] for n in URDF_JOINTS]  # URDF order -> pybullet index
         self.foot_ids = [index[f"{s}_ankle_roll"] for s in FEET]  # child link = foot
-        self.upper_trunk_id = index["waist_roll"]
         for link in range(-1, self.n_links):
             pb.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
                               jointDamping=0.0, lateralFriction=contact.mu, restitution=0.0,
