@@ -28,6 +28,7 @@ from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.control.hybrid import HybridController
 from bipedrl.gait.reference import GaitReference
+from bipedrl.jit import kernel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
 from bipedrl.recording.writer import RunWriter
@@ -333,14 +334,14 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
             s.support = support.update(s.foot_normal_force())
             ref = ref_src.at(k)
             tau = ctrl.torques(s, ref)
-            if not (np.isfinite(tau).all() and np.isfinite(s.q).all()):
-                raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
-            tau_sat = np.minimum(np.maximum(tau, -lim), lim)
-            nsat = int(np.count_nonzero(tau_sat != tau))
             if s.support in ("left", "right"):
                 side = s.support  # the paper's numbering follows the support leg
-            _fill_row(rows[k], s, ref, tau_sat, nsat, ep, ref_src.phase_at(k), plant,
-                      perms[side], ctrl.signals()[1:])
+            tau_sat, finite = _record_step(
+                rows[k], s.t, ep, PHASES.index(ref_src.phase_at(k)), SUPPORTS.index(s.support),
+                s.base_pos, s.base_quat, s.sole_forces, ctrl.signals(), tau, lim, s.q, s.dq,
+                ref.q0, ref.dq0, perms[side], ref.zmp0, s.corner_points)
+            if not finite:
+                raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
             for t0, t1, link, force, point in pushes:
                 if t0 <= s.t < t1:
                     plant.push(link, force, point)
@@ -349,6 +350,8 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
             if _fallen(plant, s, cfg, check_contacts=(k % FALL_CHECK == 0)):
                 end = EpisodeEnd("fell", s.t, k + 1, math.nan)
                 break
+            if k == 0:  # the loop clock starts after the first step, which compiles the
+                t_loop = time.perf_counter()  # kernels on a cold cache (about 2 s, once)
             if (k + 1) % FLUSH == 0:
                 writer.rows(rows[flushed:k + 1])
                 flushed = k + 1
@@ -360,7 +363,7 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
     finally:
         if bar is not None:
             bar.close()
-    end.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(end.steps, 1)
+    end.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(end.steps - 1, 1)
     writer.rows(rows[flushed:end.steps])  # COM and /tf: the writer derives them
     return end
 
@@ -377,7 +380,9 @@ _DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
 
 def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
               phase: str, plant: Plant, perm: np.ndarray, signals: tuple) -> None:
-    """Raw values of one step; the balance columns are derived per batch by the writer."""
+    """Raw values of one step; the balance columns are derived per batch by the writer.
+    The numpy form of :func:`_record_step` (which the loop calls; a test checks they agree).
+    ``signals`` = (R̂, v, σ)."""
     row[_BASE_T] = s.t
     row[COL["episode"]] = ep
     row[COL["phase"]] = PHASES.index(phase)
@@ -400,16 +405,70 @@ def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: 
     row[_C0: _C0 + 16] = s.corner_points[:, :, :2].ravel()
 
 
+_EP, _PH, _SU, _FZL, _FZR = COL["episode"], COL["phase"], COL["support"], COL["fz_left"], \
+    COL["fz_right"]
+_NSAT, _RH, _Z0 = COL["n_saturated"], COL["R_hat"], COL["zmp0_x"]
+assert COL["fz_right"] == _FZL + 1 and COL["sigma"] == _RH + 2 and COL["zmp0_y"] == _Z0 + 1
+
+
+@kernel
+def _record_step(row, t, ep, phase, support, base_pos, base_quat, sole_forces, signals, tau,
+                 lim, q, dq, q0, dq0, perm, zmp0, corners):  # pragma: no cover - compiled
+    """Saturate the torques to ±lim, fill ``row`` as :func:`_fill_row` does (with the
+    saturated torques) and return (τ_sat (18,), every τ and q finite)."""
+    n = tau.shape[0]
+    tau_sat = np.empty(n)
+    nsat = 0
+    finite = True
+    for i in range(n):
+        x = tau[i]
+        if not (math.isfinite(x) and math.isfinite(q[i])):
+            finite = False
+        y = min(max(x, -lim[i]), lim[i])
+        if y != x:
+            nsat += 1
+        tau_sat[i] = y
+    row[_BASE_T] = t
+    row[_EP] = ep
+    row[_PH] = phase
+    row[_SU] = support
+    for i in range(3):
+        row[_B + i] = base_pos[i]
+    for i in range(4):
+        row[_B + 3 + i] = base_quat[i]
+    for s in range(2):
+        fz = 0.0
+        for c in range(4):
+            fz += sole_forces[s, c]
+            row[_F0 + 4 * s + c] = sole_forces[s, c]
+            row[_C0 + 8 * s + 2 * c] = corners[s, c, 0]
+            row[_C0 + 8 * s + 2 * c + 1] = corners[s, c, 1]
+        row[_FZL + s] = fz
+    row[_NSAT] = nsat
+    for i in range(3):
+        row[_RH + i] = signals[1 + i]
+    for i in range(n):
+        j = perm[i]
+        row[_DQ + 3 * i] = q[j] - q0[j]
+        row[_DQ + 3 * i + 1] = dq[j] - dq0[j]
+        row[_DQ + 3 * i + 2] = tau_sat[j]
+        row[_Q + 2 * i] = q[i]
+        row[_Q + 2 * i + 1] = dq[i]
+    row[_Z0] = zmp0[0]
+    row[_Z0 + 1] = zmp0[1]
+    return tau_sat, finite
+
+
 def _fallen(plant: Plant, s: State, cfg: Config, check_contacts: bool) -> bool:
     """Trunk tilt, pelvis height above the ground, or (every few steps) a non-foot body on the
     ground."""
-    x, y, z, w = s.base_quat
-    n = plant.R_gw[:, 2]
+    x, y, z, w = s.base_quat.tolist()
+    nx, ny, nz = plant.normal
     up = (2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y))  # pelvis z axis
-    cos_tilt = up[0] * n[0] + up[1] * n[1] + up[2] * n[2]
-    if cos_tilt < math.cos(math.radians(cfg.fall.max_tilt_deg)):
+    if up[0] * nx + up[1] * ny + up[2] * nz < math.cos(math.radians(cfg.fall.max_tilt_deg)):
         return True
-    if plant.ground_height(s.base_pos) < cfg.fall.min_pelvis_height:
+    px, py, pz = s.base_pos.tolist()
+    if px * nx + py * ny + pz * nz < cfg.fall.min_pelvis_height:  # height above the ground
         return True
     return bool(check_contacts and cfg.fall.non_foot_contact and plant.non_foot_ground_contact())
 

@@ -32,8 +32,13 @@ class SupportDetector:
 
     def update(self, fz: np.ndarray) -> Support:
         """``fz`` (2,) normal force of [left, right], N -> the support."""
-        self.contact = np.where(self.contact, fz > self.off, fz > self.on)
-        return classify(self.contact)
+        c = self.contact  # in Python floats: this runs every control step
+        left = float(fz[0]) > (self.off if c[0] else self.on)
+        right = float(fz[1]) > (self.off if c[1] else self.on)
+        c[0], c[1] = left, right
+        if left:
+            return "double" if right else "left"
+        return "right" if right else "none"
 
 
 def classify(contact: np.ndarray) -> Support:

@@ -35,8 +35,11 @@ Pure joint tracking has no balance feedback; that is the compensator's job (P2).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, RobotModel
 from bipedrl.state import Reference, State
 
@@ -66,7 +69,18 @@ class ComputedTorque:
         self._h_b, self._h_j = h[:b], h[b:]
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        """P1 (18,) N·m, URDF order."""
+        """P1 (18,) N·m, URDF order (compiled: :func:`_p1_kernel`; the same law in numpy is
+        :meth:`torques_reference`)."""
+        m = self.model
+        if self.update_model:
+            m.update(state)
+        tau, self.qdd_cmd, self.a_base = _p1_kernel(
+            m.M, m.h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q, state.dq,
+            ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv)
+        return tau
+
+    def torques_reference(self, state: State, ref: Reference) -> np.ndarray:
+        """:meth:`torques` in numpy (the readable form; tests check the two agree)."""
         m = self.model
         if self.update_model:
             m.update(state)
@@ -78,6 +92,70 @@ class ComputedTorque:
         a_b = np.linalg.solve(self._M_bb, rhs)  # (6,) base acceleration, local coordinates
         self.qdd_cmd, self.a_base = qdd, a_b
         return self._M_jb @ a_b + self._M_jj @ qdd + self._h_j - Jtf[b:]
+
+
+@kernel
+def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv):  # pragma: no cover - compiled
+    """(P1 (18,), q̈_cmd (18,), a_b (6,)) of :meth:`ComputedTorque.torques_reference`.
+
+    M (24, 24), h (24,) model; JL (2, 6, 24) foot Jacobians (LOCAL), Rf (2, 3, 3) foot
+    rotations, W (6, 12) corner forces -> foot wrench; cf (2, 4, 3) measured corner forces,
+    world. M_bb a_b = rhs is solved by Cholesky (M_bb is symmetric positive definite).
+    """
+    nj = q.shape[0]
+    nb = M.shape[0] - nj
+    qdd = np.empty(nj)
+    for i in range(nj):
+        qdd[i] = ddq0[i] - kv[i] * (dq[i] - dq0[i]) - kp[i] * (q[i] - q0[i])
+    # Ĵᵀ F = Σ_feet J_footᵀ W Rᵀ f (the foot wrench from the corner forces in foot axes)
+    Jtf = np.zeros(M.shape[0])
+    fl = np.empty(12)
+    for s in range(2):
+        for c in range(4):
+            for a in range(3):
+                fl[3 * c + a] = Rf[s, 0, a] * cf[s, c, 0] + Rf[s, 1, a] * cf[s, c, 1] \
+                    + Rf[s, 2, a] * cf[s, c, 2]
+        for r in range(6):
+            w = 0.0
+            for k in range(12):
+                w += W[r, k] * fl[k]
+            for i in range(M.shape[0]):
+                Jtf[i] += w * JL[s, r, i]
+    # base rows: M_bb a_b = Jtf_b − h_b − M_bj q̈
+    rhs = np.empty(nb)
+    for r in range(nb):
+        acc = Jtf[r] - h[r]
+        for i in range(nj):
+            acc -= M[r, nb + i] * qdd[i]
+        rhs[r] = acc
+    L = np.zeros((nb, nb))
+    for r in range(nb):
+        for c in range(r + 1):
+            acc = M[r, c]
+            for k in range(c):
+                acc -= L[r, k] * L[c, k]
+            L[r, c] = math.sqrt(acc) if r == c else acc / L[c, c]
+    a_b = np.empty(nb)
+    for r in range(nb):  # L y = rhs
+        acc = rhs[r]
+        for k in range(r):
+            acc -= L[r, k] * a_b[k]
+        a_b[r] = acc / L[r, r]
+    for r in range(nb - 1, -1, -1):  # Lᵀ a = y
+        acc = a_b[r]
+        for k in range(r + 1, nb):
+            acc -= L[k, r] * a_b[k]
+        a_b[r] = acc / L[r, r]
+    # joint rows: P1 = M_jb a_b + M_jj q̈ + h_j − Jtf_j
+    tau = np.empty(nj)
+    for r in range(nj):
+        acc = h[nb + r] - Jtf[nb + r]
+        for k in range(nb):
+            acc += M[nb + r, k] * a_b[k]
+        for k in range(nj):
+            acc += M[nb + r, nb + k] * qdd[k]
+        tau[r] = acc
+    return tau, qdd, a_b
 
 
 def saturate(tau: np.ndarray, limits: np.ndarray | float) -> tuple[np.ndarray, int]:

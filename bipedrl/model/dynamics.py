@@ -32,12 +32,14 @@ Conventions, mapped once here:
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
+from bipedrl.jit import kernel
 from bipedrl.robot.joints import N_JOINTS, URDF_JOINTS
 from bipedrl.robot.params import RobotParams
 from bipedrl.robot.urdf import foot_sole_offset, write_urdf
@@ -62,6 +64,36 @@ def _skew(r: np.ndarray) -> np.ndarray:
     return out
 
 
+@kernel
+def _configure(p, quat, qj, lin, ang, dq, q_out, v_out):  # pragma: no cover - compiled
+    """q_pin = [p, quat/|quat|, q], v_pin = [Rᵀ v, Rᵀ ω, q̇] (R from the quaternion), in place."""
+    n = math.sqrt(quat[0] ** 2 + quat[1] ** 2 + quat[2] ** 2 + quat[3] ** 2)
+    x, y, z, w = quat[0] / n, quat[1] / n, quat[2] / n, quat[3] / n
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    q_out[0], q_out[1], q_out[2] = p[0], p[1], p[2]
+    q_out[3], q_out[4], q_out[5], q_out[6] = x, y, z, w
+    for i in range(3):
+        v_out[i] = R[0, i] * lin[0] + R[1, i] * lin[1] + R[2, i] * lin[2]
+        v_out[3 + i] = R[0, i] * ang[0] + R[1, i] * ang[1] + R[2, i] * ang[2]
+    for i in range(qj.shape[0]):
+        q_out[7 + i] = qj[i]
+        v_out[6 + i] = dq[i]
+
+
+@kernel
+def _symmetrize(out, upper):  # pragma: no cover - compiled
+    """out = the symmetric matrix whose upper triangle is that of ``upper`` (crba fills only
+    the upper triangle)."""
+    n = upper.shape[0]
+    for i in range(n):
+        for j in range(i, n):
+            out[i, j] = upper[i, j]
+            out[j, i] = upper[i, j]
+
+
 class RobotModel:
     """Pinocchio model of the biped for ``params`` (the controller's estimate).
 
@@ -69,7 +101,7 @@ class RobotModel:
     :attr:`J_feet_local`, :attr:`foot_pos`, :attr:`foot_rot` hold that step's values
     (preallocated, updated in place) and :attr:`J_feet`, :attr:`J_corners`,
     :attr:`corner_pos` are derived from them on access. Cost of :meth:`update`
-    on this machine: about 22 µs (one computeJointJacobians + crba + nonLinearEffects).
+    on this machine: about 10 µs (one crba + nonLinearEffects and their glue).
     """
 
     def __init__(self, params: RobotParams | None = None, urdf_path: str | Path | None = None):
@@ -104,7 +136,6 @@ class RobotModel:
         self.J_feet_local = np.zeros((2, 6, NV))  # (2, 6, 24) foot Jacobians, foot frame
         self.foot_pos = np.zeros((2, 3))  # (2, 3) foot frame origins, world, m
         self.foot_rot = np.zeros((2, 3, 3))  # (2, 3, 3) foot orientations, world
-        self._iu = np.triu_indices(NV, 1)
         # W (6, 12): the 4 corner forces of one foot (foot axes, stacked c1x c1y c1z c2x ...)
         # -> the wrench [Σ f_c; Σ r_c × f_c] about the foot origin, foot axes (constant).
         self._W = np.zeros((6, 12))
@@ -128,22 +159,17 @@ class RobotModel:
 
     # --- the per-step update ------------------------------------------------------
     def update(self, state: State) -> None:
-        """Compute Ĥ = M, ĥ = h and the foot Jacobians and poses at ``state`` (once per step)."""
+        """Compute Ĥ = M, ĥ = h and the foot Jacobians and poses at ``state`` (once per step).
+
+        One ``crba`` in the WORLD convention (which also fills the joint Jacobians and the
+        forward kinematics) and one ``nonLinearEffects``; the glue (configuration, Rᵀ of the
+        base twist, symmetrizing M) is compiled (:func:`_configure`, :func:`_symmetrize`).
+        """
         model, data = self.model, self.data
         q, v = self.q_pin, self.v_pin
-        q[0:3] = state.base_pos
-        q[3:7] = state.base_quat
-        q[3:7] /= np.linalg.norm(q[3:7])
-        q[7:] = state.q
-        pin.computeJointJacobians(model, data, q)  # also forward kinematics (positions)
-        R = data.oMi[1].rotation  # (3, 3) pelvis orientation in the world
-        v[0:3] = state.base_lin_vel @ R  # v_loc = Rᵀ v_world
-        v[3:6] = state.base_ang_vel @ R  # ω_loc = Rᵀ ω_world
-        v[6:] = state.dq
-        pin.crba(model, data, q)  # fills the upper triangle of data.M
-        M = self.M
-        M[:] = data.M
-        M[self._iu[1], self._iu[0]] = M[self._iu]  # symmetrize
+        _configure(state.base_pos, state.base_quat, state.q, state.base_lin_vel,
+                   state.base_ang_vel, state.dq, q, v)
+        _symmetrize(self.M, pin.crba(model, data, q, pin.Convention.WORLD))
         self.h[:] = pin.nonLinearEffects(model, data, q, v)
         for k, jid in enumerate(self.foot_joint_ids):
             self.J_feet_local[k] = pin.getJointJacobian(model, data, jid, pin.LOCAL)

@@ -105,7 +105,8 @@ SUMMARY_DOC: list[tuple[str, str, str]] = [
     ("step_period_s", "s", "step period of the nominal gait (gait runs)"),
     ("wall_time_s", "s", "wall-clock time of the run"),
     ("real_time_factor", "-", "simulated time / wall time of the whole run (set-up included)"),
-    ("loop_us_per_step", "µs", "wall time per control step of the loop alone"),
+    ("loop_us_per_step", "µs",
+     "wall time per control step of the loop alone (from the 2nd step: the 1st compiles)"),
 ]
 SUMMARY_COLUMNS: list[str] = [c for c, _, _ in SUMMARY_DOC]
 TIMING_COLUMNS = ("wall_time_s", "real_time_factor", "loop_us_per_step")

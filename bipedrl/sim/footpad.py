@@ -41,6 +41,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bipedrl.jit import kernel
+
 _FLIP = np.array([1.0, 1.0, -1.0])
 _KNEE = 0.9  # fraction of the thickness where the rational spring law is continued linearly
 
@@ -225,71 +227,86 @@ def pad_forces(
     """Forces of the elastic pads on the 8 sole corners (same law, arguments and result as
     :func:`pad_forces_vectorised`, which documents it).
 
-    Written as a plain loop over the 8 corners in Python floats: with 8 elements numpy's
-    per-call overhead dominates, and this form costs about half (measured by ``bipedrl bench``;
-    ``tests/test_footpad.py`` checks both forms agree to 1e-12).
+    Computed by :func:`_pad_kernel`, a plain loop over the 8 corners compiled with Numba:
+    with 8 elements numpy's per-call overhead dominates (numpy form 27 µs, the loop in Python
+    floats 16 µs, compiled 1–2 µs; ``tests/test_footpad.py`` checks the forms agree to 1e-12).
     """
     P = params
-    t, kk, lam, c0, km = P.thickness, P.k, P.lam, P.c0, P.k_m
-    kt, dt_, mu = P.k_t, P.d_t, P.mu
+    f, fn, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta = _pad_kernel(
+        np.ascontiguousarray(p, dtype=np.float64).reshape(8, 3),
+        np.ascontiguousarray(v, dtype=np.float64).reshape(8, 3),
+        np.ascontiguousarray(R_gw, dtype=np.float64),
+        kernel_params(P, dt),
+        st.e_m.reshape(8), st.anchor.reshape(8, 2), st.in_contact.reshape(8))
+    return f, fn
+
+
+def kernel_params(P: FootpadParams, dt: float) -> tuple[float, ...]:
+    """The parameters of :func:`_pad_kernel` as a tuple (t, k, λ, c0, k_m, τ_m, k_t, d_t, μ, dt)."""
+    return (P.thickness, P.k, P.lam, P.c0, P.k_m, P.tau_m, P.k_t, P.d_t, P.mu, float(dt))
+
+
+@kernel
+def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was):  # pragma: no cover - compiled
+    """The per-corner law of :func:`pad_forces_vectorised` as a loop (see there).
+
+    pl, vl (8, 3) world corner positions/velocities; R (3, 3) R_gw; prm = (t, k, λ, c0, k_m,
+    τ_m, k_t, d_t, μ, dt); e_old (8,), anc_old (8, 2), was (8,) the pad state. Returns
+    f (2, 4, 3), f_n (2, 4) and the new state e_m, anchor, stuck, in_contact, delta (2, 4, ...).
+    """
+    t, kk, lam, c0, km, tau_m, kt, dt_, mu, dt = prm
     knee = _KNEE * t
-    a = math.exp(-dt / P.tau_m)
-    b = P.tau_m * (1.0 - a)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_gw.tolist()
-    pl = p.reshape(8, 3).tolist()
-    vl = v.reshape(8, 3).tolist()
-    e_old = st.e_m.reshape(8).tolist()
-    anc_old = st.anchor.reshape(8, 2).tolist()
-    was = st.in_contact.reshape(8).tolist()
-    f = [0.0] * 24
-    fn = [0.0] * 8
-    e_new = [0.0] * 8
-    anc = [[0.0, 0.0]] * 8
-    stuck = [False] * 8
-    contact = [False] * 8
-    delta = [0.0] * 8
+    a = math.exp(-dt / tau_m)
+    b = tau_m * (1.0 - a)
+    f = np.zeros((2, 4, 3))
+    fn = np.zeros((2, 4))
+    e_new = np.zeros((2, 4))
+    anc = np.zeros((2, 4, 2))
+    stuck = np.zeros((2, 4), dtype=np.bool_)
+    contact = np.zeros((2, 4), dtype=np.bool_)
+    delta = np.zeros((2, 4))
     for i in range(8):
-        px, py, pz = pl[i]
-        vx, vy, vz = vl[i]
-        x = px * r00 + py * r10 + pz * r20  # ground-frame tangential position
-        y = px * r01 + py * r11 + pz * r21
-        pen = -(px * r02 + py * r12 + pz * r22)  # δ = −n·p
-        gx = vx * r00 + vy * r10 + vz * r20
-        gy = vx * r01 + vy * r11 + vz * r21
-        dd = -(vx * r02 + vy * r12 + vz * r22)  # δ̇
+        s, c = i // 4, i % 4
+        px, py, pz = pl[i, 0], pl[i, 1], pl[i, 2]
+        vx, vy, vz = vl[i, 0], vl[i, 1], vl[i, 2]
+        x = px * R[0, 0] + py * R[1, 0] + pz * R[2, 0]  # ground-frame tangential position
+        y = px * R[0, 1] + py * R[1, 1] + pz * R[2, 1]
+        pen = -(px * R[0, 2] + py * R[1, 2] + pz * R[2, 2])  # δ = −n·p
+        gx = vx * R[0, 0] + vy * R[1, 0] + vz * R[2, 0]
+        gy = vx * R[0, 1] + vy * R[1, 1] + vz * R[2, 1]
+        dd = -(vx * R[0, 2] + vy * R[1, 2] + vz * R[2, 2])  # δ̇
         if pen <= 0.0:
-            anc[i] = [x, y]  # out of contact: the anchor follows (touch-down anchors here)
+            anc[s, c, 0] = x  # out of contact: the anchor follows (touch-down anchors here)
+            anc[s, c, 1] = y
             continue
-        contact[i] = True
-        delta[i] = pen
+        contact[s, c] = True
+        delta[s, c] = pen
         fs = kk * pen / (1.0 - min(pen, knee) / t)
         e = e_old[i] * a + b * dd
-        e_new[i] = e
+        e_new[s, c] = e
         fs += (lam * pen + c0) * dd + km * e
         n_i = fs if fs > 0.0 else 0.0
-        fn[i] = n_i
-        ax, ay = anc_old[i] if was[i] else (x, y)
+        fn[s, c] = n_i
+        if was[i]:
+            ax, ay = anc_old[i, 0], anc_old[i, 1]
+        else:
+            ax, ay = x, y
         ftx = kt * (ax - x) - dt_ * gx
         fty = kt * (ay - y) - dt_ * gy
         mag = math.hypot(ftx, fty)
         cap = mu * n_i
         if mag <= cap:
-            stuck[i] = True
-            anc[i] = [ax, ay]
+            stuck[s, c] = True
+            anc[s, c, 0], anc[s, c, 1] = ax, ay
         else:
             scale = cap / (mag + 1e-12)
             ftx *= scale
             fty *= scale
-            anc[i] = [x + ftx / kt, y + fty / kt]
-        f[3 * i] = ftx * r00 + fty * r01 + n_i * r02
-        f[3 * i + 1] = ftx * r10 + fty * r11 + n_i * r12
-        f[3 * i + 2] = ftx * r20 + fty * r21 + n_i * r22
-    st.anchor = np.array(anc).reshape(2, 4, 2)
-    st.stuck = np.array(stuck).reshape(2, 4)
-    st.in_contact = np.array(contact).reshape(2, 4)
-    st.e_m = np.array(e_new).reshape(2, 4)
-    st.delta = np.array(delta).reshape(2, 4)
-    return np.array(f).reshape(2, 4, 3), np.array(fn).reshape(2, 4)
+            anc[s, c, 0], anc[s, c, 1] = x + ftx / kt, y + fty / kt
+        f[s, c, 0] = ftx * R[0, 0] + fty * R[0, 1] + n_i * R[0, 2]
+        f[s, c, 1] = ftx * R[1, 0] + fty * R[1, 1] + n_i * R[1, 2]
+        f[s, c, 2] = ftx * R[2, 0] + fty * R[2, 1] + n_i * R[2, 2]
+    return f, fn, e_new, anc, stuck, contact, delta
 
 
 def pad_energy(p: np.ndarray, R_gw: np.ndarray, params: FootpadParams, st: PadState) -> float:

@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from bipedrl.config import ContactConfig, DisturbanceConfig, TerrainConfig
+from bipedrl.jit import kernel
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
 from bipedrl.robot.urdf import foot_sole_offset, write_urdf
@@ -74,17 +75,56 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     return q if q[3] >= 0 else -q
 
 
+def corner_kinematics_reference(kin: np.ndarray, quat: np.ndarray, corners: np.ndarray
+                                ) -> tuple[np.ndarray, np.ndarray]:
+    """Corner positions and velocities (2, 4, 3), world: p = o + R r, v = v_com + ω × (p − c).
+
+    kin (8, 3): rows [o_l, o_r, c_l, c_r, v_l, v_r, ω_l, ω_r] (link frame origins, link COMs,
+    COM velocities, angular velocities, world); quat (2, 4) link orientations (x, y, z, w);
+    corners (4, 3) the corners in the foot frame. The numpy form of :func:`_corner_kernel`.
+    """
+    R = np.array([quat_to_matrix(q) for q in quat])  # (2, 3, 3) foot -> world
+    p = kin[0:2, None, :] + corners @ R.transpose(0, 2, 1)
+    v = kin[4:6, None, :] + np.cross(kin[6:8, None, :], p - kin[2:4, None, :])
+    return p, v
+
+
+@kernel
+def _corner_kernel(kin, quat, corners):  # pragma: no cover - compiled
+    """:func:`corner_kinematics_reference` as loops (same arguments and result)."""
+    p = np.empty((2, 4, 3))
+    v = np.empty((2, 4, 3))
+    for s in range(2):
+        x, y, z, w = quat[s, 0], quat[s, 1], quat[s, 2], quat[s, 3]
+        R00, R01, R02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+        R10, R11, R12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+        R20, R21, R22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+        wx, wy, wz = kin[6 + s, 0], kin[6 + s, 1], kin[6 + s, 2]
+        for c in range(4):
+            rx, ry, rz = corners[c, 0], corners[c, 1], corners[c, 2]
+            px = kin[s, 0] + R00 * rx + R01 * ry + R02 * rz
+            py = kin[s, 1] + R10 * rx + R11 * ry + R12 * rz
+            pz = kin[s, 2] + R20 * rx + R21 * ry + R22 * rz
+            p[s, c, 0], p[s, c, 1], p[s, c, 2] = px, py, pz
+            dx, dy, dz = px - kin[2 + s, 0], py - kin[2 + s, 1], pz - kin[2 + s, 2]
+            v[s, c, 0] = kin[4 + s, 0] + wy * dz - wz * dy
+            v[s, c, 1] = kin[4 + s, 1] + wz * dx - wx * dz
+            v[s, c, 2] = kin[4 + s, 2] + wx * dy - wy * dx
+    return p, v
+
+
 class Pad:
     """The two elastic footpads (:mod:`bipedrl.sim.footpad`) with their per-corner memory."""
 
     def __init__(self, contact: ContactConfig, dt: float, R_gw: np.ndarray | None = None):
-        from bipedrl.sim.footpad import FootpadParams, PadState
+        from bipedrl.sim.footpad import FootpadParams, PadState, kernel_params
 
         self.params = FootpadParams(k=contact.k, lam=contact.lam, c0=contact.c0,
                                     k_m=contact.k_m, tau_m=contact.tau_m,
                                     thickness=contact.thickness, k_t=contact.k_t,
                                     d_t=contact.d_t, mu=contact.mu)
         self._new_state = PadState
+        self._prm = kernel_params(self.params, dt)
         self.state = PadState()
         self.dt = dt
         self.R_gw = R_gw
@@ -97,12 +137,15 @@ class Pad:
                ) -> tuple[np.ndarray, np.ndarray]:
         """(f_world (2, 4, 3), f_normal (2, 4)) at corner positions/velocities p, v (world);
         ``R_gw`` defaults to the ground given at construction."""
-        from bipedrl.sim.footpad import pad_forces
+        from bipedrl.sim.footpad import _pad_kernel
 
         R = self.R_gw if R_gw is None else R_gw
         assert R is not None, "Pad needs the ground rotation R_gw"
-        f, fn = pad_forces(p, v, R, self.params, self.state, self.dt)
-        self._delta = self.state.delta
+        st = self.state
+        f, fn, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta = _pad_kernel(
+            p.reshape(8, 3), v.reshape(8, 3), R, self._prm, st.e_m.reshape(8),
+            st.anchor.reshape(8, 2), st.in_contact.reshape(8))  # = footpad.pad_forces
+        self._delta = st.delta
         return f, fn
 
     def static_deflection(self, total_load: float, n_corners: int = 8) -> float:
@@ -143,6 +186,7 @@ class Plant:
         self.dt = dt
         self.rng = np.random.default_rng(seed)
         self.R_gw = ground_rotation(terrain.slope_x_deg, terrain.slope_y_deg)
+        self.normal = tuple(self.R_gw[:, 2].tolist())  # ground normal n, world (floats)
         self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
         c = self.cid
         pb.resetSimulation(physicsClientId=c)
@@ -346,19 +390,11 @@ class Plant:
     def corner_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
         """World positions and velocities (2, 4, 3) of the sole corners, from the link states
         of the last :meth:`_read_links`: p = o + R r, v = v_com + ω × (p − p_com) (PyBullet's
-        link velocity is that of the link's centre of mass)."""
+        link velocity is that of the link's centre of mass). Compiled: :func:`_corner_kernel`
+        (the numpy form: :func:`corner_kinematics_reference`)."""
         fl, fr = self._feet
-        mq = self.pb.getMatrixFromQuaternion
-        R = np.array([mq(fl[5]), mq(fr[5])]).reshape(2, 3, 3)  # (2, 3, 3) foot -> world
-        (ax, ay, az), (bx, by, bz) = fl[7], fr[7]
-        Wt = np.array([[[0.0, az, -ay], [-az, 0.0, ax], [ay, -ax, 0.0]],
-                       [[0.0, bz, -by], [-bz, 0.0, bx], [by, -bx, 0.0]]])  # (2, 3, 3) [ω×]ᵀ
-        kin = np.array([fl[4], fr[4], fl[0], fr[0], fl[6], fr[6]])  # (6, 3)
-        p = self.corners_foot @ R.transpose(0, 2, 1)  # (2, 4, 3) R r
-        p += kin[0:2, None, :]
-        v = (p - kin[2:4, None, :]) @ Wt  # ω × (p − p_com)
-        v += kin[4:6, None, :]
-        return p, v
+        kin = np.array([fl[4], fr[4], fl[0], fr[0], fl[6], fr[6], fl[7], fr[7]])  # (8, 3)
+        return _corner_kernel(kin, np.array([fl[5], fr[5]]), self.corners_foot)
 
     def apply(self, tau: np.ndarray) -> None:
         """Joint torques (18,) in URDF order, N·m, held for the next step."""

@@ -1,0 +1,118 @@
+"""The compiled kernels of the 1 kHz loop (:mod:`bipedrl.jit`) against their numpy forms.
+
+The pad kernel is checked in ``test_footpad.py`` (against ``pad_forces_vectorised``); here:
+corner kinematics, the computed-torque law P1, the model update's glue and the metrics row.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bipedrl.balance.support import SupportDetector, classify
+from bipedrl.control.tracking import ComputedTorque
+from bipedrl.model.dynamics import RobotModel
+from bipedrl.recording.columns import N_METRICS, PHASES, SUPPORTS
+from bipedrl.robot.joints import paper_to_urdf
+from bipedrl.sim.plant import _corner_kernel, corner_kinematics_reference, quat_to_matrix
+from bipedrl.state import Reference, State
+
+RNG = np.random.default_rng(7)
+
+
+def _unit_quats(n: int) -> np.ndarray:
+    q = RNG.normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def _random_state() -> State:
+    q = RNG.uniform(-0.4, 0.4, 18)
+    return State(t=0.123, q=q, dq=RNG.normal(size=18), base_pos=RNG.normal(size=3),
+                 base_quat=_unit_quats(1)[0] * 1.001,  # the model normalizes it
+                 base_lin_vel=RNG.normal(size=3), base_ang_vel=RNG.normal(size=3),
+                 sole_forces=RNG.uniform(0, 300, (2, 4)),
+                 corner_points=RNG.normal(size=(2, 4, 3)),
+                 corner_forces=RNG.normal(0, 100, (2, 4, 3)), support="left")
+
+
+def _reference() -> Reference:
+    return Reference(q0=RNG.uniform(-0.4, 0.4, 18), dq0=RNG.normal(size=18),
+                     ddq0=RNG.normal(size=18), zmp0=RNG.normal(size=2))
+
+
+@pytest.mark.parametrize("trial", range(5))
+def test_corner_kernel_matches_numpy(trial: int) -> None:
+    kin, quat, corners = RNG.normal(size=(8, 3)), _unit_quats(2), RNG.normal(size=(4, 3))
+    p, v = _corner_kernel(kin, quat, corners)
+    p_ref, v_ref = corner_kinematics_reference(kin, quat, corners)
+    assert np.abs(p - p_ref).max() < 1e-12
+    assert np.abs(v - v_ref).max() < 1e-12
+
+
+@pytest.fixture(scope="module")
+def model() -> RobotModel:
+    return RobotModel()
+
+
+def test_model_update_glue(model: RobotModel) -> None:
+    """q_pin, v_pin from the compiled glue = the documented conventions (v_loc = Rᵀ v)."""
+    s = _random_state()
+    model.update(s)
+    quat = s.base_quat / np.linalg.norm(s.base_quat)
+    R = quat_to_matrix(quat)
+    assert np.allclose(model.q_pin, np.r_[s.base_pos, quat, s.q], atol=1e-15)
+    assert np.allclose(model.v_pin, np.r_[R.T @ s.base_lin_vel, R.T @ s.base_ang_vel, s.dq],
+                       atol=1e-14)
+    assert np.array_equal(model.M, model.M.T)
+    assert np.all(np.linalg.eigvalsh(model.M) > 0)
+
+
+@pytest.mark.parametrize("trial", range(3))
+def test_p1_kernel_matches_numpy(model: RobotModel, trial: int) -> None:
+    ct = ComputedTorque(model, RNG.uniform(100, 1600, 18), RNG.uniform(20, 80, 18))
+    s, ref = _random_state(), _reference()
+    tau = ct.torques(s, ref)
+    qdd, a_b = ct.qdd_cmd.copy(), ct.a_base.copy()
+    tau_ref = ct.torques_reference(s, ref)
+    scale = np.abs(tau_ref).max()
+    assert np.abs(tau - tau_ref).max() < 1e-10 * scale
+    assert np.abs(qdd - ct.qdd_cmd).max() < 1e-12 * np.abs(qdd).max()
+    assert np.abs(a_b - ct.a_base).max() < 1e-10 * np.abs(a_b).max()
+    # and the law itself: the base rows of M v̇ + h = S τ + Jᵀf hold with v̇ = [a_b; q̈_cmd]
+    gen = model.M @ np.r_[a_b, qdd] + model.h - model.contact_generalized_force(s.corner_forces)
+    assert np.abs(gen[:6]).max() < 1e-9 * np.abs(gen).max()
+    assert np.abs(gen[6:] - tau).max() < 1e-9 * np.abs(gen).max()
+
+
+def test_record_step_matches_fill_row() -> None:
+    from bipedrl.experiment import _fill_row, _record_step
+
+    s, ref = _random_state(), _reference()
+    tau = RNG.normal(0, 300, 18)
+    lim = np.full(18, 250.0)
+    perm = paper_to_urdf("right")
+    signals = (0.0, 0.1, -0.2, 0.3)
+    row = np.full(N_METRICS, np.nan)
+    tau_sat, finite = _record_step(row, s.t, 2, PHASES.index("ssp"), SUPPORTS.index(s.support),
+                                   s.base_pos, s.base_quat, s.sole_forces, signals, tau, lim,
+                                   s.q, s.dq, ref.q0, ref.dq0, perm, ref.zmp0, s.corner_points)
+    assert finite
+    assert np.array_equal(tau_sat, np.clip(tau, -lim, lim))
+    want = np.full(N_METRICS, np.nan)
+    _fill_row(want, s, ref, tau_sat, int(np.count_nonzero(np.abs(tau) > lim)), 2, "ssp",
+              None, perm, signals[1:])  # type: ignore[arg-type]
+    assert np.array_equal(np.isnan(row), np.isnan(want))
+    assert np.allclose(row, want, equal_nan=True, rtol=0, atol=1e-12)
+    tau[3] = np.nan
+    assert not _record_step(row, s.t, 2, 1, 1, s.base_pos, s.base_quat, s.sole_forces, signals,
+                            tau, lim, s.q, s.dq, ref.q0, ref.dq0, perm, ref.zmp0,
+                            s.corner_points)[1]
+
+
+def test_support_detector_hysteresis() -> None:
+    d = SupportDetector(on=50.0, off=20.0)
+    seq = [(100, 100, "double"), (30, 100, "double"), (10, 100, "right"), (40, 100, "right"),
+           (60, 100, "double"), (60, 10, "left"), (0, 0, "none")]
+    for fl, fr, want in seq:
+        assert d.update(np.array([fl, fr], float)) == want
+        assert classify(d.contact) == want
