@@ -12,9 +12,11 @@ Cases, each on the same robot and the same posture:
   (``stepSimulation``), and the rest of the real loop (recording rows, support detection,
   fall checks, Python overhead) as ``other_us``.
 
-Prints a markdown table, saves ``bench.csv`` and ``bench.md``, and ends with the
-line ``loop/bare_step ratio: X.XX`` (the full footpad + computed-torque loop, or the
-richest loop available, over the bare step).
+Each case is run ``REPEATS`` times, each run next to a bare-step measurement; a figure is
+the minimum over its repeats, and ``ratio_to_bare`` divides a loop by the bare step measured
+beside it (``bare_us``). Prints a markdown table, saves ``bench.csv`` and ``bench.md``, and
+ends with the line ``loop/bare_step ratio: X.XX`` for the last, richest case: footpad +
+computed torque + the GARIC compensator + recording.
 """
 
 from __future__ import annotations
@@ -127,7 +129,7 @@ def cases() -> list[tuple[str, Config]]:
     return [(name, compose(ov)) for name, ov in CASES]
 
 
-REPEATS = 3
+REPEATS = 5
 """Each figure is the minimum over this many repeats: on a shared virtual machine the noise
 (other processes, CPU steal) only ever adds time."""
 
@@ -135,26 +137,36 @@ REPEATS = 3
 def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFrame:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    bare = min(_bare_step(seconds) for _ in range(REPEATS))
-    rows = [{"case": "bare_step (rigid, stepSimulation only)", "us_per_step": bare,
-             "ratio_to_bare": 1.0, "real_time_factor": 1e6 / bare / 1000}]
+    rows, bares = [], []
     for name, cfg in cases():
         cfg.duration = seconds if cfg.gait.kind == "stand" else 0.0
         cfg.recording.progress = "off"
         cfg.validate()
-        total = min(_loop(cfg)[0] for _ in range(REPEATS))
+        # The bare step is measured next to each loop run, not once at the start: on a
+        # shared virtual machine the speed drifts by ±50 % over minutes, and a ratio of two
+        # figures taken at different times measures the drift.
+        loops, bare_c = [], []
+        for _ in range(REPEATS):
+            bare_c.append(_bare_step(seconds / 2))
+            loops.append(_loop(cfg)[0])
+        bares += bare_c
+        total, bare = min(loops), min(bare_c)
         runs = [_breakdown(cfg, seconds) for _ in range(REPEATS)]
         parts = {k: min(r[k] for r in runs) for k in runs[0]}
-        rows.append({"case": name, "us_per_step": total, "ratio_to_bare": total / bare,
-                     "real_time_factor": 1e6 / total / 1000,
+        rows.append({"case": name, "us_per_step": total, "bare_us": bare,
+                     "ratio_to_bare": total / bare, "real_time_factor": 1e6 / total / 1000,
                      **{f"{k}_us": v for k, v in parts.items()},
                      "other_us": max(0.0, total - sum(parts.values()))})
+    b = min(bares)
+    rows.insert(0, {"case": "bare_step (rigid, stepSimulation only)", "us_per_step": b,
+                    "bare_us": b, "ratio_to_bare": 1.0, "real_time_factor": 1e6 / b / 1000})
     df = pd.DataFrame(rows)
     df.to_csv(out_dir / "bench.csv", index=False)
     md = _markdown(df)
     (out_dir / "bench.md").write_text(md + "\n")
     print(md)
-    print(f"loop/bare_step ratio: {total / bare:.2f}")  # the last case: the full loop
+    last = rows[-1]  # the last case: the full loop
+    print(f"loop/bare_step ratio: {last['ratio_to_bare']:.2f}")
     return df
 
 

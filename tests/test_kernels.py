@@ -116,3 +116,18 @@ def test_support_detector_hysteresis() -> None:
     for fl, fr, want in seq:
         assert d.update(np.array([fl, fr], float)) == want
         assert classify(d.contact) == want
+
+
+def test_compensator_inputs_match_numpy() -> None:
+    from bipedrl.control.hybrid import _inputs, moment_deviation, zmp_of
+
+    s, ref = _random_state(), _reference()
+    err, dM, track = _inputs(s.sole_forces, s.corner_points, ref.zmp0, s.q, ref.q0, s.dq,
+                             ref.dq0)
+    assert err == pytest.approx(float(np.hypot(*(zmp_of(s) - ref.zmp0))), rel=1e-12)
+    assert np.allclose(dM, moment_deviation(s, ref.zmp0), rtol=1e-12, atol=1e-9)
+    rms = [np.sqrt(np.mean((s.q - ref.q0) ** 2)), np.sqrt(np.mean((s.dq - ref.dq0) ** 2))]
+    assert np.allclose(track, rms, rtol=1e-12)
+    s.sole_forces[:] = 0.0
+    assert np.isnan(_inputs(s.sole_forces, s.corner_points, ref.zmp0, s.q, ref.q0, s.dq,
+                            ref.dq0)[0])

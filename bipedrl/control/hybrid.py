@@ -20,6 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
+from bipedrl.jit import kernel
 from bipedrl.state import Reference, State
 
 
@@ -42,6 +43,31 @@ def moment_deviation(state: State, zmp0: np.ndarray) -> np.ndarray:
     f = state.sole_forces.reshape(-1)  # (8,)
     r = state.corner_points.reshape(-1, 3)[:, :2] - zmp0  # (8, 2)
     return np.array([f @ r[:, 1], -(f @ r[:, 0])])
+
+
+@kernel
+def _inputs(f, corners, zmp0, q, q0, dq, dq0):  # pragma: no cover - compiled
+    """(|ZMP − 0_zmp| (nan without contact), ΔM (2,), [rms(q − q0), rms(q̇ − q̇0)] (2,)):
+    :func:`zmp_of`, :func:`moment_deviation` and the tracking errors in one compiled pass."""
+    F = 0.0
+    zx = zy = 0.0
+    mx = my = 0.0
+    for s in range(2):
+        for c in range(4):
+            fi = f[s, c]
+            x, y = corners[s, c, 0], corners[s, c, 1]
+            F += fi
+            zx += fi * x
+            zy += fi * y
+            mx += fi * (y - zmp0[1])
+            my -= fi * (x - zmp0[0])
+    err = math.hypot(zx / F - zmp0[0], zy / F - zmp0[1]) if F > 0.0 else math.nan
+    e2 = ed2 = 0.0
+    n = q.shape[0]
+    for i in range(n):
+        e2 += (q[i] - q0[i]) ** 2
+        ed2 += (dq[i] - dq0[i]) ** 2
+    return err, np.array((mx, my)), np.array((math.sqrt(e2 / n), math.sqrt(ed2 / n)))
 
 
 def reinforcement(err: float, limit: float, graded: bool = False) -> float:
@@ -78,12 +104,9 @@ class Compensator:
             # landing itself is the impact controller's part (P3, eq. 11–14).
             self.R = math.nan
             return np.zeros(18)
-        err = zmp_of(state) - ref.zmp0
-        self.R = reinforcement(float(np.hypot(*err)), self.limit, self.graded)
-        dM = moment_deviation(state, ref.zmp0)
-        e = state.q - ref.q0
-        ed = state.dq - ref.dq0
-        track = np.array([math.sqrt(float(e @ e) / 18), math.sqrt(float(ed @ ed) / 18)])
+        err, dM, track = _inputs(state.sole_forces, state.corner_points, ref.zmp0, state.q,
+                                 ref.q0, state.dq, ref.dq0)
+        self.R = reinforcement(err, self.limit, self.graded)
         self.P_dr = self.learner.step(dM, track, self.R)
         return self._distribute(self.P_dr, self.mode, state.support)  # type: ignore[arg-type]
 
