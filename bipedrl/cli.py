@@ -158,13 +158,18 @@ def _run(argv: list[str]) -> int:
         from hydra.types import RunMode
 
         from bipedrl.config import to_typed
-        from bipedrl.experiment import run
+        from bipedrl.recording.summary import write_setup_summary
 
         hc = HydraConfig.get()
         typed = to_typed(cfg)
         multirun = hc.mode == RunMode.MULTIRUN
         out = Path(hc.runtime.output_dir)
         logging.getLogger("bipedrl").info("run folder: %s", out)
+        try:
+            from bipedrl.experiment import run  # imports the simulator and compiles kernels
+        except KeyboardInterrupt:
+            write_setup_summary(typed, out, "interrupted", 0.0)  # every run folder has one
+            raise
         summary = run(typed, out, multirun=multirun)
         if summary["status"] == "interrupted":
             raise KeyboardInterrupt
@@ -221,7 +226,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bipedrl: unknown command '{cmd}'; choose one of: run, report, bench",
               file=sys.stderr)
         return 2
-    return commands[cmd](rest) or 0
+    try:
+        return commands[cmd](rest) or 0
+    except KeyboardInterrupt:  # the run folder (if any) already holds its summary
+        print(f"bipedrl {cmd}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

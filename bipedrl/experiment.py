@@ -31,6 +31,7 @@ from bipedrl.gait.reference import GaitReference
 from bipedrl.jit import kernel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
+from bipedrl.recording.summary import write_setup_summary
 from bipedrl.recording.writer import RunWriter
 from bipedrl.robot.joints import URDF_JOINTS, from_paper, paper_to_urdf
 from bipedrl.robot.params import RobotParams
@@ -258,7 +259,14 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
-    built = build(cfg, out)
+    try:
+        built = build(cfg, out)
+    except BaseException as e:  # interrupted (or failed) while setting up: still a summary
+        status = "interrupted" if interrupt_inside(e) else "error"
+        write_setup_summary(cfg, out, status, time.perf_counter() - t_wall0)
+        if status == "interrupted":
+            return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+        raise
     plant = built.plant
     writer = RunWriter(out, yaml_text, plant.link_names,
                        scene_update(plant.params, matrix_to_quat(plant.R_gw)),
@@ -278,9 +286,11 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         end.status = "interrupted"
     except Diverged:
         end.status = "diverged"
-    except BaseException:
-        end.status = "error"
-        raise
+    except BaseException as e:
+        if not interrupt_inside(e):
+            end.status = "error"
+            raise
+        end.status = "interrupted"
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
@@ -290,6 +300,21 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
                  meta["wall_time_s"], end.loop_us)
     return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+
+
+def interrupt_inside(e: BaseException) -> bool:
+    """True when ``e`` is, or was caused by, a KeyboardInterrupt (Ctrl-C, or SIGTERM turned
+    into one). A Ctrl-C that lands inside a Python callback of a compiled kernel's dispatcher
+    (Numba boxes returned arrays through one) surfaces as a SystemError whose cause is the
+    KeyboardInterrupt."""
+    seen: set[int] = set()
+    x: BaseException | None = e
+    while x is not None and id(x) not in seen:
+        if isinstance(x, KeyboardInterrupt):
+            return True
+        seen.add(id(x))
+        x = x.__cause__ or x.__context__
+    return False
 
 
 def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:
@@ -360,6 +385,11 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
     except (KeyboardInterrupt, Diverged):
         writer.rows(rows[flushed:k])  # the step that was cut is not recorded
         raise
+    except BaseException as e:
+        if not interrupt_inside(e):
+            raise
+        writer.rows(rows[flushed:k])
+        raise KeyboardInterrupt from e
     finally:
         if bar is not None:
             bar.close()

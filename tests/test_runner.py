@@ -126,14 +126,75 @@ def test_killed_run_leaves_readable_log(tmp_path: Path) -> None:
         time.sleep(0.2)
     assert folder is not None, "the run did not start"
     p.send_signal(signal.SIGINT)
-    p.wait(timeout=60)
+    out = p.communicate(timeout=60)[0]
     s = pd.read_csv(folder / "summary.csv")
-    assert s.loc[0, "status"] == "interrupted"
+    assert s.loc[0, "status"] == "interrupted", out[-3000:]
     m = pd.read_csv(folder / "metrics.csv")
     assert 0.2 < s.loc[0, "duration_s"] < 60
     assert len(m) == round(s.loc[0, "duration_s"] / 0.001)
     zmp = read_topic(folder / "log.mcap", "/zmp")
     assert len(zmp) == len(m)
+
+
+def _wrapped_interrupt() -> SystemError:
+    """What a Ctrl-C inside a compiled kernel's Python callback looks like."""
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as ki:
+            raise SystemError("returned a result with an exception set") from ki
+    except SystemError as e:
+        return e
+
+
+def test_interrupt_inside_sees_a_wrapped_ctrl_c() -> None:
+    from bipedrl.experiment import interrupt_inside
+
+    assert interrupt_inside(KeyboardInterrupt())
+    assert interrupt_inside(_wrapped_interrupt())
+    assert not interrupt_inside(ValueError("x"))
+    assert not interrupt_inside(SystemError("no cause"))
+
+
+def _stand_config(seconds: float) -> Config:
+    cfg = Config(name="stand", duration=seconds)
+    cfg.recording.progress = "off"
+    return cfg.validate()
+
+
+def test_ctrl_c_in_a_kernel_callback_is_an_interruption(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """Seen in CI: SIGINT inside Numba's boxing callback surfaced as SystemError and the run
+    was marked ``error``; it is an interruption, and every step before it is recorded."""
+    import bipedrl.experiment as ex
+
+    real, calls = ex._record_step, {"n": 0}
+
+    def record(*a):
+        calls["n"] += 1
+        if calls["n"] == 300:
+            raise _wrapped_interrupt()
+        return real(*a)
+
+    monkeypatch.setattr(ex, "_record_step", record)
+    s = run(_stand_config(1.0), tmp_path)
+    assert s["status"] == "interrupted"
+    assert s["duration_s"] == pytest.approx(0.299)
+    assert len(pd.read_csv(tmp_path / "metrics.csv")) == 299
+    assert len(read_topic(tmp_path / "log.mcap", "/zmp")) == 299
+
+
+def test_ctrl_c_during_set_up_still_writes_a_summary(tmp_path: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    import bipedrl.experiment as ex
+
+    def build(*a):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ex, "build", build)
+    s = run(_stand_config(1.0), tmp_path)
+    assert s["status"] == "interrupted" and s["duration_s"] == 0.0
+    assert list(pd.read_csv(tmp_path / "summary.csv").columns) == SUMMARY_COLUMNS
 
 
 def test_packaging_lists_every_package() -> None:

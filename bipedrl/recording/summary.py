@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bipedrl.recording.columns import COL, SUMMARY_COLUMNS
+from bipedrl.recording.columns import COL, N_METRICS, SUMMARY_COLUMNS
 
 META_KEYS = ("experiment", "controller", "contact", "seed", "status", "robot_mass_kg",
              "slope_x_deg", "slope_y_deg", "episodes", "fall_time_s", "wall_time_s",
@@ -84,3 +85,16 @@ def impact_measures(rows: np.ndarray, dt: float) -> tuple[float, float]:
     back = np.flatnonzero(rows[i0:, COL["in_safety_zone"]] > 0.5)
     recovery = float(back[0] * dt) if back.size else math.nan
     return peak, recovery
+
+
+def write_setup_summary(cfg: Any, out: Path, status: str, wall: float) -> None:
+    """summary.csv of a run stopped before its first step (no metrics, no log): what the config
+    says, ``status`` and zero duration. ``cfg``: the typed :class:`~bipedrl.config.Config`."""
+    import pandas as pd
+
+    meta = {"experiment": cfg.name, "controller": cfg.controller.name,
+            "contact": cfg.contact.kind, "seed": cfg.seed, "status": status,
+            "slope_x_deg": cfg.terrain.slope_x_deg, "slope_y_deg": cfg.terrain.slope_y_deg,
+            "episodes": cfg.episodes, "wall_time_s": wall}
+    row = summarize(np.empty((0, N_METRICS)), meta, cfg.dt)
+    pd.DataFrame([row], columns=SUMMARY_COLUMNS).to_csv(Path(out) / "summary.csv", index=False)
