@@ -170,6 +170,42 @@ class CompensatorConfig:
 
 
 @dataclass
+class ImpactConfig:
+    """P3, the impact-force PI at the landing foot (eq. 11–14, :mod:`bipedrl.control.impact`)."""
+
+    omega_n: float = 6.0
+    """Pole placement of f_j(s) = s² + k_pf s + k_if: natural frequency ω, rad/s
+    (k_if = ω², s⁻²). Measured on ``flat_halfstep``: 4–6 cut the landing peak by 30 %; 10
+    and more lift the foot off the pad and it lands again harder (README, P3)."""
+    zeta: float = 1.0
+    """Damping ratio ζ (k_pf = 2ζω, s⁻¹)."""
+    axes: list[str] = field(default_factory=lambda: ["fz"])
+    """Components of ΔF fed back, among fx fy fz mx my mz (the others get no feedback);
+    adding mx, my raised the peak (measured)."""
+    window: float = 0.05
+    """K ≠ 0 for this long after a measured touch-down, s (the impact; 0.08 s already let the
+    correction lift the foot, measured)."""
+    f_max: float = 400.0
+    """Cap on the force part of the correction F_c, N."""
+    m_max: float = 60.0
+    """Cap on the moment part of F_c, N·m."""
+    fade: float = 1.0
+    """K ramps from 1 to 0 over this fraction of the window (a step back to 0 throws the
+    foot: P1 then pulls it back onto the nominal path at once)."""
+
+    def validate(self) -> None:
+        from bipedrl.control.impact import impact_gains
+
+        try:
+            impact_gains(self.omega_n, self.zeta, self.axes, self.window, self.f_max, self.m_max,
+                         self.fade)
+        except ValueError as e:
+            raise ConfigError(f"controller.p3: {e}") from None
+        if not (self.window > 0 and self.f_max >= 0 and self.m_max >= 0):
+            raise ConfigError("controller.p3: window must be > 0 s, f_max and m_max >= 0")
+
+
+@dataclass
 class ControllerConfig:
     """The controller mix of Fig. 4."""
 
@@ -198,8 +234,10 @@ class ControllerConfig:
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
-    """P3: the impact-force PI at the landing foot (eq. 11–14). Not built yet: ``true`` is
-    refused at start-up rather than silently ignored."""
+    """P3 on: the impact-force PI at the landing foot (eq. 11–14), switched by K at each
+    touch-down; needs ``tracking=computed_torque``."""
+    p3: ImpactConfig = field(default_factory=ImpactConfig)
+    """P3's gains, axes and switching window."""
 
     def validate(self) -> None:
         _choice("controller.tracking", self.tracking, ("pd", "computed_torque"))
@@ -207,9 +245,10 @@ class ControllerConfig:
             raise ConfigError("controller.kd_ankle must be <= 12 N·m·s/rad at dt = 1 ms "
                               "(2·I/dt of the foot); larger destabilises the foot")
         self.compensator.validate()
-        if self.impact:
-            raise ConfigError("controller.impact=true: the impact-force controller P3 "
-                              "(eq. 11–14) is not implemented yet")
+        self.p3.validate()
+        if self.impact and self.tracking != "computed_torque":
+            raise ConfigError("controller.impact=true needs controller.tracking=computed_torque "
+                              "(P3 uses its model update)")
 
 
 @dataclass

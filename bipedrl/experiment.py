@@ -208,7 +208,15 @@ def make_controller(cfg: Config, model) -> HybridController:
         learner = make_learner(cfg)
         P2 = Compensator(learner, k.distribution, cfg.balance.zmp_error_limit,
                          cfg.balance.reinforcement == "graded")
-    return HybridController(P1, P2)  # type: ignore[arg-type]
+    P3 = None
+    if c.impact:
+        from bipedrl.control.impact import ImpactController, impact_gains
+        from bipedrl.robot.urdf import foot_sole_offset
+
+        g = c.p3
+        gains = impact_gains(g.omega_n, g.zeta, g.axes, g.window, g.f_max, g.m_max, g.fade)
+        P3 = ImpactController(model, gains, cfg.dt, foot_sole_offset(model.params))
+    return HybridController(P1, P2, P3)  # type: ignore[arg-type]
 
 
 def make_learner(cfg: Config, **garic_extra):

@@ -74,3 +74,6 @@ class Reference:
     """(2, 4) nominal sensor forces F_i^0 of each sole, N."""
     support: Support = "double"
     """Nominal support phase."""
+    F0_landing: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    """(6,) nominal ground wrench [F; M] of the landing foot about its sole origin, world axes,
+    N and N·m (0 outside the weight acceptance; F0 of eq. 11–12)."""

@@ -5,7 +5,8 @@
 * P2 — compensator of the dynamic reactions at the ZMP (Sect. 4.2): a learner (GARIC) or a
   PI of ΔM recommends P_dr about the ZMP axes (joints 1′, 2′), displaced to powered joints by
   eq. 9 / 10 (:mod:`bipedrl.control.compensator`);
-* P3 — impact-force PI at the landing foot (eq. 11–14), switched by K (not in this file yet).
+* P3 — impact-force PI at the landing foot (eq. 11–14), switched by K
+  (:mod:`bipedrl.control.impact`).
 
 The compensator's inputs come from the sensors only (State) and the nominal reactions
 (Reference): ΔM = M − M0 with M the moment of the measured sole forces about the nominal ZMP
@@ -122,20 +123,23 @@ class Compensator:
 
 
 class HybridController:
-    """P = P1 + P2 (+ K·P3): one ``torques(state, ref)`` like each of its terms."""
+    """P = P1 + P2 + K·P3: one ``torques(state, ref)`` like each of its terms (P3 carries its
+    switch K itself: zero torque while K = 0)."""
 
-    def __init__(self, P1: Term, P2: Compensator | None = None):
+    def __init__(self, P1: Term, P2: Compensator | None = None, P3=None):
         self.P1 = P1
         self.P2 = P2
-        self.last = (np.zeros(18), np.zeros(18))
+        self.P3 = P3
+        self.last = (np.zeros(18), np.zeros(18), np.zeros(18))
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        p1 = self.P1.torques(state, ref)
-        if self.P2 is None:
+        p1 = self.P1.torques(state, ref)  # also updates the shared model for this step
+        if self.P2 is None and self.P3 is None:
             return p1
-        p2 = self.P2.torques(state, ref)
-        self.last = (p1, p2)
-        return p1 + p2
+        p2 = self.P2.torques(state, ref) if self.P2 is not None else np.zeros(18)
+        p3 = self.P3.torques(state, ref) if self.P3 is not None else np.zeros(18)
+        self.last = (p1, p2, p3)
+        return p1 + p2 + p3
 
     def signals(self) -> tuple[float, float, float, float]:
         """(R, R̂, v, σ) for the metrics; nan where no learner runs."""
@@ -146,3 +150,5 @@ class HybridController:
     def reset_episode(self) -> None:
         if self.P2 is not None:
             self.P2.reset_episode()
+        if self.P3 is not None:
+            self.P3.reset_episode()

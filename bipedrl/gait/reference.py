@@ -28,9 +28,11 @@ class GaitReference:
         # as the plant places the robot: rotate about the pivot, then onto the plane
         self.zmp0 = (p + (z - p) @ R.T - float(R[:, 2] @ p) * R[:, 2])[:, :2]  # (n, 2) world
         self.phase = ["ssp" if str(x) in ("left", "right") else "dsp" for x in gait.support]
+        F0 = gait.F0_landing.reshape(n, 2, 3) @ R.T  # force and moment rotated with the ground
+        F0 = F0.reshape(n, 6)
         self._refs = [
             Reference(q0=gait.q0[k], dq0=gait.dq0[k], ddq0=gait.ddq0[k], zmp0=self.zmp0[k],
-                      sole_forces0=gait.sole_forces0[k],
+                      sole_forces0=gait.sole_forces0[k], F0_landing=F0[k],
                       support=str(gait.support[k]))  # type: ignore[arg-type]
             for k in range(n)
         ]

@@ -12,11 +12,13 @@ Figures per kind of folder (in ``<folder>/figures/``):
   single support), ``zmp_topview.png`` (model vs planned ZMP over the footprints);
 * physics run with a gait (phase ≠ stand): ``fig08_zmp_err_x.png``, ``fig09_zmp_err_y.png``,
   ``fig10_dq.png``, ``fig11_dqd.png`` (support leg 1–6, swing 7–12, trunk 13–14),
+  ``fig13_impact_force.png``, ``fig14_impact_zmp.png`` (where a foot lands: its vertical force
+  and the ZMP error around the touch-down, as Fig. 13 / 14),
   ``zmp_topview.png`` (ZMP path, footprints from the sole corners, safety zone Z1) and
   ``stick_real.png`` (the simulated motion from ``/tf``);
 * learning runs: the figures of :mod:`bipedrl.report.learning`, or Fig. 12 from R̂;
-* a sweep folder (no ``summary.csv``, subfolders with one): Fig. 8 / 9 overlays labelled by
-  experiment, controller, slope and seed; ``report.md`` adds mean ± std over seeds.
+* a sweep folder (no ``summary.csv``, subfolders with one): Fig. 8 / 9 / 13 / 14 overlays
+  labelled by experiment, controller, slope and seed; ``report.md`` adds mean ± std over seeds.
 """
 
 from __future__ import annotations

@@ -95,6 +95,63 @@ def zmp_error_figure(runs: list[tuple[str, pd.DataFrame]], axis: str, path: Path
     return save_figure(fig, path)
 
 
+TOUCHDOWN_N = 50.0
+"""Sole-normal force at which a landing foot counts as touched down, N (the support
+detector's ``on`` threshold)."""
+
+
+def first_touchdown(m: pd.DataFrame) -> tuple[str, float] | None:
+    """(foot, time) of the first foot that lands (its fz rises through TOUCHDOWN_N after being
+    off the ground), or None."""
+    best: tuple[str, float] | None = None
+    for foot in ("left", "right"):
+        fz = m[f"fz_{foot}"].to_numpy()
+        off = np.flatnonzero(fz < 20.0)
+        if off.size == 0:
+            continue
+        up = np.flatnonzero((fz[1:] >= TOUCHDOWN_N) & (fz[:-1] < TOUCHDOWN_N)) + 1
+        up = up[up > off[0]]
+        if up.size and (best is None or m["t"].iloc[up[0]] < best[1]):
+            best = (foot, float(m["t"].iloc[up[0]]))
+    return best
+
+
+def impact_figures(runs: list[tuple[str, pd.DataFrame]], figs: Path,
+                   before: float = 0.05, after: float = 0.2) -> list[Path]:
+    """Fig. 13: vertical force of the landing foot around its touch-down; Fig. 14: ZMP error
+    around it (|ZMP − 0_zmp| and its x, y); one curve per run, time from the touch-down."""
+    events: list[tuple[str, pd.DataFrame, tuple[str, float]]] = []
+    for label, m in runs:
+        e = first_touchdown(m)
+        if e is not None:
+            events.append((label, m, e))
+    if not events:
+        return []
+    f13, ax = plt.subplots(figsize=(8, 4))
+    f14, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for label, m, (foot, t0) in events:
+        w = m[(m["t"] >= t0 - before) & (m["t"] <= t0 + after)]
+        tt = 1e3 * (w["t"] - t0)
+        ax.plot(tt, w[f"fz_{foot}"], label=f"{label} ({foot} foot)")
+        axs[0].plot(tt, 1e3 * np.hypot(w["zmp_err_x"], w["zmp_err_y"]), label=label)
+        axs[1].plot(tt, 1e3 * w["zmp_err_x"], label=f"{label} x")
+        axs[1].plot(tt, 1e3 * w["zmp_err_y"], "--", label=f"{label} y")
+    ax.set_xlabel("t − touch-down [ms]")
+    ax.set_ylabel("landing foot F_z [N]")
+    ax.set_title("Fig. 13: vertical ground reaction of the landing foot at heel strike")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    axs[0].set_ylabel("|ZMP error| [mm]")
+    axs[0].set_title("Fig. 14: ZMP deviation after the landing foot strikes the ground")
+    axs[1].set_ylabel("ZMP error [mm]")
+    axs[1].set_xlabel("t − touch-down [ms]")
+    for a in axs:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    return [save_figure(f13, figs / "fig13_impact_force.png"),
+            save_figure(f14, figs / "fig14_impact_zmp.png")]
+
+
 def tracking_figure(m: pd.DataFrame, prefix: str, path: Path, title: str, unit: str) -> Path:
     """Fig. 10 (dq) / Fig. 11 (dqd): tracking errors of the paper's joints, numbered as the
     paper (from the support leg): (a) support leg 1–6, (b) swing leg 7–12, (c) trunk 13–14."""
@@ -212,6 +269,7 @@ def run_figures(folder: Path) -> list[Path]:
         out.append(tracking_figure(m, "dqd", figs / "fig11_dqd.png",
                                    "Fig. 11: errors of tracking nominal angular velocities, "
                                    f"{label}", "rad/s"))
+        out += impact_figures([(label, m)], figs)
         out.append(topview_figure(m, figs / "zmp_topview.png", _z1(cfg),
                                   f"ZMP path over the footprints, {label}",
                                   "nominal ZMP 0_zmp"))
@@ -249,12 +307,13 @@ def sweep_label(run: Path) -> str:
 
 
 def sweep_figures(folder: Path, runs: list[Path]) -> list[Path]:
-    """Fig. 8 / Fig. 9 overlays of the ZMP error across the runs of a sweep."""
-    data = [(sweep_label(r), pd.read_csv(r / "metrics.csv", usecols=["t", "zmp_err_x",
-                                                                      "zmp_err_y"]))
-            for r in runs]
+    """Fig. 8 / Fig. 9 overlays of the ZMP error across the runs of a sweep, and Fig. 13 / 14
+    (the landing foot's force and the ZMP error around its touch-down) where a foot lands."""
+    cols = ["t", "zmp_err_x", "zmp_err_y", "fz_left", "fz_right"]
+    data = [(sweep_label(r), pd.read_csv(r / "metrics.csv", usecols=cols)) for r in runs]
     figs = folder / "figures"
     return [
         zmp_error_figure(data, "x", figs / "fig08_zmp_err_x.png", 8),
         zmp_error_figure(data, "y", figs / "fig09_zmp_err_y.png", 9),
+        *impact_figures(data, figs),
     ]

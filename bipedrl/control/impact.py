@@ -1,0 +1,150 @@
+"""P3: the impact-force controller at the landing foot (Sect. 4.3, eq. 11–14), switched by K.
+
+Eq. 11–14 as printed::
+
+    F_c = F0 − ∫₀ᵗ Q(ΔF) dt,   ΔF = F − F0,   Q(ΔF) = K_PF ΔF + K_IF ∫₀ᵗ ΔF dt,
+    P̂3 = −Ĵᵀ(q, x_cf) F_c,
+
+F, F0 (6,) the measured and nominal ground wrench [F; M] of the landing foot; per axis the
+characteristic polynomial f_j(s) = s² + k_pf s + k_if (gains by pole placement: k_pf = 2ζω,
+k_if = ω²).
+
+FORM DECISION. Our P1 (eq. 3) already subtracts Ĵᵀ F with the *measured* sole forces of this
+step, which makes the leg transparent to the contact force: the joints follow q̈_cmd whatever
+the pad pushes, and the whole impact goes into the pad. The constant part F0 of eq. 11 would
+subtract the nominal reaction a second time (a leg pushing the foot into the ground with F0 on
+top of what P1 already balances), so P3 here is the deviation part only:
+
+    F_c = −∫₀ᵗ Q(ΔF) dt,    P̂3 = −Ĵ_jᵀ F_c = Ĵ_jᵀ ∫ Q dt,
+
+i.e. an excess ground reaction (ΔF_z > 0) adds joint torques equivalent to a generalized force
+on the foot along ΔF — the leg gives way (active compliance, the role of the leg muscles the
+paper describes) — and a missing one (ΔF_z < 0, the foot landing late) presses it down. The
+wrench is taken about the sole origin (where the gait's F0 is given) and applied through the
+foot's Jacobian at the ankle-roll frame (the moment transferred there). Ĵ_j: the 18 joint
+columns of the foot Jacobian, so only the landing leg's joints act.
+
+Switch K: from a foot's measured touch-down (the sole sensors, rising through the support
+detector's threshold) for ``window`` s, on that foot, ramping from 1 to 0 over the last
+``fade`` of the window; the integrators restart at each touch-down, not at a rebound inside
+the window. A step of K back to 0 was measured to throw the foot: P1 then pulls it back onto
+its nominal path at once, and it lands a second time harder. The correction is capped
+(``f_max``, ``m_max``) so a wrong model cannot throw the leg. Joint tracking (P1) resists the
+deflection with its own stiffness: the conflict of Sect. 4.4, which a modified reference
+q_ref would resolve (not built).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bipedrl.state import Reference, State
+
+if TYPE_CHECKING:
+    from bipedrl.model.dynamics import RobotModel
+
+AXES = ("fx", "fy", "fz", "mx", "my", "mz")
+
+
+@dataclass(frozen=True)
+class ImpactGains:
+    """Numbers of the PI of eq. 11–13 (see :class:`bipedrl.config.ImpactConfig`)."""
+
+    kpf: np.ndarray  # (6,) s⁻¹
+    kif: np.ndarray  # (6,) s⁻²
+    window: float  # s
+    f_max: float  # N
+    m_max: float  # N·m
+    fade: float = 1.0  # fraction of the window over which K ramps from 1 to 0
+
+
+def impact_gains(omega_n: float, zeta: float, axes: list[str] | tuple[str, ...], window: float,
+                 f_max: float, m_max: float, fade: float = 1.0) -> ImpactGains:
+    """Pole placement f_j(s) = s² + k_pf s + k_if = s² + 2ζω s + ω² on the chosen ``axes``
+    (names from :data:`AXES`); the other axes get zero gains (no feedback)."""
+    if omega_n <= 0 or zeta <= 0:
+        raise ValueError("impact omega_n and zeta must be > 0")
+    bad = [a for a in axes if a not in AXES]
+    if bad:
+        raise ValueError(f"impact axes must be among {AXES}, got {bad}")
+    on = np.array([a in axes for a in AXES], dtype=float)
+    if not 0.0 < fade <= 1.0:
+        raise ValueError("impact fade must be in (0, 1]")
+    return ImpactGains(kpf=2 * zeta * omega_n * on, kif=omega_n ** 2 * on, window=window,
+                       f_max=f_max, m_max=m_max, fade=fade)
+
+
+class ImpactController:
+    """P3 ``torques(state, ref) -> (18,)`` N·m; call after P1 has updated ``model`` this step."""
+
+    def __init__(self, model: RobotModel, gains: ImpactGains, dt: float, sole_offset: np.ndarray):
+        self.model = model
+        self.g = gains
+        self.dt = dt
+        self.sole_offset = np.asarray(sole_offset, float)  # (3,) sole origin in the foot frame
+        self.reset_episode()
+
+    def reset_episode(self) -> None:
+        self.contact = (True, True)  # measured contact at the last step [left, right]
+        self.foot = -1  # landing foot while K = 1, else −1
+        self.t_on = 0.0
+        self.I_dF = np.zeros(6)  # ∫ΔF dt
+        self.I_Q = np.zeros(6)  # ∫Q dt  (F_c = −∫Q dt)
+        self.dF = np.zeros(6)
+        self.F_c = np.zeros(6)
+
+    @property
+    def K(self) -> float:
+        """The switch K of Fig. 4: 1 while the impact controller acts (before the fade)."""
+        return 1.0 if self.foot >= 0 else 0.0
+
+    def sole_wrench(self, state: State, foot: int) -> np.ndarray:
+        """(6,) measured ground wrench [F; M] on ``foot`` about its sole origin, world axes."""
+        m = self.model
+        s = m.foot_pos[foot] + m.foot_rot[foot] @ self.sole_offset
+        f = state.corner_forces[foot]  # (4, 3)
+        r = state.corner_points[foot] - s
+        return np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])
+
+    def torques(self, state: State, ref: Reference) -> np.ndarray:
+        sup = state.support
+        contact = (sup in ("left", "double"), sup in ("right", "double"))
+        for i in (0, 1):
+            # touch-down of foot i: K = 1 (a rebound inside the window does not restart it)
+            if contact[i] and not self.contact[i] and self.foot != i:
+                self.foot, self.t_on = i, state.t
+                self.I_dF[:] = 0.0
+                self.I_Q[:] = 0.0
+        self.contact = contact
+        i = self.foot
+        if i < 0 or state.t - self.t_on >= self.g.window or not any(contact):
+            self.foot = -1
+            self.dF[:] = 0.0
+            self.F_c[:] = 0.0
+            return np.zeros(18)
+        g, dt = self.g, self.dt
+        self.dF = self.sole_wrench(state, i) - ref.F0_landing  # ΔF = F − F0 (eq. 11)
+        self.I_dF += self.dF * dt
+        Q = g.kpf * self.dF + g.kif * self.I_dF  # eq. 13
+        self.I_Q += Q * dt
+        F_c = -self.I_Q  # eq. 11 without F0 (module docstring)
+        age = (state.t - self.t_on) / g.window  # in [0, 1)
+        if age > 1.0 - g.fade:  # K ramps back to 0 over the last ``fade`` of the window
+            F_c = F_c * ((1.0 - age) / g.fade)
+        f, mo = F_c[:3], F_c[3:]
+        nf, nm = float(np.linalg.norm(f)), float(np.linalg.norm(mo))
+        if nf > g.f_max:
+            f = f * (g.f_max / nf)
+        if nm > g.m_max:
+            mo = mo * (g.m_max / nm)
+        self.F_c = np.concatenate([f, mo])
+        m = self.model
+        o_to_s = m.foot_rot[i] @ self.sole_offset  # sole origin − foot origin, world
+        at_foot = np.concatenate([f, mo + np.cross(o_to_s, f)])  # the same wrench about o
+        return -(m.J_feet[i][:, 6:].T @ at_foot)  # eq. 14: P̂3 = −Ĵ_jᵀ F_c
+
+
+__all__ = ["AXES", "ImpactController", "ImpactGains", "impact_gains"]
