@@ -16,7 +16,7 @@ Each case is run ``REPEATS`` times, each run next to a bare-step measurement; a 
 the minimum over its repeats, and ``ratio_to_bare`` divides a loop by the bare step measured
 beside it (``bare_us``). Prints a markdown table, saves ``bench.csv`` and ``bench.md``, and
 ends with the line ``loop/bare_step ratio: X.XX`` for the last, richest case: footpad +
-computed torque + the GARIC compensator + recording.
+computed torque + the GARIC compensator + the impact controller + recording.
 """
 
 from __future__ import annotations
@@ -121,6 +121,7 @@ CASES = [
     ("loop/footpad/tracking (flat_halfstep)", ["experiment=flat_halfstep"]),
     ("loop/footpad/tracking_rl (flat_halfstep)", ["experiment=flat_halfstep",
                                                   "controller=tracking_rl"]),
+    ("loop/footpad/hybrid (flat_halfstep)", ["experiment=flat_halfstep", "controller=hybrid"]),
 ]
 """The last case is the full loop the ratio line reports."""
 
