@@ -9,12 +9,13 @@ import pandas as pd
 KEY_COLUMNS = ["experiment", "controller", "contact", "seed", "status", "slope_x_deg",
                "slope_y_deg", "duration_s", "fall_time_s", "zmp_err_rms_x", "zmp_err_rms_y",
                "zmp_err_max", "safety_zone_fraction", "min_zmp_margin", "dq_rms_final",
-               "step_length_m", "step_period_s", "real_time_factor"]
+               "impact_peak_fz", "step_length_m", "step_period_s", "real_time_factor"]
 """Columns of the per-run table (units: README column table; lengths m, angles deg)."""
 GROUP_KEYS = ["experiment", "controller", "contact", "slope_x_deg", "slope_y_deg"]
 """A comparison group: everything but the seed."""
 COMPARE_COLUMNS = ["duration_s", "zmp_err_rms_x", "zmp_err_rms_y", "zmp_err_max",
-                   "safety_zone_fraction", "min_zmp_margin", "dq_rms_final", "dqd_rms_final"]
+                   "safety_zone_fraction", "min_zmp_margin", "dq_rms_final", "dqd_rms_final",
+                   "impact_peak_fz"]
 
 
 def load_summaries(runs: list[Path]) -> pd.DataFrame:
