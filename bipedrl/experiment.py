@@ -11,6 +11,7 @@ closed and ``summary.csv`` is written with the status that says what happened.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
@@ -310,6 +311,22 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
 
 
+@contextlib.contextmanager
+def signals_deferred():
+    """Hold SIGINT and SIGTERM until the block is done (POSIX; elsewhere a no-op): a batch
+    handed to the writer and the count of rows sent must change together, or an interrupt
+    between the two sends the batch twice."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
+
+
 def interrupt_inside(e: BaseException) -> bool:
     """True when ``e`` is, or was caused by, a KeyboardInterrupt (Ctrl-C, or SIGTERM turned
     into one). A Ctrl-C that lands inside a Python callback of a compiled kernel's dispatcher
@@ -386,8 +403,9 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
             if k == 0:  # the loop clock starts after the first step, which compiles the
                 t_loop = time.perf_counter()  # kernels on a cold cache (about 2 s, once)
             if (k + 1) % FLUSH == 0:
-                writer.rows(rows[flushed:k + 1])
-                flushed = k + 1
+                with signals_deferred():  # a Ctrl-C here would send the batch twice (seen)
+                    writer.rows(rows[flushed:k + 1])
+                    flushed = k + 1
                 if bar is not None:
                     bar.update(FLUSH)
     except (KeyboardInterrupt, Diverged):

@@ -184,6 +184,27 @@ def test_ctrl_c_in_a_kernel_callback_is_an_interruption(tmp_path: Path,
     assert len(read_topic(tmp_path / "log.mcap", "/zmp")) == 299
 
 
+def test_ctrl_c_while_a_batch_is_sent_records_it_once(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """Seen in CI: a SIGINT that arrived while a batch went to the writer sent it twice."""
+    import bipedrl.experiment as ex
+
+    real, calls = ex.RunWriter.rows, {"n": 0}
+
+    def rows(self, batch):
+        real(self, batch)
+        calls["n"] += 1
+        if calls["n"] == 2:  # a real signal, right after the second batch was handed over
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(ex.RunWriter, "rows", rows)
+    s = run(_stand_config(2.0), tmp_path)
+    assert s["status"] == "interrupted"
+    m = pd.read_csv(tmp_path / "metrics.csv")
+    assert len(m) == round(s["duration_s"] / 0.001) == m["t"].nunique()
+    assert np.all(np.diff(m["t"]) > 0)
+
+
 def test_ctrl_c_during_set_up_still_writes_a_summary(tmp_path: Path,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
     import bipedrl.experiment as ex
