@@ -6,17 +6,16 @@ Cases, each on the same robot and the same posture:
   PyBullet's rigid contact with constant torques, nothing else.
 * ``loop/<contact>/<controller>``: the real experiment loop
   (:func:`bipedrl.experiment.run`, writer in its child process), µs per step from the
-  loop's own clock, and a breakdown measured by an instrumented copy of the loop:
-  sense (joint and foot states, corner kinematics, the pad forces), controller (model
-  update + P1 + P2), apply (torques and pad forces into PyBullet), physics
-  (``stepSimulation``), and the rest of the real loop (recording rows, support detection,
-  fall checks, Python overhead) as ``other_us``.
+  loop's own clock, and a breakdown measured by an instrumented copy of the loop (see
+  :func:`_breakdown`: sense, pad, model, P1, P2_P3, record, apply, physics), and the rest of
+  the real loop (support detection, fall checks, batches to the recorder, Python overhead)
+  as ``other_us``. (The stand-in PD updates the model inside P1.)
 
 Each case is run ``REPEATS`` times, each run next to a bare-step measurement; a figure is
 the minimum over its repeats, and ``ratio_to_bare`` divides a loop by the bare step measured
 beside it (``bare_us``). Prints a markdown table, saves ``bench.csv`` and ``bench.md``, and
-ends with the line ``loop/bare_step ratio: X.XX`` for the last, richest case: footpad +
-computed torque + the GARIC compensator + the impact controller + recording.
+ends with the line ``loop/bare_step ratio: X.XX`` for :data:`RATIO_CASE`, the full loop of
+footpad, sensing, model, computed torque P1 and recording.
 """
 
 from __future__ import annotations
@@ -52,41 +51,87 @@ def _bare_step(seconds: float) -> float:
     return dt * 1e6
 
 
-def _breakdown(cfg: Config, seconds: float) -> dict[str, float]:
-    """µs per step of each part, from an instrumented copy of the loop."""
-    from bipedrl.experiment import build
+PARTS = ("sense", "pad", "model", "P1", "P2_P3", "record", "apply", "physics")
+"""The parts of a control step the breakdown times (µs each, ``<part>_us`` columns)."""
 
-    parts = {"sense": 0.0, "controller": 0.0, "apply": 0.0, "physics": 0.0}
+
+def _breakdown(cfg: Config, seconds: float) -> dict[str, float]:
+    """µs per step of each part, from an instrumented copy of the loop: ``sense`` (PyBullet
+    reads, corner kinematics, the State), ``pad`` (the footpad law), ``model`` (Pinocchio
+    update), ``P1``, ``P2_P3`` (compensator and impact controller), ``record`` (torque
+    saturation and the metrics row), ``apply`` (torques and pad forces into PyBullet),
+    ``physics`` (``stepSimulation``). The real loop's remainder (support detection, fall
+    checks, batches to the recorder) is ``other_us`` in the table."""
+    import numpy as np
+
+    from bipedrl.balance.support import SupportDetector
+    from bipedrl.experiment import _record_step, _torque_limits, build
+    from bipedrl.recording.columns import N_METRICS, PHASES, SUPPORTS
+    from bipedrl.robot.joints import paper_to_urdf
+
+    pc = time.perf_counter
+    parts = dict.fromkeys(PARTS, 0.0)
     with tempfile.TemporaryDirectory() as tmp:
         b = build(cfg, Path(tmp))
-        plant = b.plant
-        plant.reset(b.init, pivot=b.pivot, sink=b.sink)  # type: ignore[attr-defined]
+        plant, ctrl = b.plant, b.controller
+        plant.reset(b.init, pivot=b.pivot, sink=b.sink, tilt=b.tilt)  # type: ignore[attr-defined]
         pb = plant.pb
+        if plant.pad is not None:  # time the pad law inside sense()
+            pad_forces = plant.pad.forces
+
+            def timed_pad(*a):
+                t = pc()
+                out = pad_forces(*a)
+                parts["pad"] += pc() - t
+                return out
+
+            plant.pad.forces = timed_pad  # type: ignore[method-assign]
+        model = getattr(ctrl.P1, "model", None)
+        split = model is not None and hasattr(ctrl.P1, "update_model")  # computed torque
+        if split:
+            ctrl.P1.update_model = False  # type: ignore[attr-defined]
         n = int(round((cfg.duration or b.reference.duration) / cfg.dt))
+        row = np.zeros(N_METRICS)
+        lim, perm = _torque_limits(cfg), paper_to_urdf("left")
+        support = SupportDetector()
         for k in range(n):
-            t0 = time.perf_counter()
+            t0 = pc()
             s = plant.sense()
-            s.support = "left" if b.reference.phase_at(k) == "ssp" else "double"
-            t1 = time.perf_counter()
-            tau = b.controller.torques(s, b.reference.at(k))
-            t2 = time.perf_counter()
-            plant.apply(tau)
+            s.support = support.update(s.foot_normal_force())
+            ref = b.reference.at(k)
+            t1 = pc()
+            if split:
+                model.update(s)  # type: ignore[union-attr]
+            t2 = pc()
+            tau = ctrl.P1.torques(s, ref)
+            t3 = pc()
+            for term in (ctrl.P2, ctrl.P3):
+                if term is not None:
+                    tau = tau + term.torques(s, ref)
+            t4 = pc()
+            tau_sat, _ = _record_step(row, s.t, 0, PHASES.index(b.reference.phase_at(k)),
+                                      SUPPORTS.index(s.support), s.base_pos, s.base_quat,
+                                      s.sole_forces, ctrl.signals(), tau, lim, s.q, s.dq, ref.q0,
+                                      ref.dq0, perm, ref.zmp0, s.corner_points)
+            t5 = pc()
+            plant.apply(tau_sat)
             pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
                                          forces=plant._tau.tolist(), physicsClientId=plant.cid)
             if plant.pad is not None:
                 plant.apply_pad_forces(plant._points, plant._corner_f, plant._normal_f)
-            t3 = time.perf_counter()
+            t6 = pc()
             pb.stepSimulation(physicsClientId=plant.cid)
             if plant.pad is None:
                 plant._read_rigid_contacts()
             plant._k += 1
             plant.t = plant._k * plant.dt
-            t4 = time.perf_counter()
+            t7 = pc()
+            for name, dt in zip(PARTS[2:], (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5, t7 - t6),
+                                strict=True):
+                parts[name] += dt
             parts["sense"] += t1 - t0
-            parts["controller"] += t2 - t1
-            parts["apply"] += t3 - t2
-            parts["physics"] += t4 - t3
         plant.close()
+    parts["sense"] -= parts["pad"]
     return {k: v / n * 1e6 for k, v in parts.items()}
 
 
@@ -123,7 +168,9 @@ CASES = [
                                                   "controller=tracking_rl"]),
     ("loop/footpad/hybrid (flat_halfstep)", ["experiment=flat_halfstep", "controller=hybrid"]),
 ]
-"""The last case is the full loop the ratio line reports."""
+RATIO_CASE = "loop/footpad/tracking (flat_halfstep)"
+"""The full loop of the ratio line: footpad, sensing, model, P1 and recording (issue 5's
+definition); the compensated mixes after it cost what their terms add."""
 
 
 def cases() -> list[tuple[str, Config]]:
@@ -166,8 +213,8 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFr
     md = _markdown(df)
     (out_dir / "bench.md").write_text(md + "\n")
     print(md)
-    last = rows[-1]  # the last case: the full loop
-    print(f"loop/bare_step ratio: {last['ratio_to_bare']:.2f}")
+    full = next(r for r in rows if r["case"] == RATIO_CASE)
+    print(f"loop/bare_step ratio: {full['ratio_to_bare']:.2f}")
     return df
 
 
