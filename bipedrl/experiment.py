@@ -303,6 +303,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+        if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
+            end.loop_us = getattr(built, "loop_us", math.nan)
         meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
         writer.close(meta)
         plant.close()
@@ -419,7 +421,10 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
     finally:
         if bar is not None:
             bar.close()
-    end.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(end.steps - 1, 1)
+        # µs per step from the 2nd step on, also when the episode was cut (k steps done)
+        steps = end.steps if end.status == "fell" or k == n - 1 else k
+        b.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(steps - 1, 1)  # type: ignore[attr-defined]
+    end.loop_us = b.loop_us  # type: ignore[attr-defined]
     writer.rows(rows[flushed:end.steps])  # COM and /tf: the writer derives them
     return end
 

@@ -180,6 +180,7 @@ def test_ctrl_c_in_a_kernel_callback_is_an_interruption(tmp_path: Path,
     s = run(_stand_config(1.0), tmp_path)
     assert s["status"] == "interrupted"
     assert s["duration_s"] == pytest.approx(0.299)
+    assert 0 < s["loop_us_per_step"] < 1e5  # the loop time of the steps that ran
     assert len(pd.read_csv(tmp_path / "metrics.csv")) == 299
     assert len(read_topic(tmp_path / "log.mcap", "/zmp")) == 299
 
