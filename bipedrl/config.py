@@ -201,8 +201,6 @@ class ImpactConfig:
                          self.fade)
         except ValueError as e:
             raise ConfigError(f"controller.p3: {e}") from None
-        if not (self.window > 0 and self.f_max >= 0 and self.m_max >= 0):
-            raise ConfigError("controller.p3: window must be > 0 s, f_max and m_max >= 0")
 
 
 @dataclass

@@ -32,7 +32,7 @@ from bipedrl.gait.reference import GaitReference
 from bipedrl.jit import kernel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
-from bipedrl.recording.summary import write_setup_summary
+from bipedrl.recording.summary import config_meta, write_setup_summary
 from bipedrl.recording.writer import RunWriter
 from bipedrl.robot.joints import URDF_JOINTS, from_paper, paper_to_urdf
 from bipedrl.robot.params import RobotParams
@@ -347,10 +347,8 @@ def interrupt_inside(e: BaseException) -> bool:
 def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:
     pad = b.plant.pad
     return {
-        "experiment": cfg.name, "controller": cfg.controller.name, "contact": cfg.contact.kind,
-        "seed": cfg.seed, "status": end.status, "robot_mass_kg": round(b.plant.mass, 6),
-        "slope_x_deg": cfg.terrain.slope_x_deg, "slope_y_deg": cfg.terrain.slope_y_deg,
-        "episodes": cfg.episodes, "fall_time_s": end.fall_time, "wall_time_s": wall,
+        **config_meta(cfg, end.status, wall), "robot_mass_kg": round(b.plant.mass, 6),
+        "fall_time_s": end.fall_time,
         "pad_deflection_mm": 1e3 * pad.mean_deflection() if pad is not None else math.nan,
         "step_length_m": b.reference.step_length_m, "step_period_s": b.reference.step_period_s,
         "loop_us_per_step": end.loop_us,
@@ -379,6 +377,7 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
     end = EpisodeEnd("completed", math.nan, n, math.nan)
     flushed = k = 0
     side = b.paper_side  # type: ignore[attr-defined]
+    cos_max_tilt = math.cos(math.radians(cfg.fall.max_tilt_deg))
     t_loop = time.perf_counter()
     try:
         for k in range(n):
@@ -399,7 +398,7 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
                     plant.push(link, force, point)
             plant.apply(tau_sat)
             plant.step()
-            if _fallen(plant, s, cfg, check_contacts=(k % FALL_CHECK == 0)):
+            if _fallen(plant, s, cfg, (k % FALL_CHECK == 0), cos_max_tilt):
                 end = EpisodeEnd("fell", s.t, k + 1, math.nan)
                 break
             if k == 0:  # the loop clock starts after the first step, which compiles the
@@ -520,16 +519,16 @@ def _record_step(row, t, ep, phase, support, base_pos, base_quat, sole_forces, s
     return tau_sat, finite
 
 
-def _fallen(plant: Plant, s: State, cfg: Config, check_contacts: bool) -> bool:
+def _fallen(plant: Plant, s: State, cfg: Config, check_contacts: bool,
+            cos_max_tilt: float) -> bool:
     """Trunk tilt, pelvis height above the ground, or (every few steps) a non-foot body on the
     ground."""
     x, y, z, w = s.base_quat.tolist()
     nx, ny, nz = plant.normal
     up = (2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y))  # pelvis z axis
-    if up[0] * nx + up[1] * ny + up[2] * nz < math.cos(math.radians(cfg.fall.max_tilt_deg)):
+    if up[0] * nx + up[1] * ny + up[2] * nz < cos_max_tilt:
         return True
-    px, py, pz = s.base_pos.tolist()
-    if px * nx + py * ny + pz * nz < cfg.fall.min_pelvis_height:  # height above the ground
+    if plant.ground_height(s.base_pos) < cfg.fall.min_pelvis_height:
         return True
     return bool(check_contacts and cfg.fall.non_foot_contact and plant.non_foot_ground_contact())
 
@@ -553,12 +552,8 @@ def summarize(cfg: Config, rows: np.ndarray, status: str, fall_time: float, wall
     that run their own loop, e.g. :mod:`bipedrl.toy`)."""
     from bipedrl.recording.summary import summarize as _summarize
 
-    meta = {
-        "experiment": cfg.name, "controller": cfg.controller.name, "contact": cfg.contact.kind,
-        "seed": cfg.seed, "status": status, "robot_mass_kg": round(mass, 6),
-        "slope_x_deg": cfg.terrain.slope_x_deg, "slope_y_deg": cfg.terrain.slope_y_deg,
-        "episodes": cfg.episodes, "fall_time_s": fall_time, "wall_time_s": wall,
-    }
+    meta = {**config_meta(cfg, status, wall), "robot_mass_kg": round(mass, 6),
+            "fall_time_s": fall_time}
     if built is not None:
         meta.update(step_length_m=built.reference.step_length_m,
                     step_period_s=built.reference.step_period_s)

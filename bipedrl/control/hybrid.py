@@ -130,16 +130,14 @@ class HybridController:
         self.P1 = P1
         self.P2 = P2
         self.P3 = P3
-        self.last = (np.zeros(18), np.zeros(18), np.zeros(18))
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        p1 = self.P1.torques(state, ref)  # also updates the shared model for this step
-        if self.P2 is None and self.P3 is None:
-            return p1
-        p2 = self.P2.torques(state, ref) if self.P2 is not None else np.zeros(18)
-        p3 = self.P3.torques(state, ref) if self.P3 is not None else np.zeros(18)
-        self.last = (p1, p2, p3)
-        return p1 + p2 + p3
+        tau = self.P1.torques(state, ref)  # also updates the shared model for this step
+        if self.P2 is not None:
+            tau = tau + self.P2.torques(state, ref)
+        if self.P3 is not None:
+            tau = tau + self.P3.torques(state, ref)
+        return tau
 
     def signals(self) -> tuple[float, float, float, float]:
         """(R, R̂, v, σ) for the metrics; nan where no learner runs."""

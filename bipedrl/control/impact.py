@@ -73,6 +73,8 @@ def impact_gains(omega_n: float, zeta: float, axes: list[str] | tuple[str, ...],
     on = np.array([a in axes for a in AXES], dtype=float)
     if not 0.0 < fade <= 1.0:
         raise ValueError("impact fade must be in (0, 1]")
+    if not (window > 0 and f_max >= 0 and m_max >= 0):
+        raise ValueError("impact window must be > 0 s, f_max and m_max >= 0")
     return ImpactGains(kpf=2 * zeta * omega_n * on, kif=omega_n ** 2 * on, window=window,
                        f_max=f_max, m_max=m_max, fade=fade)
 

@@ -147,14 +147,8 @@ class RobotModel:
     def configuration(self, state: State) -> tuple[np.ndarray, np.ndarray]:
         """(q_pin (25,), v_pin (24,)) of ``state``; base twist world -> local frame."""
         q, v = self.q_pin, self.v_pin
-        q[0:3] = state.base_pos
-        q[3:7] = state.base_quat
-        q[3:7] /= np.linalg.norm(q[3:7])
-        q[7:] = state.q
-        R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()  # w, x, y, z
-        v[0:3] = R.T @ state.base_lin_vel  # v_loc = Rᵀ v_world
-        v[3:6] = R.T @ state.base_ang_vel  # ω_loc = Rᵀ ω_world
-        v[6:] = state.dq
+        _configure(state.base_pos, state.base_quat, state.q, state.base_lin_vel,
+                   state.base_ang_vel, state.dq, q, v)  # v_loc = Rᵀ v_world, ω_loc = Rᵀ ω
         return q, v
 
     # --- the per-step update ------------------------------------------------------
@@ -166,9 +160,7 @@ class RobotModel:
         base twist, symmetrizing M) is compiled (:func:`_configure`, :func:`_symmetrize`).
         """
         model, data = self.model, self.data
-        q, v = self.q_pin, self.v_pin
-        _configure(state.base_pos, state.base_quat, state.q, state.base_lin_vel,
-                   state.base_ang_vel, state.dq, q, v)
+        q, v = self.configuration(state)
         _symmetrize(self.M, pin.crba(model, data, q, pin.Convention.WORLD))
         self.h[:] = pin.nonLinearEffects(model, data, q, v)
         for k, jid in enumerate(self.foot_joint_ids):

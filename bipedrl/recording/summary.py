@@ -87,14 +87,19 @@ def impact_measures(rows: np.ndarray, dt: float) -> tuple[float, float]:
     return peak, recovery
 
 
+def config_meta(cfg: Any, status: str, wall: float) -> dict[str, Any]:
+    """The :data:`META_KEYS` a run's config fixes (experiment, controller, contact, seed,
+    slopes, episodes), with ``status`` and the wall time, s. ``cfg``: the typed Config."""
+    return {"experiment": cfg.name, "controller": cfg.controller.name,
+            "contact": cfg.contact.kind, "seed": cfg.seed, "status": status,
+            "slope_x_deg": cfg.terrain.slope_x_deg, "slope_y_deg": cfg.terrain.slope_y_deg,
+            "episodes": cfg.episodes, "wall_time_s": wall}
+
+
 def write_setup_summary(cfg: Any, out: Path, status: str, wall: float) -> None:
     """summary.csv of a run stopped before its first step (no metrics, no log): what the config
     says, ``status`` and zero duration. ``cfg``: the typed :class:`~bipedrl.config.Config`."""
     import pandas as pd
 
-    meta = {"experiment": cfg.name, "controller": cfg.controller.name,
-            "contact": cfg.contact.kind, "seed": cfg.seed, "status": status,
-            "slope_x_deg": cfg.terrain.slope_x_deg, "slope_y_deg": cfg.terrain.slope_y_deg,
-            "episodes": cfg.episodes, "wall_time_s": wall}
-    row = summarize(np.empty((0, N_METRICS)), meta, cfg.dt)
+    row = summarize(np.empty((0, N_METRICS)), config_meta(cfg, status, wall), cfg.dt)
     pd.DataFrame([row], columns=SUMMARY_COLUMNS).to_csv(Path(out) / "summary.csv", index=False)

@@ -228,16 +228,22 @@ def pad_forces(
     :func:`pad_forces_vectorised`, which documents it).
 
     Computed by :func:`_pad_kernel`, a plain loop over the 8 corners compiled with Numba:
-    with 8 elements numpy's per-call overhead dominates (numpy form 27 µs, the loop in Python
-    floats 16 µs, compiled 1–2 µs; ``tests/test_footpad.py`` checks the forms agree to 1e-12).
+    with 8 elements numpy's per-call overhead dominates (measured: numpy form 36 µs, the loop
+    in Python floats 16 µs, compiled 9 µs with the call and its arrays;
+    ``tests/test_footpad.py`` checks the forms agree to 1e-12).
     """
-    P = params
+    return pad_step(np.ascontiguousarray(p, dtype=np.float64),
+                    np.ascontiguousarray(v, dtype=np.float64),
+                    np.ascontiguousarray(R_gw, dtype=np.float64), kernel_params(params, dt), st)
+
+
+def pad_step(p: np.ndarray, v: np.ndarray, R_gw: np.ndarray, prm: tuple[float, ...],
+             st: PadState) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pad_forces` with the parameters already packed (:func:`kernel_params`) and the
+    arrays already contiguous float64 (the plant's per-step call)."""
     f, fn, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta = _pad_kernel(
-        np.ascontiguousarray(p, dtype=np.float64).reshape(8, 3),
-        np.ascontiguousarray(v, dtype=np.float64).reshape(8, 3),
-        np.ascontiguousarray(R_gw, dtype=np.float64),
-        kernel_params(P, dt),
-        st.e_m.reshape(8), st.anchor.reshape(8, 2), st.in_contact.reshape(8))
+        p.reshape(8, 3), v.reshape(8, 3), R_gw, prm, st.e_m.reshape(8),
+        st.anchor.reshape(8, 2), st.in_contact.reshape(8))
     return f, fn
 
 

@@ -137,15 +137,12 @@ class Pad:
                ) -> tuple[np.ndarray, np.ndarray]:
         """(f_world (2, 4, 3), f_normal (2, 4)) at corner positions/velocities p, v (world);
         ``R_gw`` defaults to the ground given at construction."""
-        from bipedrl.sim.footpad import _pad_kernel
+        from bipedrl.sim.footpad import pad_step
 
         R = self.R_gw if R_gw is None else R_gw
         assert R is not None, "Pad needs the ground rotation R_gw"
-        st = self.state
-        f, fn, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta = _pad_kernel(
-            p.reshape(8, 3), v.reshape(8, 3), R, self._prm, st.e_m.reshape(8),
-            st.anchor.reshape(8, 2), st.in_contact.reshape(8))  # = footpad.pad_forces
-        self._delta = st.delta
+        f, fn = pad_step(p, v, R, self._prm, self.state)  # = footpad.pad_forces
+        self._delta = self.state.delta
         return f, fn
 
     def static_deflection(self, total_load: float, n_corners: int = 8) -> float:
@@ -477,8 +474,10 @@ class Plant:
         return self._mass_fraction @ P
 
     def ground_height(self, point: np.ndarray) -> float:
-        """Signed height of a world point above the ground plane, m."""
-        return float(self.R_gw[:, 2] @ point)
+        """Signed height of a world point above the ground plane, m (in floats: the fall check
+        calls it every step)."""
+        (px, py, pz), (nx, ny, nz) = point.tolist(), self.normal
+        return px * nx + py * ny + pz * nz
 
     def non_foot_ground_contact(self) -> bool:
         """True when any body other than the feet touches the ground."""
