@@ -27,10 +27,12 @@ def tests(session: nox.Session) -> None:
 
 @nox.session
 def lint(session: nox.Session) -> None:
-    """ruff (style, imports, bugbear) and mypy (types)."""
+    """ruff (style, imports, bugbear), mypy (types) and import-linter (the architecture
+    contracts in pyproject.toml: pybullet only in bipedrl.sim, no import circle, ...)."""
     _install(session)
     session.run("ruff", "check", "bipedrl", "tests", "noxfile.py")
     session.run("mypy")
+    session.run("lint-imports")
 
 
 @nox.session

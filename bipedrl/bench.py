@@ -5,11 +5,12 @@ Cases, each on the same robot and the same posture:
 * ``bare_step``: a plain PyBullet user's cost — ``stepSimulation`` of the robot on
   PyBullet's rigid contact with constant torques, nothing else.
 * ``loop/<contact>/<controller>``: the real experiment loop
-  (:func:`bipedrl.experiment.run`, writer in its child process), µs per step from the
-  loop's own clock, and a breakdown measured by an instrumented copy of the loop (see
-  :func:`_breakdown`: sense, pad, model, P1, P2_P3, record, apply, physics), and the rest of
-  the real loop (support detection, fall checks, batches to the recorder, Python overhead)
-  as ``other_us``. (The stand-in PD updates the model inside P1.)
+  (:func:`bipedrl.experiment.run.run`, writer in its child process), µs per step from the
+  loop's own clock, and a breakdown measured by the loop's timing hook (see
+  :func:`_breakdown`: the same loop with its timing hook — sense, pad, model, P1, P2_P3,
+  record, apply, physics), and the rest of the real loop (support detection, fall checks,
+  batches to the recorder, Python overhead) as ``other_us``. (The stand-in PD updates the
+  model inside P1.)
 
 Each case is run ``REPEATS`` times, each run next to a bare-step measurement; a figure is
 the minimum over its repeats, and ``ratio_to_bare`` divides a loop by the bare step measured
@@ -26,138 +27,107 @@ from pathlib import Path
 
 import pandas as pd
 
-from bipedrl.config import Config, ContactConfig
+from bipedrl.config import Config, compose
+from bipedrl.sim.footpad import ContactConfig
 
 
 def _bare_step(seconds: float) -> float:
-    from bipedrl.experiment import build
+    """µs per ``stepSimulation`` of the robot on rigid contact with constant torques."""
+    from bipedrl.experiment.build import build
 
     with tempfile.TemporaryDirectory() as tmp:
         cfg = Config(name="bench", contact=ContactConfig(kind="rigid")).validate()
         b = build(cfg, Path(tmp))
-        pb, plant = b.plant.pb, b.plant
-        plant.reset(b.init, sink=b.sink)
-        tau = b.controller.torques(plant.sense(), b.reference.at(0))
-        pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
-                                     forces=tau.tolist(), physicsClientId=plant.cid)
-        n = int(seconds / cfg.dt)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
-                                         forces=tau.tolist(), physicsClientId=plant.cid)
-            pb.stepSimulation(physicsClientId=plant.cid)
-        dt = (time.perf_counter() - t0) / n
-        plant.close()
-    return dt * 1e6
+        b.plant.reset(b.init, sink=b.sink)
+        tau = b.controller.torques(b.plant.sense(), b.reference.at(0))
+        us = b.plant.bare_step_us(tau, int(seconds / cfg.dt))
+        b.plant.close()
+    return us
 
 
 PARTS = ("sense", "pad", "model", "P1", "P2_P3", "record", "apply", "physics")
 """The parts of a control step the breakdown times (µs each, ``<part>_us`` columns)."""
 
 
-def _breakdown(cfg: Config, seconds: float) -> dict[str, float]:
-    """µs per step of each part, from an instrumented copy of the loop: ``sense`` (PyBullet
-    reads, corner kinematics, the State), ``pad`` (the footpad law), ``model`` (Pinocchio
-    update), ``P1``, ``P2_P3`` (compensator and impact controller), ``record`` (torque
-    saturation and the metrics row), ``apply`` (torques and pad forces into PyBullet),
-    ``physics`` (``stepSimulation``). The real loop's remainder (support detection, fall
-    checks, batches to the recorder) is ``other_us`` in the table."""
-    import numpy as np
+class _Timing:
+    """The timing hook of the real loop (:class:`bipedrl.experiment.loop.Loop`'s ``clock``)
+    plus timers around the pieces inside its phases: the pad law inside ``sense``, the model
+    update, P1 and P2 + P3 inside ``control``, ``apply`` (torques and pad forces into
+    PyBullet) and ``physics`` (``stepSimulation``) inside ``step``."""
 
-    from bipedrl.balance.support import SupportDetector
-    from bipedrl.experiment import _record_step, _torque_limits, build
-    from bipedrl.recording.columns import N_METRICS, PHASES, SUPPORTS
-    from bipedrl.robot.joints import paper_to_urdf
+    def __init__(self) -> None:
+        self.laps = dict.fromkeys(("begin", "sense", "control", "record", "step", "fallen"), 0.0)
+        self.parts = dict.fromkeys(PARTS, 0.0)
+        self.t = time.perf_counter()
+        self.steps = 0
 
-    pc = time.perf_counter
-    parts = dict.fromkeys(PARTS, 0.0)
-    with tempfile.TemporaryDirectory() as tmp:
-        b = build(cfg, Path(tmp))
-        plant, ctrl = b.plant, b.controller
-        plant.reset(b.init, pivot=b.pivot, sink=b.sink, tilt=b.tilt)  # type: ignore[attr-defined]
-        pb = plant.pb
-        if plant.pad is not None:  # time the pad law inside sense()
-            pad_forces = plant.pad.forces
+    def __call__(self, phase: str) -> None:
+        t = time.perf_counter()
+        self.laps[phase] += t - self.t
+        self.t = t
+        if phase == "fallen":
+            self.steps += 1
 
-            def timed_pad(*a):
-                t = pc()
-                out = pad_forces(*a)
-                parts["pad"] += pc() - t
-                return out
+    def timed(self, part: str, fn):
+        pc, parts = time.perf_counter, self.parts
 
-            plant.pad.forces = timed_pad  # type: ignore[method-assign]
-        model = getattr(ctrl.P1, "model", None)
-        split = model is not None and hasattr(ctrl.P1, "update_model")  # computed torque
-        if split:
-            ctrl.P1.update_model = False  # type: ignore[attr-defined]
-        n = int(round((cfg.duration or b.reference.duration) / cfg.dt))
-        row = np.zeros(N_METRICS)
-        lim, perm = _torque_limits(cfg), paper_to_urdf("left")
-        support = SupportDetector()
-        for k in range(n):
+        def wrapper(*a, **kw):
             t0 = pc()
-            s = plant.sense()
-            s.support = support.update(s.foot_normal_force())
-            ref = b.reference.at(k)
-            t1 = pc()
-            if split:
-                model.update(s)  # type: ignore[union-attr]
-            t2 = pc()
-            tau = ctrl.P1.torques(s, ref)
-            t3 = pc()
-            for term in (ctrl.P2, ctrl.P3):
-                if term is not None:
-                    tau = tau + term.torques(s, ref)
-            t4 = pc()
-            tau_sat, _ = _record_step(row, s.t, 0, PHASES.index(b.reference.phase_at(k)),
-                                      SUPPORTS.index(s.support), s.base_pos, s.base_quat,
-                                      s.sole_forces, ctrl.signals(), tau, lim, s.q, s.dq, ref.q0,
-                                      ref.dq0, perm, ref.zmp0, s.corner_points)
-            t5 = pc()
-            plant.apply(tau_sat)
-            pb.setJointMotorControlArray(plant.robot, plant.joint_ids, pb.TORQUE_CONTROL,
-                                         forces=plant._tau.tolist(), physicsClientId=plant.cid)
-            if plant.pad is not None:
-                plant.apply_pad_forces(plant._points, plant._corner_f, plant._normal_f)
-            t6 = pc()
-            pb.stepSimulation(physicsClientId=plant.cid)
-            if plant.pad is None:
-                plant._read_rigid_contacts()
-            plant._k += 1
-            plant.t = plant._k * plant.dt
-            t7 = pc()
-            for name, dt in zip(PARTS[2:], (t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5, t7 - t6),
-                                strict=True):
-                parts[name] += dt
-            parts["sense"] += t1 - t0
-        plant.close()
-    parts["sense"] -= parts["pad"]
-    return {k: v / n * 1e6 for k, v in parts.items()}
+            out = fn(*a, **kw)
+            parts[part] += pc() - t0
+            return out
+
+        return wrapper
+
+    def instrument(self, b) -> None:
+        """Wrap the pieces of a built run (:class:`bipedrl.experiment.build.Built`)."""
+        plant, ctrl = b.plant, b.controller
+        if plant.pad is not None:
+            plant.pad.forces = self.timed("pad", plant.pad.forces)
+        plant.send = self.timed("apply", plant.send)
+        plant.advance = self.timed("physics", plant.advance)
+        model = getattr(ctrl.P1, "model", None)
+        if model is not None and hasattr(ctrl.P1, "update_model"):  # computed torque
+            ctrl.P1.update_model = False
+            update, torques = self.timed("model", model.update), self.timed("P1", ctrl.P1.torques)
+
+            def p1(s, ref):
+                update(s)
+                return torques(s, ref)
+
+            ctrl.P1.torques = p1
+        else:  # the stand-in PD updates the model inside P1
+            ctrl.P1.torques = self.timed("P1", ctrl.P1.torques)
+        for term in (ctrl.P2, ctrl.P3):
+            if term is not None:
+                term.torques = self.timed("P2_P3", term.torques)
+
+    def result(self) -> dict[str, float]:
+        n = max(self.steps, 1)
+        out = {k: v / n * 1e6 for k, v in self.parts.items()}
+        out["sense"] = (self.laps["sense"] - self.parts["pad"]) / n * 1e6
+        out["record"] = self.laps["record"] / n * 1e6
+        return out
+
+
+def _breakdown(cfg: Config) -> dict[str, float]:
+    """µs per step of each part of the real loop, through its timing hook (see
+    :class:`_Timing`). The loop's remainder (support detection, the reference, fall checks,
+    batches to the recorder) is ``other_us`` in the table."""
+    from bipedrl.experiment.run import run
+
+    timing = _Timing()
+    with tempfile.TemporaryDirectory() as tmp:
+        run(cfg, Path(tmp), clock=timing, on_built=timing.instrument)
+    return timing.result()
 
 
 def _loop(cfg: Config) -> tuple[float, dict]:
-    from bipedrl.experiment import run
+    from bipedrl.experiment.run import run
 
     with tempfile.TemporaryDirectory() as tmp:
         s = run(cfg, Path(tmp))
     return float(s["loop_us_per_step"]), s
-
-
-def compose(overrides: list[str]) -> Config:
-    """A typed config from conf/ (as ``bipedrl run`` would build it)."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-
-    from bipedrl.cli import conf_dir
-    from bipedrl.config import register, to_typed
-
-    register()
-    GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-        cfg = to_typed(hydra_compose(config_name="config", overrides=overrides))
-    GlobalHydra.instance().clear()
-    return cfg
 
 
 CASES = [
@@ -199,7 +169,7 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFr
             loops.append(_loop(cfg)[0])
         bares += bare_c
         total, bare = min(loops), min(bare_c)
-        runs = [_breakdown(cfg, seconds) for _ in range(REPEATS)]
+        runs = [_breakdown(cfg) for _ in range(REPEATS)]
         parts = {k: min(r[k] for r in runs) for k in runs[0]}
         rows.append({"case": name, "us_per_step": total, "bare_us": bare,
                      "ratio_to_bare": total / bare, "real_time_factor": 1e6 / total / 1000,

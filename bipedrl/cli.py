@@ -30,20 +30,6 @@ commands:
 GROUPS = ("robot", "contact", "terrain", "gait", "controller", "experiment")
 
 
-def conf_dir() -> Path:
-    """The config directory: ``conf/`` of the checkout (editable install) or the copy packaged
-    in the wheel as ``bipedrl/conf``."""
-    here = Path(__file__).resolve().parent
-    for cand in (here.parent / "conf", here / "conf"):
-        if (cand / "config.yaml").is_file() and (cand / "experiment").is_dir():
-            return cand
-    raise FileNotFoundError("bipedrl's conf/ directory is not installed")
-
-
-def group_options(group: str) -> list[str]:
-    return sorted(p.stem for p in (conf_dir() / group).glob("*.yaml"))
-
-
 class OverrideError(ValueError):
     pass
 
@@ -56,7 +42,7 @@ def _schema_keys(path: list[str]) -> list[str]:
 
     cls: type = c.Config
     for part in path:
-        t = typing.get_type_hints(cls, vars(c)).get(part)
+        t = typing.get_type_hints(cls).get(part)
         if t is None or not dataclasses.is_dataclass(t):
             return []
         cls = t  # type: ignore[assignment]
@@ -69,7 +55,7 @@ def check_overrides(args: list[str]) -> None:
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from bipedrl.config import ConfigError, register, to_typed
+    from bipedrl.config import ConfigError, conf_dir, group_options, register, to_typed
 
     register()
     plain = [a for a in args if "=" in a and not a.startswith("-")]
@@ -139,7 +125,7 @@ def _run(argv: list[str]) -> int:
     import hydra
     from omegaconf import DictConfig
 
-    from bipedrl.config import register
+    from bipedrl.config import conf_dir, register
 
     if not any(a in ("--help", "-h", "--hydra-help", "--info") or a.startswith("--cfg")
                or a == "-c" for a in argv):
@@ -166,7 +152,7 @@ def _run(argv: list[str]) -> int:
         out = Path(hc.runtime.output_dir)
         logging.getLogger("bipedrl").info("run folder: %s", out)
         try:
-            from bipedrl.experiment import run  # imports the simulator and compiles kernels
+            from bipedrl.experiment.run import run  # imports the simulator, compiles kernels
         except KeyboardInterrupt:
             write_setup_summary(typed, out, "interrupted", 0.0)  # every run folder has one
             raise

@@ -10,17 +10,24 @@ code sees a DictConfig. Units SI (m, s, rad, N, N·m, kg) unless a name says ``_
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, OmegaConf
 
-from bipedrl.control.compensator.garic import GaricConfig
-from bipedrl.control.compensator.pi import PIConfig
+from bipedrl.balance.reinforcement import BalanceConfig
+from bipedrl.control.compensator.settings import CompensatorConfig
 from bipedrl.control.gains import GainConfig
+from bipedrl.control.impact import ImpactConfig
+from bipedrl.control.pd import PDConfig
 from bipedrl.gait.config import GaitConfig
-from bipedrl.sim.footpad import FootpadParams
+from bipedrl.sim.base import TerrainConfig
+from bipedrl.sim.footpad import ContactConfig
+from bipedrl.sim.toy import ToyConfig
 
 
 class ConfigError(ValueError):
@@ -50,183 +57,14 @@ class RobotConfig:
 
 
 @dataclass
-class ContactConfig:
-    """Foot–ground contact of the plant."""
-
-    kind: str = "rigid"
-    """``footpad``: the paper's elastic pad computed by bipedrl (Fig. 1b); ``rigid``: PyBullet's own
-    contact on sole corner spheres."""
-    k: float = FootpadParams.k
-    """Footpad: vertical linear spring per corner, N/m (stiffens as δ → thickness)."""
-    lam: float = FootpadParams.lam
-    """Footpad: Hunt–Crossley damping per corner (F = lam·δ·δ̇), N·s/m²."""
-    c0: float = FootpadParams.c0
-    """Footpad: linear vertical damper per corner (never pulling), N·s/m."""
-    k_m: float = FootpadParams.k_m
-    """Footpad: Maxwell-arm spring per corner (rubber's high-frequency stiffening), N/m."""
-    tau_m: float = FootpadParams.tau_m
-    """Footpad: Maxwell-arm relaxation time c_m/k_m, s."""
-    thickness: float = FootpadParams.thickness
-    """Footpad: pad thickness; the spring stiffens as the deflection approaches it, m."""
-    k_t: float = FootpadParams.k_t
-    """Footpad: horizontal spring per corner (heel/toe units), N/m."""
-    d_t: float = FootpadParams.d_t
-    """Footpad: horizontal damper per corner, N·s/m."""
-    mu: float = FootpadParams.mu
-    """Coulomb friction coefficient (footpad and rigid)."""
-    sensor_noise: float = 0.0
-    """Standard deviation of Gaussian noise on each sole sensor F1..F4, N (0 = off)."""
-
-    def validate(self) -> None:
-        _choice("contact.kind", self.kind, ("footpad", "rigid"))
-        for key in ("k", "thickness", "mu"):
-            if getattr(self, key) <= 0:
-                raise ConfigError(f"contact.{key} must be > 0, got {getattr(self, key)}")
-
-
-@dataclass
-class TerrainConfig:
-    """The ground plane. The nominal gait is planned for flat ground; a slope is the unknown
-    perturbation of the paper's Sect. 5."""
-
-    slope_x_deg: float = 0.0
-    """γ1, longitudinal inclination (positive: uphill in +x), degrees."""
-    slope_y_deg: float = 0.0
-    """γ2, lateral inclination (positive: the ground rises towards +y), degrees."""
-
-    def validate(self) -> None:
-        for key in ("slope_x_deg", "slope_y_deg"):
-            if abs(getattr(self, key)) > 20.0:
-                raise ConfigError(f"terrain.{key} must be within ±20 degrees")
-
-
-@dataclass
-class CompensatorConfig:
-    """P2: the compensator of ZMP dynamic reactions (Sect. 4.2)."""
-
-    kind: str = "none"
-    """``none`` | ``pi`` (conventional PI of ΔM, ref. [27]) | ``garic`` (the paper's learner)."""
-    distribution: str = "ankle_hip_waist"
-    """``ankle`` (eq. 9) or ``ankle_hip_waist`` (eq. 10)."""
-    rule_base: str = "expert"
-    """ANFIS initial consequents: ``expert`` or ``zero``."""
-    load: str = ""
-    """Path of a ``policy.pt`` to resume from (empty: fresh learner)."""
-    gamma: float = GaricConfig.gamma
-    """γ, discount per learner tick (eq. 4)."""
-    lam: float = GaricConfig.lam
-    """λ of TD(λ) (eq. 5–7)."""
-    lr_critic: float = GaricConfig.lr_critic
-    """Learning constant of the AEN weights A, B, C (dimensionless)."""
-    lr_actor: float = GaricConfig.lr_actor
-    """Learning constant of the ANFIS consequents (dimensionless)."""
-    lr_antecedent: float = GaricConfig.lr_antecedent
-    """Learning constant of the ANFIS membership-function centres (dimensionless)."""
-    sigma_scale: float = GaricConfig.sigma_scale
-    """SAM: σ = sigma_scale·(1 − exp(−|R̂|)) (eq. 8), N·m."""
-    input_scale: float = GaricConfig.input_scale
-    """ΔM scale of the ANFIS inputs (outer MF centres), N·m."""
-    torque_scale: float = GaricConfig.torque_scale
-    """Unit of the ANFIS consequents (expert rules saturate there), N·m."""
-    update_every: int = GaricConfig.update_every
-    """Control steps between learner ticks (1 = every step)."""
-    error_scale: list[float] = field(default_factory=lambda: [0.05, 0.5])
-    """AEN input scales of (RMS position error rad, RMS velocity error rad/s)."""
-    pi_kp: float = PIConfig.kp
-    """PI compensator: proportional gain on ΔM (dimensionless)."""
-    pi_ki: float = PIConfig.ki
-    """PI compensator: integral gain on ΔM, 1/s."""
-    pi_max: float = PIConfig.p_max
-    """PI compensator: output and integral clamp, N·m."""
-
-    def pi_config(self, dt: float = 1e-3) -> PIConfig:
-        """The PI compensator's settings (the one place that maps these fields)."""
-        return PIConfig(kp=self.pi_kp, ki=self.pi_ki, dt=dt, p_max=self.pi_max)
-
-    def garic_config(self, seed: int = 0, **extra: Any) -> GaricConfig:
-        """The GARIC learner's settings; ``extra`` sets fields these keys do not cover."""
-        return GaricConfig(gamma=self.gamma, lam=self.lam, lr_critic=self.lr_critic,
-                           lr_actor=self.lr_actor, lr_antecedent=self.lr_antecedent,
-                           sigma_scale=self.sigma_scale, input_scale=self.input_scale,
-                           torque_scale=self.torque_scale,
-                           rule_base=self.rule_base,  # type: ignore[arg-type]
-                           seed=seed, update_every=self.update_every,
-                           error_scale=list(self.error_scale), **extra)
-
-    def validate(self) -> None:
-        _choice("controller.compensator.kind", self.kind, ("none", "pi", "garic"))
-        _choice("controller.compensator.distribution", self.distribution,
-                ("ankle", "ankle_hip_waist"))
-        _choice("controller.compensator.rule_base", self.rule_base, ("expert", "zero"))
-        try:  # the learners' own range checks, at start-up rather than when the run builds
-            self.pi_config()
-            self.garic_config()
-        except ValueError as e:
-            msg = str(e)
-            for a, b in (("PIConfig.kp", "pi_kp"), ("PIConfig.ki", "pi_ki"),
-                         ("PIConfig.p_max", "pi_max"), ("GaricConfig.", "")):
-                msg = msg.replace(a, b)
-            raise ConfigError(f"controller.compensator.{msg}") from None
-
-
-@dataclass
-class ImpactConfig:
-    """P3, the impact-force PI at the landing foot (eq. 11–14, :mod:`bipedrl.control.impact`)."""
-
-    omega_n: float = 6.0
-    """Pole placement of f_j(s) = s² + k_pf s + k_if: natural frequency ω, rad/s
-    (k_if = ω², s⁻²). Measured on ``flat_halfstep``: 4–6 cut the landing peak by 30 %; 10
-    and more lift the foot off the pad and it lands again harder (README, P3)."""
-    zeta: float = 1.0
-    """Damping ratio ζ (k_pf = 2ζω, s⁻¹)."""
-    axes: list[str] = field(default_factory=lambda: ["fz"])
-    """Components of ΔF fed back, among fx fy fz mx my mz (the others get no feedback);
-    adding mx, my raised the peak (measured)."""
-    window: float = 0.05
-    """K ≠ 0 for this long after a measured touch-down, s (the impact; 0.08 s already let the
-    correction lift the foot, measured)."""
-    f_max: float = 400.0
-    """Cap on the force part of the correction F_c, N."""
-    m_max: float = 60.0
-    """Cap on the moment part of F_c, N·m."""
-    fade: float = 1.0
-    """K ramps from 1 to 0 over this fraction of the window (a step back to 0 throws the
-    foot: P1 then pulls it back onto the nominal path at once)."""
-
-    def validate(self) -> None:
-        from bipedrl.control.impact import impact_gains
-
-        try:
-            impact_gains(self.omega_n, self.zeta, self.axes, self.window, self.f_max, self.m_max,
-                         self.fade)
-        except ValueError as e:
-            raise ConfigError(f"controller.p3: {e}") from None
-
-
-@dataclass
-class ControllerConfig:
-    """The controller mix of Fig. 4."""
+class ControllerConfig(PDConfig):
+    """The controller mix of Fig. 4 (the stand-in PD's gains are inherited from
+    :class:`~bipedrl.control.pd.PDConfig`: ``controller.kp_leg`` …)."""
 
     name: str = "stand_pd"
     """Name of the mix (the file in conf/controller/)."""
     tracking: str = "pd"
     """P1: ``pd`` (joint PD + gravity compensation, the stand-in) or ``computed_torque`` (eq. 3)."""
-    kp_leg: float = 3000.0
-    """PD: stiffness of the leg joints, N·m/rad."""
-    kd_leg: float = 20.0
-    """PD: damping of the leg joints, N·m·s/rad. On the footpad 60 made the standing robot
-    chatter at 1 ms (measured; the hip-yaw axis sees only the leg's small inertia about its
-    own length, ≈ 0.04 kg·m², so explicit damping is bounded by about 2·I/dt)."""
-    kd_ankle: float = 5.0
-    """PD: damping of the ankle roll and pitch joints, N·m·s/rad. At dt = 1 ms the light foot
-    bounds it: above about 2·I/dt ≈ 12 N·m·s/rad (I ≈ 0.006–0.009 kg·m² about the ankle axes)
-    explicit joint damping destabilises a foot that is not held by a rigid contact."""
-    kp_upper: float = 1500.0
-    """PD: stiffness of waist and arm joints, N·m/rad."""
-    kd_upper: float = 30.0
-    """PD: damping of waist and arm joints, N·m·s/rad."""
-    gravity_compensation: bool = True
-    """PD: add the model's static joint torques (feet on the ground) to the PD."""
     gains: GainConfig = field(default_factory=GainConfig)
     """Computed torque (eq. 3): closed-loop poles per joint group, f(s) = s² + k_v s + k_p."""
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
@@ -238,12 +76,8 @@ class ControllerConfig:
     """P3's gains, axes and switching window."""
 
     def validate(self) -> None:
+        super().validate()
         _choice("controller.tracking", self.tracking, ("pd", "computed_torque"))
-        if self.kd_ankle > 12.0:
-            raise ConfigError("controller.kd_ankle must be <= 12 N·m·s/rad at dt = 1 ms "
-                              "(2·I/dt of the foot); larger destabilises the foot")
-        self.compensator.validate()
-        self.p3.validate()
         if self.impact and self.tracking != "computed_torque":
             raise ConfigError("controller.impact=true needs controller.tracking=computed_torque "
                               "(P3 uses its model update)")
@@ -297,28 +131,6 @@ class FallConfig:
 
 
 @dataclass
-class BalanceConfig:
-    """ZMP safety zones (Fig. 3b) as inward margins from the support polygon edge, m."""
-
-    z0_margin: float = 0.04
-    """Margin of Z0, the innermost zone, m."""
-    z1_margin: float = 0.025
-    """Margin of Z1, the safety zone that ``in_safety_zone`` reports, m."""
-    z2_margin: float = 0.01
-    """Margin of Z2, m."""
-    zmp_error_limit: float = 0.02
-    """|ZMP error| above which the external reinforcement R = 1, m."""
-    reinforcement: str = "binary"
-    """The learner's external reinforcement: ``binary`` (the paper: R = 1 when |ZMP error| >
-    zmp_error_limit, else 0) or ``graded`` (beyond the paper, the "fuzzy external
-    reinforcement" its conclusion names as future work: R = min(|ZMP error| / limit, 2)).
-    The ``R`` column of metrics.csv is always the binary one, so runs compare on one measure."""
-
-    def validate(self) -> None:
-        _choice("balance.reinforcement", self.reinforcement, ("binary", "graded"))
-
-
-@dataclass
 class RecordingConfig:
     """What a run writes."""
 
@@ -331,32 +143,6 @@ class RecordingConfig:
 
     def validate(self) -> None:
         _choice("recording.progress", self.progress, ("auto", "on", "off"))
-
-
-@dataclass
-class ToyConfig:
-    """The reduced balance plant of issue 6: one foot on the footpad carrying an inverted
-    pendulum (the upper body of Table 1) on a 2-DOF ankle (roll, pitch)."""
-
-    mass: float = 50.06
-    """Pendulum mass: lower + upper trunk, head and arms of Table 1, kg."""
-    com_height: float = 0.6
-    """Height of the pendulum's centre of mass above the ankle axes, m."""
-    inertia: list[float] = field(default_factory=lambda: [3.0, 3.0, 0.4])
-    """Pendulum inertia about its COM (I_x, I_y, I_z), kg·m²."""
-    kp: float = 2000.0
-    """Ankle PD stiffness that holds the flat-ground posture, N·m/rad."""
-    kd: float = 5.0
-    """Ankle PD damping, N·m·s/rad (bounded by the light foot, see ControllerConfig.kd_ankle)."""
-    kd_trunk: float = 200.0
-    """Velocity gain of the posture PD on the joint rates measured by the pendulum's gyro,
-    N·m·s/rad (the joint-rate damping the light foot forbids at the ankle encoder; raises the
-    pendulum's damping ratio from ≈ 0.03 to ≈ 0.45). No ZMP or force feedback."""
-    p_dr_filter: float = 0.1
-    """Time constant of the first-order low-pass between the compensator and the ankle, s."""
-    start: str = "balance"
-    """``balance``: at rest in the PD's static balance on the slope; ``upright``: pendulum along
-    the world vertical (a transient the flat-ground PD answers with a ≈ 100 N·m step)."""
 
 
 @dataclass
@@ -397,9 +183,71 @@ class Config:
         if self.episodes < 1:
             raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
         _choice("plant", self.plant, ("biped", "toy", "none"))
-        for part in (self.contact, self.terrain, self.controller, self.recording, self.balance):
-            part.validate()
+        for _path, part in _components(self):  # each component checks its own fields
+            check = getattr(part, "validate", None)
+            if check is not None:
+                try:
+                    check()
+                except ConfigError:
+                    raise
+                except ValueError as e:
+                    raise ConfigError(_with_path(str(e))) from None
         return self
+
+
+def _components(obj: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    """(dotted path, dataclass) of every nested config dataclass under ``obj``, parents first."""
+    out = []
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if dataclasses.is_dataclass(v):
+            path = f"{prefix}{f.name}"
+            out.append((path, v))
+            out += _components(v, path + ".")
+    return out
+
+
+@functools.cache
+def _class_paths() -> dict[str, str]:
+    """Class name -> dotted key path in the schema (a component's own error messages start with
+    its class name; the user sees the key)."""
+    return {type(v).__name__: path for path, v in _components(Config(name="schema"))}
+
+
+def _with_path(msg: str) -> str:
+    """``msg`` with a leading ``ClassName.`` replaced by the key path of that component."""
+    head, dot, rest = msg.partition(".")
+    path = _class_paths().get(head)
+    return f"{path}.{rest}" if dot and path else msg
+
+
+def conf_dir() -> Path:
+    """The config directory: ``conf/`` of the checkout (editable install) or the copy packaged
+    in the wheel as ``bipedrl/conf``."""
+    here = Path(__file__).resolve().parent
+    for cand in (here.parent / "conf", here / "conf"):
+        if (cand / "config.yaml").is_file() and (cand / "experiment").is_dir():
+            return cand
+    raise FileNotFoundError("bipedrl's conf/ directory is not installed")
+
+
+def group_options(group: str) -> list[str]:
+    """The options of a config group (the YAML files in ``conf/<group>/``)."""
+    return sorted(p.stem for p in (conf_dir() / group).glob("*.yaml"))
+
+
+def compose(overrides: list[str]) -> Config:
+    """A typed config from conf/ with ``overrides`` (as ``bipedrl run`` would build it)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    register()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        cfg = to_typed(hydra_compose(config_name="config", overrides=overrides))
+    GlobalHydra.instance().clear()
+    return cfg
 
 
 def register() -> None:
@@ -412,7 +260,7 @@ def to_typed(cfg: Any) -> Config:
     try:
         obj = OmegaConf.to_object(cfg)
     except ValueError as e:  # a __post_init__ check of a nested dataclass (e.g. GaitConfig)
-        raise ConfigError(str(e)) from None
+        raise ConfigError(_with_path(str(e))) from None
     if not isinstance(obj, Config):
         obj = OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(Config), cfg))
     assert isinstance(obj, Config)

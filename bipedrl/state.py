@@ -19,11 +19,10 @@ FEET = ("left", "right")
 
 
 @dataclass
-class State:
-    """Sensor readings at one control step (SI units, world frame unless said)."""
+class BodyState:
+    """Where the robot is and how it moves: joints and the floating base (SI, world frame).
+    Every run starts from one (:data:`InitialState`); a :class:`State` adds the sensors."""
 
-    t: float
-    """Simulated time, s."""
     q: np.ndarray
     """(18,) joint angles, rad (URDF order)."""
     dq: np.ndarray
@@ -36,6 +35,19 @@ class State:
     """(3,) linear velocity of the pelvis frame origin, world frame, m/s."""
     base_ang_vel: np.ndarray
     """(3,) angular velocity of the pelvis, world frame, rad/s."""
+
+
+InitialState = BodyState
+"""Where the plant starts (world frame), before it is placed on the (inclined) ground."""
+
+
+@dataclass(kw_only=True)
+class State(BodyState):
+    """Sensor readings at one control step (SI units, world frame unless said): the body state
+    the joint encoders and the pelvis IMU give, and the sole sensors."""
+
+    t: float
+    """Simulated time, s."""
     sole_forces: np.ndarray
     """(2, 4) the sensors F1..F4 of each sole [left, right]: force along the sole normal, N."""
     corner_points: np.ndarray

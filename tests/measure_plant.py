@@ -1,7 +1,7 @@
 """Measurements of the plant (issue 3, "What it must show"), shared by tests/test_plant.py.
 
 Run ``python tests/measure_plant.py`` to print the numbers; pytest does not collect this file
-(no ``test_`` prefix). Every helper drives :class:`bipedrl.sim.plant.Plant` through
+(no ``test_`` prefix). Every helper drives :class:`bipedrl.sim.biped.Biped` through
 :func:`bipedrl.experiment.build` and its public interface (reset / sense / apply / step);
 PyBullet is touched directly only to lock the joints of the passive robot (an oracle set-up,
 never the plant's own code). Units SI.
@@ -19,10 +19,12 @@ import numpy as np
 
 from bipedrl.balance.zmp import zmp_world
 from bipedrl.config import Config, register, to_typed
-from bipedrl.experiment import Built, StandReference, build
+from bipedrl.experiment.build import Built, build
+from bipedrl.gait.reference import StandReference
+from bipedrl.robot.frames import matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.sim.footpad import pad_energy
-from bipedrl.sim.plant import InitialState, matrix_to_quat, quat_to_matrix
+from bipedrl.state import InitialState
 
 G = 9.81  # m/s², as in the plant
 SLOPES = [(3.0, 2.0), (-3.0, 2.0), (5.0, 0.0), (0.0, -5.0), (-5.0, 0.0)]
@@ -34,7 +36,7 @@ def compose(*overrides: str) -> Config:
     from hydra import compose as hcompose
     from hydra import initialize_config_dir
 
-    from bipedrl.cli import conf_dir
+    from bipedrl.config import conf_dir
 
     register()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
@@ -270,7 +272,7 @@ def main() -> None:
           f"{1e3 * dr['com_last']:.3f} mm; ZMP x p-p first {1e3 * dr['zmp_first']:.2f} mm, "
           f"last {1e3 * dr['zmp_last']:.2f} mm")
     with tempfile.TemporaryDirectory() as tmp:
-        from bipedrl.experiment import run
+        from bipedrl.experiment.run import run
 
         s = run(compose("experiment=topple", "recording.progress=off"), tmp,
                 in_process_writer=True)

@@ -1,4 +1,4 @@
-"""The batched balance columns (bipedrl.balance.metrics, polygon.signed_distance_batch) against
+"""The batched balance columns (bipedrl.recording.balance, polygon.signed_distance_batch) against
 the one-point reference functions and hand-computed rows (Sect. 3.3, Fig. 3)."""
 
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bipedrl.balance.metrics import derive_balance
 from bipedrl.balance.polygon import convex_hull, signed_distance, signed_distance_batch
+from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, N_METRICS
 from bipedrl.robot.params import RobotParams
 

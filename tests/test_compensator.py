@@ -9,27 +9,30 @@ import numpy as np
 import pytest
 import torch
 
-from bipedrl.control.compensator import (
-    GaricCompensator,
-    GaricConfig,
-    PICompensator,
-    PIConfig,
-    bench_step,
-    distribute,
-    distribution_matrix,
-    partition,
-    sam_sigma,
-)
 from bipedrl.control.compensator.anfis import (
     GRADES,
     Anfis,
     eval_rules,
+    partition,
     partition_torch,
     project_centres,
     rule_grads,
 )
-from bipedrl.control.compensator.distribute import ground_moment_change
-from bipedrl.control.compensator.garic import Aen, aen_value_grad, trace_update
+from bipedrl.control.compensator.distribute import (
+    distribute,
+    distribution_matrix,
+    ground_moment_change,
+)
+from bipedrl.control.compensator.garic import (
+    Aen,
+    GaricCompensator,
+    aen_value_grad,
+    bench_step,
+    sam_sigma,
+    trace_update,
+)
+from bipedrl.control.compensator.pi import PICompensator
+from bipedrl.control.compensator.settings import GaricConfig, PIConfig
 from bipedrl.robot.joints import URDF_INDEX, paper_names
 
 # ---------------------------------------------------------------- ANFIS
@@ -196,8 +199,8 @@ def test_sam_sigma_eq_8_and_sampling_std():
     assert sam_sigma(1e6, 5.0) <= 5.0
     # frozen learner (zero learning constants, v ≡ 0): R ≡ 1 gives R̂ ≡ 1 and σ = σs(1 − 1/e)
     cfg = GaricConfig(update_every=1, lr_critic=0.0, lr_actor=0.0, lr_antecedent=0.0,
-                      sigma_scale=2.0, seed=7)
-    comp = GaricCompensator(cfg)
+                      sigma_scale=2.0)
+    comp = GaricCompensator(cfg, seed=7)
     dM = np.array([3.0, -1.0])
     devs = []
     for _ in range(4000):
@@ -240,20 +243,20 @@ def _drive(comp, n, seed=0, reset_every=0):
 
 
 def test_same_seed_same_sequence_other_seed_differs():
-    a = _drive(GaricCompensator(GaricConfig(seed=3, update_every=2)), 300)
-    b = _drive(GaricCompensator(GaricConfig(seed=3, update_every=2)), 300)
-    c = _drive(GaricCompensator(GaricConfig(seed=4, update_every=2)), 300)
+    a = _drive(GaricCompensator(GaricConfig(update_every=2), seed=3), 300)
+    b = _drive(GaricCompensator(GaricConfig(update_every=2), seed=3), 300)
+    c = _drive(GaricCompensator(GaricConfig(update_every=2), seed=4), 300)
     np.testing.assert_array_equal(a, b)
     assert not np.allclose(a, c)
 
 
 def test_state_dict_round_trip_resumes_identically(tmp_path):
-    cfg = GaricConfig(seed=11, update_every=3)
-    comp = GaricCompensator(cfg)
+    cfg = GaricConfig(update_every=3)
+    comp = GaricCompensator(cfg, seed=11)
     _drive(comp, 500, seed=1, reset_every=200)  # mid-interval, traces non-zero
     path = tmp_path / "policy.pt"
     torch.save(comp.state_dict(), path)
-    fresh = GaricCompensator(GaricConfig(seed=999, update_every=3))  # other seed on purpose
+    fresh = GaricCompensator(GaricConfig(update_every=3), seed=999)  # other seed on purpose
     fresh.load_state_dict(torch.load(path))  # default weights_only=True must work
     np.testing.assert_array_equal(_drive(comp, 400, seed=2, reset_every=150),
                                   _drive(fresh, 400, seed=2, reset_every=150))
@@ -321,8 +324,8 @@ def _toy_episode(comp, rng, T=200, learn=True):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_learner_from_zero_rule_base_removes_most_of_a_constant_disturbance(seed):
     cfg = GaricConfig(rule_base="zero", input_scale=10.0, torque_scale=10.0, sigma_scale=4.0,
-                      error_scale=[5.0, 5.0], update_every=5, seed=seed)
-    comp = GaricCompensator(cfg)
+                      error_scale=[5.0, 5.0], update_every=5)
+    comp = GaricCompensator(cfg, seed=seed)
     rng = np.random.default_rng(100 + seed)
     greedy_before = _toy_episode(comp, np.random.default_rng(50), learn=False)[0]
     curve = np.array([_toy_episode(comp, rng) for _ in range(30)])  # (episode, [err, σ, R])
@@ -341,7 +344,7 @@ def test_learner_from_zero_rule_base_removes_most_of_a_constant_disturbance(seed
 
 
 def test_pi_removes_a_constant_offset_and_does_not_wind_up():
-    pi = PICompensator(PIConfig(kp=0.5, ki=20.0, dt=0.001, p_max=40.0))
+    pi = PICompensator(PIConfig(kp=0.5, ki=20.0, p_max=40.0), dt=0.001)
     m, P = np.zeros(2), np.zeros(2)
     for _ in range(5000):  # 5 s at 1 kHz
         m = m + 0.05 * (D_TOY + B_TOY * P - m)

@@ -7,11 +7,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from bipedrl.balance.polygon import convex_hull, signed_distance
 from bipedrl.gait import GaitConfig, link_positions, plan
-from bipedrl.gait.footsteps import polygon_margin, sole_corners
-from bipedrl.gait.nominal import BodyModel
+from bipedrl.gait.footsteps import sole_corners
 from bipedrl.gait.preview import preview_gains, preview_track
 from bipedrl.gait.reactions import spring_distribution
+from bipedrl.model.kinematics import BodyModel
 from bipedrl.robot.joints import LIMITS, URDF_JOINTS, joint_kind, to_paper
 from bipedrl.robot.params import RobotParams
 
@@ -59,7 +60,7 @@ def test_zmp_inside_z1_and_close_to_plan(gait):
     for k in range(len(gait.t)):
         feet = {"left": [0], "right": [1], "double": [0, 1]}[gait.support[k]]
         corners = sole_corners(gait.foot_pos[k, feet], sensors).reshape(-1, 2)
-        margins[k] = polygon_margin(gait.zmp_model[k], corners)
+        margins[k] = signed_distance(gait.zmp_model[k], convex_hull(corners))
     assert margins.min() >= Z1_MARGIN, f"min ZMP margin {margins.min():.4f} m"
     err = gait.zmp_model - gait.zmp_planned
     rms = np.sqrt(np.mean(err**2, axis=0))

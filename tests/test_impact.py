@@ -37,7 +37,7 @@ def model() -> RobotModel:
 def _state(model: RobotModel, t: float, support: str, fz_right: float) -> State:
     """The robot standing with bent knees (a straight leg cannot move its foot vertically),
     the right sole's four corners pressed by fz_right/4."""
-    from bipedrl.experiment import standing_posture
+    from bipedrl.experiment.build import standing_posture
 
     z = np.zeros
     s = State(t=t, q=standing_posture(0.4), dq=z(18), base_pos=np.array([0, 0, 1.0]),
@@ -114,8 +114,8 @@ def test_impact_controller_softens_the_landing(tmp_path) -> None:
     """flat_halfstep (P1 only vs P1 + P3, 1.2 s: the landing and the weight transfer): the peak
     force of the landing foot and the largest ZMP error fall (measured 475 → 332 N and
     213 → 126 mm)."""
-    from bipedrl.bench import compose
-    from bipedrl.experiment import run
+    from bipedrl.config import compose
+    from bipedrl.experiment.run import run
 
     out = {}
     for c in ("tracking", "tracking_impact"):

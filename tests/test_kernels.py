@@ -13,8 +13,9 @@ from bipedrl.balance.support import SupportDetector, classify
 from bipedrl.control.tracking import ComputedTorque
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.recording.columns import N_METRICS, PHASES, SUPPORTS
+from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.robot.joints import paper_to_urdf
-from bipedrl.sim.plant import _corner_kernel, corner_kinematics_reference, quat_to_matrix
+from bipedrl.sim.biped import _corner_kernel, corner_kinematics_reference
 from bipedrl.state import Reference, State
 
 RNG = np.random.default_rng(7)
@@ -85,7 +86,7 @@ def test_p1_kernel_matches_numpy(model: RobotModel, trial: int) -> None:
 
 
 def test_record_step_matches_fill_row() -> None:
-    from bipedrl.experiment import _fill_row, _record_step
+    from bipedrl.experiment.run import _record_step, fill_row
 
     s, ref = _random_state(), _reference()
     tau = RNG.normal(0, 300, 18)
@@ -99,8 +100,8 @@ def test_record_step_matches_fill_row() -> None:
     assert finite
     assert np.array_equal(tau_sat, np.clip(tau, -lim, lim))
     want = np.full(N_METRICS, np.nan)
-    _fill_row(want, s, ref, tau_sat, int(np.count_nonzero(np.abs(tau) > lim)), 2, "ssp",
-              None, perm, signals[1:])  # type: ignore[arg-type]
+    fill_row(want, s, ref, tau_sat, int(np.count_nonzero(np.abs(tau) > lim)), 2, "ssp", perm,
+             signals[1:])
     assert np.array_equal(np.isnan(row), np.isnan(want))
     assert np.allclose(row, want, equal_nan=True, rtol=0, atol=1e-12)
     tau[3] = np.nan
@@ -119,13 +120,16 @@ def test_support_detector_hysteresis() -> None:
 
 
 def test_compensator_inputs_match_numpy() -> None:
-    from bipedrl.control.hybrid import _inputs, moment_deviation, zmp_of
+    from bipedrl.balance.zmp import moment_deviation, zmp_world
+    from bipedrl.control.compensator.term import _inputs
 
     s, ref = _random_state(), _reference()
     err, dM, track = _inputs(s.sole_forces, s.corner_points, ref.zmp0, s.q, ref.q0, s.dq,
                              ref.dq0)
-    assert err == pytest.approx(float(np.hypot(*(zmp_of(s) - ref.zmp0))), rel=1e-12)
-    assert np.allclose(dM, moment_deviation(s, ref.zmp0), rtol=1e-12, atol=1e-9)
+    assert err == pytest.approx(
+        float(np.hypot(*(zmp_world(s.corner_points, s.sole_forces) - ref.zmp0))), rel=1e-12)
+    assert np.allclose(dM, moment_deviation(s.sole_forces, s.corner_points, ref.zmp0),
+                       rtol=1e-12, atol=1e-9)
     rms = [np.sqrt(np.mean((s.q - ref.q0) ** 2)), np.sqrt(np.mean((s.dq - ref.dq0) ** 2))]
     assert np.allclose(track, rms, rtol=1e-12)
     s.sole_forces[:] = 0.0

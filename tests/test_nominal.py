@@ -13,10 +13,12 @@ import pandas as pd
 import pytest
 
 from bipedrl.config import Config
+from bipedrl.experiment.nominal import nominal_torques, run_nominal
 from bipedrl.gait.config import GaitConfig
-from bipedrl.gait.record import load_gait, nominal_torques, run_nominal, urdf_link_names
+from bipedrl.recording.gaitfile import load_gait
 from bipedrl.recording.reader import read_topic, topics
 from bipedrl.robot.params import RobotParams
+from bipedrl.robot.urdf import urdf_link_names
 
 
 def nominal_config() -> Config:
@@ -64,7 +66,7 @@ def test_zmp_error_is_model_minus_planned(nominal_run):
 def test_nominal_torques_balance_the_base(nominal_run):
     """With the nominal foot wrenches as external forces, the inverse dynamics leaves no
     residual on the floating base (the wrenches add up to the motion's ground wrench)."""
-    from bipedrl.gait.nominal import BodyModel
+    from bipedrl.model.kinematics import BodyModel
 
     out, _ = nominal_run
     g = load_gait(out / "nominal.npz")

@@ -123,7 +123,7 @@ def test_controlled_drop_settles() -> None:
 
 # ----------------------------------------------------------------------- d. topple
 def test_topple_falls_with_complete_logs(tmp_path) -> None:
-    from bipedrl.experiment import run
+    from bipedrl.experiment.run import run
     from bipedrl.recording.reader import read_topic
 
     cfg = M.compose("experiment=topple", "recording.progress=off")

@@ -8,11 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from bipedrl.config import Config, ContactConfig
-from bipedrl.experiment import run
+from bipedrl.config import Config
+from bipedrl.experiment.nominal import run_nominal
+from bipedrl.experiment.run import run
 from bipedrl.gait.config import GaitConfig
-from bipedrl.gait.record import run_nominal
 from bipedrl.report import make_report
+from bipedrl.sim.footpad import ContactConfig
 
 
 def nominal_config() -> Config:

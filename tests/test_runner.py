@@ -13,10 +13,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bipedrl.config import Config, ContactConfig
-from bipedrl.experiment import run
+from bipedrl.config import Config
+from bipedrl.experiment.run import run
 from bipedrl.recording.columns import METRIC_COLUMNS, SUMMARY_COLUMNS, TIMING_COLUMNS
 from bipedrl.recording.reader import read_config_yaml, read_topic, topics
+from bipedrl.sim.footpad import ContactConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -148,7 +149,7 @@ def _wrapped_interrupt() -> SystemError:
 
 
 def test_interrupt_inside_sees_a_wrapped_ctrl_c() -> None:
-    from bipedrl.experiment import interrupt_inside
+    from bipedrl.experiment.loop import interrupt_inside
 
     assert interrupt_inside(KeyboardInterrupt())
     assert interrupt_inside(_wrapped_interrupt())
@@ -166,7 +167,7 @@ def test_ctrl_c_in_a_kernel_callback_is_an_interruption(tmp_path: Path,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
     """Seen in CI: SIGINT inside Numba's boxing callback surfaced as SystemError and the run
     was marked ``error``; it is an interruption, and every step before it is recorded."""
-    import bipedrl.experiment as ex
+    import bipedrl.experiment.run as ex
 
     real, calls = ex._record_step, {"n": 0}
 
@@ -188,7 +189,7 @@ def test_ctrl_c_in_a_kernel_callback_is_an_interruption(tmp_path: Path,
 def test_ctrl_c_while_a_batch_is_sent_records_it_once(tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     """Seen in CI: a SIGINT that arrived while a batch went to the writer sent it twice."""
-    import bipedrl.experiment as ex
+    import bipedrl.experiment.run as ex
 
     real, calls = ex.RunWriter.rows, {"n": 0}
 
@@ -208,7 +209,7 @@ def test_ctrl_c_while_a_batch_is_sent_records_it_once(tmp_path: Path,
 
 def test_ctrl_c_during_set_up_still_writes_a_summary(tmp_path: Path,
                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    import bipedrl.experiment as ex
+    import bipedrl.experiment.run as ex
 
     def build(*a):
         raise KeyboardInterrupt
@@ -242,7 +243,7 @@ def test_wheel_install_finds_its_configs(tmp_path: Path) -> None:
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = dict(os.environ, PYTHONPATH=str(target))
-    r = subprocess.run([sys.executable, "-c", "import bipedrl.cli as c; print(c.conf_dir())"],
+    r = subprocess.run([sys.executable, "-c", "import bipedrl.config as c; print(c.conf_dir())"],
                        cwd=work, env=env, capture_output=True, text=True, timeout=60)
     assert r.stdout.strip() == str(target / "bipedrl" / "conf"), r.stderr
     r = subprocess.run([sys.executable, "-m", "bipedrl", "run", "experiment=stand",
@@ -255,7 +256,7 @@ def test_wheel_install_finds_its_configs(tmp_path: Path) -> None:
 def test_recorded_com_and_tf_match_the_plant(tmp_path: Path) -> None:
     """The writer derives com_* and /tf from the recorded base pose and joints with the plant's
     URDF (Pinocchio); they equal PyBullet's own link states of the same state."""
-    from bipedrl.experiment import build
+    from bipedrl.experiment.build import build
 
     cfg = _cfg()
     b = build(cfg, tmp_path / "b")

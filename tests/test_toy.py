@@ -7,9 +7,12 @@ import pandas as pd
 import pytest
 
 from bipedrl.balance.zmp import zmp_deviation
-from bipedrl.config import Config, ContactConfig, TerrainConfig, ToyConfig
-from bipedrl.sim.toy_plant import ToyPlant, nominal_forces, posture_pd
-from bipedrl.toy.run import ankle_torque, run_toy
+from bipedrl.config import Config
+from bipedrl.control.pd import posture_pd
+from bipedrl.experiment.toy import ankle_torque, nominal_forces, run_toy
+from bipedrl.sim.base import TerrainConfig
+from bipedrl.sim.footpad import ContactConfig
+from bipedrl.sim.toy import ToyConfig, ToyPlant
 
 
 def _cfg(kind="garic", episodes=2, duration=0.6, **comp) -> Config:
@@ -18,11 +21,12 @@ def _cfg(kind="garic", episodes=2, duration=0.6, **comp) -> Config:
     c.terrain.slope_x_deg, c.terrain.slope_y_deg = 3.0, 1.0
     c.controller.name = "tracking_rl"
     cc = c.controller.compensator
-    cc.kind, cc.rule_base, cc.distribution = kind, "zero", "ankle"
-    cc.torque_scale, cc.input_scale, cc.sigma_scale, cc.update_every = 150.0, 30.0, 20.0, 100
-    cc.error_scale = [0.2, 2.0]
-    for k, v in comp.items():
-        setattr(cc, k, v)
+    cc.kind, cc.garic.rule_base, cc.distribution = kind, "zero", "ankle"
+    g = cc.garic
+    g.torque_scale, g.input_scale, g.sigma_scale, g.update_every = 150.0, 30.0, 20.0, 100
+    g.error_scale = [0.2, 2.0]
+    for k, v in comp.items():  # the compensator's own keys, else the learner's
+        setattr(cc if k in ("kind", "distribution", "load") else g, k, v)
     c.recording.mcap = False
     return c
 

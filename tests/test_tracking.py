@@ -51,8 +51,9 @@ def standing_posture(knee: float = 0.3) -> np.ndarray:
 
 def _empty_state(q: np.ndarray) -> State:
     z = np.zeros
-    return State(0.0, q, z(18), z(3), np.array([0, 0, 0, 1.0]), z(3), z(3), z((2, 4)),
-                 z((2, 4, 3)), z((2, 4, 3)))
+    return State(t=0.0, q=q, dq=z(18), base_pos=z(3), base_quat=np.array([0, 0, 0, 1.0]),
+                 base_lin_vel=z(3), base_ang_vel=z(3), sole_forces=z((2, 4)),
+                 corner_points=z((2, 4, 3)), corner_forces=z((2, 4, 3)))
 
 
 class World:
@@ -149,9 +150,10 @@ class World:
         cpos, cvel = self._corners()
         self.forces = self._pad_forces(cpos, cvel) if self.contact == "pad" else \
             self._rigid_forces(cpos)
-        return State(self.t, np.array([j[0] for j in js]), np.array([j[1] for j in js]),
-                     np.array(pos), np.array(quat), np.array(v), np.array(w),
-                     self.forces[..., 2].copy(), cpos, self.forces.copy())
+        return State(t=self.t, q=np.array([j[0] for j in js]), dq=np.array([j[1] for j in js]),
+                     base_pos=np.array(pos), base_quat=np.array(quat), base_lin_vel=np.array(v),
+                     base_ang_vel=np.array(w), sole_forces=self.forces[..., 2].copy(),
+                     corner_points=cpos, corner_forces=self.forces.copy())
 
     def apply(self, tau: np.ndarray) -> None:
         cid, b = self.cid, self.body

@@ -87,6 +87,28 @@ def zmp_world(
     return (w @ P[:, :2]) / s
 
 
+def zmp_batch(F: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """(n, 2) ZMP of n samples of both feet: the normal-force-weighted mean of the corners,
+    world x, y, m; nan where nothing is loaded. F (n, 8) normal forces, N; P (n, 8, 2) corner
+    x, y, m. The vectorised form of :func:`zmp_world` (without the projection), for whole
+    batches of recorded rows."""
+    Fz = F.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        zmp = np.einsum("nc,nck->nk", F, P) / Fz[:, None]
+    zmp[Fz <= 0.0] = np.nan
+    return zmp
+
+
+def moment_deviation(sole_forces: np.ndarray, corner_points: np.ndarray,
+                     zmp0: np.ndarray) -> np.ndarray:
+    """ΔM (2,) N·m: moment of the measured sole forces (2, 4) at the corners (2, 4, 3) about
+    the nominal ZMP 0_zmp (2,), about +x and +y (the nominal moment there is zero by
+    definition of 0_zmp): ΔM_x = Σ F_i (y_i − y0), ΔM_y = −Σ F_i (x_i − x0)."""
+    f = sole_forces.reshape(-1)  # (8,)
+    r = corner_points.reshape(-1, 3)[:, :2] - zmp0  # (8, 2)
+    return np.array([f @ r[:, 1], -(f @ r[:, 0])])
+
+
 def corner_forces_from_wrench(
     Fz: float, Mx: float, My: float, sensor_xy: np.ndarray, clip: bool = True
 ) -> np.ndarray:

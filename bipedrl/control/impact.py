@@ -36,7 +36,7 @@ q_ref would resolve (not built).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -49,9 +49,42 @@ if TYPE_CHECKING:
 AXES = ("fx", "fy", "fz", "mx", "my", "mz")
 
 
+@dataclass
+class ImpactConfig:
+    """P3, the impact-force PI at the landing foot (eq. 11–14); ``controller.p3``."""
+
+    omega_n: float = 6.0
+    """Pole placement of f_j(s) = s² + k_pf s + k_if: natural frequency ω, rad/s
+    (k_if = ω², s⁻²). Measured on ``flat_halfstep``: 4–6 cut the landing peak by 30 %; 10
+    and more lift the foot off the pad and it lands again harder (README, P3)."""
+    zeta: float = 1.0
+    """Damping ratio ζ (k_pf = 2ζω, s⁻¹)."""
+    axes: list[str] = field(default_factory=lambda: ["fz"])
+    """Components of ΔF fed back, among fx fy fz mx my mz (the others get no feedback);
+    adding mx, my raised the peak (measured)."""
+    window: float = 0.05
+    """K ≠ 0 for this long after a measured touch-down, s (the impact; 0.08 s already let the
+    correction lift the foot, measured)."""
+    f_max: float = 400.0
+    """Cap on the force part of the correction F_c, N."""
+    m_max: float = 60.0
+    """Cap on the moment part of F_c, N·m."""
+    fade: float = 1.0
+    """K ramps from 1 to 0 over this fraction of the window (a step back to 0 throws the
+    foot: P1 then pulls it back onto the nominal path at once)."""
+
+    def gains(self) -> ImpactGains:
+        """The PI's numbers (raises ValueError naming the key for a value out of range)."""
+        return impact_gains(self.omega_n, self.zeta, self.axes, self.window, self.f_max,
+                            self.m_max, self.fade)
+
+    def validate(self) -> None:
+        self.gains()
+
+
 @dataclass(frozen=True)
 class ImpactGains:
-    """Numbers of the PI of eq. 11–13 (see :class:`bipedrl.config.ImpactConfig`)."""
+    """Numbers of the PI of eq. 11–13 (from :class:`ImpactConfig`)."""
 
     kpf: np.ndarray  # (6,) s⁻¹
     kif: np.ndarray  # (6,) s⁻²
@@ -65,16 +98,20 @@ def impact_gains(omega_n: float, zeta: float, axes: list[str] | tuple[str, ...],
                  f_max: float, m_max: float, fade: float = 1.0) -> ImpactGains:
     """Pole placement f_j(s) = s² + k_pf s + k_if = s² + 2ζω s + ω² on the chosen ``axes``
     (names from :data:`AXES`); the other axes get zero gains (no feedback)."""
-    if omega_n <= 0 or zeta <= 0:
-        raise ValueError("impact omega_n and zeta must be > 0")
+    if not omega_n > 0:
+        raise ValueError(f"ImpactConfig.omega_n must be > 0 rad/s, got {omega_n}")
+    if not zeta > 0:
+        raise ValueError(f"ImpactConfig.zeta must be > 0, got {zeta}")
     bad = [a for a in axes if a not in AXES]
     if bad:
-        raise ValueError(f"impact axes must be among {AXES}, got {bad}")
+        raise ValueError(f"ImpactConfig.axes must be among {AXES}, got {bad}")
     on = np.array([a in axes for a in AXES], dtype=float)
     if not 0.0 < fade <= 1.0:
-        raise ValueError("impact fade must be in (0, 1]")
-    if not (window > 0 and f_max >= 0 and m_max >= 0):
-        raise ValueError("impact window must be > 0 s, f_max and m_max >= 0")
+        raise ValueError(f"ImpactConfig.fade must be in (0, 1], got {fade}")
+    if not window > 0:
+        raise ValueError(f"ImpactConfig.window must be > 0 s, got {window}")
+    if not (f_max >= 0 and m_max >= 0):
+        raise ValueError(f"ImpactConfig.f_max and m_max must be >= 0, got {f_max}, {m_max}")
     return ImpactGains(kpf=2 * zeta * omega_n * on, kif=omega_n ** 2 * on, window=window,
                        f_max=f_max, m_max=m_max, fade=fade)
 

@@ -177,40 +177,6 @@ def walk_plan(cfg: GaitConfig, n_steps: int, first_swing: str) -> FootstepPlan:
     return FootstepPlan(cfg, tuple(segs), (half, -half))
 
 
-# --- support polygon (kept here so the gait has no dependency on bipedrl.balance) ---
-
 def sole_corners(foot_pos: np.ndarray, sensors: np.ndarray) -> np.ndarray:
     """(..., 4, 2) world x, y of the sole corners of flat feet at ``foot_pos`` (..., 3)."""
     return foot_pos[..., None, :2] + sensors[:, :2]
-
-
-def _convex_hull(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise convex hull (monotone chain) of (k, 2) points."""
-    pts = sorted(map(tuple, np.round(points, 12)))
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def half(seq):
-        h: list[tuple[float, float]] = []
-        for p in seq:
-            while len(h) >= 2 and ((h[-1][0] - h[-2][0]) * (p[1] - h[-2][1])
-                                   - (h[-1][1] - h[-2][1]) * (p[0] - h[-2][0])) <= 0:
-                h.pop()
-            h.append(p)
-        return h
-
-    lower, upper = half(pts), half(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def polygon_margin(point: np.ndarray, corners: np.ndarray) -> float:
-    """Signed distance of ``point`` (2,) inside the convex hull of ``corners`` (k, 2), m.
-
-    Positive inside (distance to the nearest edge), negative outside (approximately:
-    minus the largest edge violation).
-    """
-    hull = _convex_hull(corners)
-    edges = np.roll(hull, -1, axis=0) - hull  # (h, 2), counter-clockwise
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)  # outward
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return float(np.min(-np.sum((point - hull) * normals, axis=1)))

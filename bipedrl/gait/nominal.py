@@ -20,9 +20,7 @@ boundaries, where the swing foot may touch down with a velocity jump).
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -38,9 +36,9 @@ from bipedrl.gait.reactions import (
     split_wrench,
     zmp_from_wrench,
 )
-from bipedrl.robot.joints import N_JOINTS, URDF_JOINTS
+from bipedrl.model.kinematics import BodyModel
+from bipedrl.robot.joints import N_JOINTS
 from bipedrl.robot.params import RobotParams
-from bipedrl.robot.urdf import write_urdf
 
 HALFSTEP_WALK_STEPS = 7
 """The half-step is cut from a walk of this many steps ..."""
@@ -84,38 +82,6 @@ class NominalGait:
     @property
     def dt(self) -> float:
         return float(self.t[1] - self.t[0])
-
-
-class BodyModel:
-    """Pinocchio free-flyer model of the robot and the URDF ↔ Pinocchio index maps."""
-
-    def __init__(self, params: RobotParams):
-        with tempfile.TemporaryDirectory() as d:
-            path = write_urdf(params, Path(d) / "biped.urdf")
-            self.model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
-        self.data = self.model.createData()
-        ids = [self.model.getJointId(n) for n in URDF_JOINTS]
-        self.iq = np.array([self.model.joints[i].idx_q for i in ids])  # (18,)
-        self.iv = np.array([self.model.joints[i].idx_v for i in ids])  # (18,)
-
-    def q_full(self, base_pos: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """(M, nq) Pinocchio configurations for an upright base at ``base_pos`` (M, 3)."""
-        qf = np.zeros((q.shape[0], self.model.nq))
-        qf[:, :3] = base_pos
-        qf[:, 6] = 1.0  # quaternion x, y, z, w = 0, 0, 0, 1
-        qf[:, self.iq] = q
-        return qf
-
-    def v_full(self, base_lin: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        """(M, nv) velocities (or accelerations) of a non-rotating base."""
-        vf = np.zeros((dq.shape[0], self.model.nv))
-        vf[:, :3] = base_lin
-        vf[:, self.iv] = dq
-        return vf
-
-    def com(self, qf: np.ndarray) -> np.ndarray:
-        """(M, 3) centre of mass, m."""
-        return np.array([pin.centerOfMass(self.model, self.data, qk) for qk in qf])
 
 
 def _arm_angles(cfg: GaitConfig, feet: np.ndarray) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""The nominal gait as the controller's :class:`~bipedrl.state.Reference`, step by step."""
+"""The references the controller tracks, step by step: a standing posture or the nominal gait
+(:class:`~bipedrl.state.Reference` per control step k)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,24 @@ import numpy as np
 
 from bipedrl.gait.nominal import NominalGait
 from bipedrl.state import Reference
+
+
+class StandReference:
+    """A constant posture (the ``stand`` gait); ``zmp0`` is set once the robot is placed."""
+
+    phase = "stand"
+
+    def __init__(self, q0: np.ndarray):
+        self.ref = Reference(q0=q0, dq0=np.zeros_like(q0), ddq0=np.zeros_like(q0))
+        self.step_length_m = math.nan
+        self.step_period_s = math.nan
+        self.duration = math.nan
+
+    def at(self, k: int) -> Reference:
+        return self.ref
+
+    def phase_at(self, k: int) -> str:
+        return "stand"
 
 
 class GaitReference:
@@ -54,4 +73,4 @@ class GaitReference:
         return np.asarray(getattr(self.gait, "heel_strike_times", []), float)
 
 
-__all__ = ["GaitReference", "math"]
+__all__ = ["GaitReference", "StandReference"]

@@ -33,16 +33,16 @@ Conventions, mapped once here:
 from __future__ import annotations
 
 import math
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from bipedrl.jit import kernel
+from bipedrl.model.kinematics import build_model
 from bipedrl.robot.joints import N_JOINTS, URDF_JOINTS
 from bipedrl.robot.params import RobotParams
-from bipedrl.robot.urdf import foot_sole_offset, write_urdf
+from bipedrl.robot.urdf import foot_sole_offset
 from bipedrl.state import FEET, State
 
 N_BASE = 6
@@ -106,12 +106,7 @@ class RobotModel:
 
     def __init__(self, params: RobotParams | None = None, urdf_path: str | Path | None = None):
         self.params = params if params is not None else RobotParams()
-        if urdf_path is None:
-            with tempfile.TemporaryDirectory() as tmp:
-                path = write_urdf(self.params, Path(tmp) / "model.urdf")
-                self.model = pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
-        else:
-            self.model = pin.buildModelFromUrdf(str(urdf_path), pin.JointModelFreeFlyer())
+        self.model = build_model(self.params, urdf_path)
         self.data = self.model.createData()
         names = tuple(self.model.names[2:])
         if names != URDF_JOINTS or self.model.nv != NV or self.model.nq != NQ:

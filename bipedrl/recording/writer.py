@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from bipedrl.balance.metrics import derive_balance
+from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, METRIC_COLUMNS, PHASES, SUMMARY_COLUMNS, SUPPORTS
 from bipedrl.recording.summary import summarize
 from bipedrl.robot.joints import URDF_JOINTS
@@ -152,9 +152,10 @@ class _Sink:
         self.kin = None
         self.tf_every = tf_every
         if body_urdf is not None:  # COM and /tf from the recorded base pose and joints
-            from bipedrl.recording.kinematics import BodyKinematics
+            from bipedrl.model.kinematics import BodyModel
 
-            self.kin = BodyKinematics(body_urdf, link_names)
+            self.kin = BodyModel(urdf=body_urdf)
+            self.kin_names = list(link_names)
         self.csv = open(self.out / "metrics.csv", "w", buffering=1 << 20)
         self.csv.write(",".join(METRIC_COLUMNS) + "\n")
         cells = ["%.9g"] * len(METRIC_COLUMNS)
@@ -215,11 +216,11 @@ class _Sink:
         pos, quat = batch[:, b:b + 3], batch[:, b + 3:b + 7]
         qb = COL[f"q_{URDF_JOINTS[0]}"]
         q = batch[:, qb:qb + 36:2]
-        batch[:, COL["com_x"]:COL["com_z"] + 1] = self.kin.com(pos, quat, q)
+        batch[:, COL["com_x"]:COL["com_z"] + 1] = self.kin.com_rows(pos, quat, q)
         k = np.rint(batch[:, COL["t"]] / self.dt).astype(int)
         sel = np.flatnonzero(k % self.tf_every == 0)
         if len(sel) and self.mcap is not None:
-            P, Q = self.kin.frames(pos[sel], quat[sel], q[sel])
+            P, Q = self.kin.frames_rows(self.kin_names, pos[sel], quat[sel], q[sel])
             self.tf(batch[sel, COL["t"]], P, Q)
 
     def tf(self, t: np.ndarray, P: np.ndarray, Q: np.ndarray) -> None:

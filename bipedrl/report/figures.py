@@ -202,9 +202,9 @@ def _z1(cfg: dict) -> float:
 def nominal_figures(folder: Path, m: pd.DataFrame, cfg: dict) -> list[Path]:
     """Fig. 6, Fig. 7 and the ZMP top view of a nominal-gait folder (``nominal.npz``)."""
     from bipedrl.gait.nominal import link_positions
-    from bipedrl.gait.record import load_gait, paper_sides
+    from bipedrl.recording.gaitfile import load_gait
     from bipedrl.report.gait_figures import fig06_stick, fig07_nominal
-    from bipedrl.robot.joints import to_paper
+    from bipedrl.robot.joints import paper_sides, to_paper
     from bipedrl.robot.params import RobotParams
 
     gait = load_gait(folder / "nominal.npz")

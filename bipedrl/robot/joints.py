@@ -118,3 +118,17 @@ def from_paper(x_paper: np.ndarray, support: Side) -> np.ndarray:
     out = np.empty_like(np.asarray(x_paper, dtype=float))
     out[..., paper_to_urdf(support)] = x_paper
     return out
+
+
+def paper_sides(support: np.ndarray) -> np.ndarray:
+    """(N,) the leg the paper numbering follows: the single-support leg, held through
+    double support; before the first single support, the first one that comes."""
+    sides = np.array([s if s in ("left", "right") else "" for s in support.astype(str)],
+                     dtype=object)
+    single = [s for s in sides if s]
+    last = single[0] if single else "left"
+    for k, s in enumerate(sides):
+        if s:
+            last = s
+        sides[k] = last
+    return sides.astype(str)

@@ -23,6 +23,8 @@ detection can see.
 
 from __future__ import annotations
 
+import tempfile
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -175,3 +177,11 @@ def standing_pelvis_height(params: RobotParams) -> float:
 def foot_sole_offset(params: RobotParams) -> np.ndarray:
     """(3,) position of the sole origin in the foot frame, m."""
     return np.array([0.0, 0.0, -params.geometry.ankle_height])
+
+
+def urdf_link_names(params: RobotParams) -> list[str]:
+    """``pelvis`` + the child link of every URDF joint in file order: the names PyBullet gives
+    the links (``Plant.link_names``), so nominal and physics runs share ``/tf`` frames."""
+    with tempfile.TemporaryDirectory() as d:
+        root = ET.parse(write_urdf(params, Path(d) / "biped.urdf")).getroot()
+    return ["pelvis"] + [j.find("child").get("link") for j in root.iter("joint")]  # type: ignore

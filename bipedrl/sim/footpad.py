@@ -47,7 +47,7 @@ _FLIP = np.array([1.0, 1.0, -1.0])
 _KNEE = 0.9  # fraction of the thickness where the rational spring law is continued linearly
 
 
-@dataclass(frozen=True)
+@dataclass
 class FootpadParams:
     """Pad parameters, per corner unit. Defaults chosen for the 78.66 kg robot of Table 1.
 
@@ -96,10 +96,12 @@ class FootpadParams:
     def __post_init__(self) -> None:
         for name in ("k", "k_m", "tau_m", "thickness", "k_t"):
             if not getattr(self, name) > 0.0:
-                raise ValueError(f"FootpadParams.{name} must be > 0, got {getattr(self, name)}")
+                raise ValueError(f"{type(self).__name__}.{name} must be > 0, "
+                                 f"got {getattr(self, name)}")
         for name in ("lam", "c0", "d_t", "mu"):
             if not getattr(self, name) >= 0.0:
-                raise ValueError(f"FootpadParams.{name} must be >= 0, got {getattr(self, name)}")
+                raise ValueError(f"{type(self).__name__}.{name} must be >= 0, "
+                                 f"got {getattr(self, name)}")
 
 
 def _zeros(*shape: int, dtype: type = float) -> np.ndarray:
@@ -364,3 +366,61 @@ def rocking_stiffness(
     kk = tangent_stiffness(params, static_deflection(params, load_N, n)) if load_N > 0 else params.k
     r = xy - xy.mean(axis=0)
     return float(kk * np.sum(r[:, 1] ** 2)), float(kk * np.sum(r[:, 0] ** 2))
+
+
+CONTACT_KINDS = ("footpad", "rigid")
+
+
+@dataclass
+class ContactConfig(FootpadParams):
+    """Foot–ground contact of the plant (``contact``): the pad's parameters (inherited from
+    :class:`FootpadParams`, one docstring each) and how the plant uses them."""
+
+    kind: str = "rigid"
+    """``footpad``: the paper's elastic pad computed by bipedrl (Fig. 1b); ``rigid``: PyBullet's own
+    contact on sole corner spheres."""
+    sensor_noise: float = 0.0
+    """Standard deviation of Gaussian noise on each sole sensor F1..F4, N (0 = off)."""
+
+    def validate(self) -> None:
+        if self.kind not in CONTACT_KINDS:
+            raise ValueError(f"ContactConfig.kind={self.kind!r} is not valid; choose one of: "
+                             f"{', '.join(CONTACT_KINDS)}")
+        if not self.mu > 0:
+            raise ValueError(f"ContactConfig.mu must be > 0, got {self.mu}")
+        if not self.sensor_noise >= 0:
+            raise ValueError(f"ContactConfig.sensor_noise must be >= 0 N, got {self.sensor_noise}")
+
+
+class Pad:
+    """The two elastic footpads (:mod:`bipedrl.sim.footpad`) with their per-corner memory."""
+
+    def __init__(self, params: FootpadParams, dt: float, R_gw: np.ndarray | None = None):
+        self.params = params
+        self._prm = kernel_params(self.params, dt)
+        self.state = PadState()
+        self.dt = dt
+        self.R_gw = R_gw
+        self._delta = np.zeros((2, 4))
+
+    def reset(self) -> None:
+        self.state = PadState()
+
+    def forces(self, p: np.ndarray, v: np.ndarray, R_gw: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """(f_world (2, 4, 3), f_normal (2, 4)) at corner positions/velocities p, v (world);
+        ``R_gw`` defaults to the ground given at construction."""
+        R = self.R_gw if R_gw is None else R_gw
+        assert R is not None, "Pad needs the ground rotation R_gw"
+        f, fn = pad_step(p, v, R, self._prm, self.state)  # = footpad.pad_forces
+        self._delta = self.state.delta
+        return f, fn
+
+    def static_deflection(self, total_load: float, n_corners: int = 8) -> float:
+        """Deflection when ``n_corners`` share ``total_load`` N equally, m."""
+        return static_deflection(self.params, total_load, n_corners)
+
+    def mean_deflection(self) -> float:
+        """Mean deflection of the corners in contact at the last call, m (nan if none)."""
+        d = self._delta[self._delta > 0]
+        return float(d.mean()) if d.size else float("nan")

@@ -5,4 +5,5 @@ defaults:
 name: tracking_rl
 compensator:
   kind: garic
-  rule_base: expert
+  garic:
+    rule_base: expert

@@ -2,8 +2,8 @@
 # The reduced balance plant of issue 6: one foot on the elastic pad carrying the upper body
 # of Table 1 as an inverted pendulum on a 2-DOF ankle, on a slope. Episodes repeat with the
 # compensator's learning kept. Choose the compensator with controller=tracking|tracking_pi|
-# tracking_rl (controller.compensator.rule_base=zero|expert).
-# Choices (measured, see issue 6's note and bipedrl/toy/run.py):
+# tracking_rl (controller.compensator.garic.rule_base=zero|expert).
+# Choices (measured, see issue 6's note and bipedrl/experiment/toy.py):
 # - 3°/1°: at 2° lateral the toy's ZMP sits 46 mm of the 60 mm half-width off centre and any
 #   exploration along y tipped it;
 # - zmp_error_limit 0.04 m ≈ 77 % of tracking-only's error;
@@ -29,15 +29,17 @@ balance:
 controller:
   compensator:
     distribution: ankle
-    torque_scale: 100.0
-    input_scale: 200.0
-    sigma_scale: 20.0
-    update_every: 1000
-    lam: 0.9
-    lr_actor: 0.2
-    lr_critic: 0.1
-    lr_antecedent: 0.0
-    error_scale: [0.04, 0.04]
-    pi_kp: 0.3
-    pi_ki: 5.0
-    pi_max: 200.0
+    garic:
+      torque_scale: 100.0
+      input_scale: 200.0
+      sigma_scale: 20.0
+      update_every: 1000
+      lam: 0.9
+      lr_actor: 0.2
+      lr_critic: 0.1
+      lr_antecedent: 0.0
+      error_scale: [0.04, 0.04]
+    pi:
+      kp: 0.3
+      ki: 5.0
+      p_max: 200.0

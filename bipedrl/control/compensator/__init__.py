@@ -1,27 +1,13 @@
 """P2, the compensator of dynamic reactions at the ZMP (Sect. 4.2).
 
-* :class:`GaricCompensator` — the modified GARIC actor–critic learner (AEN, ASN = ANFIS, SAM);
-* :class:`PICompensator` — the conventional PI of ΔM (the paper's ref. [27]), a baseline;
-* :func:`distribute` — eq. 9 / eq. 10, from P_dr (2,) to joint torques (18,) in URDF order.
+* :class:`~.garic.GaricCompensator` — the modified GARIC actor–critic learner (AEN, ASN =
+  ANFIS, SAM);
+* :class:`~.pi.PICompensator` — the conventional PI of ΔM (the paper's ref. [27]), a baseline;
+* :func:`~.distribute.distribute` — eq. 9 / eq. 10, from P_dr (2,) to joint torques (18,);
+* :class:`~.term.Compensator` — the P2 term of the hybrid sum (ΔM, R → learner → joints);
+* :mod:`.settings` — their config dataclasses (no torch: reading a config stays light).
 
 Both compensators share ``step(dM, e, R, learn) -> P_dr (2,)``, ``reset_episode()`` and the
-torch ``state_dict()`` / ``load_state_dict()``, and expose ``R_hat``, ``v``, ``sigma``.
+torch ``state_dict()`` / ``load_state_dict()``, and expose ``R_hat``, ``v``, ``sigma``. The
+learners import torch; import them from their modules (this package imports nothing eagerly).
 """
-
-from bipedrl.control.compensator.anfis import Anfis, partition
-from bipedrl.control.compensator.distribute import distribute, distribution_matrix
-from bipedrl.control.compensator.garic import GaricCompensator, GaricConfig, bench_step, sam_sigma
-from bipedrl.control.compensator.pi import PICompensator, PIConfig
-
-__all__ = [
-    "Anfis",
-    "GaricCompensator",
-    "GaricConfig",
-    "PICompensator",
-    "PIConfig",
-    "bench_step",
-    "distribute",
-    "distribution_matrix",
-    "partition",
-    "sam_sigma",
-]

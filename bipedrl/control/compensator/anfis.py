@@ -42,8 +42,7 @@ GRADES = np.array([-1.0, -0.5, 0.0, 0.5, 1.0])  # linguistic grade of NB … PB
 MIN_GAP = 0.05  # smallest distance between neighbouring MF centres (normalised units)
 
 RuleBase = Literal["expert", "zero"]
-RULE_BASES = ("expert", "zero")
-
+from bipedrl.control.compensator.settings import RULE_BASES  # noqa: E402
 
 # ------------------------------------------------------------------ pure functions
 
@@ -154,7 +153,7 @@ def project_centres(c: np.ndarray, gap: float = MIN_GAP) -> None:
         np.maximum(c[..., k], c[..., k - 1] + gap, out=c[..., k])
 
 
-def initial_consequents(rule_base: RuleBase) -> np.ndarray:
+def initial_consequents(rule_base: str) -> np.ndarray:
     """(2, 5, 5) normalised consequents: the expert corrective law or all zeros."""
     if rule_base not in RULE_BASES:
         raise ValueError(f"rule_base must be one of {RULE_BASES}, got {rule_base!r}")
@@ -179,7 +178,7 @@ class Anfis(nn.Module):
     input_scale: torch.Tensor  # buffers (declared for type checkers)
     torque_scale: torch.Tensor
 
-    def __init__(self, input_scale: float, torque_scale: float, rule_base: RuleBase = "expert"):
+    def __init__(self, input_scale: float, torque_scale: float, rule_base: str = "expert"):
         super().__init__()
         if input_scale <= 0 or torque_scale <= 0:
             raise ValueError("input_scale and torque_scale must be > 0 N·m")

@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 
 import numpy as np
 import torch
@@ -64,87 +64,15 @@ from bipedrl.control.compensator.anfis import (
     N_IN,
     N_MF,
     N_OUT,
-    RULE_BASES,
     Anfis,
-    RuleBase,
     eval_rules,
     project_centres,
     rule_grads,
 )
+from bipedrl.control.compensator.settings import GaricConfig
 
 N_HIDDEN = 5  # AEN hidden sigmoid units (Sect. 4.2)
 SIGMA_EPS = 1e-9  # relative σ below which the SAM does not explore (no actor trace term)
-
-
-@dataclass
-class GaricConfig:
-    """Settings of the GARIC compensator (Sect. 4.2)."""
-
-    gamma: float = 0.9
-    """γ, discount per learner tick (eq. 4), in [0, 1]. The paper uses 0.9."""
-    lam: float = 0.7
-    """λ of TD(λ) (eq. 5–7), in [0, 1]; used for the critic's and the actor's traces."""
-    lr_critic: float = 0.05
-    """β, learning constant of the AEN weights A, B, C (dimensionless)."""
-    lr_actor: float = 0.05
-    """α, learning constant of the ANFIS consequents (dimensionless; outputs in torque_scale)."""
-    lr_antecedent: float = 0.005
-    """Learning constant of the ANFIS MF centres (dimensionless, centres in input_scale units)."""
-    sigma_scale: float = 5.0
-    """N·m; σ = sigma_scale·(1 − exp(−|R̂|)) (eq. 8), the largest exploration std of the SAM."""
-    input_scale: float = 20.0
-    """N·m; ΔM is divided by it before fuzzification (the outer MF centres sit at ±input_scale)."""
-    torque_scale: float = 20.0
-    """N·m; the ANFIS consequents are in its units (expert rules saturate at ±torque_scale)."""
-    rule_base: RuleBase = "expert"
-    """Initial consequents: "expert" (torque opposing ΔM, graded NB..PB) or "zero"."""
-    seed: int = 0
-    """Seed of the SAM's Gaussian generator and of the AEN's initial hidden weights A."""
-    update_every: int = 10
-    """Control steps between learner ticks (TD steps); ≥ 1. At 1 kHz, 10 → one tick per 10 ms."""
-    error_scale: list[float] = field(default_factory=lambda: [0.05, 0.5])
-    """Scales of the AEN's tracking-error inputs e (k = len(error_scale) inputs), in the units of
-    e; the default suits e = (RMS position error, rad; RMS velocity error, rad/s)."""
-    init_weight_std: float = 0.5
-    """Std of the AEN's initial input→hidden weights A (B and C start at 0, so v(0) = 0)."""
-    input_clip: float = 3.0
-    """Fall guard: the AEN's scaled error inputs e/error_scale are clipped to ±input_clip, so a
-    fall (ZMP error of metres, joint rates of rad/s) cannot blow up the critic's weights."""
-    p_max: float = math.inf
-    """N·m; the commanded P_dr (μ + σn) is clamped per axis to ±p_max (the actuator limit;
-    the toy passes ``robot.torque_limit_leg``). inf = no clamp."""
-    td_clip: float = math.inf
-    """Fall guard: the R̂ that moves the weights (eq. 7 and the actor's step) is clipped to
-    ±td_clip (σ of eq. 8 still sees the raw R̂). A fall's terminal R̂ is ≈ γ/(1 − γ) times the
-    penalty and, times the accumulated traces, threw the ANFIS consequents to the actuator
-    limit in one tick (measured: P_dr,x 72 → 351 N·m at the first fall). The toy passes the
-    largest one-step penalty (1 binary, 2 graded). inf = the paper's unclipped rule."""
-    fall_penalty: float = 1.0
-    """Terminal value of a fall (:meth:`GaricCompensator.end_episode`): the critic's target
-    after a fall is R̄ + γ·fall_penalty/(1 − γ), i.e. the penalty ``fall_penalty`` for ever,
-    the worst a binary R can give."""
-
-    def __post_init__(self) -> None:
-        for key in ("gamma", "lam"):
-            if not 0.0 <= getattr(self, key) <= 1.0:
-                raise ValueError(f"GaricConfig.{key} must be in [0, 1], got {getattr(self, key)}")
-        for key in ("sigma_scale", "input_scale", "torque_scale"):
-            if not getattr(self, key) > 0.0:
-                raise ValueError(f"GaricConfig.{key} must be > 0 N·m, got {getattr(self, key)}")
-        for key in ("lr_critic", "lr_actor", "lr_antecedent", "init_weight_std", "fall_penalty"):
-            if getattr(self, key) < 0.0:
-                raise ValueError(f"GaricConfig.{key} must be ≥ 0, got {getattr(self, key)}")
-        if self.rule_base not in RULE_BASES:
-            raise ValueError(f"GaricConfig.rule_base must be one of {RULE_BASES}, "
-                             f"got {self.rule_base!r}")
-        if not (self.input_clip > 0.0 and self.p_max > 0.0 and self.td_clip > 0.0):
-            raise ValueError("GaricConfig.input_clip, p_max and td_clip must be > 0")
-        if int(self.update_every) < 1:
-            raise ValueError(f"GaricConfig.update_every must be ≥ 1, got {self.update_every}")
-        self.error_scale = [float(s) for s in self.error_scale]
-        if not self.error_scale or min(self.error_scale) <= 0.0:
-            raise ValueError(f"GaricConfig.error_scale must be non-empty and > 0, "
-                             f"got {self.error_scale}")
 
 
 def sam_sigma(R_hat: float, sigma_scale: float) -> float:
@@ -210,13 +138,13 @@ class GaricCompensator(nn.Module):
     g_p: torch.Tensor
     g_c: torch.Tensor
 
-    def __init__(self, config: GaricConfig | None = None):
+    def __init__(self, config: GaricConfig | None = None, seed: int = 0):
         super().__init__()
         cfg = config or GaricConfig()
         self.config = cfg
         self.n_err = len(cfg.error_scale)
         n_x = self.n_err + 2  # errors, R, bias
-        self._rng = np.random.default_rng(cfg.seed)
+        self._rng = np.random.default_rng(seed)  # the SAM's noise and the AEN's initial A
         self.anfis = Anfis(cfg.input_scale, cfg.torque_scale, cfg.rule_base)
         self.aen = Aen(self.n_err + 1, cfg.init_weight_std, self._rng)
         dt = torch.float64
@@ -466,7 +394,7 @@ class _Run:
 
 def bench_step(n: int = 5000, update_every: int = 1, seed: int = 0) -> float:
     """Mean wall time of :meth:`GaricCompensator.step` in µs over n learning steps."""
-    comp = GaricCompensator(GaricConfig(update_every=update_every, seed=seed))
+    comp = GaricCompensator(GaricConfig(update_every=update_every), seed=seed)
     rng = np.random.default_rng(seed)
     dM = rng.normal(0.0, 15.0, (n, 2))
     e = np.abs(rng.normal(0.0, 0.05, (n, len(comp.config.error_scale))))

@@ -11,33 +11,11 @@ Sign: ΔM is the deviation of the ground-reaction moment, and a positive P_dr ra
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import torch
 from torch import nn
 
-
-@dataclass
-class PIConfig:
-    """Gains of the PI compensator of ΔM^(zmp)."""
-
-    kp: float = 0.5
-    """Kp, proportional gain, N·m of P_dr per N·m of ΔM (dimensionless), ≥ 0."""
-    ki: float = 5.0
-    """Ki, integral gain, 1/s, ≥ 0."""
-    dt: float = 0.001
-    """Control period, s (the integral is advanced by ΔM·dt each step)."""
-    p_max: float = 40.0
-    """N·m; clamp of the integral term and of the output per axis (anti-windup)."""
-
-    def __post_init__(self) -> None:
-        for key in ("kp", "ki"):
-            if getattr(self, key) < 0.0:
-                raise ValueError(f"PIConfig.{key} must be ≥ 0, got {getattr(self, key)}")
-        for key in ("dt", "p_max"):
-            if not getattr(self, key) > 0.0:
-                raise ValueError(f"PIConfig.{key} must be > 0, got {getattr(self, key)}")
+from bipedrl.control.compensator.settings import PIConfig
 
 
 class PICompensator(nn.Module):
@@ -45,9 +23,12 @@ class PICompensator(nn.Module):
 
     integral_term: torch.Tensor  # buffer (declared for type checkers)
 
-    def __init__(self, config: PIConfig | None = None):
+    def __init__(self, config: PIConfig | None = None, dt: float = 0.001):
         super().__init__()
         self.config = config or PIConfig()
+        if not dt > 0.0:
+            raise ValueError(f"PICompensator dt must be > 0 s, got {dt}")
+        self.dt = dt  # s, the control period (the integral advances by ΔM·dt each step)
         self.register_buffer("integral_term", torch.zeros(2, dtype=torch.float64))  # Ki∫ΔM, N·m
         self._I = self.integral_term.numpy()
         self.R_hat = 0.0  # no learner: the logged learning signals are 0
@@ -73,6 +54,6 @@ class PICompensator(nn.Module):
         cfg = self.config
         dM = np.asarray(dM, dtype=float)
         I = self._I
-        I += cfg.ki * cfg.dt * dM
+        I += cfg.ki * self.dt * dM
         np.clip(I, -cfg.p_max, cfg.p_max, out=I)  # anti-windup
         return np.clip(-(cfg.kp * dM + I), -cfg.p_max, cfg.p_max)

@@ -1,4 +1,4 @@
-"""Balance columns of the metric rows, computed in batches off the control step.
+"""Balance columns of the metric rows, computed in batches off the control step (in the writer).
 
 The loop stores raw sensor values (sole forces F1..F4, corner positions, the nominal ZMP);
 :func:`derive_balance` fills the ZMP, its error, the support-polygon margin and the
@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from bipedrl.balance.polygon import signed_distance_batch
+from bipedrl.balance.reinforcement import reinforcement
+from bipedrl.balance.zmp import zmp_batch
 from bipedrl.recording.columns import COL
 
 _F = slice(COL["F1_left"], COL["F4_right"] + 1)  # 8 sensors, left 1..4 then right 1..4
@@ -29,10 +31,7 @@ def derive_balance(rows: np.ndarray, z1_margin: float, zmp_error_limit: float) -
         return
     F = rows[:, _F]  # (n, 8)
     P = np.stack([rows[:, _CX], rows[:, _CY]], axis=-1)  # (n, 8, 2)
-    Fz = F.sum(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        zmp = np.einsum("nc,nck->nk", F, P) / Fz[:, None]
-    zmp[Fz <= 0.0] = np.nan
+    zmp = zmp_batch(F, P)
     rows[:, COL["zmp_x"]] = zmp[:, 0]
     rows[:, COL["zmp_y"]] = zmp[:, 1]
     rows[:, COL["zmp_err_x"]] = zmp[:, 0] - rows[:, COL["zmp0_x"]]
@@ -44,4 +43,4 @@ def derive_balance(rows: np.ndarray, z1_margin: float, zmp_error_limit: float) -
     with np.errstate(invalid="ignore"):
         rows[:, COL["in_safety_zone"]] = (margin >= z1_margin).astype(float)
         err = np.hypot(rows[:, COL["zmp_err_x"]], rows[:, COL["zmp_err_y"]])
-        rows[:, COL["R"]] = np.where(np.isfinite(err), err > zmp_error_limit, 1.0)
+    rows[:, COL["R"]] = [reinforcement(e, zmp_error_limit) for e in err.tolist()]

@@ -21,11 +21,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tempfile
 import time
-import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -33,43 +30,19 @@ import pinocchio as pin
 from omegaconf import OmegaConf
 
 from bipedrl.config import Config
-from bipedrl.gait.cache import plan_cached
-from bipedrl.gait.nominal import BodyModel, NominalGait
+from bipedrl.experiment.gaitcache import plan_cached
+from bipedrl.gait.nominal import NominalGait
+from bipedrl.model.kinematics import BodyModel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
+from bipedrl.recording.gaitfile import save_gait
 from bipedrl.recording.scene import scene_update
 from bipedrl.recording.writer import RunWriter
-from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
+from bipedrl.robot.frames import quat_to_matrix
+from bipedrl.robot.joints import URDF_JOINTS, paper_sides, paper_to_urdf
 from bipedrl.robot.params import RobotParams
-from bipedrl.robot.urdf import foot_sole_offset, write_urdf
+from bipedrl.robot.urdf import foot_sole_offset, urdf_link_names
 
-FEET = ("left_foot", "right_foot")
 FOOT_JOINTS = ("left_ankle_roll", "right_ankle_roll")
-
-
-def urdf_link_names(params: RobotParams) -> list[str]:
-    """``pelvis`` + the child link of every URDF joint in file order: the names PyBullet gives
-    the links (``Plant.link_names``), so nominal and physics runs share ``/tf`` frames."""
-    with tempfile.TemporaryDirectory() as d:
-        root = ET.parse(write_urdf(params, Path(d) / "biped.urdf")).getroot()
-    return ["pelvis"] + [j.find("child").get("link") for j in root.iter("joint")]  # type: ignore
-
-
-def save_gait(gait: NominalGait, path: Path) -> Path:
-    """Every field of ``gait`` into ``path`` (npz, no pickles)."""
-    arrays: dict[str, Any] = {f.name: np.asarray(getattr(gait, f.name))
-                              for f in dataclasses.fields(NominalGait)}
-    np.savez_compressed(path, **arrays)
-    return path
-
-
-def load_gait(path: str | Path) -> NominalGait:
-    """Inverse of :func:`save_gait`."""
-    with np.load(path, allow_pickle=False) as z:
-        fields = {f.name: z[f.name] for f in dataclasses.fields(NominalGait) if f.name in z}
-    for k, v in fields.items():
-        if v.ndim == 0:
-            fields[k] = v.item()
-    return NominalGait(**fields)
 
 
 def _full(body: BodyModel, gait: NominalGait) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -131,30 +104,6 @@ def link_frames(body: BodyModel, gait: NominalGait, names: list[str],
     return P, Q
 
 
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    """(…, 3, 3) rotation matrices of quaternions (…, 4) x, y, z, w."""
-    x, y, z, w = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
-def paper_sides(support: np.ndarray) -> np.ndarray:
-    """(N,) the leg the paper numbering follows: the single-support leg, held through
-    double support; before the first single support, the first one that comes."""
-    sides = np.array([s if s in ("left", "right") else "" for s in support.astype(str)],
-                     dtype=object)
-    single = [s for s in sides if s]
-    last = single[0] if single else "left"
-    for k, s in enumerate(sides):
-        if s:
-            last = s
-        sides[k] = last
-    return sides.astype(str)
-
-
 def metric_rows(gait: NominalGait, tau: np.ndarray, sensors: np.ndarray) -> np.ndarray:
     """(N, N_METRICS) raw metric rows of the nominal motion (balance columns left to the
     writer). ``tau`` (N, 18) URDF order; ``sensors`` (4, 3) sensor positions in the sole
@@ -184,7 +133,7 @@ def metric_rows(gait: NominalGait, tau: np.ndarray, sensors: np.ndarray) -> np.n
     rows[:, bq: bq + 36: 2] = gait.q0
     rows[:, bq + 1: bq + 36: 2] = gait.dq0
     rows[:, COL["zmp0_x"]: COL["zmp0_y"] + 1] = gait.zmp_planned
-    R = _quat_matrix(gait.foot_quat)  # (N, 2, 3, 3)
+    R = quat_to_matrix(gait.foot_quat)  # (N, 2, 3, 3)
     corners = gait.foot_pos[:, :, None, :] + np.einsum("nfij,kj->nfki", R, sensors)
     c0 = COL["corner_x_left_1"]
     rows[:, c0: c0 + 16] = corners[..., :2].reshape(n, 16)  # left 1..4 (x, y), right 1..4

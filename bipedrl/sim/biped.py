@@ -1,8 +1,8 @@
 """The plant: the "real" biped in PyBullet, behind a narrow interface.
 
-This is the only module (with :mod:`bipedrl.sim.bare`) that imports pybullet.
-Controllers get a :class:`~bipedrl.state.State` from :meth:`Plant.sense` and send
-torques with :meth:`Plant.apply`; they never see the simulator.
+It implements :class:`bipedrl.sim.base.Plant`; nothing outside ``bipedrl.sim`` imports
+pybullet. The loop gets a :class:`~bipedrl.state.State` from :meth:`Biped.sense` and sends
+torques with :meth:`Biped.apply`; controllers never see the simulator.
 
 PyBullet settings that matter (each was a silent trap):
 
@@ -22,57 +22,18 @@ rotation ``R_gw`` (ground→world): γ1 about the world y axis (uphill in +x for
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
-from bipedrl.config import ContactConfig, DisturbanceConfig, TerrainConfig
 from bipedrl.jit import kernel
+from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix, up_axis
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
 from bipedrl.robot.urdf import foot_sole_offset, write_urdf
-from bipedrl.state import FEET, State
-
-GROUND_HALF = (50.0, 50.0, 0.5)  # m, half extents of the ground box
-
-
-def ground_rotation(slope_x_deg: float, slope_y_deg: float) -> np.ndarray:
-    """R_gw (3, 3): ground frame -> world. Ground z is its normal."""
-    g1, g2 = np.radians(slope_x_deg), np.radians(slope_y_deg)
-    # Rotation about y by -γ1 maps x to (cos γ1, 0, sin γ1): uphill forward.
-    ry = np.array([[np.cos(g1), 0, -np.sin(g1)], [0, 1, 0], [np.sin(g1), 0, np.cos(g1)]])
-    # Rotation about x by +γ2 maps y to (0, cos γ2, sin γ2): rising to the left.
-    rx = np.array([[1, 0, 0], [0, np.cos(g2), -np.sin(g2)], [0, np.sin(g2), np.cos(g2)]])
-    return rx @ ry
-
-
-def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """(x, y, z, w) -> (3, 3) rotation matrix."""
-    x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-
-
-def matrix_to_quat(R: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation matrix -> (x, y, z, w), w >= 0."""
-    tr = np.trace(R)
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = np.array([(R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
-                      (R[1, 0] - R[0, 1]) / s, 0.25 * s])
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = np.zeros(4)
-        q[i] = 0.25 * s
-        q[j] = (R[j, i] + R[i, j]) / s
-        q[k] = (R[k, i] + R[i, k]) / s
-        q[3] = (R[k, j] - R[j, k]) / s
-    return q if q[3] >= 0 else -q
+from bipedrl.sim.base import GROUND_HALF, TerrainConfig
+from bipedrl.sim.footpad import ContactConfig, Pad
+from bipedrl.state import FEET, InitialState, State
 
 
 def corner_kinematics_reference(kin: np.ndarray, quat: np.ndarray, corners: np.ndarray
@@ -83,7 +44,7 @@ def corner_kinematics_reference(kin: np.ndarray, quat: np.ndarray, corners: np.n
     COM velocities, angular velocities, world); quat (2, 4) link orientations (x, y, z, w);
     corners (4, 3) the corners in the foot frame. The numpy form of :func:`_corner_kernel`.
     """
-    R = np.array([quat_to_matrix(q) for q in quat])  # (2, 3, 3) foot -> world
+    R = quat_to_matrix(quat)  # (2, 3, 3) foot -> world
     p = kin[0:2, None, :] + corners @ R.transpose(0, 2, 1)
     v = kin[4:6, None, :] + np.cross(kin[6:8, None, :], p - kin[2:4, None, :])
     return p, v
@@ -113,67 +74,14 @@ def _corner_kernel(kin, quat, corners):  # pragma: no cover - compiled
     return p, v
 
 
-class Pad:
-    """The two elastic footpads (:mod:`bipedrl.sim.footpad`) with their per-corner memory."""
+class Biped:
+    """The PyBullet biped on (possibly inclined) ground, with its sole sensors.
 
-    def __init__(self, contact: ContactConfig, dt: float, R_gw: np.ndarray | None = None):
-        from bipedrl.sim.footpad import FootpadParams, PadState, kernel_params
-
-        self.params = FootpadParams(k=contact.k, lam=contact.lam, c0=contact.c0,
-                                    k_m=contact.k_m, tau_m=contact.tau_m,
-                                    thickness=contact.thickness, k_t=contact.k_t,
-                                    d_t=contact.d_t, mu=contact.mu)
-        self._new_state = PadState
-        self._prm = kernel_params(self.params, dt)
-        self.state = PadState()
-        self.dt = dt
-        self.R_gw = R_gw
-        self._delta = np.zeros((2, 4))
-
-    def reset(self) -> None:
-        self.state = self._new_state()
-
-    def forces(self, p: np.ndarray, v: np.ndarray, R_gw: np.ndarray | None = None
-               ) -> tuple[np.ndarray, np.ndarray]:
-        """(f_world (2, 4, 3), f_normal (2, 4)) at corner positions/velocities p, v (world);
-        ``R_gw`` defaults to the ground given at construction."""
-        from bipedrl.sim.footpad import pad_step
-
-        R = self.R_gw if R_gw is None else R_gw
-        assert R is not None, "Pad needs the ground rotation R_gw"
-        f, fn = pad_step(p, v, R, self._prm, self.state)  # = footpad.pad_forces
-        self._delta = self.state.delta
-        return f, fn
-
-    def static_deflection(self, total_load: float, n_corners: int = 8) -> float:
-        """Deflection when ``n_corners`` share ``total_load`` N equally, m."""
-        from bipedrl.sim.footpad import static_deflection
-
-        return static_deflection(self.params, total_load, n_corners)
-
-    def mean_deflection(self) -> float:
-        """Mean deflection of the corners in contact at the last call, m (nan if none)."""
-        d = self._delta[self._delta > 0]
-        return float(d.mean()) if d.size else float("nan")
-
-
-@dataclass
-class InitialState:
-    """Where the plant starts (world frame), before it is placed on the ground."""
-
-    q: np.ndarray
-    dq: np.ndarray
-    base_pos: np.ndarray
-    base_quat: np.ndarray
-    base_lin_vel: np.ndarray
-    base_ang_vel: np.ndarray
-
-
-class Plant:
-    """The PyBullet biped on (possibly inclined) ground, with its sole sensors."""
+    ``payload_kg`` is added to the upper trunk of the simulated robot only (unknown to the
+    controller's model); ``seed`` seeds the sensor noise."""
 
     def __init__(self, params: RobotParams, contact: ContactConfig, terrain: TerrainConfig,
-                 disturbance: DisturbanceConfig, dt: float, urdf_dir: str, seed: int = 0,
+                 dt: float, urdf_dir: str, payload_kg: float = 0.0, seed: int = 0,
                  gui: bool = False):
         import pybullet as pb  # lazily: nothing outside bipedrl.sim imports pybullet
 
@@ -202,10 +110,10 @@ class Plant:
         pb.changeDynamics(self.ground, -1, lateralFriction=contact.mu, restitution=0.0,
                           physicsClientId=c)
 
-        if disturbance.payload_kg:  # in the plant's URDF, unknown to the controller's model
+        if payload_kg:  # in the plant's URDF, unknown to the controller's model
             ut = params.links["upper_trunk"]
             params = replace(params, links={**params.links, "upper_trunk": replace(
-                ut, mass=ut.mass + disturbance.payload_kg)})
+                ut, mass=ut.mass + payload_kg)})
             self.params = params
         self.urdf_path = write_urdf(params, f"{urdf_dir}/plant.urdf")
         self.robot = pb.loadURDF(str(self.urdf_path), [0, 0, 1.5],
@@ -235,7 +143,7 @@ class Plant:
         self.corners_foot = params.sole_sensor_positions() + foot_sole_offset(params)  # (4, 3)
         self.pad = None
         if contact.kind == "footpad":
-            self.pad = Pad(contact, dt, self.R_gw)
+            self.pad = Pad(contact, dt, self.R_gw)  # a ContactConfig is the pad's parameters
             for f in self.foot_ids:
                 pb.setCollisionFilterPair(self.robot, self.ground, f, -1, 0, physicsClientId=c)
         self._tau = np.zeros(len(self.joint_ids))
@@ -398,7 +306,14 @@ class Plant:
         self._tau = np.asarray(tau, float)
 
     def step(self) -> None:
-        """Advance one control period dt."""
+        """Advance one control period dt: :meth:`send` the inputs, then :meth:`advance`."""
+        self.send()
+        self.advance()
+
+    def send(self) -> None:
+        """Hand this step's inputs to PyBullet: the joint torques of :meth:`apply` and, on
+        the footpad, the pad forces of the last :meth:`sense` (evaluated now if it was not
+        called)."""
         pb, c = self.pb, self.cid
         pb.setJointMotorControlArray(self.robot, self.joint_ids, pb.TORQUE_CONTROL,
                                      forces=self._tau.tolist(), physicsClientId=c)
@@ -410,11 +325,31 @@ class Plant:
                 self._points = p
             self.apply_pad_forces(self._points, self._corner_f, self._normal_f)
             self._pending = False
-        pb.stepSimulation(physicsClientId=c)
+
+    def advance(self) -> None:
+        """One PyBullet step of dt (with the inputs :meth:`send` gave); reads the rigid
+        contact forces after it."""
+        self.pb.stepSimulation(physicsClientId=self.cid)
         if self.pad is None:
             self._read_rigid_contacts()
         self._k += 1
         self.t = self._k * self.dt
+
+    def bare_step_us(self, tau: np.ndarray, n: int) -> float:
+        """µs per step of what a plain PyBullet user pays anyway: ``n`` times the torques
+        ``tau`` and one ``stepSimulation``, nothing else (no pads, no sensing): the bench's
+        reference (meaningful on rigid contact)."""
+        import time
+
+        pb, c, r, ids = self.pb, self.cid, self.robot, self.joint_ids
+        forces = np.asarray(tau, float).tolist()
+        pb.setJointMotorControlArray(r, ids, pb.TORQUE_CONTROL, forces=forces, physicsClientId=c)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            pb.setJointMotorControlArray(r, ids, pb.TORQUE_CONTROL, forces=forces,
+                                         physicsClientId=c)
+            pb.stepSimulation(physicsClientId=c)
+        return (time.perf_counter() - t0) / max(n, 1) * 1e6
 
     def apply_pad_forces(self, p: np.ndarray, f: np.ndarray, fn: np.ndarray) -> None:
         """Apply the pad's corner forces f (2, 4, 3) at the corners p (2, 4, 3), world."""
@@ -479,7 +414,14 @@ class Plant:
         (px, py, pz), (nx, ny, nz) = point.tolist(), self.normal
         return px * nx + py * ny + pz * nz
 
-    def non_foot_ground_contact(self) -> bool:
+    def pelvis_up(self, base_quat: np.ndarray) -> float:
+        """cos of the angle between the pelvis z axis (orientation ``base_quat``, x, y, z, w)
+        and the ground normal, in Python floats (the fall check runs every step)."""
+        ux, uy, uz = up_axis(base_quat)
+        nx, ny, nz = self.normal
+        return ux * nx + uy * ny + uz * nz
+
+    def non_foot_contact(self) -> bool:
         """True when any body other than the feet touches the ground."""
         pts = self.pb.getContactPoints(self.robot, self.ground, physicsClientId=self.cid)
         return any(cp[3] not in self.foot_ids for cp in pts)

@@ -14,17 +14,15 @@ The pendulum's COM is ``com_height`` above the pitch axis.
 Joint torques τ (2,) = (roll, pitch), URDF convention: +τ acts on the child (the pendulum
 side) about the joint axis, −τ on the foot.
 
-PyBullet settings as in :mod:`bipedrl.sim.plant` (inertia from the file, zero damping, motors
+PyBullet settings as in :mod:`bipedrl.sim.biped` (inertia from the file, zero damping, motors
 off, torques sent every step, the pad's corner forces by ``applyExternalForce`` in the world
 frame, the foot–ground collision filtered out). This module lives in ``bipedrl/sim`` (the
-only package that imports PyBullet); PyBullet is imported lazily inside :class:`ToyPlant`, so the
-pure functions here (:func:`posture_pd`, :func:`nominal_forces`, :func:`equilibrium_posture`)
-load without it. ``bipedrl.toy.plant`` re-exports them.
+only package that imports PyBullet); PyBullet is imported lazily inside :class:`ToyPlant`.
 
-Posture holder (the "tracking" of this plant, :func:`posture_pd`): τ = −K_p q − K_d q̇ about the
-flat-ground posture q0 = 0 (pendulum upright in the foot frame). On a slope the foot lies on
-the incline, so that posture tilts the pendulum downhill and leaves a ZMP offset of about
-h·γ·K_p/(K_p − m g h) that only a compensator torque can remove.
+Posture holder (the "tracking" of this plant, :func:`bipedrl.control.pd.posture_pd`): τ = −K_p q
+− K_d q̇ about the flat-ground posture q0 = 0 (pendulum upright in the foot frame). On a slope
+the foot lies on the incline, so that posture tilts the pendulum downhill and leaves a ZMP
+offset of about h·γ·K_p/(K_p − m g h) that only a compensator torque can remove.
 """
 
 from __future__ import annotations
@@ -32,17 +30,63 @@ from __future__ import annotations
 import math
 import tempfile
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from bipedrl.config import ContactConfig, TerrainConfig, ToyConfig
+from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
+from bipedrl.robot.frames import rot_x as _rot_x
+from bipedrl.robot.frames import rot_y as _rot_y
 from bipedrl.robot.params import RobotParams
-from bipedrl.sim.plant import GROUND_HALF, Pad, ground_rotation, matrix_to_quat, quat_to_matrix
+from bipedrl.sim.base import GROUND_HALF, TerrainConfig
+from bipedrl.sim.footpad import ContactConfig, Pad
 
 G = 9.81  # m/s²
 ANKLE_LINK = "ankle"  # the Table 1 ankle link between the roll and the pitch joint
+
+
+@dataclass
+class ToyConfig:
+    """The reduced balance plant of issue 6: one foot on the footpad carrying an inverted
+    pendulum (the upper body of Table 1) on a 2-DOF ankle (roll, pitch)."""
+
+    mass: float = 50.06
+    """Pendulum mass: lower + upper trunk, head and arms of Table 1, kg."""
+    com_height: float = 0.6
+    """Height of the pendulum's centre of mass above the ankle axes, m."""
+    inertia: list[float] = field(default_factory=lambda: [3.0, 3.0, 0.4])
+    """Pendulum inertia about its COM (I_x, I_y, I_z), kg·m²."""
+    kp: float = 2000.0
+    """Ankle PD stiffness that holds the flat-ground posture, N·m/rad."""
+    kd: float = 5.0
+    """Ankle PD damping, N·m·s/rad (bounded by the light foot, see PDConfig.kd_ankle)."""
+    kd_trunk: float = 200.0
+    """N·m·s/rad: the velocity gain of the tracking PD applied to the joint rates estimated from
+    the trunk gyro (ToySense.dq_gyro). The posture PD's reference is q0 = 0, q̇0 = 0, so
+    −K_d,trunk·q̇ is its own velocity term, not balance feedback (no ZMP or force enters it); it
+    only uses a cleaner measurement of q̇ than the joint encoder, whose rate carries the foot's
+    rocking on the pad and caps the encoder gain at ≈ 12 N·m·s/rad at 1 ms. 200 gives the
+    pendulum mode (K_p − m g h ≈ 1650 N·m/rad on ≈ 28 kg·m², 1.2 Hz) a damping ratio ≈ 0.45
+    instead of ≈ 0.03 (measured settling: see the issue 6 note)."""
+    p_dr_filter: float = 0.1
+    """s: time constant of a first-order low-pass between the compensator's commanded P_dr
+    (GARIC's SAM output or the PI's) and the ankle. A step of P_dr first pushes the foot (ZMP
+    the wrong way, within ≈ 25 ms) and only then leans the body (the held response); the lag
+    keeps the wrong-way spike of a SAM sample small enough not to lift a sole edge, and is the
+    same for every compensator. 0 = no filter."""
+    start: str = "balance"
+    """The pose every episode starts from (at rest):
+    ``balance`` = the posture PD's static balance on the slope (the ZMP error of tracking alone
+    is then constant); ``upright`` = the pendulum along the world vertical, which the flat-
+    ground PD snaps back with a ≈ kp·slope ≈ 100 N·m step (measured: ZMP error 60 mm within 0.1
+    s, overshoot to 100 mm; the toy falls sideways at a 2° lateral slope), so it is not the
+    default."""
+
+    def validate(self) -> None:
+        if self.start not in ("balance", "upright"):
+            raise ValueError(f"ToyConfig.start={self.start!r} is not valid; choose one of: "
+                             "balance, upright")
 
 
 @dataclass
@@ -68,11 +112,6 @@ class ToySense:
     the ground: ω_p in the ground frame projected on the roll axis e_x and the pitch axis
     Rx(q1)·e_y, rad/s. Equal to dq to within the foot's pad rocking (the foot's rotation on the
     pad, a few mrad at tens of Hz, is what makes the raw dq unusable for a large K_d)."""
-
-
-def posture_pd(q: np.ndarray, dq: np.ndarray, kp: float, kd: float) -> np.ndarray:
-    """(2,) joint PD holding the flat-ground posture q0 = 0: τ = −K_p q − K_d q̇, N·m."""
-    return -kp * np.asarray(q, float) - kd * np.asarray(dq, float)
 
 
 def toy_urdf(toy: ToyConfig, params: RobotParams) -> str:
@@ -142,36 +181,6 @@ def upright_posture(R_gw: np.ndarray) -> np.ndarray:
     flat on ground R_gw: Rx(q1)·Ry(q2)·e_z = R_gwᵀ·e_z, rad (q = 0 on flat ground)."""
     d = R_gw.T @ np.array([0.0, 0.0, 1.0])  # (3,) world vertical in the foot frame
     return np.array([math.atan2(-d[1], d[2]), math.asin(max(-1.0, min(1.0, d[0])))])
-
-
-def _rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def _rot_y(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def nominal_forces(toy: ToyConfig, params: RobotParams) -> tuple[np.ndarray, np.ndarray]:
-    """Flat-ground nominal (F⁰ (4,) N, 0_zmp (2,) m in the sole frame) of the posture q0 = 0.
-
-    Ankle link and pendulum upright above the ankle axes, so the COP is the vertical projection
-    of the whole COM: only the foot's own COM, (l2 − l1)/2 forward of the axes, moves it off
-    the origin. The four pad units act as equal linear springs under a rigid sole (the
-    stiffening is the same at each corner to first order), hence F⁰ = the minimum-norm corner
-    forces of that wrench.
-    """
-    from bipedrl.balance.zmp import corner_forces_from_wrench
-
-    g = params.geometry
-    m_foot = params.links["foot"].mass
-    m_tot = m_foot + params.links["ankle"].mass + toy.mass
-    x_cop = m_foot * (g.l2 - g.l1) / 2 / m_tot
-    Fz = m_tot * G
-    F0 = corner_forces_from_wrench(Fz, 0.0, -Fz * x_cop, params.sole_sensor_positions())
-    return F0, np.array([x_cop, 0.0])
 
 
 class ToyPlant:

@@ -22,7 +22,8 @@ is why the PI's proportional gain must stay below 1 here.
 Outputs in ``out_dir``: ``learning.csv`` (one row per episode), ``episode_first.csv`` and
 ``episode_last.csv`` (per-step t, R, R̂, v, σ, ZMP error of the first and the last episode),
 ``metrics.csv`` + ``log.mcap`` of the last episode (:class:`RunWriter`), ``summary.csv`` (last
-episode, :func:`bipedrl.experiment.summarize`), ``policy.pt`` when a compensator with state ran.
+episode), ``policy.pt`` when a compensator with state ran. The episodes step through
+:mod:`bipedrl.experiment.loop`, the loop every plant uses.
 """
 
 from __future__ import annotations
@@ -30,22 +31,25 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import torch
 from omegaconf import OmegaConf
 
 from bipedrl.balance.polygon import convex_hull, signed_distance
+from bipedrl.balance.reinforcement import reinforcement
 from bipedrl.balance.zmp import zmp_deviation, zmp_world
 from bipedrl.config import Config
-from bipedrl.control.compensator import GaricCompensator, PICompensator
-from bipedrl.control.hybrid import reinforcement
-from bipedrl.experiment import make_learner, summarize
+from bipedrl.control.pd import posture_pd
+from bipedrl.experiment.build import make_learner
+from bipedrl.experiment.loop import EpisodeEnd, Loop
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
+from bipedrl.recording.summary import config_meta, summarize
 from bipedrl.recording.writer import RunWriter
-from bipedrl.sim.toy_plant import ToyPlant, nominal_forces, posture_pd, upright_posture
+from bipedrl.robot.params import RobotParams
+from bipedrl.sim.toy import G, ToyConfig, ToyPlant, ToySense, upright_posture
 
 log = logging.getLogger("bipedrl")
 
@@ -71,33 +75,26 @@ errors before): with a signed input the critic's direct links B make v linear in
 it rated an overshoot past 0 as ever better (measured, graded R: P_dr,y ran to −248 N·m)."""
 
 
-KD_TRUNK = 200.0
-"""N·m·s/rad, default of ``toy.kd_trunk``: the velocity gain of the tracking PD applied to the
-joint rates estimated from the trunk gyro (ToySense.dq_gyro). The posture PD's reference is
-q0 = 0, q̇0 = 0, so −K_d,trunk·q̇ is its own velocity term, not balance feedback (no ZMP or force
-enters it); it only uses a cleaner measurement of q̇ than the joint encoder, whose rate carries
-the foot's rocking on the pad and caps the encoder gain at ≈ 12 N·m·s/rad at 1 ms. 200 gives the
-pendulum mode (K_p − m g h ≈ 1650 N·m/rad on ≈ 28 kg·m², 1.2 Hz) a damping ratio ≈ 0.45 instead
-of ≈ 0.03 (measured settling: see the issue 6 note)."""
-P_DR_FILTER = 0.1
-"""s, default of ``toy.p_dr_filter``: time constant of a first-order low-pass between the
-compensator's commanded P_dr (GARIC's SAM output or the PI's) and the ankle. A step of P_dr
-first pushes the foot (ZMP the wrong way, within ≈ 25 ms) and only then leans the body (the held
-response); the lag keeps the wrong-way spike of a SAM sample small enough not to lift a sole
-edge, and is the same for every compensator. 0 = no filter."""
+def nominal_forces(toy: ToyConfig, params: RobotParams) -> tuple[np.ndarray, np.ndarray]:
+    """Flat-ground nominal (F⁰ (4,) N, 0_zmp (2,) m in the sole frame) of the posture q0 = 0.
+
+    Ankle link and pendulum upright above the ankle axes, so the COP is the vertical projection
+    of the whole COM: only the foot's own COM, (l2 − l1)/2 forward of the axes, moves it off
+    the origin. The four pad units act as equal linear springs under a rigid sole (the
+    stiffening is the same at each corner to first order), hence F⁰ = the minimum-norm corner
+    forces of that wrench.
+    """
+    from bipedrl.balance.zmp import corner_forces_from_wrench
+
+    g = params.geometry
+    m_foot = params.links["foot"].mass
+    m_tot = m_foot + params.links["ankle"].mass + toy.mass
+    x_cop = m_foot * (g.l2 - g.l1) / 2 / m_tot
+    Fz = m_tot * G
+    F0 = corner_forces_from_wrench(Fz, 0.0, -Fz * x_cop, params.sole_sensor_positions())
+    return F0, np.array([x_cop, 0.0])
 
 
-START = "balance"
-"""Default of ``toy.start``, the pose every episode starts from (at rest): ``balance`` = the
-posture PD's static balance on the slope (the ZMP error of tracking alone is then constant);
-``upright`` = the pendulum along the world vertical, which the flat-ground PD snaps back with a
-≈ kp·slope ≈ 100 N·m step (measured: ZMP error 60 mm within 0.1 s, overshoot to 100 mm; the toy
-falls sideways at a 2° lateral slope), so it is not the default."""
-
-
-def loop_setting(cfg: Config, key: str, default: float) -> float:
-    """``cfg.toy.<key>`` when the config schema has it, else the documented default above."""
-    return float(getattr(cfg.toy, key, default))
 
 
 def ankle_torque(q: np.ndarray, dq: np.ndarray, P_dr: np.ndarray, cfg: Config,
@@ -108,153 +105,167 @@ def ankle_torque(q: np.ndarray, dq: np.ndarray, P_dr: np.ndarray, cfg: Config,
     +P_dr's sign), saturated at ``robot.torque_limit_leg``."""
     tau = posture_pd(q, dq, cfg.toy.kp, cfg.toy.kd) - np.asarray(P_dr, float)
     if dq_gyro is not None:
-        tau -= loop_setting(cfg, "kd_trunk", KD_TRUNK) * np.asarray(dq_gyro, float)
+        tau -= cfg.toy.kd_trunk * np.asarray(dq_gyro, float)
     lim = cfg.robot.torque_limit_leg
     return np.clip(tau, -lim, lim)
 
 
-def make_compensator(cfg: Config) -> GaricCompensator | PICompensator | None:
+def make_compensator(cfg: Config):
     """The compensator of ``cfg.controller.compensator`` (``none`` → None), loaded from
-    ``compensator.load`` when that is set."""
-    r_max = 2.0 if cfg.balance.reinforcement == "graded" else 1.0  # hybrid.reinforcement
+    ``compensator.load`` when that is set; GARIC with the toy's fall guard."""
+    r_max = 2.0 if cfg.balance.graded else 1.0  # the largest one-step R
     return make_learner(cfg, p_max=cfg.robot.torque_limit_leg,  # fall guard: P_dr in limits
-                        fall_penalty=r_max, td_clip=r_max)  # r_max: the largest one-step R
+                        fall_penalty=r_max, td_clip=r_max)
 
 
-class _Toy:
-    """Plant, nominal reactions and compensator of one run."""
+class ToyAgent:
+    """The toy's side of the loop: ZMP error, ΔM and R from the sole sensors, the compensator
+    (P2, eq. 9: ankle only) behind its low-pass, the posture PD, the metrics row and the trace,
+    and the fall check (pendulum tilt)."""
 
-    def __init__(self, cfg: Config):
-        self.cfg = cfg
-        self.plant = ToyPlant(cfg.toy, cfg.contact, cfg.terrain, cfg.dt)
-        g = self.plant.params.geometry
+    def __init__(self, cfg: Config, plant: ToyPlant, comp, writer: RunWriter):
+        self.cfg, self.plant, self.comp, self.writer = cfg, plant, comp, writer
+        g = plant.params.geometry
         self.l123 = (g.l1, g.l2, g.l3)
-        self.F0, self.zmp0_sole = nominal_forces(cfg.toy, self.plant.params)  # (4,), (2,)
-        self.comp = make_compensator(cfg)
+        self.F0, zmp0_sole = nominal_forces(cfg.toy, plant.params)  # (4,), (2,)
+        self.z0_sole = np.array([zmp0_sole[0], zmp0_sole[1], -g.ankle_height])
+        self.normal = plant.R_gw[:, 2]
+        self.limit = cfg.balance.zmp_error_limit
+        self.graded = cfg.balance.graded
+        tau_f = cfg.toy.p_dr_filter
+        self.a_f = 1.0 - math.exp(-cfg.dt / tau_f) if tau_f > 0 else 1.0
+        self.tf_every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
+        self.learn = True
+
+    def begin(self, ep: int, n: int, record_tf: bool) -> None:
+        self.ep = ep
+        self.rows = np.full((n, N_METRICS), np.nan)
+        self.trace = np.full((n, len(TRACE_COLUMNS)), np.nan)
+        self.record_tf = record_tf
+        self.tf_t: list[float] = []
+        self.tf_p: list[np.ndarray] = []
+        self.tf_q: list[np.ndarray] = []
+        self.e = np.zeros(2)  # the AEN's "tracking error" (TRACKING_ERROR)
+        self.P = np.zeros(2)  # (2,) P_dr reaching the ankle (after the low-pass), N·m
+        self.done = 0
+
+    def control(self, k: int, s: ToySense) -> np.ndarray:
+        F = s.sole_forces
+        l1, l2, l3 = self.l123
+        dMx, dMy, _, _, _ = zmp_deviation(F, self.F0, l1, l2, l3)
+        zmp = zmp_world(s.corner_points[None], F[None], self.normal)  # (2,)
+        zmp0 = (s.foot_pos + s.foot_rot @ self.z0_sole)[:2]
+        err = zmp - zmp0
+        R = reinforcement(math.hypot(err[0], err[1]), self.limit, self.graded)
+        e = self.e
+        e[0], e[1] = abs(err[0]), abs(err[1])
+        if self.comp is not None:
+            P_cmd = self.comp.step(np.array([dMx, dMy]), e, R, self.learn)
+            self.P += self.a_f * (P_cmd - self.P)  # first-order low-pass (P_DR_FILTER), exact
+        self.zmp, self.err, self.R = zmp, err, R
+        return ankle_torque(s.q, s.dq, self.P, self.cfg, s.dq_gyro)  # eq. 9: τ = −P_dr
+
+    def record(self, k: int, s: ToySense, tau: np.ndarray) -> np.ndarray:
+        comp, err, P = self.comp, self.err, self.P
+        r_hat = comp.R_hat if comp is not None else 0.0
+        v = comp.v if comp is not None else 0.0
+        sigma = comp.sigma if comp is not None else 0.0
+        self.trace[k] = (s.t, self.R, r_hat, v, sigma, err[0], err[1], P[0], P[1])
+        R_bin = reinforcement(math.hypot(err[0], err[1]), self.limit)  # the metric: binary
+        _fill_row(self.rows[k], s, self.ep, self.zmp, err, R_bin, r_hat, v, sigma, self.plant,
+                  self.cfg)
+        self.rows[k, COL["n_saturated"]] = float(np.count_nonzero(
+            np.abs(tau) >= self.cfg.robot.torque_limit_leg))
+        if self.record_tf and k % self.tf_every == 0:
+            _, Pf, Qf = self.plant.link_frames()
+            self.tf_t.append(s.t)
+            self.tf_p.append(Pf)
+            self.tf_q.append(Qf)
+        return tau
+
+    def fallen(self, k: int, s: ToySense) -> bool:
+        tilt = math.acos(max(-1.0, min(1.0, float(_pendulum_axis(s) @ self.normal))))
+        return tilt > FALL_TILT or not np.isfinite(s.q).all()
+
+    def flush(self, upto: int) -> None:
+        self.done = max(self.done, upto)  # the toy writes its last episode when it ends
+
+    def write(self) -> None:
+        """The rows (and /tf) of the episode so far into the writer."""
+        if self.done:
+            self.writer.rows(self.rows[:self.done])
+        if self.record_tf and self.tf_t:
+            self.writer.tf(np.array(self.tf_t), np.array(self.tf_p), np.array(self.tf_q))
 
 
-def run_toy(cfg: Config, out_dir: Path | str, in_process_writer: bool = False) -> dict:
+def run_toy(cfg: Config, out_dir: Path | str, in_process_writer: bool = False,
+            clock: Callable[[str], None] | None = None) -> dict:
     """Run ``cfg.episodes`` episodes of the toy into ``out_dir``; returns the summary row."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
-    toy = _Toy(cfg)
-    plant = toy.plant
+    plant = ToyPlant(cfg.toy, cfg.contact, cfg.terrain, cfg.dt)
+    comp = make_compensator(cfg)
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
     writer = RunWriter(out, yaml_text, plant.link_names, None, write_mcap=cfg.recording.mcap,
                        in_process=in_process_writer)
+    agent = ToyAgent(cfg, plant, comp, writer)
+    loop = Loop(plant, agent, clock)
     learning: list[dict] = []
     status, fall_time = "completed", math.nan
     rows = np.zeros((0, N_METRICS))
-    loop_us = math.nan
     try:
         for ep in range(cfg.episodes):
             last = ep == cfg.episodes - 1
-            ep_status, fall_time, rows, trace, loop_us = _episode(toy, ep, writer if last else None)
-            learning.append(_learning_row(ep, ep_status, rows, trace))
+            end = _episode(cfg, plant, agent, loop, ep, last)
+            rows, trace = agent.rows[:end.steps], agent.trace[:end.steps]
+            fall_time = end.fall_time
+            learning.append(_learning_row(ep, end.status, rows, trace))
             if ep % 10 == 9 or last or ep == 0:  # progress (also in bipedrl.log)
                 L = learning[-1]
                 log.info("toy: episode %d/%d %s  ZMP error RMS %.1f mm  R %.2f  σ %.2f N·m",
-                         ep + 1, cfg.episodes, ep_status, 1e3 * L["zmp_err_rms"],
+                         ep + 1, cfg.episodes, end.status, 1e3 * L["zmp_err_rms"],
                          L["r_fraction"], L["sigma_mean"])
             if ep == 0:
                 _trace_csv(trace, out / "episode_first.csv")
             if last:
+                agent.write()
                 _trace_csv(trace, out / "episode_last.csv")
-            status = ep_status
-    except KeyboardInterrupt as stop:
+            status = end.status
+    except KeyboardInterrupt:
         status = "interrupted"
-        rows = getattr(stop, "rows", rows)
-        if len(rows):
-            writer.rows(rows)
+        rows = agent.rows[:agent.done]
+        agent.write()
     finally:
         writer.close()
         plant.close()
-        if toy.comp is not None:
-            torch.save(toy.comp.state_dict(), out / "policy.pt")
+        if comp is not None:
+            import torch
+
+            torch.save(comp.state_dict(), out / "policy.pt")
         pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv", index=False)
         wall = time.perf_counter() - t_wall0
-        summary = summarize(cfg, rows, status, fall_time, wall, plant.mass, None)
-        summary["loop_us_per_step"] = loop_us
-        summary["pad_deflection_mm"] = 1e3 * plant.pad.mean_deflection()
+        meta = {**config_meta(cfg, status, wall), "robot_mass_kg": round(plant.mass, 6),
+                "fall_time_s": fall_time, "loop_us_per_step": loop.loop_us,
+                "pad_deflection_mm": 1e3 * plant.pad.mean_deflection()}
+        summary = summarize(rows, meta, cfg.dt)
         pd.DataFrame([summary], columns=SUMMARY_COLUMNS).to_csv(out / "summary.csv", index=False)
         log.info("toy: status=%s episodes=%d wall=%.1fs", status, len(learning), wall)
     return summary
 
 
-def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
-    """One episode; returns (status, fall_time, metric rows (n, N_METRICS), trace, µs/step)."""
-    cfg, plant, comp = toy.cfg, toy.plant, toy.comp
+def _episode(cfg: Config, plant: ToyPlant, agent: ToyAgent, loop: Loop, ep: int,
+             last: bool) -> EpisodeEnd:
+    """One episode from the start pose; the compensator's weights persist across episodes."""
     n = int(round(cfg.duration / cfg.dt))
-    limit = cfg.balance.zmp_error_limit
-    graded = cfg.balance.reinforcement == "graded"
-    learn = True
-    start = str(getattr(cfg.toy, "start", START))
-    plant.reset(upright_posture(plant.R_gw) if start == "upright" else None)
-    if comp is not None:
-        comp.reset_episode()
-    rows = np.full((n, N_METRICS), np.nan)
-    trace = np.full((n, len(TRACE_COLUMNS)), np.nan)
-    tf_every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
-    tf_t, tf_p, tf_q = [], [], []
-    l1, l2, l3 = toy.l123
-    z0_sole = np.array([toy.zmp0_sole[0], toy.zmp0_sole[1], -plant.params.geometry.ankle_height])
-    normal = plant.R_gw[:, 2]
-    status, fall_time, k = "completed", math.nan, 0
-    e = np.zeros(2)
-    P = np.zeros(2)  # (2,) P_dr reaching the ankle (after the low-pass), N·m
-    tau_f = loop_setting(cfg, "p_dr_filter", P_DR_FILTER)
-    a_f = 1.0 - math.exp(-cfg.dt / tau_f) if tau_f > 0 else 1.0
-    t0 = time.perf_counter()
-    try:
-        for k in range(n):
-            s = plant.sense()
-            F = s.sole_forces
-            dMx, dMy, _, _, _ = zmp_deviation(F, toy.F0, l1, l2, l3)
-            zmp = zmp_world(s.corner_points[None], F[None], normal)  # (2,)
-            zmp0 = (s.foot_pos + s.foot_rot @ z0_sole)[:2]
-            err = zmp - zmp0
-            R = reinforcement(math.hypot(err[0], err[1]), limit, graded)
-            e[0], e[1] = abs(err[0]), abs(err[1])  # the AEN's "tracking error" (TRACKING_ERROR)
-            if comp is not None:
-                P_cmd = comp.step(np.array([dMx, dMy]), e, R, learn)
-                P += a_f * (P_cmd - P)  # first-order low-pass (P_DR_FILTER), exact step
-            tau = ankle_torque(s.q, s.dq, P, cfg, s.dq_gyro)  # eq. 9, ankle only: τ = −P_dr
-            plant.apply(tau)
-            r_hat = comp.R_hat if comp is not None else 0.0
-            v = comp.v if comp is not None else 0.0
-            sigma = comp.sigma if comp is not None else 0.0
-            trace[k] = (s.t, R, r_hat, v, sigma, err[0], err[1], P[0], P[1])
-            R_bin = reinforcement(math.hypot(err[0], err[1]), limit)  # the metric: binary
-            _fill_row(rows[k], s, ep, zmp, err, R_bin, r_hat, v, sigma, plant, cfg)
-            rows[k, COL["n_saturated"]] = float(np.count_nonzero(
-                np.abs(tau) >= cfg.robot.torque_limit_leg))
-            if writer is not None and k % tf_every == 0:
-                _, Pf, Qf = plant.link_frames()
-                tf_t.append(s.t)
-                tf_p.append(Pf)
-                tf_q.append(Qf)
-            plant.step()
-            tilt = math.acos(max(-1.0, min(1.0, float(_pendulum_axis(s) @ normal))))
-            if tilt > FALL_TILT or not np.isfinite(s.q).all():
-                status, fall_time = "fell", s.t
-                k += 1
-                break
-        else:
-            k = n
-        if comp is not None:  # close the last interval; a fall ends the TD chain
-            comp.end_episode(e, status == "fell", learn)
-    except KeyboardInterrupt as stop:
-        stop.rows = rows[:k]  # type: ignore[attr-defined]
-        if writer is not None and tf_t:
-            writer.tf(np.array(tf_t), np.array(tf_p), np.array(tf_q))
-        raise
-    loop_us = 1e6 * (time.perf_counter() - t0) / max(k, 1)
-    if writer is not None:
-        writer.rows(rows[:k])
-        if tf_t:
-            writer.tf(np.array(tf_t), np.array(tf_p), np.array(tf_q))
-    return status, fall_time, rows[:k], trace[:k], loop_us
+    plant.reset(upright_posture(plant.R_gw) if cfg.toy.start == "upright" else None)
+    if agent.comp is not None:
+        agent.comp.reset_episode()
+    agent.begin(ep, n, record_tf=last)
+    end = loop.episode(n)
+    if agent.comp is not None:  # close the last interval; a fall ends the TD chain
+        agent.comp.end_episode(agent.e, end.status == "fell", agent.learn)
+    return end
 
 
 def _pendulum_axis(s) -> np.ndarray:

@@ -1,0 +1,84 @@
+"""P2 as a term of the hybrid sum: the measured ΔM and R → the learner (or PI) → joints.
+
+The compensator's inputs come from the sensors only (State) and the nominal reactions
+(Reference): ΔM = M − M0 with M the moment of the measured sole forces about the nominal ZMP
+0_zmp (M_x = Σ F_i (y_i − y0), M_y = −Σ F_i (x_i − x0); M0 ≈ 0 since 0_zmp is where the
+nominal moments vanish), R = 1 when |ZMP − 0_zmp| exceeds ``zmp_error_limit``
+(:func:`bipedrl.balance.reinforcement.reinforcement`). P_dr (2,) about the ZMP axes goes to
+the powered joints by eq. 9 / 10 (:mod:`.distribute`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bipedrl.balance.reinforcement import reinforcement
+from bipedrl.control.compensator.distribute import distribute
+from bipedrl.jit import kernel
+from bipedrl.state import Reference, State
+
+
+@kernel
+def _inputs(f, corners, zmp0, q, q0, dq, dq0):  # pragma: no cover - compiled
+    """(|ZMP − 0_zmp| (nan without contact), ΔM (2,), [rms(q − q0), rms(q̇ − q̇0)] (2,)):
+    :func:`~bipedrl.balance.zmp.zmp_world`, :func:`~bipedrl.balance.zmp.moment_deviation`
+    and the tracking errors in one compiled pass."""
+    F = 0.0
+    zx = zy = 0.0
+    mx = my = 0.0
+    for s in range(2):
+        for c in range(4):
+            fi = f[s, c]
+            x, y = corners[s, c, 0], corners[s, c, 1]
+            F += fi
+            zx += fi * x
+            zy += fi * y
+            mx += fi * (y - zmp0[1])
+            my -= fi * (x - zmp0[0])
+    err = math.hypot(zx / F - zmp0[0], zy / F - zmp0[1]) if F > 0.0 else math.nan
+    e2 = ed2 = 0.0
+    n = q.shape[0]
+    for i in range(n):
+        e2 += (q[i] - q0[i]) ** 2
+        ed2 += (dq[i] - dq0[i]) ** 2
+    return err, np.array((mx, my)), np.array((math.sqrt(e2 / n), math.sqrt(ed2 / n)))
+
+
+class Compensator:
+    """P2: ΔM -> P_dr (learner or PI) -> joint torques (eq. 9 / 10)."""
+
+    def __init__(self, learner, mode: str, zmp_error_limit: float, graded: bool = False):
+        self.learner = learner
+        self.mode = mode
+        self.limit = zmp_error_limit
+        self.graded = graded
+        self._distribute = distribute
+        self.R = 0.0
+        self.P_dr = np.zeros(2)
+
+    def torques(self, state: State, ref: Reference) -> np.ndarray:
+        if state.support == "none" or (ref.support == "double" and state.support != "double"):
+            # No contact, or the nominal weight transfer to a foot that has not landed yet:
+            # the nominal ZMP then moves towards a foot that carries nothing, and joint torques
+            # of the support leg cannot put it there (measured: chasing it saturated the ankle
+            # at 400 N·m and threw the robot off the ground at heel strike). P2 pauses; the
+            # landing itself is the impact controller's part (P3, eq. 11–14).
+            self.R = math.nan
+            return np.zeros(18)
+        err, dM, track = _inputs(state.sole_forces, state.corner_points, ref.zmp0, state.q,
+                                 ref.q0, state.dq, ref.dq0)
+        self.R = reinforcement(err, self.limit, self.graded)
+        self.P_dr = self.learner.step(dM, track, self.R)
+        return self._distribute(self.P_dr, self.mode, state.support)  # type: ignore[arg-type]
+
+    @property
+    def signals(self) -> tuple[float, float, float, float]:
+        """(R, R̂, v, σ) of the last step."""
+        ln = self.learner
+        return (self.R, float(getattr(ln, "R_hat", math.nan)), float(getattr(ln, "v", math.nan)),
+                float(getattr(ln, "sigma", math.nan)))
+
+    def reset_episode(self) -> None:
+        self.learner.reset_episode()

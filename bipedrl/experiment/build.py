@@ -1,0 +1,216 @@
+"""The one place the typed config is unpacked: plant, model, controller, reference, start.
+
+:func:`build` returns a :class:`Built` run: the plant (the "real" robot, PyBullet), the
+controller of Fig. 4 with its own model (Pinocchio, possibly mis-estimated), the reference
+it tracks, and the initial state with the pads already in equilibrium (``sink``, ``tilt``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bipedrl.config import Config
+from bipedrl.control.hybrid import HybridController
+from bipedrl.gait.reference import GaitReference, StandReference
+from bipedrl.robot.frames import matrix_to_quat, quat_to_matrix
+from bipedrl.robot.joints import URDF_JOINTS, from_paper
+from bipedrl.robot.params import RobotParams
+from bipedrl.sim.biped import Biped
+from bipedrl.state import InitialState
+
+
+def standing_posture(knee_bend: float) -> np.ndarray:
+    """q (18,) standing with both knees bent by ``knee_bend`` rad, feet flat, trunk upright."""
+    q = np.zeros(len(URDF_JOINTS))
+    for side in ("left", "right"):
+        q[URDF_JOINTS.index(f"{side}_knee")] = knee_bend
+        q[URDF_JOINTS.index(f"{side}_hip_pitch")] = -knee_bend / 2
+        q[URDF_JOINTS.index(f"{side}_ankle_pitch")] = -knee_bend / 2
+    return q
+
+
+def _centred(plant: Biped, q: np.ndarray, iterations: int = 4) -> np.ndarray:
+    """``q`` with the legs leaned forward at the ankles (the hips compensate, the trunk stays
+    upright) so that the COM stands above the centre of the soles. Standing with the COM
+    44 mm behind the sole centre (over the ankles) loads the heel pads more, tilts the robot
+    back by ≈ 2 mrad and moves the static ZMP 2.4 mm from where rigid feet would have it."""
+    target = (plant.corners_foot[:, 0].max() + plant.corners_foot[:, 0].min()) / 2  # x, foot
+    ia = [URDF_JOINTS.index(f"{s}_ankle_pitch") for s in ("left", "right")]
+    ih = [URDF_JOINTS.index(f"{s}_hip_pitch") for s in ("left", "right")]
+
+    def offset(lean: float) -> float:
+        qq = q.copy()
+        qq[ia] += lean
+        qq[ih] -= lean
+        (p_sole, _), _ = plant.sole_pose_in_base(qq)  # poses the plant's robot at qq
+        return float(plant.com()[0] - p_sole[0] - target)
+
+    lean, h = 0.0, 1e-4
+    for _ in range(iterations):
+        e = offset(lean)
+        lean -= e * h / (offset(lean + h) - e)
+    out = q.copy()
+    out[ia] += lean
+    out[ih] -= lean
+    return out
+
+
+@dataclass
+class Built:
+    """Everything one run needs, built from its config."""
+
+    cfg: Config
+    plant: Biped
+    controller: HybridController
+    reference: StandReference | GaitReference
+    init: InitialState
+    """Where every episode starts (world frame, planned on flat ground)."""
+    sink: float
+    """m, the pads' equilibrium deflection at t = 0 (:meth:`Biped.preload`)."""
+    pivot: np.ndarray
+    """(3,) the world point about which the flat-ground start is rotated onto the slope."""
+    tilt: tuple[float, float]
+    """rad, the pads' equilibrium rocking at t = 0 about the ground x and y axes."""
+    paper_side: str
+    """The leg the paper's joint numbering follows at t = 0 (the support leg)."""
+
+    def reset(self) -> None:
+        """Put the plant at the start of an episode."""
+        self.plant.reset(self.init, pivot=self.pivot, sink=self.sink, tilt=self.tilt)
+
+
+def build(cfg: Config, out_dir: Path) -> Built:
+    """Plant, model, controller and reference for ``cfg``."""
+    from bipedrl.model.dynamics import RobotModel
+
+    plant_params = RobotParams()
+    model_params = plant_params.scaled(cfg.robot.model_mass_scale, cfg.robot.model_inertia_scale)
+    plant = Biped(plant_params, cfg.contact, cfg.terrain, cfg.dt, str(out_dir),
+                  payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed)
+    model = RobotModel(model_params)
+    dq_paper = np.zeros(18)
+    dq_paper[: len(cfg.disturbance.dq0_paper)] = cfg.disturbance.dq0_paper
+    dq_paper *= cfg.disturbance.dq0_sign
+    reference: StandReference | GaitReference
+    if cfg.gait.kind == "stand":
+        q0 = _centred(plant, standing_posture(cfg.gait.knee_bend))
+        reference = StandReference(q0)
+        soles = plant.sole_pose_in_base(q0)
+        nominal = InitialState(q=q0, dq=np.zeros(18),
+                               base_pos=np.array([0.0, 0.0, -min(p[2] for p, _ in soles)]),
+                               base_quat=np.array([0.0, 0.0, 0.0, 1.0]),
+                               base_lin_vel=np.zeros(3), base_ang_vel=np.zeros(3))
+        support0 = "left"
+    else:
+        from bipedrl.experiment.gaitcache import plan_cached
+
+        gait = plan_cached(plant_params, dataclasses.replace(cfg.gait, dt=cfg.dt))
+        support0 = str(gait.support[0])
+        nominal = InitialState(q=gait.q0[0], dq=gait.dq0[0], base_pos=gait.base_pos[0],
+                               base_quat=gait.base_quat[0], base_lin_vel=gait.base_lin_vel[0],
+                               base_ang_vel=gait.base_ang_vel[0])
+        reference = GaitReference(gait, plant.R_gw, _support_sole(gait, support0))
+    paper_side = support0 if support0 in ("left", "right") else "left"
+    init = _anchored(plant, nominal, nominal.q + from_paper(dq_paper, paper_side),  # type: ignore[arg-type]
+                     paper_side)
+    pivot = _sole_world(plant, nominal, paper_side)
+    target = None if isinstance(reference, StandReference) else reference.gait.sole_forces0[0]
+    sink, tilt = plant.preload(init, pivot, target)
+    b = Built(cfg, plant, make_controller(cfg, model), reference, init, sink, pivot, tilt,
+              paper_side)
+    if isinstance(reference, StandReference):
+        # Nominal ZMP of the standing posture: the ground projection of the model's COM with
+        # the nominal q0 placed as the robot will be (on a slope: projection along gravity).
+        plant.reset(nominal, pivot=pivot, sink=sink, tilt=tilt)
+        reference.ref.zmp0 = model.com(plant.sense())[:2].copy()
+    return b
+
+
+def _support_sole(gait, support: str) -> np.ndarray:
+    if support == "double":
+        return gait.foot_pos[0].mean(axis=0)
+    return gait.foot_pos[0, 0 if support == "left" else 1]
+
+
+def _sole_world(plant: Biped, init: InitialState, side: str) -> np.ndarray:
+    """World position of the sole origin of ``side`` for ``init`` on flat ground."""
+    p_s, _ = plant.sole_pose_in_base(init.q)[0 if side == "left" else 1]
+    return init.base_pos + quat_to_matrix(init.base_quat) @ p_s
+
+
+def _anchored(plant: Biped, nominal: InitialState, q: np.ndarray, side: str) -> InitialState:
+    """``nominal`` with joint angles ``q``, the base moved so that the ``side`` sole keeps its
+    nominal pose (an initial joint deviation Δq tilts the body, not the support foot)."""
+    i = 0 if side == "left" else 1
+    p0, R0 = plant.sole_pose_in_base(nominal.q)[i]
+    p1, R1 = plant.sole_pose_in_base(q)[i]
+    Rb0 = quat_to_matrix(nominal.base_quat)
+    Rw = Rb0 @ R0  # world orientation of the sole (flat)
+    pw = nominal.base_pos + Rb0 @ p0
+    Rb = Rw @ R1.T
+    return dataclasses.replace(nominal, q=q, base_pos=pw - Rb @ p1, base_quat=matrix_to_quat(Rb))
+
+
+def make_controller(cfg: Config, model) -> HybridController:
+    """The mix of Fig. 4 named by ``cfg.controller``."""
+    from bipedrl.control.compensator.term import Compensator
+
+    c = cfg.controller
+    P1: object
+    if c.tracking == "pd":
+        from bipedrl.control.pd import JointPD
+
+        P1 = JointPD(c, model)
+    else:
+        from bipedrl.control.gains import joint_gains
+        from bipedrl.control.tracking import ComputedTorque
+
+        P1 = ComputedTorque(model, *joint_gains(c.gains))
+    P2 = None
+    if c.compensator.kind != "none":
+        P2 = Compensator(make_learner(cfg), c.compensator.distribution,
+                         cfg.balance.zmp_error_limit, cfg.balance.graded)
+    P3 = None
+    if c.impact:
+        from bipedrl.control.impact import ImpactController
+        from bipedrl.robot.urdf import foot_sole_offset
+
+        P3 = ImpactController(model, c.p3.gains(), cfg.dt, foot_sole_offset(model.params))
+    return HybridController(P1, P2, P3)  # type: ignore[arg-type]
+
+
+def make_learner(cfg: Config, **garic_extra):
+    """The compensator's learner for ``cfg.controller.compensator`` (PI or GARIC; ``None``
+    for ``none``), resumed from ``compensator.load`` when set. ``garic_extra``: GARIC settings
+    a plant imposes (the toy's fall guard). The learners import torch: only here, when a run
+    has one."""
+    k = cfg.controller.compensator
+    if k.kind == "none":
+        return None
+    learner: Any
+    if k.kind == "pi":
+        from bipedrl.control.compensator.pi import PICompensator
+
+        learner = PICompensator(k.pi, dt=cfg.dt)
+    else:
+        from bipedrl.control.compensator.garic import GaricCompensator
+
+        learner = GaricCompensator(dataclasses.replace(k.garic, **garic_extra), seed=cfg.seed)
+    if k.load:
+        import torch
+
+        learner.load_state_dict(torch.load(k.load, weights_only=False))
+    return learner
+
+
+def torque_limits(cfg: Config) -> np.ndarray:
+    """(18,) actuator limits, N·m, URDF order: legs ``torque_limit_leg``, waist and arms
+    ``torque_limit_upper``."""
+    leg = np.array([n.startswith(("left_", "right_")) and "shoulder" not in n and "elbow" not in n
+                    for n in URDF_JOINTS])
+    return np.where(leg, cfg.robot.torque_limit_leg, cfg.robot.torque_limit_upper)

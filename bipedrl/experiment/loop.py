@@ -1,0 +1,166 @@
+"""THE control loop: every plant (the biped, the toy) and the bench step through here.
+
+One control period k, at 1 kHz of simulated time::
+
+    s   = plant.sense()              the sensors (the controller's only view of the plant)
+    τ   = agent.control(k, s)        reference, controller (P = P1 + P2 + K·P3), support
+    τ   = agent.record(k, s, τ)      saturation, one metrics row, disturbances; Diverged on NaN
+    plant.apply(τ); plant.step()     the torques held for dt
+    agent.fallen(k, s)               the fall check ends the episode
+
+Every ``FLUSH`` steps the agent hands its rows to the recorder (with SIGINT/SIGTERM held, so
+a Ctrl-C cannot send a batch twice). Whatever ends the episode — its end, a fall, NaN, a
+Ctrl-C or SIGTERM, an exception — the rows of the steps that ran are flushed before it
+propagates; the step that was cut is not recorded.
+
+Hooks: ``clock(phase)`` is called at the start of each step (``begin``) and after each phase
+(``sense``, ``control``, ``record``, ``step``, ``fallen``) when given — the bench's timing hook;
+an agent learns over episodes by keeping its state between :meth:`Loop.episode` calls (the
+compensator's weights persist).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from bipedrl.sim.base import Plant
+
+FLUSH = 250
+"""Steps per batch handed to the recorder."""
+
+
+class Diverged(RuntimeError):
+    """The state or a torque became NaN or infinite."""
+
+
+class Agent(Protocol):
+    """What drives a plant through the loop: control, recording and the fall check."""
+
+    def control(self, k: int, s: Any) -> np.ndarray:
+        """Torques for step ``k`` from the sensors ``s``."""
+
+    def record(self, k: int, s: Any, tau: np.ndarray) -> np.ndarray:
+        """Record step ``k`` and return the torques to apply (saturated); raise
+        :class:`Diverged` for a non-finite state or torque."""
+
+    def fallen(self, k: int, s: Any) -> bool:
+        """True when the robot has fallen after step ``k``."""
+
+    def flush(self, upto: int) -> None:
+        """Hand the rows of steps [flushed, ``upto``) to the recorder."""
+
+
+@dataclass
+class EpisodeEnd:
+    status: str
+    """completed / fell (interruptions and divergence propagate as exceptions)."""
+    fall_time: float
+    """s, when the fall was detected (nan if none)."""
+    steps: int
+    """Control steps run."""
+    loop_us: float
+    """µs of wall time per control step, from the 2nd step (the 1st compiles kernels)."""
+
+
+@contextlib.contextmanager
+def signals_deferred():
+    """Hold SIGINT and SIGTERM until the block is done (POSIX; elsewhere a no-op): a batch
+    handed to the writer and the count of rows sent must change together, or an interrupt
+    between the two sends the batch twice."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
+
+
+def interrupt_inside(e: BaseException) -> bool:
+    """True when ``e`` is, or was caused by, a KeyboardInterrupt (Ctrl-C, or SIGTERM turned
+    into one). A Ctrl-C that lands inside a Python callback of a compiled kernel's dispatcher
+    (Numba boxes returned arrays through one) surfaces as a SystemError whose cause is the
+    KeyboardInterrupt."""
+    seen: set[int] = set()
+    x: BaseException | None = e
+    while x is not None and id(x) not in seen:
+        if isinstance(x, KeyboardInterrupt):
+            return True
+        seen.add(id(x))
+        x = x.__cause__ or x.__context__
+    return False
+
+
+class Loop:
+    """Steps ``plant`` with ``agent``; ``loop_us`` holds the µs per step of the last episode,
+    also when it was cut short."""
+
+    def __init__(self, plant: Plant, agent: Agent, clock: Callable[[str], None] | None = None,
+                 progress: Callable[[int], None] | None = None):
+        self.plant = plant
+        self.agent = agent
+        self.clock = clock
+        self.progress = progress
+        self.loop_us = math.nan
+
+    def episode(self, n: int) -> EpisodeEnd:
+        """Run ``n`` control steps (fewer if the robot falls)."""
+        plant, agent, clock = self.plant, self.agent, self.clock
+        end = EpisodeEnd("completed", math.nan, n, math.nan)
+        k = 0
+        t_loop = time.perf_counter()
+        try:
+            for k in range(n):
+                if clock is not None:
+                    clock("begin")
+                s = plant.sense()
+                if clock is not None:
+                    clock("sense")
+                tau = agent.control(k, s)
+                if clock is not None:
+                    clock("control")
+                tau = agent.record(k, s, tau)
+                if clock is not None:
+                    clock("record")
+                plant.apply(tau)
+                plant.step()
+                if clock is not None:
+                    clock("step")
+                fell = agent.fallen(k, s)
+                if clock is not None:
+                    clock("fallen")
+                if fell:
+                    end = EpisodeEnd("fell", s.t, k + 1, math.nan)
+                    break
+                if k == 0:  # the loop clock starts after the first step, which compiles the
+                    t_loop = time.perf_counter()  # kernels on a cold cache (once)
+                if (k + 1) % FLUSH == 0:
+                    with signals_deferred():  # a Ctrl-C here would send the batch twice (seen)
+                        agent.flush(k + 1)
+                    if self.progress is not None:
+                        self.progress(FLUSH)
+        except (KeyboardInterrupt, Diverged):
+            agent.flush(k)  # the step that was cut is not recorded
+            raise
+        except BaseException as e:
+            if not interrupt_inside(e):
+                raise
+            agent.flush(k)
+            raise KeyboardInterrupt from e
+        finally:
+            # µs per step from the 2nd step on, also when the episode was cut (k steps done)
+            steps = end.steps if end.status == "fell" or k == n - 1 else k
+            self.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(steps - 1, 1)
+        end.loop_us = self.loop_us
+        agent.flush(end.steps)
+        return end

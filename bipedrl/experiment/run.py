@@ -1,0 +1,302 @@
+"""One run of the biped: build it, step it through :mod:`~bipedrl.experiment.loop`, record.
+
+    plant.sense() -> State -> controller.torques(State, Reference) -> saturate -> plant.apply()
+
+The agent copies one float row per step into a buffer; every ``FLUSH`` steps the rows go to
+the :class:`~bipedrl.recording.writer.RunWriter` (metrics.csv and log.mcap, written by a child
+process). Whatever ends the run — the end of the episode, a fall, NaN in the state,
+Ctrl-C/SIGTERM, an exception — the writer is closed and ``summary.csv`` is written with the
+status that says what happened. ``plant=toy`` and ``plant=none`` go to
+:mod:`~bipedrl.experiment.toy` and :mod:`~bipedrl.experiment.nominal`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from omegaconf import OmegaConf
+
+from bipedrl.balance.support import SupportDetector
+from bipedrl.config import Config
+from bipedrl.experiment.build import Built, build, torque_limits
+from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
+from bipedrl.jit import kernel
+from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
+from bipedrl.recording.scene import scene_update
+from bipedrl.recording.summary import config_meta, write_setup_summary
+from bipedrl.recording.writer import RunWriter
+from bipedrl.robot.frames import matrix_to_quat
+from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
+from bipedrl.state import Reference, State
+
+log = logging.getLogger("bipedrl")
+FALL_CHECK = 10  # steps between (costlier) ground-contact fall checks
+
+
+def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
+        in_process_writer: bool = False, clock: Callable[[str], None] | None = None,
+        on_built: Callable[[Built], None] | None = None) -> dict:
+    """Run ``cfg`` into ``out_dir``; returns the summary row (also written to summary.csv).
+    ``clock``: the loop's timing hook; ``on_built``: called with the built run before its first
+    step (both for :mod:`bipedrl.bench`)."""
+    if cfg.plant == "toy":
+        from bipedrl.experiment.toy import run_toy
+
+        return run_toy(cfg, Path(out_dir), in_process_writer=in_process_writer, clock=clock)
+    if cfg.plant == "none":
+        from bipedrl.experiment.nominal import run_nominal
+
+        return run_nominal(cfg, Path(out_dir))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_wall0 = time.perf_counter()
+    yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    try:
+        built = build(cfg, out)
+    except BaseException as e:  # interrupted (or failed) while setting up: still a summary
+        status = "interrupted" if interrupt_inside(e) else "error"
+        write_setup_summary(cfg, out, status, time.perf_counter() - t_wall0)
+        if status == "interrupted":
+            return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+        raise
+    if on_built is not None:
+        on_built(built)
+    plant = built.plant
+    writer = RunWriter(out, yaml_text, plant.link_names,
+                       scene_update(plant.params, matrix_to_quat(plant.R_gw)),
+                       write_mcap=cfg.recording.mcap, in_process=in_process_writer,
+                       z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
+                       zmp_error_limit=cfg.balance.zmp_error_limit,
+                       body_urdf=plant.urdf_path,
+                       tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
+    old = signal.signal(signal.SIGTERM, _sigterm) if _main_thread() else None
+    end = EpisodeEnd("completed", math.nan, 0, math.nan)
+    agent = BipedAgent(built, writer)
+    loop = Loop(plant, agent, clock)
+    try:
+        for ep in range(cfg.episodes):
+            end = _episode(built, agent, loop, ep, multirun)
+            if end.status != "completed":
+                break
+    except KeyboardInterrupt:
+        end.status = "interrupted"
+    except Diverged:
+        end.status = "diverged"
+    except BaseException as e:
+        if not interrupt_inside(e):
+            end.status = "error"
+            raise
+        end.status = "interrupted"
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+        if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
+            end.loop_us = loop.loop_us
+        meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
+        writer.close(meta)
+        plant.close()
+        log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
+                 meta["wall_time_s"], end.loop_us)
+    return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+
+
+def _sigterm(signum, frame):  # turn SIGTERM into the same path as Ctrl-C
+    raise KeyboardInterrupt
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:
+    pad = b.plant.pad
+    return {
+        **config_meta(cfg, end.status, wall), "robot_mass_kg": round(b.plant.mass, 6),
+        "fall_time_s": end.fall_time,
+        "pad_deflection_mm": 1e3 * pad.mean_deflection() if pad is not None else math.nan,
+        "step_length_m": b.reference.step_length_m, "step_period_s": b.reference.step_period_s,
+        "loop_us_per_step": end.loop_us,
+    }
+
+
+def _episode(b: Built, agent: BipedAgent, loop: Loop, ep: int, multirun: bool) -> EpisodeEnd:
+    """One episode of the loop from the start state; rows go to the writer every FLUSH."""
+    cfg = b.cfg
+    n = int(round((cfg.duration or b.reference.duration) / cfg.dt))
+    b.reset()
+    b.controller.reset_episode()
+    agent.begin(ep, n)
+    bar = _progress(cfg, n, multirun)
+    loop.progress = bar.update if bar is not None else None
+    try:
+        return loop.episode(n)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+class BipedAgent:
+    """The biped's side of the loop: support detection, the controller, the metrics row with
+    torque saturation, pushes, and the fall check."""
+
+    def __init__(self, b: Built, writer: RunWriter):
+        cfg = b.cfg
+        self.b, self.writer = b, writer
+        self.plant, self.ctrl, self.ref_src = b.plant, b.controller, b.reference
+        self.lim = torque_limits(cfg)
+        self.perms = {"left": paper_to_urdf("left"), "right": paper_to_urdf("right")}
+        self.pushes = [(p.start, p.start + p.duration, p.link, np.array(p.force),
+                        np.array(p.point)) for p in cfg.disturbance.pushes]
+        self.cos_max_tilt = math.cos(math.radians(cfg.fall.max_tilt_deg))
+        self.min_pelvis = cfg.fall.min_pelvis_height
+        self.contacts = cfg.fall.non_foot_contact
+        self.support = SupportDetector()
+        self.begin(0, 0)
+
+    def begin(self, ep: int, n: int) -> None:
+        self.ep = ep
+        self.rows = np.full((n, N_METRICS), np.nan)
+        self.flushed = 0
+        self.side = self.b.paper_side
+        self.support = SupportDetector()
+
+    def control(self, k: int, s: State) -> np.ndarray:
+        s.support = self.support.update(s.foot_normal_force())
+        self.ref = ref = self.ref_src.at(k)
+        return self.ctrl.torques(s, ref)
+
+    def record(self, k: int, s: State, tau: np.ndarray) -> np.ndarray:
+        if s.support in ("left", "right"):
+            self.side = s.support  # the paper's numbering follows the support leg
+        ref = self.ref
+        tau_sat, finite = _record_step(
+            self.rows[k], s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
+            SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
+            self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
+            self.perms[self.side], ref.zmp0, s.corner_points)
+        if not finite:
+            raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
+        for t0, t1, link, force, point in self.pushes:
+            if t0 <= s.t < t1:
+                self.plant.push(link, force, point)
+        return tau_sat
+
+    def fallen(self, k: int, s: State) -> bool:
+        """Trunk tilt, pelvis height above the ground, or (every few steps) a non-foot body on
+        the ground."""
+        plant = self.plant
+        if plant.pelvis_up(s.base_quat) < self.cos_max_tilt:
+            return True
+        if plant.ground_height(s.base_pos) < self.min_pelvis:
+            return True
+        return bool(k % FALL_CHECK == 0 and self.contacts and plant.non_foot_contact())
+
+    def flush(self, upto: int) -> None:
+        if upto > self.flushed:  # COM and /tf: the writer derives them
+            self.writer.rows(self.rows[self.flushed:upto])
+        self.flushed = max(self.flushed, upto)
+
+
+def _progress(cfg: Config, n: int, multirun: bool):
+    mode = cfg.recording.progress
+    show = mode == "on" or (mode == "auto" and not multirun and sys.stderr.isatty()
+                            and n * cfg.dt >= 2.0)
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, unit="step", desc=cfg.name, leave=False)
+
+
+_BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
+_DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
+
+
+def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
+             phase: str, perm: np.ndarray, signals: tuple) -> None:
+    """Raw values of one step; the balance columns are derived per batch by the writer.
+    The numpy form of :func:`_record_step` (which the loop calls; a test checks they agree).
+    ``signals`` = (R̂, v, σ)."""
+    row[_BASE_T] = s.t
+    row[COL["episode"]] = ep
+    row[COL["phase"]] = PHASES.index(phase)
+    row[COL["support"]] = SUPPORTS.index(s.support)
+    row[_B: _B + 3] = s.base_pos  # the writer derives the COM and /tf from pose + joints
+    row[_B + 3: _B + 7] = s.base_quat
+    fz = s.sole_forces.sum(axis=1)
+    row[COL["fz_left"]] = fz[0]
+    row[COL["fz_right"]] = fz[1]
+    row[_F0: _F0 + 8] = s.sole_forces.ravel()
+    row[COL["n_saturated"]] = nsat
+    row[COL["R_hat"]: COL["sigma"] + 1] = signals
+    e, ed = s.q - ref.q0, s.dq - ref.dq0
+    row[_DQ: _DQ + 54: 3] = e[perm]
+    row[_DQ + 1: _DQ + 54: 3] = ed[perm]
+    row[_DQ + 2: _DQ + 54: 3] = tau[perm]
+    row[_Q: _Q + 36: 2] = s.q
+    row[_Q + 1: _Q + 36: 2] = s.dq
+    row[COL["zmp0_x"]: COL["zmp0_y"] + 1] = ref.zmp0
+    row[_C0: _C0 + 16] = s.corner_points[:, :, :2].ravel()
+
+
+_EP, _PH, _SU, _FZL, _FZR = COL["episode"], COL["phase"], COL["support"], COL["fz_left"], \
+    COL["fz_right"]
+_NSAT, _RH, _Z0 = COL["n_saturated"], COL["R_hat"], COL["zmp0_x"]
+assert COL["fz_right"] == _FZL + 1 and COL["sigma"] == _RH + 2 and COL["zmp0_y"] == _Z0 + 1
+
+
+@kernel
+def _record_step(row, t, ep, phase, support, base_pos, base_quat, sole_forces, signals, tau,
+                 lim, q, dq, q0, dq0, perm, zmp0, corners):  # pragma: no cover - compiled
+    """Saturate the torques to ±lim, fill ``row`` as :func:`fill_row` does (with the
+    saturated torques) and return (τ_sat (18,), every τ and q finite)."""
+    n = tau.shape[0]
+    tau_sat = np.empty(n)
+    nsat = 0
+    finite = True
+    for i in range(n):
+        x = tau[i]
+        if not (math.isfinite(x) and math.isfinite(q[i])):
+            finite = False
+        y = min(max(x, -lim[i]), lim[i])
+        if y != x:
+            nsat += 1
+        tau_sat[i] = y
+    row[_BASE_T] = t
+    row[_EP] = ep
+    row[_PH] = phase
+    row[_SU] = support
+    for i in range(3):
+        row[_B + i] = base_pos[i]
+    for i in range(4):
+        row[_B + 3 + i] = base_quat[i]
+    for s in range(2):
+        fz = 0.0
+        for c in range(4):
+            fz += sole_forces[s, c]
+            row[_F0 + 4 * s + c] = sole_forces[s, c]
+            row[_C0 + 8 * s + 2 * c] = corners[s, c, 0]
+            row[_C0 + 8 * s + 2 * c + 1] = corners[s, c, 1]
+        row[_FZL + s] = fz
+    row[_NSAT] = nsat
+    for i in range(3):
+        row[_RH + i] = signals[1 + i]
+    for i in range(n):
+        j = perm[i]
+        row[_DQ + 3 * i] = q[j] - q0[j]
+        row[_DQ + 3 * i + 1] = dq[j] - dq0[j]
+        row[_DQ + 3 * i + 2] = tau_sat[j]
+        row[_Q + 2 * i] = q[i]
+        row[_Q + 2 * i + 1] = dq[i]
+    row[_Z0] = zmp0[0]
+    row[_Z0 + 1] = zmp0[1]
+    return tau_sat, finite

@@ -1,0 +1,96 @@
+"""The one Pinocchio model builder and the body's kinematics (forward kinematics, COM).
+
+:func:`build_model` turns robot parameters (or a URDF file, e.g. the plant's own with its
+payload) into a free-flyer Pinocchio model; :class:`~bipedrl.model.dynamics.RobotModel`
+(the controller's dynamics), the gait planner and the recorder all build theirs here.
+:class:`BodyModel` adds what the planner and the recorder need: configurations of an
+upright base, the centre of mass and the link frames of whole trajectories.
+
+Pinocchio's joint order equals :data:`bipedrl.robot.joints.URDF_JOINTS` (``RobotModel``
+checks it); configurations are [base position (3), base quaternion x, y, z, w (4), joints].
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from bipedrl.robot.joints import URDF_JOINTS
+from bipedrl.robot.params import RobotParams
+from bipedrl.robot.urdf import write_urdf
+
+
+def build_model(params: RobotParams | None = None, urdf: str | Path | None = None) -> pin.Model:
+    """Free-flyer Pinocchio model of ``urdf`` or, without one, of the URDF of ``params``."""
+    if urdf is not None:
+        return pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    with tempfile.TemporaryDirectory() as d:
+        path = write_urdf(params if params is not None else RobotParams(), Path(d) / "model.urdf")
+        return pin.buildModelFromUrdf(str(path), pin.JointModelFreeFlyer())
+
+
+class BodyModel:
+    """Pinocchio free-flyer model of the robot and the URDF ↔ Pinocchio index maps."""
+
+    def __init__(self, params: RobotParams | None = None, urdf: str | Path | None = None):
+        self.model = build_model(params, urdf)
+        self.data = self.model.createData()
+        ids = [self.model.getJointId(n) for n in URDF_JOINTS]
+        self.iq = np.array([self.model.joints[i].idx_q for i in ids])  # (18,)
+        self.iv = np.array([self.model.joints[i].idx_v for i in ids])  # (18,)
+        self._x = pin.neutral(self.model)
+
+    # --- trajectories of an upright base (the gait planner) ---------------------------------
+    def q_full(self, base_pos: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(M, nq) Pinocchio configurations for an upright base at ``base_pos`` (M, 3)."""
+        qf = np.zeros((q.shape[0], self.model.nq))
+        qf[:, :3] = base_pos
+        qf[:, 6] = 1.0  # quaternion x, y, z, w = 0, 0, 0, 1
+        qf[:, self.iq] = q
+        return qf
+
+    def v_full(self, base_lin: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """(M, nv) velocities (or accelerations) of a non-rotating base."""
+        vf = np.zeros((dq.shape[0], self.model.nv))
+        vf[:, :3] = base_lin
+        vf[:, self.iv] = dq
+        return vf
+
+    def com(self, qf: np.ndarray) -> np.ndarray:
+        """(M, 3) centre of mass of configurations ``qf`` (M, nq), m."""
+        return np.array([pin.centerOfMass(self.model, self.data, qk) for qk in qf])
+
+    # --- recorded rows: base pose + joints (the recorder) ------------------------------------
+    def _set(self, base_pos: np.ndarray, base_quat: np.ndarray, q: np.ndarray) -> np.ndarray:
+        x = self._x
+        x[0:3] = base_pos
+        x[3:7] = base_quat / np.linalg.norm(base_quat)
+        x[self.iq] = q
+        return x
+
+    def com_rows(self, base_pos: np.ndarray, base_quat: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """(n, 3) centre of mass, world, m, for rows (n, 3), (n, 4) xyzw, (n, 18)."""
+        out = np.empty((len(q), 3))
+        for k in range(len(q)):
+            out[k] = pin.centerOfMass(self.model, self.data,
+                                      self._set(base_pos[k], base_quat[k], q[k]), False)
+        return out
+
+    def frames_rows(self, names: list[str], base_pos: np.ndarray, base_quat: np.ndarray,
+                    q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n, L, 3) positions and (n, L, 4) quaternions xyzw of the body frames ``names``,
+        world, for rows of base pose + joints."""
+        fids = [self.model.getFrameId(n, pin.FrameType.BODY) for n in names]
+        n, L = len(q), len(fids)
+        P, Q = np.empty((n, L, 3)), np.empty((n, L, 4))
+        for k in range(n):
+            pin.framesForwardKinematics(self.model, self.data,
+                                        self._set(base_pos[k], base_quat[k], q[k]))
+            for i, fid in enumerate(fids):
+                M = self.data.oMf[fid]
+                P[k, i] = M.translation
+                Q[k, i] = pin.Quaternion(M.rotation).coeffs()
+        return P, Q

@@ -1,0 +1,75 @@
+"""The plant interface: what the experiment loop may ask of a simulated robot.
+
+``bipedrl.sim`` is the only package that imports PyBullet (lazily, inside the plants'
+constructors). A plant is the "real" robot: the loop reads it through :meth:`Plant.sense`
+(the sensors), commands it through :meth:`Plant.apply` (joint torques held for the next
+step) and :meth:`Plant.step`, and asks it the named physical questions a fall check needs.
+Controllers never see a plant, only the :class:`~bipedrl.state.State` it senses.
+
+Two plants implement it: :class:`bipedrl.sim.biped.Biped` (the 20-DOF robot of Table 1, a
+:class:`LeggedPlant`) and :class:`bipedrl.sim.toy.ToyPlant` (one foot carrying an inverted
+pendulum); the tests add a PyBullet-free mock (``tests/test_loop.py``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+GROUND_HALF = (50.0, 50.0, 0.5)  # m, half extents of the ground box
+
+
+@dataclass
+class TerrainConfig:
+    """The ground plane. The nominal gait is planned for flat ground; a slope is the unknown
+    perturbation of the paper's Sect. 5."""
+
+    slope_x_deg: float = 0.0
+    """γ1, longitudinal inclination (positive: uphill in +x), degrees, within ±20."""
+    slope_y_deg: float = 0.0
+    """γ2, lateral inclination (positive: the ground rises towards +y), degrees, within ±20."""
+
+    def validate(self) -> None:
+        for key in ("slope_x_deg", "slope_y_deg"):
+            if not abs(getattr(self, key)) <= 20.0:
+                raise ValueError(f"TerrainConfig.{key} must be within ±20 degrees, "
+                                 f"got {getattr(self, key)}")
+
+
+class Plant(Protocol):
+    """A simulated robot on the ground (SI units, world frame: z up against gravity)."""
+
+    dt: float
+    """Control and physics period, s."""
+    t: float
+    """Simulated time since the last reset, s."""
+    mass: float
+    """Total mass of the simulated robot, kg."""
+
+    def sense(self) -> Any:
+        """The sensors at this instant (a :class:`~bipedrl.state.State` for the biped)."""
+
+    def apply(self, tau: np.ndarray) -> None:
+        """Joint torques, N·m, held during the next :meth:`step`."""
+
+    def step(self) -> None:
+        """Advance the simulation by one period ``dt``."""
+
+    def close(self) -> None:
+        """Release the simulator."""
+
+
+class LeggedPlant(Plant, Protocol):
+    """A plant with a trunk and feet: the named physical queries a fall check asks."""
+
+    def ground_height(self, point: np.ndarray) -> float:
+        """Signed height of a world point above the ground plane, m."""
+
+    def pelvis_up(self, base_quat: np.ndarray) -> float:
+        """cos of the angle between the trunk's up axis (pose ``base_quat``) and the ground
+        normal: 1 upright, 0 lying."""
+
+    def non_foot_contact(self) -> bool:
+        """True when a body other than the feet touches the ground."""

@@ -1,0 +1,108 @@
+"""One invariant suite over every experiment in conf/experiment/ (dm_control's suite_test idea).
+
+Each experiment file is composed as ``bipedrl run experiment=<name>`` would compose it, cut
+to a short run, and checked: the state stays finite, summary.csv has every column of the
+output contract with the right type, the same seed gives an identical metrics.csv, and a
+fall is detected where one is forced. A new file in conf/experiment/ is covered without
+editing this test.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bipedrl.config import Config, Push, compose, conf_dir
+from bipedrl.recording.columns import SUMMARY_COLUMNS
+
+EXPERIMENTS = sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
+STATUSES = {"completed", "fell", "interrupted", "diverged", "error"}
+TEXT = {"experiment", "controller", "contact", "status"}
+SHORT = 0.25  # s of simulated time per episode
+
+
+def _short(name: str) -> Config:
+    cfg = compose([f"experiment={name}"])
+    cfg.recording.progress = "off"
+    if cfg.plant != "none":
+        cfg.duration = SHORT
+        cfg.episodes = min(cfg.episodes, 2)
+    return cfg.validate()
+
+
+def _run(cfg: Config, out: Path) -> dict:
+    from bipedrl.experiment.run import run
+
+    return run(cfg, out, in_process_writer=True)
+
+
+@pytest.fixture(scope="module", params=EXPERIMENTS)
+def twice(request, tmp_path_factory) -> tuple[str, Config, Path, Path]:
+    name = request.param
+    root = tmp_path_factory.mktemp(name)
+    for d in ("a", "b"):
+        _run(_short(name), root / d)
+    return name, _short(name), root / "a", root / "b"
+
+
+def test_there_are_experiments() -> None:
+    assert {"stand", "flat_halfstep", "slope_3deg", "toy_balance", "nominal"} <= set(EXPERIMENTS)
+
+
+def test_summary_has_the_contract(twice) -> None:
+    name, cfg, a, _ = twice
+    s = pd.read_csv(a / "summary.csv", keep_default_na=False, na_values=[""])
+    assert list(s.columns) == SUMMARY_COLUMNS
+    assert len(s) == 1
+    row = s.iloc[0]
+    assert row["experiment"] == name and row["status"] in {"completed", "fell"}
+    for col in SUMMARY_COLUMNS:
+        v = row[col]
+        if col in TEXT:
+            assert isinstance(v, str) and v, col
+        elif col == "fell":
+            assert str(v).lower() in ("true", "false"), col
+        else:  # numbers or empty (nan): never text, never ±inf
+            assert isinstance(v, int | float | np.integer | np.floating), (col, v)
+            assert not (isinstance(v, float) and math.isinf(v)), col
+    assert row["duration_s"] > 0.0
+
+
+def test_state_stays_finite(twice) -> None:
+    _, cfg, a, _ = twice
+    m = pd.read_csv(a / "metrics.csv")
+    prefixes: tuple[str, ...] = ("q_", "qd_")  # the joints (biped; nominal: q0, q̇0)
+    if cfg.plant == "biped":
+        prefixes += ("base_",)
+    elif cfg.plant == "toy":  # one foot, a 2-DOF ankle: the COM and the four sole sensors
+        prefixes = ("com_", "F1_left", "F2_left", "F3_left", "F4_left")
+    state = ["t"] + [c for c in m.columns if c.startswith(prefixes)]
+    assert state
+    assert np.isfinite(m[state].to_numpy()).all()
+
+
+def test_same_seed_identical_metrics(twice) -> None:
+    _, _, a, b = twice
+    assert (a / "metrics.csv").read_bytes() == (b / "metrics.csv").read_bytes()
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_a_forced_fall_is_detected(name: str, tmp_path: Path) -> None:
+    cfg = _short(name)
+    if cfg.plant == "none":
+        pytest.skip("no physics: the nominal gait cannot fall")
+    if cfg.plant == "toy":  # the posture PD far below the pendulum's m·g·h: it tips over
+        cfg.toy.kp, cfg.toy.kd_trunk, cfg.toy.start = 50.0, 0.0, "upright"
+        cfg.episodes, cfg.duration = 1, 3.0
+    else:  # 300 N·s at the trunk, sideways
+        cfg.disturbance.pushes = [Push(link="upper_trunk", force=[0.0, 3000.0, 0.0],
+                                       point=[0.0, 0.0, 0.3], start=0.0, duration=0.1)]
+        cfg.episodes, cfg.duration = 1, 2.0
+    s = _run(cfg.validate(), tmp_path)
+    assert s["status"] == "fell" and s["fell"]
+    assert 0.0 < s["fall_time_s"] < cfg.duration
+    assert s["duration_s"] == pytest.approx(s["fall_time_s"] + cfg.dt, abs=2 * cfg.dt)
