@@ -31,7 +31,8 @@ from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
 from bipedrl.robot.urdf import foot_sole_offset, write_urdf
-from bipedrl.sim.base import GROUND_HALF, TerrainConfig
+from bipedrl.sim.base import TerrainConfig
+from bipedrl.sim.bullet import apply_corner_forces, new_world
 from bipedrl.sim.footpad import ContactConfig, Pad
 from bipedrl.state import FEET, InitialState, State
 
@@ -92,23 +93,9 @@ class Biped:
         self.rng = np.random.default_rng(seed)
         self.R_gw = ground_rotation(terrain.slope_x_deg, terrain.slope_y_deg)
         self.normal = tuple(self.R_gw[:, 2].tolist())  # ground normal n, world (floats)
-        self.cid = pb.connect(pb.GUI if gui else pb.DIRECT)
+        self.cid, self.ground = new_world(pb, dt, self.R_gw, gui=gui,
+                                          ground_rgba=[0.55, 0.6, 0.55, 1], mu=contact.mu)
         c = self.cid
-        pb.resetSimulation(physicsClientId=c)
-        pb.setGravity(0, 0, -9.81, physicsClientId=c)
-        pb.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=0, physicsClientId=c)
-        pb.setTimeStep(dt, physicsClientId=c)
-
-        ground_shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=GROUND_HALF,
-                                               physicsClientId=c)
-        ground_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=GROUND_HALF,
-                                          rgbaColor=[0.55, 0.6, 0.55, 1], physicsClientId=c)
-        # The box's top face is the ground plane through the origin.
-        center = self.R_gw @ np.array([0.0, 0.0, -GROUND_HALF[2]])
-        self.ground = pb.createMultiBody(0, ground_shape, ground_vis, center.tolist(),
-                                         matrix_to_quat(self.R_gw).tolist(), physicsClientId=c)
-        pb.changeDynamics(self.ground, -1, lateralFriction=contact.mu, restitution=0.0,
-                          physicsClientId=c)
 
         if payload_kg:  # in the plant's URDF, unknown to the controller's model
             ut = params.links["upper_trunk"]
@@ -352,14 +339,9 @@ class Biped:
         return (time.perf_counter() - t0) / max(n, 1) * 1e6
 
     def apply_pad_forces(self, p: np.ndarray, f: np.ndarray, fn: np.ndarray) -> None:
-        """Apply the pad's corner forces f (2, 4, 3) at the corners p (2, 4, 3), world."""
-        pb, c, r = self.pb, self.cid, self.robot
-        F, P = f.tolist(), p.tolist()
-        for i, link in enumerate(self.foot_ids):
-            for k in range(4):
-                if fn[i, k] > 0.0:
-                    pb.applyExternalForce(r, link, F[i][k], P[i][k], pb.WORLD_FRAME,
-                                          physicsClientId=c)
+        """Apply the pad's corner forces f (2, 4, 3) at the corners p (2, 4, 3), world, where
+        the pad pushes (fn > 0)."""
+        apply_corner_forces(self.pb, self.cid, self.robot, self.foot_ids, f, p, fn > 0.0)
 
     def _read_rigid_contacts(self) -> None:
         f = np.zeros((2, 4, 3))

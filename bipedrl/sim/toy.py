@@ -39,10 +39,11 @@ from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
 from bipedrl.robot.frames import rot_x as _rot_x
 from bipedrl.robot.frames import rot_y as _rot_y
 from bipedrl.robot.params import RobotParams
-from bipedrl.sim.base import GROUND_HALF, TerrainConfig
+from bipedrl.sim.base import TerrainConfig
+from bipedrl.sim.bullet import GRAVITY, apply_corner_forces, new_world
 from bipedrl.sim.footpad import ContactConfig, Pad
 
-G = 9.81  # m/s²
+G = GRAVITY  # m/s²
 ANKLE_LINK = "ankle"  # the Table 1 ankle link between the roll and the pitch joint
 
 
@@ -196,15 +197,8 @@ class ToyPlant:
         self.params = params or RobotParams()
         self.dt = dt
         self.R_gw = ground_rotation(terrain.slope_x_deg, terrain.slope_y_deg)
-        self.cid = c = pb.connect(pb.DIRECT)
-        pb.resetSimulation(physicsClientId=c)
-        pb.setGravity(0, 0, -G, physicsClientId=c)
-        pb.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=0, physicsClientId=c)
-        pb.setTimeStep(dt, physicsClientId=c)
-        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=GROUND_HALF, physicsClientId=c)
-        center = self.R_gw @ np.array([0.0, 0.0, -GROUND_HALF[2]])
-        self.ground = pb.createMultiBody(0, shape, -1, center.tolist(),
-                                         matrix_to_quat(self.R_gw).tolist(), physicsClientId=c)
+        self.cid, self.ground = new_world(pb, dt, self.R_gw)
+        c = self.cid
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "toy.urdf"
             path.write_text(toy_urdf(toy, self.params))
@@ -347,10 +341,8 @@ class ToyPlant:
                                      forces=self._tau.tolist(), physicsClientId=c)
         p, v = self._corners()
         f, fn = self._pad(p, v)
-        for k in range(4):
-            if fn[k] > 0.0 or f[k].any():
-                pb.applyExternalForce(self.body, -1, f[k].tolist(), p[k].tolist(),
-                                      pb.WORLD_FRAME, physicsClientId=c)
+        on = (fn > 0.0) | f.any(axis=1)  # (4,) a pushing or sliding corner
+        apply_corner_forces(pb, c, self.body, [-1], f[None], p[None], on[None])
         self._f, self._fn = f, fn
         pb.stepSimulation(physicsClientId=c)
         self._k += 1

@@ -1,0 +1,47 @@
+"""PyBullet plumbing the plants share: a world with the inclined ground, and the pad's corner
+forces handed to PyBullet. (``pb`` is the pybullet module, imported lazily by the plants.)"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bipedrl.robot.frames import matrix_to_quat
+from bipedrl.sim.base import GROUND_HALF
+
+GRAVITY = 9.81  # m/s²
+
+
+def new_world(pb, dt: float, R_gw: np.ndarray, gui: bool = False,
+              ground_rgba: list[float] | None = None, mu: float | None = None) -> tuple[int, int]:
+    """(client id, ground body) of a fresh world: gravity −9.81 m/s² along world z, fixed step
+    ``dt`` without sub-steps, and a large box whose top face is the ground plane through the
+    origin, rotated by ``R_gw`` (ground → world). ``ground_rgba``: a visual shape; ``mu``: the
+    ground's friction coefficient (no restitution)."""
+    c = pb.connect(pb.GUI if gui else pb.DIRECT)
+    pb.resetSimulation(physicsClientId=c)
+    pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
+    pb.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=0, physicsClientId=c)
+    pb.setTimeStep(dt, physicsClientId=c)
+    shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=GROUND_HALF, physicsClientId=c)
+    vis = -1
+    if ground_rgba is not None:
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=GROUND_HALF, rgbaColor=ground_rgba,
+                                   physicsClientId=c)
+    center = R_gw @ np.array([0.0, 0.0, -GROUND_HALF[2]])  # the box's top face through 0
+    ground = pb.createMultiBody(0, shape, vis, center.tolist(), matrix_to_quat(R_gw).tolist(),
+                                physicsClientId=c)
+    if mu is not None:
+        pb.changeDynamics(ground, -1, lateralFriction=mu, restitution=0.0, physicsClientId=c)
+    return c, ground
+
+
+def apply_corner_forces(pb, cid: int, body: int, links: list[int], f: np.ndarray,
+                        p: np.ndarray, on: np.ndarray) -> None:
+    """Apply the corner forces ``f`` (feet, 4, 3) at the corners ``p`` (feet, 4, 3), world
+    frame, to the ``links`` of ``body`` (one per foot), where ``on`` (feet, 4) is true."""
+    F, P, ON = f.tolist(), p.tolist(), on.tolist()
+    for i, link in enumerate(links):
+        for k in range(4):
+            if ON[i][k]:
+                pb.applyExternalForce(body, link, F[i][k], P[i][k], pb.WORLD_FRAME,
+                                      physicsClientId=cid)
