@@ -50,6 +50,11 @@ class HybridController:
             return (math.nan,) * 4
         return self.P2.signals
 
+    def end_episode(self, fell: bool) -> None:
+        """The episode is over (``fell``: by a fall): the learner closes its last interval."""
+        if self.P2 is not None:
+            self.P2.end_episode(fell)
+
     def reset_episode(self) -> None:
         if self.P2 is not None:
             self.P2.reset_episode()

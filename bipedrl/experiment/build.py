@@ -174,7 +174,7 @@ def make_controller(cfg: Config, model) -> HybridController:
     P2 = None
     if c.compensator.kind != "none":
         P2 = Compensator(make_learner(cfg), c.compensator.distribution,
-                         cfg.balance.zmp_error_limit, cfg.balance.graded)
+                         cfg.balance.zmp_error_limit, cfg.balance.graded, c.compensator.learn)
     P3 = None
     if c.impact:
         from bipedrl.control.impact import ImpactController

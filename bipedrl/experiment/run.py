@@ -30,9 +30,10 @@ from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
 from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
 from bipedrl.jit import kernel
-from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
+from bipedrl.recording.balance import derive_balance
+from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
-from bipedrl.recording.summary import config_meta, write_setup_summary
+from bipedrl.recording.summary import config_meta, learning_row, write_setup_summary
 from bipedrl.recording.writer import RunWriter
 from bipedrl.robot.frames import matrix_to_quat
 from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
@@ -82,9 +83,18 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
     agent = BipedAgent(built, writer)
     loop = Loop(plant, agent, clock)
+    learner = built.controller.P2.learner if built.controller.P2 is not None else None
+    learning: list[dict] = []
     try:
         for ep in range(cfg.episodes):
             end = _episode(built, agent, loop, ep, multirun)
+            if learner is not None:
+                learning.append(_learning(cfg, agent, ep, end))
+                if cfg.episodes > 1 and (ep % 10 == 9 or ep == 0 or ep == cfg.episodes - 1):
+                    L = learning[-1]
+                    log.info("episode %d/%d %s  ZMP error RMS %.1f mm  R %.2f  σ %.2f N·m",
+                             ep + 1, cfg.episodes, end.status, 1e3 * L["zmp_err_rms"],
+                             L["r_fraction"], L["sigma_mean"])
             if end.status != "completed":
                 break
     except KeyboardInterrupt:
@@ -101,6 +111,12 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             signal.signal(signal.SIGTERM, old)
         if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
             end.loop_us = loop.loop_us
+        if learner is not None:  # the learner's state and its curve, whatever ended the run
+            import torch
+
+            torch.save(learner.state_dict(), out / "policy.pt")
+            pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv",
+                                                                     index=False)
         meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
         writer.close(meta)
         plant.close()
@@ -129,7 +145,9 @@ def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:
 
 
 def _episode(b: Built, agent: BipedAgent, loop: Loop, ep: int, multirun: bool) -> EpisodeEnd:
-    """One episode of the loop from the start state; rows go to the writer every FLUSH."""
+    """One episode of the loop from the start state; rows go to the writer every FLUSH. The
+    learner (if any) keeps its weights across episodes and closes each one (a fall ends its TD
+    chain)."""
     cfg = b.cfg
     n = int(round((cfg.duration or b.reference.duration) / cfg.dt))
     b.reset()
@@ -138,10 +156,19 @@ def _episode(b: Built, agent: BipedAgent, loop: Loop, ep: int, multirun: bool) -
     bar = _progress(cfg, n, multirun)
     loop.progress = bar.update if bar is not None else None
     try:
-        return loop.episode(n)
+        end = loop.episode(n)
     finally:
         if bar is not None:
             bar.close()
+    b.controller.end_episode(end.status == "fell")
+    return end
+
+
+def _learning(cfg: Config, agent: BipedAgent, ep: int, end: EpisodeEnd) -> dict:
+    """The episode's row of learning.csv (the balance columns derived here as the writer does)."""
+    rows = agent.rows[:end.steps].copy()
+    derive_balance(rows, cfg.balance.z1_margin, cfg.balance.zmp_error_limit)
+    return learning_row(ep, end.status, rows)
 
 
 class BipedAgent:

@@ -45,18 +45,21 @@ from bipedrl.config import Config
 from bipedrl.control.pd import posture_pd
 from bipedrl.experiment.build import make_learner
 from bipedrl.experiment.loop import EpisodeEnd, Loop
-from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
-from bipedrl.recording.summary import config_meta, summarize
+from bipedrl.recording.columns import (
+    COL,
+    LEARNING_COLUMNS,
+    N_METRICS,
+    PHASES,
+    SUMMARY_COLUMNS,
+    SUPPORTS,
+)
+from bipedrl.recording.summary import config_meta, learning_row, summarize
 from bipedrl.recording.writer import RunWriter
 from bipedrl.robot.params import RobotParams
 from bipedrl.sim.toy import G, ToyConfig, ToyPlant, ToySense, upright_posture
 
 log = logging.getLogger("bipedrl")
 
-LEARNING_COLUMNS = ["episode", "status", "zmp_err_rms", "zmp_err_rms_x", "zmp_err_rms_y",
-                    "r_fraction", "sigma_mean", "r_hat_mean", "r_hat_abs_mean", "v_mean",
-                    "p_dr_x_mean", "p_dr_y_mean"]
-"""learning.csv: per episode; ZMP errors in m, σ and P_dr in N·m, R̂ and v dimensionless."""
 TRACE_COLUMNS = ["t", "R", "R_hat", "v", "sigma", "zmp_err_x", "zmp_err_y", "p_dr_x", "p_dr_y"]
 """episode_first.csv / episode_last.csv: per step; s, -, -, -, N·m, m, m, N·m, N·m."""
 FALL_TILT = 0.35  # rad: pendulum tilt from the ground normal beyond which the toy has fallen
@@ -135,7 +138,7 @@ class ToyAgent:
         tau_f = cfg.toy.p_dr_filter
         self.a_f = 1.0 - math.exp(-cfg.dt / tau_f) if tau_f > 0 else 1.0
         self.tf_every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
-        self.learn = True
+        self.learn = cfg.controller.compensator.learn  # false: frozen, σ = 0
 
     def begin(self, ep: int, n: int, record_tf: bool) -> None:
         self.ep = ep
@@ -299,19 +302,7 @@ def _fill_row(row, s, ep, zmp, err, R, r_hat, v, sigma, plant: ToyPlant, cfg: Co
 
 
 def _learning_row(ep: int, status: str, rows: np.ndarray, trace: np.ndarray) -> dict:
-    ex, ey = trace[:, 5], trace[:, 6]
-    ok = np.isfinite(ex) & np.isfinite(ey)
-    rx = float(np.sqrt(np.mean(ex[ok] ** 2))) if ok.any() else math.nan
-    ry = float(np.sqrt(np.mean(ey[ok] ** 2))) if ok.any() else math.nan
-    return {
-        "episode": ep, "status": status, "zmp_err_rms": math.hypot(rx, ry),
-        "zmp_err_rms_x": rx, "zmp_err_rms_y": ry,
-        "r_fraction": float(np.nanmean(rows[:, COL["R"]])),  # binary R, whatever the learner saw
-        "sigma_mean": float(np.mean(trace[:, 4])), "r_hat_mean": float(np.mean(trace[:, 2])),
-        "r_hat_abs_mean": float(np.mean(np.abs(trace[:, 2]))),
-        "v_mean": float(np.mean(trace[:, 3])), "p_dr_x_mean": float(np.mean(trace[:, 7])),
-        "p_dr_y_mean": float(np.mean(trace[:, 8])),
-    }
+    return learning_row(ep, status, rows, trace[:, 7:9])
 
 
 def _trace_csv(trace: np.ndarray, path: Path) -> None:

@@ -109,6 +109,23 @@ SUMMARY_DOC: list[tuple[str, str, str]] = [
      "wall time per control step of the loop alone (from the 2nd step: the 1st compiles)"),
 ]
 SUMMARY_COLUMNS: list[str] = [c for c, _, _ in SUMMARY_DOC]
+LEARNING_DOC = [
+    ("episode", "-", "episode number (0-based)"),
+    ("status", "-", "completed / fell / interrupted / diverged"),
+    ("zmp_err_rms", "m", "RMS of the ZMP error over the episode, |(x, y)|"),
+    ("zmp_err_rms_x", "m", "RMS of zmp_err_x"),
+    ("zmp_err_rms_y", "m", "RMS of zmp_err_y"),
+    ("r_fraction", "-", "fraction of steps with the binary R = 1"),
+    ("sigma_mean", "N·m", "mean SAM σ"),
+    ("r_hat_mean", "-", "mean R̂"),
+    ("r_hat_abs_mean", "-", "mean |R̂|"),
+    ("v_mean", "-", "mean critic value v"),
+    ("p_dr_x_mean", "N·m", "mean P_dr about x (the toy)"),
+    ("p_dr_y_mean", "N·m", "mean P_dr about y (the toy)"),
+]
+"""``learning.csv``: one row per episode where a learner ran."""
+LEARNING_COLUMNS = [c for c, _, _ in LEARNING_DOC]
+
 TIMING_COLUMNS = ("wall_time_s", "real_time_factor", "loop_us_per_step")
 
 

@@ -87,6 +87,31 @@ def impact_measures(rows: np.ndarray, dt: float) -> tuple[float, float]:
     return peak, recovery
 
 
+def learning_row(ep: int, status: str, rows: np.ndarray,
+                 p_dr: np.ndarray | None = None) -> dict[str, Any]:
+    """One row of ``learning.csv`` (:data:`~bipedrl.recording.columns.LEARNING_COLUMNS`) from
+    an episode's metric rows (balance columns filled); ``p_dr`` (n, 2) N·m where known."""
+    ex, ey = rows[:, COL["zmp_err_x"]], rows[:, COL["zmp_err_y"]]
+    ok = np.isfinite(ex) & np.isfinite(ey)
+    rx = float(np.sqrt(np.mean(ex[ok] ** 2))) if ok.any() else math.nan
+    ry = float(np.sqrt(np.mean(ey[ok] ** 2))) if ok.any() else math.nan
+    rh, v, sg = rows[:, COL["R_hat"]], rows[:, COL["v"]], rows[:, COL["sigma"]]
+    n = len(rows)
+
+    def mean(x: np.ndarray) -> float:
+        return float(np.mean(x)) if n else math.nan
+
+    return {
+        "episode": ep, "status": status, "zmp_err_rms": math.hypot(rx, ry),
+        "zmp_err_rms_x": rx, "zmp_err_rms_y": ry,
+        "r_fraction": float(np.nanmean(rows[:, COL["R"]])) if n else math.nan,  # binary R
+        "sigma_mean": mean(sg), "r_hat_mean": mean(rh), "r_hat_abs_mean": mean(np.abs(rh)),
+        "v_mean": mean(v),
+        "p_dr_x_mean": mean(p_dr[:, 0]) if p_dr is not None else math.nan,
+        "p_dr_y_mean": mean(p_dr[:, 1]) if p_dr is not None else math.nan,
+    }
+
+
 def config_meta(cfg: Any, status: str, wall: float) -> dict[str, Any]:
     """The :data:`META_KEYS` a run's config fixes (experiment, controller, contact, seed,
     slopes, episodes), with ``status`` and the wall time, s. ``cfg``: the typed Config."""

@@ -116,6 +116,9 @@ class CompensatorConfig:
     """``ankle`` (eq. 9) or ``ankle_hip_waist`` (eq. 10)."""
     load: str = ""
     """Path of a ``policy.pt`` to resume from (empty: fresh learner)."""
+    learn: bool = True
+    """``false`` freezes the learner: no weight change and no exploration (σ = 0, P_dr = the
+    ANFIS output μ) — the evaluation mode of baselines and generalisation tests."""
     garic: GaricConfig = field(default_factory=GaricConfig)
     """The GARIC learner (``kind=garic``); its random generator is seeded by the run's
     ``seed``."""

@@ -49,14 +49,18 @@ def _inputs(f, corners, zmp0, q, q0, dq, dq0):  # pragma: no cover - compiled
 class Compensator:
     """P2: ΔM -> P_dr (learner or PI) -> joint torques (eq. 9 / 10)."""
 
-    def __init__(self, learner, mode: str, zmp_error_limit: float, graded: bool = False):
+    def __init__(self, learner, mode: str, zmp_error_limit: float, graded: bool = False,
+                 learn: bool = True):
         self.learner = learner
         self.mode = mode
         self.limit = zmp_error_limit
         self.graded = graded
+        self.learn = learn
+        """False: the learner is frozen (no weight change, no exploration: σ = 0)."""
         self._distribute = distribute
         self.R = 0.0
         self.P_dr = np.zeros(2)
+        self._e = np.zeros(2)  # the critic's last tracking-error input
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         if state.support == "none" or (ref.support == "double" and state.support != "double"):
@@ -70,7 +74,8 @@ class Compensator:
         err, dM, track = _inputs(state.sole_forces, state.corner_points, ref.zmp0, state.q,
                                  ref.q0, state.dq, ref.dq0)
         self.R = reinforcement(err, self.limit, self.graded)
-        self.P_dr = self.learner.step(dM, track, self.R)
+        self._e = track
+        self.P_dr = self.learner.step(dM, track, self.R, self.learn)
         return self._distribute(self.P_dr, self.mode, state.support)  # type: ignore[arg-type]
 
     @property
@@ -82,3 +87,7 @@ class Compensator:
 
     def reset_episode(self) -> None:
         self.learner.reset_episode()
+
+    def end_episode(self, fell: bool) -> None:
+        """Close the learner's last interval (a fall ends the TD chain, Sect. 4.2)."""
+        self.learner.end_episode(self._e, fell, self.learn)
