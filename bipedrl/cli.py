@@ -166,11 +166,17 @@ def _run(argv: list[str]) -> int:
         out = Path(hc.runtime.output_dir)
         logging.getLogger("bipedrl").info("run folder: %s", out)
         try:
+            from bipedrl.sim.quiet import import_pybullet
+
+            import_pybullet()  # issue 15: PyBullet's "build time" banner kept off the console
             from bipedrl.experiment import run  # imports the simulator and compiles kernels
         except KeyboardInterrupt:
             write_setup_summary(typed, out, "interrupted", 0.0)  # every run folder has one
             raise
         summary = run(typed, out, multirun=multirun)
+        from bipedrl.recording.summary import status_line  # issue 15: the run's last line
+
+        logging.getLogger("bipedrl").info(status_line(summary, out))
         if summary["status"] == "interrupted":
             raise KeyboardInterrupt
 

@@ -391,6 +391,7 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
                 rows[k], s.t, ep, PHASES.index(ref_src.phase_at(k)), SUPPORTS.index(s.support),
                 s.base_pos, s.base_quat, s.sole_forces, ctrl.signals(), tau, lim, s.q, s.dq,
                 ref.q0, ref.dq0, perms[side], ref.zmp0, s.corner_points)
+            rows[k, _FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # issue 15: Fig. 13
             if not finite:
                 raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
             for t0, t1, link, force, point in pushes:
@@ -436,6 +437,7 @@ def _torque_limits(cfg: Config) -> np.ndarray:
 
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
 _DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
+_FW = COL["Fx_left"]  # issue 15: Fx, Fy, Fz of the left, then the right foot
 
 
 def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,

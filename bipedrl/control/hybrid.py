@@ -82,6 +82,14 @@ def reinforcement(err: float, limit: float, graded: bool = False) -> float:
     return float(err > limit)
 
 
+def has_critic(learner) -> bool:
+    """Whether ``learner`` learns with a critic, i.e. has R̂, v and σ to record (GARIC); the
+    PI compensator and no compensator have none (their R̂, v, σ are empty in metrics.csv)."""
+    from bipedrl.control.compensator import GaricCompensator
+
+    return isinstance(learner, GaricCompensator)
+
+
 class Compensator:
     """P2: ΔM -> P_dr (learner or PI) -> joint torques (eq. 9 / 10)."""
 
@@ -95,6 +103,7 @@ class Compensator:
         self._distribute = distribute
         self.R = 0.0
         self.P_dr = np.zeros(2)
+        self.learns = has_critic(learner)  # issue 15: R̂, v, σ only where a learner runs
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         if state.support == "none" or (ref.support == "double" and state.support != "double"):
@@ -113,10 +122,12 @@ class Compensator:
 
     @property
     def signals(self) -> tuple[float, float, float, float]:
-        """(R, R̂, v, σ) of the last step."""
+        """(R, R̂, v, σ) of the last step; R̂, v, σ are nan for a compensator without a critic
+        (the PI) and on a step where P2 paused (R nan: the learner did not run)."""
         ln = self.learner
-        return (self.R, float(getattr(ln, "R_hat", math.nan)), float(getattr(ln, "v", math.nan)),
-                float(getattr(ln, "sigma", math.nan)))
+        if not self.learns or not math.isfinite(self.R):
+            return (self.R, math.nan, math.nan, math.nan)
+        return (self.R, float(ln.R_hat), float(ln.v), float(ln.sigma))
 
     def reset_episode(self) -> None:
         self.learner.reset_episode()

@@ -188,6 +188,7 @@ def metric_rows(gait: NominalGait, tau: np.ndarray, sensors: np.ndarray) -> np.n
     corners = gait.foot_pos[:, :, None, :] + np.einsum("nfij,kj->nfki", R, sensors)
     c0 = COL["corner_x_left_1"]
     rows[:, c0: c0 + 16] = corners[..., :2].reshape(n, 16)  # left 1..4 (x, y), right 1..4
+    rows[:, COL["Fx_left"]: COL["Fx_left"] + 6] = gait.wrench[:, :, :3].reshape(n, 6)  # issue 15
     return rows
 
 

@@ -71,7 +71,13 @@ _RAW = [("zmp0_x", "m", "nominal ZMP 0_zmp, world x"), ("zmp0_y", "m", "nominal 
     for side in ("left", "right") for k in range(1, 5) for ax in ("x", "y")
 ]
 
-METRIC_DOC: list[tuple[str, str, str]] = _BASE + _SENSORS + _LEARN + _PAPER + _URDF + _RAW
+_WRENCH = [(f"F{ax}_{side}", "N", f"ground reaction force on the {side} foot, world {ax}")
+           for side in ("left", "right") for ax in ("x", "y", "z")]
+"""The total ground force on each foot in world axes (Fig. 13): the sum of its pad corners'
+forces (vertical and horizontal units). Last in the row, so older column indices hold."""
+
+METRIC_DOC: list[tuple[str, str, str]] = (_BASE + _SENSORS + _LEARN + _PAPER + _URDF + _RAW
+                                          + _WRENCH)
 METRIC_COLUMNS: list[str] = [c for c, _, _ in METRIC_DOC]
 COL = {c: i for i, c in enumerate(METRIC_COLUMNS)}
 N_METRICS = len(METRIC_COLUMNS)
@@ -97,8 +103,8 @@ SUMMARY_DOC: list[tuple[str, str, str]] = [
     ("dq_rms_final", "rad", "RMS over the 18 joints of q − q0 at the end"),
     ("dqd_rms_final", "rad/s", "RMS over the 18 joints of q̇ − q̇0 at the end"),
     ("saturated_fraction", "-", "fraction of steps with at least one torque at its limit"),
-    ("impact_peak_fz", "N", "peak sole-normal force of the landing foot (gait runs)"),
-    ("impact_zmp_recovery_s", "s", "time after touch-down until the ZMP is back in Z1"),
+    ("impact_peak_fz", "N", "largest peak_fz of steps.csv (gait runs; empty: no whole window)"),
+    ("impact_zmp_recovery_s", "s", "largest z1_back_s of steps.csv (gait runs)"),
     ("fz_mean_last_s", "N", "mean of fz_left + fz_right over the last second"),
     ("pad_deflection_mm", "mm", "mean footpad deflection at the end (footpad runs)"),
     ("step_length_m", "m", "step length of the nominal gait (gait runs)"),
@@ -124,6 +130,8 @@ _FAMILIES = [
     (re.compile(r"^base_[xyz]$"), "`base_x, base_y, base_z`", "pelvis frame position, world"),
     (re.compile(r"^corner_"), "`corner_<x|y>_<foot>_<k>`",
      "world x / y of sole corner k = 1..4 (the sensor positions) of the left / right foot"),
+    (re.compile(r"^F[xyz]_(left|right)$"), "`Fx_<foot>, Fy_<foot>, Fz_<foot>`",
+     "ground reaction force on the left / right foot, world x / y / z (all pad units)"),
 ]
 
 

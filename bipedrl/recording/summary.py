@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from bipedrl.recording.columns import COL, N_METRICS, SUMMARY_COLUMNS
+from bipedrl.recording.steps import impact_summary, is_gait, steps_from_rows
 
 META_KEYS = ("experiment", "controller", "contact", "seed", "status", "robot_mass_kg",
              "slope_x_deg", "slope_y_deg", "episodes", "fall_time_s", "wall_time_s",
@@ -49,42 +50,12 @@ def summarize(rows: np.ndarray, meta: dict[str, Any], dt: float) -> dict[str, An
     last_s = t >= t[-1] - 1.0 + 1e-9
     out["fz_mean_last_s"] = float(np.mean(rows[last_s, C["fz_left"]]
                                           + rows[last_s, C["fz_right"]]))
-    peak, recovery = impact_measures(rows, dt)
-    out["impact_peak_fz"], out["impact_zmp_recovery_s"] = peak, recovery
+    if is_gait(rows[:, C["phase"]]):  # one definition with steps.csv and the figures
+        peak, back = impact_summary(steps_from_rows(rows))
+        out["impact_peak_fz"], out["impact_zmp_recovery_s"] = peak, back
     wall = meta.get("wall_time_s", nan)
     out["real_time_factor"] = out["duration_s"] / wall if wall and wall > 0 else nan
     return out
-
-
-IMPACT_WINDOW_S = 0.1
-"""Window after a touch-down in which the landing foot's peak normal force is taken, s."""
-
-
-def touchdowns(rows: np.ndarray) -> list[tuple[int, int]]:
-    """(row, foot) of every touch-down: a foot's normal force rising from ≤ 1 N to > 1 N
-    (the first row is never one: a foot already on the ground did not land)."""
-    out = []
-    for foot, col in enumerate(("fz_left", "fz_right")):
-        on = rows[:, COL[col]] > 1.0
-        idx = np.flatnonzero(on[1:] & ~on[:-1]) + 1
-        out += [(int(i), foot) for i in idx]
-    return sorted(out)
-
-
-def impact_measures(rows: np.ndarray, dt: float) -> tuple[float, float]:
-    """(peak normal force of a landing foot within IMPACT_WINDOW_S of its touch-down, N — the
-    largest over the touch-downs; time from the first touch-down until the ZMP is back in the
-    safety zone Z1, s). nan where no foot lands (standing runs)."""
-    events = touchdowns(rows)
-    if not events:
-        return math.nan, math.nan
-    w = max(1, int(round(IMPACT_WINDOW_S / dt)))
-    peak = max(float(np.max(rows[i:i + w, COL["fz_left" if f == 0 else "fz_right"]]))
-               for i, f in events)
-    i0 = events[0][0]
-    back = np.flatnonzero(rows[i0:, COL["in_safety_zone"]] > 0.5)
-    recovery = float(back[0] * dt) if back.size else math.nan
-    return peak, recovery
 
 
 def config_meta(cfg: Any, status: str, wall: float) -> dict[str, Any]:
@@ -103,3 +74,21 @@ def write_setup_summary(cfg: Any, out: Path, status: str, wall: float) -> None:
 
     row = summarize(np.empty((0, N_METRICS)), config_meta(cfg, status, wall), cfg.dt)
     pd.DataFrame([row], columns=SUMMARY_COLUMNS).to_csv(Path(out) / "summary.csv", index=False)
+
+
+def status_line(summary: dict[str, Any], folder: str | Path) -> str:
+    """The console's last line of a run: status, fall time, ZMP error RMS x / y, the fraction
+    of steps inside Z1 and the run folder (``summary``: the summary.csv row)."""
+    def num(key: str, scale: float = 1.0, fmt: str = "{:.1f}") -> str:
+        v = summary.get(key, math.nan)
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            return "-"
+        return fmt.format(scale * v) if math.isfinite(v) else "-"
+
+    fall = f"fell at {num('fall_time_s', fmt='{:.3f}')} s" if str(summary.get("fell")) in (
+        "True", "true", "1") else "no fall"
+    return (f"status {summary.get('status')} | {fall} | ZMP error RMS x / y "
+            f"{num('zmp_err_rms_x', 1e3)} / {num('zmp_err_rms_y', 1e3)} mm | in Z1 "
+            f"{num('safety_zone_fraction', 100.0)} % | run folder {folder}")

@@ -33,6 +33,7 @@ import pandas as pd
 
 from bipedrl.balance.metrics import derive_balance
 from bipedrl.recording.columns import COL, METRIC_COLUMNS, PHASES, SUMMARY_COLUMNS, SUPPORTS
+from bipedrl.recording.steps import STEP_COLUMNS, is_gait, steps_from_rows
 from bipedrl.recording.summary import summarize
 from bipedrl.robot.joints import URDF_JOINTS
 
@@ -247,6 +248,9 @@ class _Sink:
                     else np.zeros((0, len(METRIC_COLUMNS))))
             pd.DataFrame([summarize(rows, meta, self.dt)], columns=SUMMARY_COLUMNS).to_csv(
                 self.out / "summary.csv", index=False)
+            if len(rows) and is_gait(rows[:, COL["phase"]]):  # one row per touch-down
+                pd.DataFrame(steps_from_rows(rows), columns=STEP_COLUMNS).to_csv(
+                    self.out / "steps.csv", index=False)
 
 
 def _serve(q: mp.Queue, args: tuple) -> None:

@@ -61,11 +61,10 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
     out.append(p)
 
     traces = [(name, run / f"episode_{name}.csv") for name in ("first", "last")]
-    traces = [(n, f) for n, f in traces if f.exists()]
-    if traces:
+    traces = [(n, pd.read_csv(f)) for n, f in traces if f.exists()]
+    if any(T["R_hat"].notna().any() for _, T in traces):  # Fig. 12 only where a learner ran
         fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-        for (name, f), c in zip(traces, ("C0", "C3"), strict=False):
-            T = pd.read_csv(f)
+        for (name, T), c in zip(traces, ("C0", "C3"), strict=False):
             ax[0].plot(T["t"], T["R_hat"], c, lw=1, label=f"{name} episode")
             ax[1].plot(T["t"], T["sigma"], c, lw=1, label=f"{name} episode")
         ax[0].set_ylabel("internal reinforcement R̂")

@@ -41,7 +41,7 @@ from bipedrl.balance.polygon import convex_hull, signed_distance
 from bipedrl.balance.zmp import zmp_deviation, zmp_world
 from bipedrl.config import Config
 from bipedrl.control.compensator import GaricCompensator, PICompensator
-from bipedrl.control.hybrid import reinforcement
+from bipedrl.control.hybrid import has_critic, reinforcement
 from bipedrl.experiment import make_learner, summarize
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUMMARY_COLUMNS, SUPPORTS
 from bipedrl.recording.writer import RunWriter
@@ -205,6 +205,7 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
     P = np.zeros(2)  # (2,) P_dr reaching the ankle (after the low-pass), N·m
     tau_f = loop_setting(cfg, "p_dr_filter", P_DR_FILTER)
     a_f = 1.0 - math.exp(-cfg.dt / tau_f) if tau_f > 0 else 1.0
+    learns, nan = has_critic(comp), math.nan  # issue 15: R̂, v, σ empty without a learner
     t0 = time.perf_counter()
     try:
         for k in range(n):
@@ -221,9 +222,7 @@ def _episode(toy: _Toy, ep: int, writer: RunWriter | None):
                 P += a_f * (P_cmd - P)  # first-order low-pass (P_DR_FILTER), exact step
             tau = ankle_torque(s.q, s.dq, P, cfg, s.dq_gyro)  # eq. 9, ankle only: τ = −P_dr
             plant.apply(tau)
-            r_hat = comp.R_hat if comp is not None else 0.0
-            v = comp.v if comp is not None else 0.0
-            sigma = comp.sigma if comp is not None else 0.0
+            r_hat, v, sigma = (comp.R_hat, comp.v, comp.sigma) if learns else (nan, nan, nan)
             trace[k] = (s.t, R, r_hat, v, sigma, err[0], err[1], P[0], P[1])
             R_bin = reinforcement(math.hypot(err[0], err[1]), limit)  # the metric: binary
             _fill_row(rows[k], s, ep, zmp, err, R_bin, r_hat, v, sigma, plant, cfg)

@@ -1,8 +1,9 @@
 # @package _global_
 # The reduced balance plant of issue 6: one foot on the elastic pad carrying the upper body
 # of Table 1 as an inverted pendulum on a 2-DOF ankle, on a slope. Episodes repeat with the
-# compensator's learning kept. Choose the compensator with controller=tracking|tracking_pi|
-# tracking_rl (controller.compensator.rule_base=zero|expert).
+# compensator's learning kept. The experiment exists to show learning, so its default is the
+# GARIC learner from an all-zero rule base (controller=tracking_rl, rule_base=zero); compare
+# with controller=tracking|tracking_pi, or controller.compensator.rule_base=expert.
 # Choices (measured, see issue 6's note and bipedrl/toy/run.py):
 # - 3°/1°: at 2° lateral the toy's ZMP sits 46 mm of the 60 mm half-width off centre and any
 #   exploration along y tipped it;
@@ -15,7 +16,7 @@
 #   output's slope (a feedback gain) gentle; the critic sees |ZMP error| per axis.
 defaults:
   - override /contact: footpad
-  - override /controller: tracking
+  - override /controller: tracking_rl
 name: toy_balance
 plant: toy
 episodes: 50
@@ -28,6 +29,7 @@ balance:
   reinforcement: graded
 controller:
   compensator:
+    rule_base: zero
     distribution: ankle
     torque_scale: 100.0
     input_scale: 200.0

@@ -1,0 +1,201 @@
+"""The impact measures and ``steps.csv``: one definition, used by summary.csv and the figures.
+
+A **touch-down** is measured, not nominal: the first control step at which a foot's
+sole-normal force (F1+F2+F3+F4) exceeds :data:`TOUCH_N` after the foot has been below it for
+at least :data:`AIRBORNE_S` (so the pad's rebounds of a few ms are not landings; the first row
+of a record is never a touch-down: a foot already on the ground did not land).
+
+Per touch-down (one row of ``steps.csv``, in time order):
+
+* ``peak_fz``: the largest sole-normal force of the landing foot over the rows with
+  t_td ≤ t < t_td + :data:`IMPACT_WINDOW_S`; empty when the record ends before the window does
+  (the force may still be rising: a value cut by the end of the run is not a peak);
+* ``t_peak_after_s``: when that peak is reached, after the touch-down;
+* ``t_touchdown_nominal_s``: the nominal touch-down nearest to it (the nominal phase turning
+  from single to double support); empty when the record holds none;
+* ``step_length_m``: x of the landing sole's centre minus x of the other sole's centre at the
+  touch-down (world x, the walking direction; the nominal gait's ``step_length_m`` is this
+  separation at heel strike);
+* ``zmp_err_rms_ssp``, ``zmp_err_rms_dsp``: RMS of |ZMP − 0_zmp| over the step's rows in
+  measured single / double support; the step lasts from its touch-down to the next touch-down
+  (or the end of the record);
+* ``z1_back_s``: time from the touch-down until the ZMP is inside the safety zone Z1 and stays
+  there for :data:`Z1_HOLD_S`, within the step; empty if it never is.
+
+summary.csv: ``impact_peak_fz`` = the largest ``peak_fz``, ``impact_zmp_recovery_s`` = the
+largest ``z1_back_s`` (empty when no step has one). Pure functions on arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+TOUCH_N = 10.0
+"""Sole-normal force above which a foot touches the ground, N."""
+AIRBORNE_S = 0.02
+"""How long a foot must have been below TOUCH_N for its next contact to count as a landing, s."""
+IMPACT_WINDOW_S = 0.05
+"""Window after a touch-down in which the landing foot's peak normal force is taken, s. The
+strike of the foot on the pad is over within it (measured: tracking only on flat ground peaks
+≈ 15–30 ms after first contact); later the landing foot takes the weight the nominal gait
+transfers to it, which is not the impact."""
+Z1_HOLD_S = 0.02
+"""How long the ZMP must stay inside Z1 to count as back, s."""
+
+STEP_COLUMNS = ["step", "foot", "t_touchdown_nominal_s", "t_touchdown_s", "step_length_m",
+                "peak_fz", "t_peak_after_s", "zmp_err_rms_ssp", "zmp_err_rms_dsp", "z1_back_s"]
+STEP_DOC: list[tuple[str, str, str]] = [
+    ("step", "-", "touch-down number, 1-based, in time order"),
+    ("foot", "-", "landing foot: left / right"),
+    ("t_touchdown_nominal_s", "s", "nominal touch-down nearest to the measured one (empty: none)"),
+    ("t_touchdown_s", "s", f"measured touch-down: sole-normal force above {TOUCH_N:g} N after "
+                           f"≥ {1e3 * AIRBORNE_S:g} ms below it"),
+    ("step_length_m", "m", "x of the landing sole centre minus x of the other sole, at touch-down"),
+    ("peak_fz", "N", f"peak sole-normal force of the landing foot within "
+                     f"{1e3 * IMPACT_WINDOW_S:g} ms of touch-down (empty: the run ended inside)"),
+    ("t_peak_after_s", "s", "time of that peak after the touch-down"),
+    ("zmp_err_rms_ssp", "m", "RMS of |ZMP error| in measured single support, this step"),
+    ("zmp_err_rms_dsp", "m", "RMS of |ZMP error| in measured double support, this step"),
+    ("z1_back_s", "s", f"time after touch-down until the ZMP is in Z1 for {1e3 * Z1_HOLD_S:g} ms "
+                       "(empty: not within the step)"),
+]
+FEET = ("left", "right")
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    row: int
+    """Index of the first row in contact."""
+    foot: int
+    """0 left, 1 right."""
+    t: float
+    """Time of that row, s."""
+
+
+def touchdowns(t: np.ndarray, fz: np.ndarray) -> list[Touchdown]:
+    """Every measured touch-down of ``fz`` (n, 2) sole-normal forces [left, right], N, at
+    times ``t`` (n,) s, in time order (see the module docstring)."""
+    out: list[Touchdown] = []
+    if len(t) < 2:
+        return out
+    dt = float(np.median(np.diff(t)))
+    need = max(1, int(round(AIRBORNE_S / dt)))
+    for foot in (0, 1):
+        on = fz[:, foot] > TOUCH_N  # nan (not recorded) counts as off
+        rises = np.flatnonzero(on[1:] & ~on[:-1]) + 1
+        last_on = np.maximum.accumulate(np.where(on, np.arange(len(on)), -1))
+        for i in rises:
+            off_run = i - 1 - last_on[i - 1]  # rows off just before i
+            if off_run >= need:
+                out.append(Touchdown(int(i), foot, float(t[i])))
+    return sorted(out, key=lambda e: (e.row, e.foot))
+
+
+def nominal_touchdowns(t: np.ndarray, dsp: np.ndarray, ssp: np.ndarray) -> np.ndarray:
+    """Times (m,) s at which the nominal phase turns from single (``ssp`` (n,) bool) to double
+    support (``dsp`` (n,) bool)."""
+    idx = np.flatnonzero(ssp[:-1] & dsp[1:]) + 1
+    return np.asarray(t)[idx]
+
+
+def _rms(x: np.ndarray) -> float:
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x ** 2))) if x.size else math.nan
+
+
+def step_table(t: np.ndarray, fz: np.ndarray, sole_x: np.ndarray, zmp_err: np.ndarray,
+               in_z1: np.ndarray, single: np.ndarray, double: np.ndarray,
+               nominal_td: np.ndarray) -> list[dict]:
+    """The rows of ``steps.csv`` (dicts keyed by :data:`STEP_COLUMNS`).
+
+    ``t`` (n,) s; ``fz`` (n, 2) N; ``sole_x`` (n, 2) world x of each sole's centre, m;
+    ``zmp_err`` (n, 2) m; ``in_z1`` (n,) bool; ``single``, ``double`` (n,) bool measured
+    support; ``nominal_td`` (m,) nominal touch-down times, s."""
+    events = touchdowns(t, fz)
+    n = len(t)
+    dt = float(np.median(np.diff(t))) if n > 1 else 0.0
+    w = max(1, int(round(IMPACT_WINDOW_S / dt))) if dt else 1
+    hold = max(1, int(round(Z1_HOLD_S / dt))) if dt else 1
+    err = np.hypot(zmp_err[:, 0], zmp_err[:, 1])
+    out = []
+    for s, e in enumerate(events):
+        i, f = e.row, e.foot
+        end = events[s + 1].row if s + 1 < len(events) else n
+        peak = t_peak = math.nan
+        if i + w <= n:  # the whole window was recorded
+            k = i + int(np.nanargmax(fz[i:i + w, f]))
+            peak, t_peak = float(fz[k, f]), float(t[k] - t[i])
+        nominal = math.nan
+        if len(nominal_td):
+            nominal = float(nominal_td[np.argmin(np.abs(nominal_td - e.t))])
+        back = math.nan
+        inside = np.asarray(in_z1[i:end], bool)
+        for j in np.flatnonzero(inside):
+            if j + hold <= len(inside) and inside[j:j + hold].all():
+                back = float(t[i + j] - t[i])
+                break
+        span = slice(i, end)
+        out.append({
+            "step": s + 1, "foot": FEET[f], "t_touchdown_nominal_s": nominal,
+            "t_touchdown_s": e.t, "step_length_m": float(sole_x[i, f] - sole_x[i, 1 - f]),
+            "peak_fz": peak, "t_peak_after_s": t_peak,
+            "zmp_err_rms_ssp": _rms(err[span][single[span]]),
+            "zmp_err_rms_dsp": _rms(err[span][double[span]]),
+            "z1_back_s": back,
+        })
+    return out
+
+
+def impact_summary(steps: list[dict]) -> tuple[float, float]:
+    """(impact_peak_fz N, impact_zmp_recovery_s s) of summary.csv: the largest ``peak_fz`` and
+    the largest ``z1_back_s`` of the steps; nan where none applies."""
+    def biggest(key: str) -> float:
+        v = [s[key] for s in steps if math.isfinite(s[key])]
+        return max(v) if v else math.nan
+
+    return biggest("peak_fz"), biggest("z1_back_s")
+
+
+# ------------------------------------------------------------------ adapters
+def _from_columns(get, phase_is, support_is) -> list[dict]:
+    t = np.asarray(get("t"), float)
+    fz = np.stack([get("fz_left"), get("fz_right")], axis=1).astype(float)
+    sole_x = np.stack([np.mean([get(f"corner_x_{s}_{k}") for k in range(1, 5)], axis=0)
+                       for s in FEET], axis=1).astype(float)
+    zmp_err = np.stack([get("zmp_err_x"), get("zmp_err_y")], axis=1).astype(float)
+    in_z1 = np.asarray(get("in_safety_zone"), float) > 0.5
+    single = support_is("left") | support_is("right")
+    double = support_is("double")
+    nominal = nominal_touchdowns(t, phase_is("dsp"), phase_is("ssp"))
+    return step_table(t, fz, sole_x, zmp_err, in_z1, single, double, nominal)
+
+
+def steps_from_rows(rows: np.ndarray) -> list[dict]:
+    """:func:`step_table` of metric rows (n, N_METRICS) with the balance columns filled
+    (phase and support as codes)."""
+    from bipedrl.recording.columns import COL, PHASES, SUPPORTS
+
+    def get(c: str) -> np.ndarray:
+        return rows[:, COL[c]]
+
+    return _from_columns(get, lambda p: rows[:, COL["phase"]] == PHASES.index(p),
+                         lambda s: rows[:, COL["support"]] == SUPPORTS.index(s))
+
+
+def steps_from_frame(m) -> list[dict]:
+    """:func:`step_table` of a ``metrics.csv`` DataFrame (phase and support as words)."""
+    return _from_columns(lambda c: m[c].to_numpy(), lambda p: (m["phase"] == p).to_numpy(),
+                         lambda s: (m["support"] == s).to_numpy())
+
+
+def is_gait(phase_codes_or_words) -> bool:
+    """Whether a record has a gait (any phase other than ``stand``)."""
+    from bipedrl.recording.columns import PHASES
+
+    p = np.asarray(phase_codes_or_words)
+    if p.dtype.kind in "fiu":
+        return bool(np.any(p[np.isfinite(p)] != PHASES.index("stand")))
+    return bool(np.any(p != "stand"))
