@@ -20,7 +20,8 @@ Per touch-down (one row of ``steps.csv``, in time order):
   measured single / double support; the step lasts from its touch-down to the next touch-down
   (or the end of the record);
 * ``z1_back_s``: time from the touch-down until the ZMP is inside the safety zone Z1 and stays
-  there for :data:`Z1_HOLD_S`, within the step; empty if it never is.
+  there for :data:`Z1_HOLD_S`, within the step (0 when it is inside from the touch-down on);
+  empty if it never is.
 
 summary.csv: ``impact_peak_fz`` = the largest ``peak_fz``, ``impact_zmp_recovery_s`` = the
 largest ``z1_back_s`` (empty when no step has one). Pure functions on arrays.
@@ -37,11 +38,12 @@ TOUCH_N = 10.0
 """Sole-normal force above which a foot touches the ground, N."""
 AIRBORNE_S = 0.02
 """How long a foot must have been below TOUCH_N for its next contact to count as a landing, s."""
-IMPACT_WINDOW_S = 0.05
-"""Window after a touch-down in which the landing foot's peak normal force is taken, s. The
-strike of the foot on the pad is over within it (measured: tracking only on flat ground peaks
-≈ 15–30 ms after first contact); later the landing foot takes the weight the nominal gait
-transfers to it, which is not the impact."""
+IMPACT_WINDOW_S = 0.03
+"""Window after a touch-down in which the landing foot's peak normal force is taken, s: the
+strike of the foot on the pad. Measured on ``flat_halfstep`` (seed 0): the strike peaks 15–20 ms
+after first contact (tracking 206 N, tracking_impact 176 N, hybrid ≈ 2.1 kN); after ≈ 30 ms the
+landing foot takes the weight the body drops onto it (tracking: a second rise to 470 N at
++50 ms), which Fig. 13 shows but which is not the strike itself."""
 Z1_HOLD_S = 0.02
 """How long the ZMP must stay inside Z1 to count as back, s."""
 
@@ -60,7 +62,7 @@ STEP_DOC: list[tuple[str, str, str]] = [
     ("zmp_err_rms_ssp", "m", "RMS of |ZMP error| in measured single support, this step"),
     ("zmp_err_rms_dsp", "m", "RMS of |ZMP error| in measured double support, this step"),
     ("z1_back_s", "s", f"time after touch-down until the ZMP is in Z1 for {1e3 * Z1_HOLD_S:g} ms "
-                       "(empty: not within the step)"),
+                       "(0: in Z1 from the touch-down on; empty: not within the step)"),
 ]
 FEET = ("left", "right")
 

@@ -11,7 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bipedrl.report.style import save_figure  # noqa: E402
+from bipedrl.report.impact import RunCurves, impact_figures  # noqa: E402
+from bipedrl.report.style import controller_colour, legend_outside, save_figure  # noqa: E402
 from bipedrl.robot.joints import URDF_JOINTS, Side  # noqa: E402
 
 LEG_KINDS = ("hip_roll", "hip_yaw", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
@@ -24,30 +25,34 @@ def _label(folder: Path) -> str:
     return f"{s['experiment']}, {s['controller']}{slope} (seed {s['seed']}, {s['status']})"
 
 
-def joints_figure(m: pd.DataFrame, path: Path) -> Path:
+def joints_figure(m: pd.DataFrame, path: Path, label: str = "") -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig.suptitle(f"Joint angles (URDF names): {label}" if label else "Joint angles")
     for ax, side in zip(axes[:2], ("left", "right"), strict=True):
         for kind in LEG_KINDS:
             ax.plot(m["t"], m[f"q_{side}_{kind}"], label=kind)
         ax.set_ylabel(f"{side} leg q [rad]")
-        ax.legend(ncol=3, fontsize=7)
+        legend_outside(ax, fontsize=7)
         ax.grid(alpha=0.3)
     for name in URDF_JOINTS[12:]:
         axes[2].plot(m["t"], m[f"q_{name}"], label=name)
     axes[2].set_ylabel("trunk, arms q [rad]")
-    axes[2].legend(ncol=3, fontsize=7)
+    legend_outside(axes[2], fontsize=7)
     axes[2].grid(alpha=0.3)
     axes[2].set_xlabel("t [s]")
     return save_figure(fig, path)
 
 
-def sole_forces_figure(m: pd.DataFrame, path: Path, mass: float | None = None) -> Path:
+def sole_forces_figure(m: pd.DataFrame, path: Path, mass: float | None = None,
+                       label: str = "") -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig.suptitle(f"Sole sensors F1..F4 and normal forces: {label}" if label
+                 else "Sole sensors F1..F4 and normal forces")
     for ax, side in zip(axes[:2], ("left", "right"), strict=True):
         for k in range(1, 5):
             ax.plot(m["t"], m[f"F{k}_{side}"], label=f"F{k}")
         ax.set_ylabel(f"{side} sole [N]")
-        ax.legend(ncol=4, fontsize=8)
+        legend_outside(ax)
         ax.grid(alpha=0.3)
     axes[2].plot(m["t"], m["fz_left"], label="left")
     axes[2].plot(m["t"], m["fz_right"], label="right")
@@ -56,23 +61,24 @@ def sole_forces_figure(m: pd.DataFrame, path: Path, mass: float | None = None) -
         axes[2].axhline(mass * 9.81, color="r", ls="--", lw=0.8, label="m·g")
     axes[2].set_ylabel("normal force [N]")
     axes[2].set_xlabel("t [s]")
-    axes[2].legend(ncol=4, fontsize=8)
+    legend_outside(axes[2])
     axes[2].grid(alpha=0.3)
     return save_figure(fig, path)
 
 
-def zmp_figure(m: pd.DataFrame, path: Path) -> Path:
+def zmp_figure(m: pd.DataFrame, path: Path, label: str = "") -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+    fig.suptitle(f"ZMP and COM: {label}" if label else "ZMP and COM")
     axes[0].plot(m["t"], m["zmp_x"], label="ZMP x")
     axes[0].plot(m["t"], m["com_x"], "--", label="COM x")
     axes[0].plot(m["t"], m["zmp_y"], label="ZMP y")
     axes[0].plot(m["t"], m["com_y"], "--", label="COM y")
     axes[0].set_ylabel("position [m]")
-    axes[0].legend(ncol=4, fontsize=8)
+    legend_outside(axes[0])
     axes[1].plot(m["t"], 1e3 * m["zmp_err_x"], label="x")
     axes[1].plot(m["t"], 1e3 * m["zmp_err_y"], label="y")
     axes[1].set_ylabel("ZMP error [mm]")
-    axes[1].legend(fontsize=8)
+    legend_outside(axes[1])
     axes[2].plot(m["t"], 1e3 * m["zmp_margin"], label="margin to polygon edge")
     axes[2].set_ylabel("ZMP margin [mm]")
     axes[2].set_xlabel("t [s]")
@@ -81,75 +87,39 @@ def zmp_figure(m: pd.DataFrame, path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def zmp_error_figure(runs: list[tuple[str, pd.DataFrame]], axis: str, path: Path,
-                     number: int) -> Path:
-    """Fig. 8 (x) / Fig. 9 (y): ZMP error over time, one curve per run."""
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for label, m in runs:
-        ax.plot(m["t"], 1e3 * m[f"zmp_err_{axis}"], label=label)
+def zmp_error_figure(runs: list[RunCurves], axis: str, path: Path, number: int) -> Path:
+    """Fig. 8 (x) / Fig. 9 (y): ZMP error over time, one curve per run (colour = controller),
+    with the bounds at which the ZMP leaves the safety zone Z1 (dotted), the measured
+    touch-downs (vertical lines in the run's colour) and the nominal ones (black dashed). One
+    run: its measured support shaded; a sweep: the nominal phase shaded (common to all)."""
+    from bipedrl.report.phases import mark_touchdowns, shade_support, z1_error_bounds
+
+    fig, ax = plt.subplots(figsize=(10, 4.2))
+    single = len(runs) == 1
+    shade_support(ax, runs[0].m, measured=single)
+    for i, r in enumerate(runs):
+        c = controller_colour(r.controller)
+        t = r.m["t"].to_numpy()
+        ax.plot(t, 1e3 * r.m[f"zmp_err_{axis}"], color=c, lw=1.3, label=r.label)
+        b = 1e3 * z1_error_bounds(r.m, r.z1_margin, axis)
+        z1 = f"Z1 bound ({1e3 * r.z1_margin:.0f} mm inside the polygon)"
+        ax.plot(t, b[:, 0], ":", color=c if not single else "tab:green", lw=1.1,
+                label=z1 if i == 0 else "_nolegend_")
+        ax.plot(t, b[:, 1], ":", color=c if not single else "tab:green", lw=1.1)
+        mark_touchdowns(ax, r.m, colour=c if not single else "k",
+                        label="measured touch-down" if i == 0 else None, nominal=i == 0)
+    lim = np.nanpercentile(np.abs(np.concatenate(
+        [1e3 * r.m[f"zmp_err_{axis}"].to_numpy() for r in runs])), 99.5)
+    if np.isfinite(lim) and lim > 0:
+        ax.set_ylim(-1.3 * lim, 1.3 * lim)  # bounds far off the data do not squash it
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"ZMP error {axis} [mm]")
-    ax.set_title(f"Fig. {number}: error of ZMP in {axis}-direction")
+    what = "measured support shaded" if single else "nominal double support shaded"
+    ax.set_title(f"Fig. {number}: error of ZMP in {axis}-direction ({what})"
+                 + (f"\n{runs[0].label}" if single else ""))
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    legend_outside(ax)
     return save_figure(fig, path)
-
-
-TOUCHDOWN_N = 50.0
-"""Sole-normal force at which a landing foot counts as touched down, N (the support
-detector's ``on`` threshold)."""
-
-
-def first_touchdown(m: pd.DataFrame) -> tuple[str, float] | None:
-    """(foot, time) of the first foot that lands (its fz rises through TOUCHDOWN_N after being
-    off the ground), or None."""
-    best: tuple[str, float] | None = None
-    for foot in ("left", "right"):
-        fz = m[f"fz_{foot}"].to_numpy()
-        off = np.flatnonzero(fz < 20.0)
-        if off.size == 0:
-            continue
-        up = np.flatnonzero((fz[1:] >= TOUCHDOWN_N) & (fz[:-1] < TOUCHDOWN_N)) + 1
-        up = up[up > off[0]]
-        if up.size and (best is None or m["t"].iloc[up[0]] < best[1]):
-            best = (foot, float(m["t"].iloc[up[0]]))
-    return best
-
-
-def impact_figures(runs: list[tuple[str, pd.DataFrame]], figs: Path,
-                   before: float = 0.05, after: float = 0.2) -> list[Path]:
-    """Fig. 13: vertical force of the landing foot around its touch-down; Fig. 14: ZMP error
-    around it (|ZMP − 0_zmp| and its x, y); one curve per run, time from the touch-down."""
-    events: list[tuple[str, pd.DataFrame, tuple[str, float]]] = []
-    for label, m in runs:
-        e = first_touchdown(m)
-        if e is not None:
-            events.append((label, m, e))
-    if not events:
-        return []
-    f13, ax = plt.subplots(figsize=(8, 4))
-    f14, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for label, m, (foot, t0) in events:
-        w = m[(m["t"] >= t0 - before) & (m["t"] <= t0 + after)]
-        tt = 1e3 * (w["t"] - t0)
-        ax.plot(tt, w[f"fz_{foot}"], label=f"{label} ({foot} foot)")
-        axs[0].plot(tt, 1e3 * np.hypot(w["zmp_err_x"], w["zmp_err_y"]), label=label)
-        axs[1].plot(tt, 1e3 * w["zmp_err_x"], label=f"{label} x")
-        axs[1].plot(tt, 1e3 * w["zmp_err_y"], "--", label=f"{label} y")
-    ax.set_xlabel("t − touch-down [ms]")
-    ax.set_ylabel("landing foot F_z [N]")
-    ax.set_title("Fig. 13: vertical ground reaction of the landing foot at heel strike")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    axs[0].set_ylabel("|ZMP error| [mm]")
-    axs[0].set_title("Fig. 14: ZMP deviation after the landing foot strikes the ground")
-    axs[1].set_ylabel("ZMP error [mm]")
-    axs[1].set_xlabel("t − touch-down [ms]")
-    for a in axs:
-        a.grid(alpha=0.3)
-        a.legend(fontsize=7)
-    return [save_figure(f13, figs / "fig13_impact_force.png"),
-            save_figure(f14, figs / "fig14_impact_zmp.png")]
 
 
 def tracking_figure(m: pd.DataFrame, prefix: str, path: Path, title: str, unit: str) -> Path:
@@ -165,7 +135,7 @@ def tracking_figure(m: pd.DataFrame, prefix: str, path: Path, title: str, unit: 
             ax.plot(m["t"], m[f"{prefix}_{i}"], label=PAPER_JOINT_LABELS[i - 1], lw=1)
         ax.set_title(name, fontsize=9)
         ax.set_ylabel(f"error [{unit}]")
-        ax.legend(ncol=3, fontsize=7)
+        legend_outside(ax, fontsize=7)
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     axes[-1].set_xlabel("t [s]")
@@ -246,30 +216,36 @@ def real_stick_figure(folder: Path, label: str) -> Path | None:
                        title=f"Simulated motion from /tf: {label}")
 
 
+def _curves(folder: Path, m: pd.DataFrame, label: str) -> RunCurves:
+    s = pd.read_csv(folder / "summary.csv").iloc[0]
+    return RunCurves(label, str(s["controller"]), m, _z1(_config(folder)))
+
+
 def run_figures(folder: Path) -> list[Path]:
     """All figures one run folder supports (see ``bipedrl.report``)."""
     m = pd.read_csv(folder / "metrics.csv")
     s = pd.read_csv(folder / "summary.csv").iloc[0]
     cfg = _config(folder)
     figs = folder / "figures"
+    label = _label(folder)
     out = [
-        joints_figure(m, figs / "joints.png"),
-        sole_forces_figure(m, figs / "sole_forces.png", float(s["robot_mass_kg"])),
-        zmp_figure(m, figs / "zmp.png"),
+        joints_figure(m, figs / "joints.png", label),
+        sole_forces_figure(m, figs / "sole_forces.png", float(s["robot_mass_kg"]), label),
+        zmp_figure(m, figs / "zmp.png", label),
     ]
     if (folder / "nominal.npz").is_file():
         return out + nominal_figures(folder, m, cfg)
-    label = _label(folder)
     if (m["phase"] != "stand").any():
-        out.append(zmp_error_figure([(label, m)], "x", figs / "fig08_zmp_err_x.png", 8))
-        out.append(zmp_error_figure([(label, m)], "y", figs / "fig09_zmp_err_y.png", 9))
+        run = [_curves(folder, m, label)]
+        out.append(zmp_error_figure(run, "x", figs / "fig08_zmp_err_x.png", 8))
+        out.append(zmp_error_figure(run, "y", figs / "fig09_zmp_err_y.png", 9))
         out.append(tracking_figure(m, "dq", figs / "fig10_dq.png",
                                    f"Fig. 10: errors of tracking nominal angles, {label}",
                                    "rad"))
         out.append(tracking_figure(m, "dqd", figs / "fig11_dqd.png",
                                    "Fig. 11: errors of tracking nominal angular velocities, "
                                    f"{label}", "rad/s"))
-        out += impact_figures([(label, m)], figs)
+        out += impact_figures(run, figs)
         out.append(topview_figure(m, figs / "zmp_topview.png", _z1(cfg),
                                   f"ZMP path over the footprints, {label}",
                                   "nominal ZMP 0_zmp"))
@@ -277,43 +253,71 @@ def run_figures(folder: Path) -> list[Path]:
         if stick is not None:
             out.append(stick)
     out += _learning(folder, m)
+    out += _animation(folder, m, cfg, label)
     return out
 
 
+def _animation(folder: Path, m: pd.DataFrame, cfg: dict, label: str) -> list[Path]:
+    """``animation.gif`` and a PNG frame at each measured touch-down (``bipedrl.report.animation``),
+    where the run has /tf in its log.mcap."""
+    from bipedrl.report.animation import run_animation
+
+    return run_animation(folder, m, cfg, label)
+
+
 def _learning(folder: Path, m: pd.DataFrame) -> list[Path]:
-    """Learning figures (``bipedrl.report.learning`` where a learner ran), else Fig. 12 from
-    the per-step R̂ when it was recorded."""
-    try:
-        from bipedrl.report.learning import learning_figures
-    except ImportError:
-        learning_figures = None  # type: ignore[assignment]
-    out = list(learning_figures(folder)) if learning_figures is not None else []
-    if not any(p.name.startswith("fig12") for p in out) and np.isfinite(m["R_hat"]).any():
-        fig, ax = plt.subplots(figsize=(8, 3.5))
-        ax.plot(m["t"], m["R_hat"])
+    """Learning figures (``bipedrl.report.learning`` where a learner ran over episodes), else
+    Fig. 12 from the per-step R̂ where a learner ran (R̂ is empty without one, and on the steps
+    where P2 paused)."""
+    from bipedrl.report.learning import learning_figures
+
+    out = list(learning_figures(folder))
+    r_hat = m["R_hat"].to_numpy()
+    if not any(p.name.startswith("fig12") for p in out) and np.isfinite(r_hat).any():
+        fig, ax = plt.subplots(figsize=(9, 3.5))
+        s = pd.read_csv(folder / "summary.csv").iloc[0]
+        ax.plot(m["t"], r_hat, color=controller_colour(str(s["controller"])), label="R̂")
+        paused = ~np.isfinite(r_hat)
+        if paused.any():
+            ax.fill_between(m["t"], 0, 1, where=paused, color="0.85", lw=0,
+                            transform=ax.get_xaxis_transform(), label="P2 paused (R̂ empty)")
+        ok = r_hat[np.isfinite(r_hat)]
+        if np.all(ok == 0.0):
+            ax.text(0.02, 0.9, "R̂ = 0 at every learner step: the penalty R̄ was 0 in every tick "
+                    "and the critic v starts at 0", transform=ax.transAxes, fontsize=8)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("R̂ [-]")
-        ax.set_title("Fig. 12: internal reinforcement")
+        ax.set_title(f"Fig. 12: internal reinforcement, {_label(folder)}")
         ax.grid(alpha=0.3)
+        legend_outside(ax)
         out.append(save_figure(fig, folder / "figures" / "fig12_internal_reinforcement.png"))
     return out
 
 
-def sweep_label(run: Path) -> str:
-    """``<experiment> <controller> γ=(x°, y°) seed s [status]`` of a run folder."""
+def sweep_label(run: Path, varying: set[str] | None = None) -> str:
+    """The controller of a run folder, then whatever else varies across the sweep (``varying``:
+    experiment, slope, seed; all when None), and the status."""
     s = pd.read_csv(run / "summary.csv").iloc[0]
-    slope = f"γ=({s['slope_x_deg']:g}°, {s['slope_y_deg']:g}°)"
-    return f"{s['experiment']} {s['controller']} {slope} seed {s['seed']} [{s['status']}]"
+    varying = {"experiment", "slope", "seed"} if varying is None else varying
+    parts = [str(s["controller"])]
+    if "experiment" in varying:
+        parts.insert(0, str(s["experiment"]))
+    if "slope" in varying:
+        parts.append(f"γ=({s['slope_x_deg']:g}°, {s['slope_y_deg']:g}°)")
+    if "seed" in varying:
+        parts.append(f"seed {s['seed']}")
+    return " ".join(parts) + f" [{s['status']}]"
 
 
 def sweep_figures(folder: Path, runs: list[Path]) -> list[Path]:
     """Fig. 8 / Fig. 9 overlays of the ZMP error across the runs of a sweep, and Fig. 13 / 14
-    (the landing foot's force and the ZMP error around its touch-down) where a foot lands."""
-    cols = ["t", "zmp_err_x", "zmp_err_y", "fz_left", "fz_right"]
-    data = [(sweep_label(r), pd.read_csv(r / "metrics.csv", usecols=cols)) for r in runs]
+    (forces, ZMP error and torques around the measured touch-down) where a foot lands."""
+    S = pd.concat([pd.read_csv(r / "summary.csv") for r in runs], ignore_index=True)
+    varying = {k for k, cols in (("experiment", ["experiment"]),
+                                 ("slope", ["slope_x_deg", "slope_y_deg"]), ("seed", ["seed"]))
+               if len(S[cols].drop_duplicates()) > 1}
+    data = [_curves(r, pd.read_csv(r / "metrics.csv"), sweep_label(r, varying)) for r in runs]
     figs = folder / "figures"
-    return [
-        zmp_error_figure(data, "x", figs / "fig08_zmp_err_x.png", 8),
-        zmp_error_figure(data, "y", figs / "fig09_zmp_err_y.png", 9),
-        *impact_figures(data, figs),
-    ]
+    return [zmp_error_figure(data, "x", figs / "fig08_zmp_err_x.png", 8),
+            zmp_error_figure(data, "y", figs / "fig09_zmp_err_y.png", 9),
+            *impact_figures(data, figs)]

@@ -1,4 +1,5 @@
-"""What every figure of the report shares: the Agg backend and how a figure is written."""
+"""What every figure of the report shares: the Agg backend, how a figure is written, one colour
+per controller (the same in every figure of a report) and legends placed outside the data."""
 
 from __future__ import annotations
 
@@ -11,12 +12,38 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 DPI = 120
 
+CONTROLLER_COLOURS = {
+    "tracking": "tab:blue", "tracking_pi": "tab:orange", "tracking_rl": "tab:green",
+    "hybrid": "tab:red", "tracking_impact": "tab:purple", "stand_pd": "tab:brown",
+    "none": "black",
+}
+"""Colour of each controller mix (conf/controller), fixed so that a controller has one colour
+in every figure of every report."""
+_SPARE = ["tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+JOINT_STYLES = ("-", "--", ":")
+"""Line styles of the joints of one panel when colour means the controller."""
+
+
+def controller_colour(name: str) -> str:
+    """The colour of controller ``name`` (:data:`CONTROLLER_COLOURS`; an unknown name gets a
+    spare colour fixed by its spelling)."""
+    if name in CONTROLLER_COLOURS:
+        return CONTROLLER_COLOURS[name]
+    return _SPARE[sum(map(ord, str(name))) % len(_SPARE)]
+
+
+def legend_outside(ax, **kw):
+    """A legend to the right of ``ax``, outside the data (the figure is saved tight)."""
+    kw.setdefault("fontsize", 8)
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
 
 def save_figure(fig: plt.Figure, path: Path, dpi: int = DPI) -> Path:
-    """Lay out, write ``path`` (creating its folder) and close ``fig``; returns ``path``."""
+    """Lay out, write ``path`` (creating its folder) and close ``fig``; returns ``path``. Saved
+    with a tight bounding box, so legends placed outside the axes are kept."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     plt.close(fig)
     return path
