@@ -11,6 +11,8 @@ Per touch-down (one row of ``steps.csv``, in time order):
   t_td ≤ t < t_td + :data:`IMPACT_WINDOW_S`; empty when the record ends before the window does
   (the force may still be rising: a value cut by the end of the run is not a peak);
 * ``t_peak_after_s``: when that peak is reached, after the touch-down;
+* ``fz_max_step``: the largest normal force of the landing foot over the whole step (a robot
+  that bounces can load the foot harder later in the same contact than at the strike);
 * ``t_touchdown_nominal_s``: the nominal touch-down nearest to it (the nominal phase turning
   from single to double support); empty when the record holds none;
 * ``step_length_m``: x of the landing sole's centre minus x of the other sole's centre at the
@@ -36,8 +38,10 @@ import numpy as np
 
 TOUCH_N = 10.0
 """Sole-normal force above which a foot touches the ground, N."""
-AIRBORNE_S = 0.02
-"""How long a foot must have been below TOUCH_N for its next contact to count as a landing, s."""
+AIRBORNE_S = 0.005
+"""How long a foot must have been below TOUCH_N for its next contact to count as a landing, s
+(a few control steps, so a single noisy sample is not a flight; a robot that hops lands again
+after flights of 15 ms, measured on flat_halfstep with hybrid, and those are landings)."""
 IMPACT_WINDOW_S = 0.03
 """Window after a touch-down in which the landing foot's peak normal force is taken, s: the
 strike of the foot on the pad. Measured on ``flat_halfstep`` (seed 0): the strike peaks 15–20 ms
@@ -48,7 +52,8 @@ Z1_HOLD_S = 0.02
 """How long the ZMP must stay inside Z1 to count as back, s."""
 
 STEP_COLUMNS = ["step", "foot", "t_touchdown_nominal_s", "t_touchdown_s", "step_length_m",
-                "peak_fz", "t_peak_after_s", "zmp_err_rms_ssp", "zmp_err_rms_dsp", "z1_back_s"]
+                "peak_fz", "t_peak_after_s", "fz_max_step", "zmp_err_rms_ssp", "zmp_err_rms_dsp",
+                "z1_back_s"]
 STEP_DOC: list[tuple[str, str, str]] = [
     ("step", "-", "touch-down number, 1-based, in time order"),
     ("foot", "-", "landing foot: left / right"),
@@ -59,6 +64,8 @@ STEP_DOC: list[tuple[str, str, str]] = [
     ("peak_fz", "N", f"peak sole-normal force of the landing foot within "
                      f"{1e3 * IMPACT_WINDOW_S:g} ms of touch-down (empty: the run ended inside)"),
     ("t_peak_after_s", "s", "time of that peak after the touch-down"),
+    ("fz_max_step", "N", "largest sole-normal force of the landing foot in the whole step "
+                         "(touch-down to the next one or the end)"),
     ("zmp_err_rms_ssp", "m", "RMS of |ZMP error| in measured single support, this step"),
     ("zmp_err_rms_dsp", "m", "RMS of |ZMP error| in measured double support, this step"),
     ("z1_back_s", "s", f"time after touch-down until the ZMP is in Z1 for {1e3 * Z1_HOLD_S:g} ms "
@@ -144,6 +151,7 @@ def step_table(t: np.ndarray, fz: np.ndarray, sole_x: np.ndarray, zmp_err: np.nd
             "step": s + 1, "foot": FEET[f], "t_touchdown_nominal_s": nominal,
             "t_touchdown_s": e.t, "step_length_m": float(sole_x[i, f] - sole_x[i, 1 - f]),
             "peak_fz": peak, "t_peak_after_s": t_peak,
+            "fz_max_step": float(np.nanmax(fz[span, f])),
             "zmp_err_rms_ssp": _rms(err[span][single[span]]),
             "zmp_err_rms_dsp": _rms(err[span][double[span]]),
             "z1_back_s": back,

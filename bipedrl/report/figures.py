@@ -107,7 +107,9 @@ def zmp_error_figure(runs: list[RunCurves], axis: str, path: Path, number: int) 
                 label=z1 if i == 0 else "_nolegend_")
         ax.plot(t, b[:, 1], ":", color=c if not single else "tab:green", lw=1.1)
         mark_touchdowns(ax, r.m, colour=c if not single else "k",
-                        label="measured touch-down" if i == 0 else None, nominal=i == 0)
+                        label=None if i else ("measured touch-down" if single else
+                                              "measured touch-down (in its run's colour)"),
+                        nominal=i == 0)
     lim = np.nanpercentile(np.abs(np.concatenate(
         [1e3 * r.m[f"zmp_err_{axis}"].to_numpy() for r in runs])), 99.5)
     if np.isfinite(lim) and lim > 0:

@@ -145,24 +145,29 @@ def fig07_nominal(t: np.ndarray, q_paper: np.ndarray, dq_paper: np.ndarray,
     (a) support leg joints 1–6, (b) swing leg joints 7–12 and trunk joints 13–14.
     ``q_paper``, ``dq_paper``: (N, 18) in paper order (bipedrl.robot.joints.to_paper)."""
     path = Path(path)
-    fig, axs = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
+    fig, axs = plt.subplots(2, 2, figsize=(12, 7.8), sharex=True)
     groups = (range(0, 6), range(6, 14))
     for col, (grp, sub) in enumerate(zip(groups, ("a  support leg, joints 1–6",
-                                                  "b  swing leg 7–12, trunk 13–14 (dashed)"),
+                                                  "b  swing leg 7–12, trunk 13–14 (dashed; dotted: ≡ 0)"),
                                          strict=True)):
         for i in grp:
             style = "--" if i >= 12 else "-"
-            axs[0, col].plot(t, q_paper[:, i], style, label=PAPER_JOINT_LABELS[i])
-            axs[1, col].plot(t, dq_paper[:, i], style, label=PAPER_JOINT_LABELS[i])
+            label = PAPER_JOINT_LABELS[i]
+            if not (np.any(q_paper[:, i]) or np.any(dq_paper[:, i])):
+                label += " (≡ 0)"  # drawn, but hidden under the zero line: say so
+                style = ":"
+            axs[0, col].plot(t, q_paper[:, i], style, label=label)
+            axs[1, col].plot(t, dq_paper[:, i], style, label=label)
         axs[0, col].set_title(sub)
         axs[0, col].set_ylabel("q0 [rad]")
-        axs[1, col].set_ylabel("dq0 [rad/s]")
+        axs[1, col].set_ylabel("q̇0 [rad/s]")  # not dq: dq_<i> in metrics.csv is q − q0
         axs[1, col].set_xlabel("t [s]")
-        axs[0, col].legend(fontsize=7, ncol=2)
+        axs[1, col].legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                           ncol=3)  # below the data, not over the knee curve
         for ax in axs[:, col]:
             ax.grid(alpha=0.3)
     fig.suptitle(title)
-    save_figure(fig, path)
+    save_figure(fig, path)  # tight: the legends below the axes are kept
     return path
 
 

@@ -31,6 +31,8 @@ def _fmt(x: object) -> str:
     if isinstance(x, float):
         if pd.isna(x):
             return ""
+        if abs(x) < 1e-12:  # rounding noise of an exact 0 (e.g. a ZMP on the polygon edge)
+            return "0"
         return f"{x:.4g}"
     return str(x)
 
