@@ -198,7 +198,8 @@ class _Sink:
             r[ip] = PHASES[int(r[ip])]  # coded columns are written as words
             r[isu] = SUPPORTS[int(r[isu])]
             lines.append(fmt % tuple(r))
-        self.csv.write("\n".join(lines) + "\n")
+        # a value that does not apply (nan) is an empty cell; no word column contains "nan"
+        self.csv.write(("\n".join(lines) + "\n").replace("nan", ""))
         if self.mcap is None:
             return
         add = self.mcap.add_message
