@@ -111,9 +111,10 @@ def test_a_missing_load_presses_the_foot_down(model: RobotModel) -> None:
 
 
 def test_impact_controller_softens_the_landing(tmp_path) -> None:
-    """flat_halfstep (P1 only vs P1 + P3, 1.2 s: the landing and the weight transfer): the peak
-    force of the landing foot and the largest ZMP error fall (measured 475 → 332 N and
-    213 → 126 mm)."""
+    """flat_halfstep (P1 only vs P1 + P3, 1.2 s: the landing and the weight transfer): the
+    strike peak of the landing foot (steps.py: within 30 ms of the measured touch-down) and the
+    largest ZMP error fall (measured 207 → 179 N, −14 %, and 213 → 126 mm; over the first
+    100 ms, the weight the body drops onto the leg, 470 → 332 N)."""
     from bipedrl.bench import compose
     from bipedrl.experiment import run
 
@@ -125,6 +126,6 @@ def test_impact_controller_softens_the_landing(tmp_path) -> None:
         out[c] = run(cfg.validate(), tmp_path / c)
     a, b = out["tracking"], out["tracking_impact"]
     assert a["status"] == b["status"] == "completed"
-    assert b["impact_peak_fz"] < 0.8 * a["impact_peak_fz"]
+    assert b["impact_peak_fz"] < 0.9 * a["impact_peak_fz"]
     assert b["zmp_err_max"] < 0.8 * a["zmp_err_max"]
     assert b["dq_rms_final"] < 0.005

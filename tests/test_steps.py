@@ -38,14 +38,14 @@ def _landing(n: int = 1000, td: int = 500, profile=None, gap: tuple[int, int] | 
     return t, fz
 
 
-def _table(t, fz, nominal=np.array([0.52])):
+def _table(t, fz, nominal=(0.52,)):
     n = len(t)
     sole_x = np.stack([np.zeros(n), np.full(n, 0.4)], axis=1)
     err = np.zeros((n, 2))
     err[:, 0] = 0.1  # 0.1 m everywhere
     in_z1 = np.ones(n, bool)
     double = (fz > TOUCH_N).all(axis=1)
-    return step_table(t, fz, sole_x, err, in_z1, ~double, double, nominal)
+    return step_table(t, fz, sole_x, err, in_z1, ~double, double, np.asarray(nominal))
 
 
 def test_hand_made_landing() -> None:

@@ -26,7 +26,8 @@ Per touch-down (one row of ``steps.csv``, in time order):
   empty if it never is.
 
 summary.csv: ``impact_peak_fz`` = the largest ``peak_fz``, ``impact_zmp_recovery_s`` = the
-largest ``z1_back_s`` (empty when no step has one). Pure functions on arrays.
+``z1_back_s`` of that step (both empty when no step has a whole window). Pure functions on
+arrays.
 """
 
 from __future__ import annotations
@@ -160,13 +161,15 @@ def step_table(t: np.ndarray, fz: np.ndarray, sole_x: np.ndarray, zmp_err: np.nd
 
 
 def impact_summary(steps: list[dict]) -> tuple[float, float]:
-    """(impact_peak_fz N, impact_zmp_recovery_s s) of summary.csv: the largest ``peak_fz`` and
-    the largest ``z1_back_s`` of the steps; nan where none applies."""
-    def biggest(key: str) -> float:
-        v = [s[key] for s in steps if math.isfinite(s[key])]
-        return max(v) if v else math.nan
-
-    return biggest("peak_fz"), biggest("z1_back_s")
+    """(impact_peak_fz N, impact_zmp_recovery_s s) of summary.csv: the largest ``peak_fz`` of
+    the steps and the ``z1_back_s`` of that same step (the impact the peak measures); nan
+    where no step has a whole window (and a recovery nan when the ZMP was not back in Z1
+    within that step)."""
+    best = [s for s in steps if math.isfinite(s["peak_fz"])]
+    if not best:
+        return math.nan, math.nan
+    top = max(best, key=lambda s: s["peak_fz"])
+    return float(top["peak_fz"]), float(top["z1_back_s"])
 
 
 # ------------------------------------------------------------------ adapters

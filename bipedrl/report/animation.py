@@ -3,7 +3,8 @@ the ZMP, the support polygon, the safety zone Z1 and the ground, as in Fig. 6.
 
 ``bipedrl report`` writes ``figures/animation.gif`` (matplotlib's PillowWriter, real time at
 :data:`FPS` frames per second) and, at every measured touch-down of
-:mod:`bipedrl.recording.steps`, the frame of that instant as ``figures/anim_touchdown_<k>.png``.
+:mod:`bipedrl.recording.steps`, the frame of the first /tf sample at or after it (/tf is
+recorded every ``recording.tf_period``, 10 ms) as ``figures/anim_touchdown_<k>.png``.
 Three views: side (x–z), front (y–z), top (x–y). Left limbs blue, right red; the ZMP a black
 dot (on the ground in the side and front views), the nominal ZMP 0_zmp a black cross, the
 support polygon of the feet in contact (more than 1 N) grey, Z1 green dotted. The ground is
@@ -194,7 +195,8 @@ def run_animation(folder: Path, m: pd.DataFrame, cfg: dict, label: str) -> list[
     figs.mkdir(parents=True, exist_ok=True)
     out = []
     for s in steps_from_frame(m):  # the frame at each measured touch-down
-        k = int(np.argmin(np.abs(t - s["t_touchdown_s"])))  # the nearest /tf sample
+        # the first /tf sample at or after the touch-down: the frame shows the foot in contact
+        k = int(min(np.searchsorted(t, s["t_touchdown_s"] - 1e-9), len(t) - 1))
         scene.draw(k)
         path = figs / f"anim_touchdown_{s['step']:02d}.png"
         scene.fig.savefig(path, dpi=90)

@@ -12,7 +12,12 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from bipedrl.report.impact import RunCurves, impact_figures  # noqa: E402
-from bipedrl.report.style import controller_colour, legend_outside, save_figure  # noqa: E402
+from bipedrl.report.style import (  # noqa: E402
+    controller_colour,
+    legend_outside,
+    nested_width,
+    save_figure,
+)
 from bipedrl.robot.joints import URDF_JOINTS, Side  # noqa: E402
 
 LEG_KINDS = ("hip_roll", "hip_yaw", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
@@ -100,7 +105,8 @@ def zmp_error_figure(runs: list[RunCurves], axis: str, path: Path, number: int) 
     for i, r in enumerate(runs):
         c = controller_colour(r.controller)
         t = r.m["t"].to_numpy()
-        ax.plot(t, 1e3 * r.m[f"zmp_err_{axis}"], color=c, lw=1.3, label=r.label)
+        ax.plot(t, 1e3 * r.m[f"zmp_err_{axis}"], color=c, lw=nested_width(i, len(runs)),
+                label=r.label)
         b = 1e3 * z1_error_bounds(r.m, r.z1_margin, axis)
         z1 = f"Z1 bound ({1e3 * r.z1_margin:.0f} mm inside the polygon)"
         ax.plot(t, b[:, 0], ":", color=c if not single else "tab:green", lw=1.1,

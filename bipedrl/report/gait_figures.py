@@ -147,9 +147,8 @@ def fig07_nominal(t: np.ndarray, q_paper: np.ndarray, dq_paper: np.ndarray,
     path = Path(path)
     fig, axs = plt.subplots(2, 2, figsize=(12, 7.8), sharex=True)
     groups = (range(0, 6), range(6, 14))
-    for col, (grp, sub) in enumerate(zip(groups, ("a  support leg, joints 1–6",
-                                                  "b  swing leg 7–12, trunk 13–14 (dashed; dotted: ≡ 0)"),
-                                         strict=True)):
+    subs = ("a  support leg, joints 1–6", "b  swing leg 7–12, trunk 13–14 (dashed; dotted: ≡ 0)")
+    for col, (grp, sub) in enumerate(zip(groups, subs, strict=True)):
         for i in grp:
             style = "--" if i >= 12 else "-"
             label = PAPER_JOINT_LABELS[i]

@@ -31,6 +31,7 @@ from bipedrl.report.style import (  # noqa: E402
     JOINT_STYLES,
     controller_colour,
     legend_outside,
+    nested_width,
     save_figure,
 )
 
@@ -102,7 +103,7 @@ def impact_figures(runs: list[RunCurves], figs: Path, before: float = 0.05,
         return []
     f13, ax13 = plt.subplots(2, 3, figsize=(13, 6.5), sharex=True)
     f14, ax14 = plt.subplots(4, 1, figsize=(10, 10), sharex=True)
-    for r, events in drawn:
+    for n_run, (r, events) in enumerate(drawn):
         c = controller_colour(r.controller)
         t = r.m["t"].to_numpy()
         ex, ey = r.m["zmp_err_x"].to_numpy(), r.m["zmp_err_y"].to_numpy()
@@ -112,7 +113,7 @@ def impact_figures(runs: list[RunCurves], figs: Path, before: float = 0.05,
             supp = FEET[1 - FEET.index(land)]
             w = (t >= t0 - before) & (t <= t0 + after)
             tt = 1e3 * (t[w] - t0)
-            lw, alpha = (1.6, 1.0) if bold else (0.7, 0.45)
+            lw, alpha = (nested_width(n_run, len(drawn)), 1.0) if bold else (0.7, 0.45)
             label = r.label
             if single:
                 label = f"step {s['step']}, {land} foot, at {t0:.3f} s"
@@ -163,6 +164,7 @@ def impact_figures(runs: list[RunCurves], figs: Path, before: float = 0.05,
     f13.legend(h, lab, loc="upper left", bbox_to_anchor=(1.0, 0.93), fontsize=8)
     what = "every touch-down of the run" if single else "each run at its largest peak_fz"
     note = f"; no touch-down recorded: {', '.join(missing)}" if missing else ""
+    note14 = f"\n(no touch-down recorded: {', '.join(missing)})" if missing else ""
     f13.suptitle("Fig. 13: ground reaction force (world x, y, z) on the landing and the "
                  f"supporting foot\n({what}{note})")
     ax14[0].set_ylabel("ZMP error x [mm]")
@@ -173,6 +175,6 @@ def impact_figures(runs: list[RunCurves], figs: Path, before: float = 0.05,
     legend_outside(ax14[0])
     legend_outside(ax14[2], title="joint")
     f14.suptitle("Fig. 14: ZMP deviation at the strike of the landing foot, and the driving "
-                 f"torques{note}")
+                 f"torques{note14}")
     return [save_figure(f13, figs / "fig13_impact_force.png"),
             save_figure(f14, figs / "fig14_impact_zmp.png")]

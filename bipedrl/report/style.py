@@ -32,6 +32,12 @@ def controller_colour(name: str) -> str:
     return _SPARE[sum(map(ord, str(name))) % len(_SPARE)]
 
 
+def nested_width(i: int, n: int) -> float:
+    """Line width of curve ``i`` of ``n`` overlaid: the first drawn widest, so that runs whose
+    curves coincide show as nested colours instead of the last one hiding the others."""
+    return 1.3 + 1.1 * (n - 1 - i)
+
+
 def legend_outside(ax, **kw):
     """A legend to the right of ``ax``, outside the data (the figure is saved tight)."""
     kw.setdefault("fontsize", 8)
