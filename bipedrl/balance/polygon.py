@@ -12,6 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+CONTACT_MIN_N = 1.0
+"""A foot with a sole-normal force below this (N) is not part of the support polygon."""
+
 
 @dataclass(frozen=True)
 class SafetyZones:

@@ -210,6 +210,7 @@ class BipedAgent:
             SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
             self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
             self.perms[self.side], ref.zmp0, s.corner_points)
+        self.rows[k, _FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         for t0, t1, link, force, point in self.pushes:
@@ -246,6 +247,7 @@ def _progress(cfg: Config, n: int, multirun: bool):
 
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
 _DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
+_FW = COL["Fx_left"]  # Fx, Fy, Fz of the left, then the right foot (world), N
 
 
 def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,

@@ -139,6 +139,7 @@ class ToyAgent:
         self.a_f = 1.0 - math.exp(-cfg.dt / tau_f) if tau_f > 0 else 1.0
         self.tf_every = max(1, int(round(cfg.recording.tf_period / cfg.dt)))
         self.learn = cfg.controller.compensator.learn  # false: frozen, σ = 0
+        self.learns = bool(getattr(comp, "has_critic", False))
 
     def begin(self, ep: int, n: int, record_tf: bool) -> None:
         self.ep = ep
@@ -170,9 +171,10 @@ class ToyAgent:
 
     def record(self, k: int, s: ToySense, tau: np.ndarray) -> np.ndarray:
         comp, err, P = self.comp, self.err, self.P
-        r_hat = comp.R_hat if comp is not None else 0.0
-        v = comp.v if comp is not None else 0.0
-        sigma = comp.sigma if comp is not None else 0.0
+        if self.learns:
+            r_hat, v, sigma = comp.R_hat, comp.v, comp.sigma
+        else:  # R̂, v, σ empty without a learner (the PI or no compensator)
+            r_hat = v = sigma = math.nan
         self.trace[k] = (s.t, self.R, r_hat, v, sigma, err[0], err[1], P[0], P[1])
         R_bin = reinforcement(math.hypot(err[0], err[1]), self.limit)  # the metric: binary
         _fill_row(self.rows[k], s, self.ep, self.zmp, err, R_bin, r_hat, v, sigma, self.plant,

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bipedrl.balance.polygon import signed_distance_batch
+from bipedrl.balance.polygon import CONTACT_MIN_N, signed_distance_batch
 from bipedrl.balance.reinforcement import reinforcement
 from bipedrl.balance.zmp import zmp_batch
 from bipedrl.recording.columns import COL
@@ -17,8 +17,6 @@ from bipedrl.recording.columns import COL
 _F = slice(COL["F1_left"], COL["F4_right"] + 1)  # 8 sensors, left 1..4 then right 1..4
 _CX = [COL[f"corner_x_{s}_{k}"] for s in ("left", "right") for k in range(1, 5)]
 _CY = [COL[f"corner_y_{s}_{k}"] for s in ("left", "right") for k in range(1, 5)]
-CONTACT_MIN_N = 1.0
-"""A foot with a sole-normal force below this (N) is not part of the support polygon."""
 
 
 def derive_balance(rows: np.ndarray, z1_margin: float, zmp_error_limit: float) -> None:

@@ -138,6 +138,9 @@ class GaricCompensator(nn.Module):
     g_p: torch.Tensor
     g_c: torch.Tensor
 
+    has_critic = True
+    """R̂, v and σ mean something (the metrics record them; empty for the PI)."""
+
     def __init__(self, config: GaricConfig | None = None, seed: int = 0):
         super().__init__()
         cfg = config or GaricConfig()

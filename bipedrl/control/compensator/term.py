@@ -61,6 +61,8 @@ class Compensator:
         self.R = 0.0
         self.P_dr = np.zeros(2)
         self._e = np.zeros(2)  # the critic's last tracking-error input
+        self.learns = bool(getattr(learner, "has_critic", False))
+        """The learner has a critic: R̂, v, σ to record (GARIC; the PI has none)."""
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         if state.support == "none" or (ref.support == "double" and state.support != "double"):
@@ -80,10 +82,12 @@ class Compensator:
 
     @property
     def signals(self) -> tuple[float, float, float, float]:
-        """(R, R̂, v, σ) of the last step."""
+        """(R, R̂, v, σ) of the last step; R̂, v, σ are nan for a compensator without a critic
+        (the PI) and on a step where P2 paused (R nan: the learner did not run)."""
+        if not self.learns or not math.isfinite(self.R):
+            return (self.R, math.nan, math.nan, math.nan)
         ln = self.learner
-        return (self.R, float(getattr(ln, "R_hat", math.nan)), float(getattr(ln, "v", math.nan)),
-                float(getattr(ln, "sigma", math.nan)))
+        return (self.R, float(ln.R_hat), float(ln.v), float(ln.sigma))
 
     def reset_episode(self) -> None:
         self.learner.reset_episode()
