@@ -57,14 +57,17 @@ def _schema_keys(path: list[str]) -> list[str]:
     cls: type = c.Config
     for part in path:
         t = typing.get_type_hints(cls, vars(c)).get(part)
+        if typing.get_origin(t) is list:  # a list of dataclasses (disturbance.pushes): its item
+            t = typing.get_args(t)[0]
         if t is None or not dataclasses.is_dataclass(t):
             return []
         cls = t  # type: ignore[assignment]
     return [f.name for f in dataclasses.fields(cls)]
 
 
-def check_overrides(args: list[str]) -> None:
-    """Raise :class:`OverrideError` (one line) for a bad override in ``args``."""
+def check_overrides(args: list[str]) -> list[str]:
+    """Raise :class:`OverrideError` (one line) for a bad override in ``args``; return the
+    task overrides with the first value of each sweep."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -111,6 +114,7 @@ def check_overrides(args: list[str]) -> None:
             except Exception as e:
                 raise OverrideError(_one_line(e, combo)) from None
     GlobalHydra.instance().clear()
+    return base
 
 
 def _one_line(e: BaseException, combo: list[str]) -> str:
@@ -124,7 +128,13 @@ def _one_line(e: BaseException, combo: list[str]) -> str:
             full_key = line.split(":", 1)[1].strip()
     if full_key:
         parts = full_key.split(".")
-        ov = next((c for c in combo if c.split("=")[0].lstrip("+~") == full_key), full_key)
+        ov = next((c for c in combo if c.split("=")[0].lstrip("+~") == full_key), None)
+        holder = next((c for c in combo if "=" in c and f"{parts[-1]}:" in c.split("=", 1)[1]),
+                      None)
+        if ov is None and holder is not None:  # a key inside a list item (a push entry)
+            ov = holder
+            parts = [*holder.split("=")[0].lstrip("+~").split("."), parts[-1]]
+        ov = ov or full_key
         if "not in" in msg or "Could not override" in str(e):
             keys = _schema_keys(parts[:-1])
             valid = f"; valid keys{' under ' + '.'.join(parts[:-1]) if parts[:-1] else ''}: " \
@@ -139,13 +149,19 @@ def _run(argv: list[str]) -> int:
     import hydra
     from omegaconf import DictConfig
 
+    from bipedrl import rundir
     from bipedrl.config import register
 
+    overwrite = "--overwrite" in argv  # bipedrl's own flag (rundir.py), not Hydra's
+    argv = [a for a in argv if a != "--overwrite"]
+    multirun = any(a in ("-m", "--multirun") for a in argv)
+    folder: Path | None = None
     if not any(a in ("--help", "-h", "--hydra-help", "--info") or a.startswith("--cfg")
                or a == "-c" for a in argv):
         try:
-            check_overrides(argv)
-        except OverrideError as e:
+            base = check_overrides(argv)
+            argv, folder = rundir.claim_output(argv, base, multirun, overwrite, conf_dir())
+        except (OverrideError, rundir.RunDirError) as e:
             print(f"bipedrl run: error: {e}", file=sys.stderr)
             return 2
     register()
@@ -170,13 +186,37 @@ def _run(argv: list[str]) -> int:
         except KeyboardInterrupt:
             write_setup_summary(typed, out, "interrupted", 0.0)  # every run folder has one
             raise
-        summary = run(typed, out, multirun=multirun)
+        try:
+            summary = run(typed, out, multirun=multirun)
+        except Exception as e:  # summary.csv says error; one line here, the traceback in the log
+            _log_failure(out, e)
+            return
         if summary["status"] == "interrupted":
             raise KeyboardInterrupt
 
     sys.argv = ["bipedrl", *argv]
     app()
-    return 0
+    if folder is None:
+        return 0
+    failed = rundir.failed_jobs(folder, multirun)
+    if failed and multirun:
+        print(f"bipedrl run: error: {len(failed)} job(s) failed: {'; '.join(failed)}",
+              file=sys.stderr)
+    elif failed and not (folder / "summary.csv").is_file():
+        print(f"bipedrl run: error: {folder}: no summary.csv written", file=sys.stderr)
+    return 1 if failed else 0
+
+
+def _log_failure(out: Path, e: BaseException) -> None:
+    """One line on stderr naming the run folder and the cause; the traceback goes to the run's
+    log file only."""
+    import contextlib
+    import traceback
+
+    first = str(e).splitlines()[0] if str(e) else ""
+    print(f"bipedrl run: error: {out}: {type(e).__name__}: {first}", file=sys.stderr)
+    with contextlib.suppress(OSError), open(out / "bipedrl.log", "a") as f:
+        traceback.print_exception(e, file=f)
 
 
 def _report(argv: list[str]) -> int:

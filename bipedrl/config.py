@@ -399,6 +399,9 @@ class Config:
         _choice("plant", self.plant, ("biped", "toy", "none"))
         for part in (self.contact, self.terrain, self.controller, self.recording, self.balance):
             part.validate()
+        from bipedrl.validate import check_values
+
+        check_values(self)  # every number finite and in its range (issue 14)
         return self
 
 
@@ -409,6 +412,9 @@ def register() -> None:
 
 def to_typed(cfg: Any) -> Config:
     """DictConfig -> validated :class:`Config` (the only place a DictConfig is read)."""
+    from bipedrl.validate import check_values
+
+    check_values(cfg)  # before a dataclass's __post_init__ divides by gait.dt=0 (issue 14)
     try:
         obj = OmegaConf.to_object(cfg)
     except ValueError as e:  # a __post_init__ check of a nested dataclass (e.g. GaitConfig)

@@ -29,11 +29,12 @@ from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.control.hybrid import HybridController
 from bipedrl.gait.reference import GaitReference
+from bipedrl.interrupts import StopOnce
 from bipedrl.jit import kernel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
 from bipedrl.recording.summary import config_meta, write_setup_summary
-from bipedrl.recording.writer import RunWriter
+from bipedrl.recording.writer import RunWriter, WriterError
 from bipedrl.robot.joints import URDF_JOINTS, from_paper, paper_to_urdf
 from bipedrl.robot.params import RobotParams
 from bipedrl.sim.plant import InitialState, Plant, matrix_to_quat, quat_to_matrix
@@ -241,10 +242,6 @@ def make_learner(cfg: Config, **garic_extra):
     return learner
 
 
-def _sigterm(signum, frame):  # turn SIGTERM into the same path as Ctrl-C
-    raise KeyboardInterrupt
-
-
 @dataclass
 class EpisodeEnd:
     status: str
@@ -268,23 +265,29 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    stop = StopOnce().install()  # a 2nd Ctrl-C / SIGTERM waits for summary.csv (issue 14)
     try:
         built = build(cfg, out)
+        plant = built.plant
+        writer = RunWriter(out, yaml_text, plant.link_names,
+                           scene_update(plant.params, matrix_to_quat(plant.R_gw)),
+                           write_mcap=cfg.recording.mcap, in_process=in_process_writer,
+                           z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
+                           zmp_error_limit=cfg.balance.zmp_error_limit,
+                           body_urdf=plant.urdf_path,
+                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
     except BaseException as e:  # interrupted (or failed) while setting up: still a summary
         status = "interrupted" if interrupt_inside(e) else "error"
-        write_setup_summary(cfg, out, status, time.perf_counter() - t_wall0)
+        try:
+            write_setup_summary(cfg, out, status, time.perf_counter() - t_wall0)
+        finally:
+            stop.restore()
         if status == "interrupted":
             return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+        if isinstance(e, WriterError):  # metrics.csv / log.mcap could not even be opened
+            log.error("run failed: %s", e)
+            return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
         raise
-    plant = built.plant
-    writer = RunWriter(out, yaml_text, plant.link_names,
-                       scene_update(plant.params, matrix_to_quat(plant.R_gw)),
-                       write_mcap=cfg.recording.mcap, in_process=in_process_writer,
-                       z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
-                       zmp_error_limit=cfg.balance.zmp_error_limit,
-                       body_urdf=plant.urdf_path,
-                       tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
-    old = signal.signal(signal.SIGTERM, _sigterm) if _main_thread() else None
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
     try:
         for ep in range(cfg.episodes):
@@ -295,22 +298,27 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         end.status = "interrupted"
     except Diverged:
         end.status = "diverged"
+    except WriterError:  # metrics.csv or log.mcap cannot be written: the run cannot go on
+        end.status = "error"
     except BaseException as e:
         if not interrupt_inside(e):
             end.status = "error"
             raise
         end.status = "interrupted"
     finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
         if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
             end.loop_us = getattr(built, "loop_us", math.nan)
         meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
-        writer.close(meta)
+        with contextlib.suppress(WriterError):  # then summary.csv says error (writer.py)
+            writer.close(meta)
         plant.close()
+        if writer.error is not None:
+            end.status = "error"
+            log.error("run failed: %s", writer.error)
         log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
                  meta["wall_time_s"], end.loop_us)
-    return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+        stop.restore()
+    return writer.result()
 
 
 @contextlib.contextmanager
@@ -353,12 +361,6 @@ def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:
         "step_length_m": b.reference.step_length_m, "step_period_s": b.reference.step_period_s,
         "loop_us_per_step": end.loop_us,
     }
-
-
-def _main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()
 
 
 def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd:

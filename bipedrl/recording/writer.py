@@ -19,11 +19,17 @@ resolved config is the metadata record ``config``.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import json
+import logging
+import math
 import multiprocessing as mp
 import os
 import queue
 import signal
+import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +42,7 @@ from bipedrl.recording.columns import COL, METRIC_COLUMNS, PHASES, SUMMARY_COLUM
 from bipedrl.recording.summary import summarize
 from bipedrl.robot.joints import URDF_JOINTS
 
+log = logging.getLogger("bipedrl")
 CHUNK_SIZE = 256 * 1024  # bytes
 
 _VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
@@ -141,8 +148,6 @@ class _Sink:
     def __init__(self, out_dir: str, config_yaml: str, scene: dict[str, Any] | None,
                  link_names: list[str], write_mcap: bool, z1_margin: float, dt: float,
                  zmp_error_limit: float, body_urdf: str | None = None, tf_every: int = 10):
-        from mcap.writer import CompressionType, Writer
-
         self.out = Path(out_dir)
         self.z1_margin = z1_margin
         self.zmp_error_limit = zmp_error_limit
@@ -155,8 +160,11 @@ class _Sink:
             from bipedrl.recording.kinematics import BodyKinematics
 
             self.kin = BodyKinematics(body_urdf, link_names)
-        self.csv = open(self.out / "metrics.csv", "w", buffering=1 << 20)
-        self.csv.write(",".join(METRIC_COLUMNS) + "\n")
+        self.csv_path = self.out / "metrics.csv"
+        self.mcap_path = self.out / "log.mcap"
+        with _io(self.csv_path):
+            self.csv = open(self.csv_path, "w", buffering=1 << 20)
+            self.csv.write(",".join(METRIC_COLUMNS) + "\n")
         cells = ["%.9g"] * len(METRIC_COLUMNS)
         cells[COL["phase"]] = cells[COL["support"]] = "%s"
         self.csv_format = ",".join(cells)  # one C-level formatting call per row
@@ -164,25 +172,33 @@ class _Sink:
         self.mcap = None
         self.nan_text = "nan"
         if write_mcap:
-            self.fh = open(self.out / "log.mcap", "wb")
-            self.mcap = Writer(self.fh, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
-            self.mcap.start(profile="", library="bipedrl")
-            self.mcap.add_metadata("config", {"yaml": config_yaml})
-            self.channels: dict[str, int] = {}
-            for t in TOPICS:
-                sid = self.mcap.register_schema(t.schema, "jsonschema",
-                                                json.dumps(_topic_schema(t)).encode())
-                self.channels[t.name] = self.mcap.register_channel(t.name, "json", sid)
-            self.templates = {t.name: t.template() for t in TOPICS}
-            for name, topic in (("foxglove.FrameTransforms", "/tf"),
-                                ("foxglove.SceneUpdate", "/scene")):
-                sid = self.mcap.register_schema(name, "jsonschema",
-                                                json.dumps(SCHEMAS[name]).encode())
-                self.channels[topic] = self.mcap.register_channel(topic, "json", sid)
-            if scene is not None:
-                self.mcap.add_message(self.channels["/scene"], 0, json.dumps(scene).encode(), 0)
+            with _io(self.mcap_path):
+                self._open_mcap(config_yaml, scene)
+
+    def _open_mcap(self, config_yaml: str, scene: dict[str, Any] | None) -> None:
+        from mcap.writer import CompressionType, Writer
+
+        self.fh = open(self.mcap_path, "wb")
+        self.mcap = Writer(self.fh, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self.mcap.start(profile="", library="bipedrl")
+        self.mcap.add_metadata("config", {"yaml": config_yaml})
+        self.channels: dict[str, int] = {}
+        for t in TOPICS:
+            sid = self.mcap.register_schema(t.schema, "jsonschema",
+                                            json.dumps(_topic_schema(t)).encode())
+            self.channels[t.name] = self.mcap.register_channel(t.name, "json", sid)
+        self.templates = {t.name: t.template() for t in TOPICS}
+        for name, topic in (("foxglove.FrameTransforms", "/tf"),
+                            ("foxglove.SceneUpdate", "/scene")):
+            sid = self.mcap.register_schema(name, "jsonschema",
+                                            json.dumps(SCHEMAS[name]).encode())
+            self.channels[topic] = self.mcap.register_channel(topic, "json", sid)
+        if scene is not None:
+            self.mcap.add_message(self.channels["/scene"], 0, json.dumps(scene).encode(), 0)
 
     def rows(self, batch: np.ndarray) -> None:
+        """Derive the balance (and body) columns of ``batch``, write it to metrics.csv and
+        log.mcap; a write error raises :class:`WriterError` naming the file."""
         derive_balance(batch, self.z1_margin, self.zmp_error_limit)
         if self.kin is not None:
             self._body(batch)
@@ -197,9 +213,15 @@ class _Sink:
             r[ip] = PHASES[int(r[ip])]  # coded columns are written as words
             r[isu] = SUPPORTS[int(r[isu])]
             lines.append(fmt % tuple(r))
-        self.csv.write("\n".join(lines) + "\n")
+        with _io(self.csv_path):
+            self.csv.write("\n".join(lines) + "\n")
         if self.mcap is None:
             return
+        with _io(self.mcap_path):
+            self._mcap_rows(batch)
+
+    def _mcap_rows(self, batch: np.ndarray) -> None:
+        assert self.mcap is not None
         add = self.mcap.add_message
         for name, (fmt, cols) in self.templates.items():
             ch = self.channels[name]
@@ -220,7 +242,8 @@ class _Sink:
         sel = np.flatnonzero(k % self.tf_every == 0)
         if len(sel) and self.mcap is not None:
             P, Q = self.kin.frames(pos[sel], quat[sel], q[sel])
-            self.tf(batch[sel, COL["t"]], P, Q)
+            with _io(self.mcap_path):
+                self.tf(batch[sel, COL["t"]], P, Q)
 
     def tf(self, t: np.ndarray, P: np.ndarray, Q: np.ndarray) -> None:
         if self.mcap is None:
@@ -237,41 +260,140 @@ class _Sink:
             ]
             self.mcap.add_message(ch, ns, json.dumps({"transforms": tr}).encode(), ns)
 
-    def close(self, meta: dict[str, Any] | None = None) -> None:
-        self.csv.close()
+    def close(self, meta: dict[str, Any] | None = None) -> dict[str, Any] | None:
+        """Finish both files (each is tried even when the other fails) and, with ``meta``,
+        write summary.csv; returns the summary row. The first write error is raised after
+        both files were tried."""
+        first: WriterError | None = None
+        for path, finish in ((self.csv_path, self._close_csv), (self.mcap_path,
+                                                                  self._close_mcap)):
+            try:
+                with _io(path):
+                    finish()
+            except WriterError as e:
+                first = first or e
+        if first is not None:
+            raise first
+        if meta is None:
+            return None
+        rows = (np.concatenate(self.episode_rows) if self.episode_rows
+                else np.zeros((0, len(METRIC_COLUMNS))))
+        row = summarize(rows, meta, self.dt)
+        with _io(self.out / "summary.csv"):
+            pd.DataFrame([row], columns=SUMMARY_COLUMNS).to_csv(self.out / "summary.csv",
+                                                                index=False)
+        return row
+
+    def _close_csv(self) -> None:
+        if not self.csv.closed:
+            try:
+                self.csv.close()
+            except OSError:
+                self.csv.close()  # the buffer that failed is dropped; the file is closed
+                raise
+
+    def _close_mcap(self) -> None:
         if self.mcap is not None:
-            self.mcap.finish()
-            self.fh.close()
-        if meta is not None:
-            rows = (np.concatenate(self.episode_rows) if self.episode_rows
-                    else np.zeros((0, len(METRIC_COLUMNS))))
-            pd.DataFrame([summarize(rows, meta, self.dt)], columns=SUMMARY_COLUMNS).to_csv(
-                self.out / "summary.csv", index=False)
+            mcap, self.mcap = self.mcap, None
+            try:
+                mcap.finish()
+            finally:
+                self.fh.close()
 
 
-def _serve(q: mp.Queue, args: tuple) -> None:
+class WriterError(RuntimeError):
+    """metrics.csv, log.mcap or summary.csv could not be written (a full disk, a file-size
+    limit, a vanished folder). The message is one line: the file and the cause."""
+
+
+@contextlib.contextmanager
+def _io(path: Path):
+    """Turn an OSError while writing ``path`` into a :class:`WriterError` that names it
+    (a buffered write error carries no file name of its own)."""
+    try:
+        yield
+    except OSError as e:
+        raise WriterError(f"{path}: {e.strerror or e}") from e
+
+
+PARENT_DIED = signal.SIGUSR1
+"""The signal the kernel sends the writer child when its parent dies (Linux, prctl)."""
+
+
+class _ParentDied(Exception):
+    pass
+
+
+def _on_parent_death(flags: dict[str, bool]) -> None:
+    """Ask the kernel for PARENT_DIED when the parent dies (Linux; elsewhere the child polls
+    os.getppid() between messages). The handler raises only while the child waits on the
+    pipe (a partial message from a killed parent would block that read for ever); while a
+    batch is being written it only sets a flag, so no file is left mid-record."""
+
+    def handler(signum, frame):
+        flags["died"] = True
+        if flags["waiting"]:
+            raise _ParentDied
+
+    signal.signal(PARENT_DIED, handler)
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(PARENT_DIED), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):
+            pass
+
+
+def _serve(q: mp.Queue, report, parent: int, args: tuple) -> None:
+    """The child: write every message from ``q`` until ``close`` or the parent's death; a
+    write error goes back through ``report`` (one line) and ends the child. Ctrl-C and
+    SIGTERM are the parent's to handle: it sends what it has and then ``close``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
-    sink = _Sink(*args)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    flags = {"waiting": False, "died": False}
+    _on_parent_death(flags)
+    sink: _Sink | None = None
     meta = None
     try:
-        while True:
+        if os.getppid() != parent:  # died before prctl took effect
+            return
+        sink = _Sink(*args)
+        while not flags["died"]:
+            flags["waiting"] = True
             try:
-                msg = q.get(timeout=1.0)
+                msg = q.get(timeout=0.5)
             except queue.Empty:
                 if os.getppid() != parent:  # the parent died: finish what we have
                     break
                 continue
+            finally:
+                flags["waiting"] = False
             if msg[0] == "close":
                 meta = msg[1]
                 break
             getattr(sink, msg[0])(*msg[1:])
+        if sink is not None:
+            s, sink = sink, None
+            report.send(("closed", s.close(meta)))
+    except _ParentDied:
+        pass
+    except WriterError as e:
+        report.send(("error", str(e)))
+    except Exception as e:  # a bug: still one line for the parent, and the files closed
+        report.send(("error", f"writer: {type(e).__name__}: {e}"))
     finally:
-        sink.close(meta)
+        if sink is not None:
+            with contextlib.suppress(Exception):
+                sink.close(None)
 
 
 class RunWriter:
-    """Front end used by the control loop; the sink runs in a child process."""
+    """Front end used by the control loop; the sink runs in a child process.
+
+    A write error in the child (or the child's death) surfaces in the parent as a
+    :class:`WriterError` at the next :meth:`rows` or at :meth:`close`, within one batch:
+    the parent never blocks on a child that no longer reads. :meth:`close` then writes
+    summary.csv itself, with status ``error`` (where its own path is writable)."""
 
     def __init__(self, out_dir: str | Path, config_yaml: str, link_names: list[str],
                  scene: dict[str, Any] | None = None, write_mcap: bool = True,
@@ -282,38 +404,141 @@ class RunWriter:
         /tf itself from the rows' base pose and joint angles (``tf_every`` steps apart)."""
         args = (str(out_dir), config_yaml, scene, link_names, write_mcap, z1_margin, dt,
                 zmp_error_limit, None if body_urdf is None else str(body_urdf), tf_every)
+        self.out = Path(out_dir)
+        self.dt = dt
+        self.error: str | None = None
+        """The first write error (one line: file and cause), or None."""
+        self.summary: dict[str, Any] | None = None
+        """The summary row written by :meth:`close` (None before, or when none was written)."""
+        self._last_t = math.nan  # simulated time of the last row sent
         self._proc = None
+        self._sink: _Sink | None = None
         if in_process:
-            self._sink: _Sink | None = _Sink(*args)
+            self._sink = self._guard(lambda: _Sink(*args))
         else:
-            self._sink = None
             ctx = mp.get_context("fork")
             self._q: mp.Queue = ctx.Queue(maxsize=64)
-            self._proc = ctx.Process(target=_serve, args=(self._q, args), daemon=False)
+            self._report, child_end = ctx.Pipe(duplex=False)
+            self._proc = ctx.Process(target=_serve, args=(self._q, child_end, os.getpid(), args),
+                                     daemon=False)
             self._proc.start()
+            child_end.close()
+
+    def _guard(self, fn):
+        try:
+            return fn()
+        except WriterError as e:
+            self.error = self.error or str(e)
+            raise
+
+    def _fail(self, message: str) -> None:
+        """The child reported ``message`` or died: stop feeding it (so that neither this call
+        nor the interpreter's exit waits on a pipe nobody reads) and raise."""
+        self.error = self.error or message
+        if self._proc is not None:
+            self._q.cancel_join_thread()
+            self._q.close()
+            self._proc.join(timeout=2.0)
+            if self._proc.is_alive():
+                self._proc.kill()
+                self._proc.join(timeout=2.0)
+            self._proc = None
+        raise WriterError(self.error)
+
+    def _poll(self) -> tuple[str, Any] | None:
+        """A report of the child ("error", text) / ("closed", summary), else None; a child
+        gone without a word is an error too."""
+        assert self._proc is not None
+        try:
+            if self._report.poll():
+                return self._report.recv()
+        except (EOFError, OSError):
+            pass
+        if not self._proc.is_alive():
+            code = self._proc.exitcode
+            return "error", f"{self.out / 'metrics.csv'}: the writer process ended (exit {code})"
+        return None
 
     def _send(self, *msg: Any) -> None:
+        if self.error is not None:
+            raise WriterError(self.error)
         if self._sink is not None:
-            getattr(self._sink, msg[0])(*msg[1:])
-        else:
-            self._q.put(msg)
+            self._guard(lambda: getattr(self._sink, msg[0])(*msg[1:]))
+            return
+        while True:
+            r = self._poll()
+            if r is not None:
+                self._fail(str(r[1]) if r[0] == "error" else "writer closed early")
+            try:
+                self._q.put(msg, timeout=0.25)
+                return
+            except queue.Full:
+                continue
 
     def rows(self, batch: np.ndarray) -> None:
         if len(batch):
             self._send("rows", np.array(batch))
+            self._last_t = float(batch[-1, COL["t"]])
 
     def tf(self, t: np.ndarray, P: np.ndarray, Q: np.ndarray) -> None:
         if len(t):
             self._send("tf", np.array(t), np.array(P), np.array(Q))
 
-    def close(self, meta: dict[str, Any] | None = None) -> None:
+    def close(self, meta: dict[str, Any] | None = None, timeout: float = 120.0) -> None:
         """Finish metrics.csv and log.mcap; with ``meta`` (see
         :data:`bipedrl.recording.summary.META_KEYS`) also write summary.csv from the rows of
-        the last episode. Safe to call twice."""
+        the last episode (:attr:`summary`). Safe to call twice. After a write error: summary.csv
+        with status ``error`` written here, then :class:`WriterError` raised."""
+        try:
+            if self.error is None:
+                self.summary = self._close(meta, timeout)
+        except WriterError:
+            pass
+        if self.error is not None:
+            if meta is not None and self.summary is None:
+                self.summary = self._error_summary(meta)
+            raise WriterError(self.error)
+
+    def _close(self, meta: dict[str, Any] | None, timeout: float) -> dict[str, Any] | None:
         if self._sink is not None:
-            self._sink.close(meta)
-            self._sink = None
-        elif self._proc is not None:
-            self._q.put(("close", meta))
-            self._proc.join(timeout=300)
-            self._proc = None
+            sink, self._sink = self._sink, None
+            return self._guard(lambda: sink.close(meta))
+        if self._proc is None:
+            return None
+        self._send("close", meta)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            r = self._poll()
+            if r is not None and r[0] == "closed":
+                self._proc.join(timeout=10.0)
+                self._q.cancel_join_thread()
+                self._proc = None
+                return r[1]
+            if r is not None:
+                self._fail(str(r[1]))
+            time.sleep(0.02)
+        self._fail(f"{self.out / 'metrics.csv'}: the writer did not finish in {timeout:g} s")
+        return None
+
+    def result(self) -> dict[str, Any]:
+        """The run's summary row as summary.csv holds it (as read back), or as :meth:`close`
+        made it when summary.csv could not be written."""
+        try:
+            return pd.read_csv(self.out / "summary.csv").iloc[0].to_dict()
+        except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, IndexError):
+            return dict(self.summary or {"status": "error"})
+
+    def _error_summary(self, meta: dict[str, Any]) -> dict[str, Any] | None:
+        """summary.csv of a run whose recording failed: status ``error``, the simulated time
+        that was reached; the per-step measures are empty (the writer had the rows)."""
+        row = summarize(np.empty((0, len(METRIC_COLUMNS))), {**meta, "status": "error"},
+                        self.dt)
+        if math.isfinite(self._last_t):
+            row["duration_s"] = self._last_t + self.dt
+        try:
+            pd.DataFrame([row], columns=SUMMARY_COLUMNS).to_csv(self.out / "summary.csv",
+                                                                index=False)
+        except OSError as e:
+            log.error("%s: %s (summary.csv not written)", self.out / "summary.csv",
+                      e.strerror or e)
+        return row
