@@ -15,7 +15,6 @@ import contextlib
 import dataclasses
 import logging
 import math
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -29,7 +28,7 @@ from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.control.hybrid import HybridController
 from bipedrl.gait.reference import GaitReference
-from bipedrl.interrupts import StopOnce
+from bipedrl.interrupts import StopOnce, deferred
 from bipedrl.jit import kernel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
@@ -321,20 +320,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     return writer.result()
 
 
-@contextlib.contextmanager
-def signals_deferred():
-    """Hold SIGINT and SIGTERM until the block is done (POSIX; elsewhere a no-op): a batch
-    handed to the writer and the count of rows sent must change together, or an interrupt
-    between the two sends the batch twice."""
-    mask = getattr(signal, "pthread_sigmask", None)
-    if mask is None:
-        yield
-        return
-    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        yield
-    finally:
-        mask(signal.SIG_SETMASK, old)
+signals_deferred = deferred  # bipedrl/interrupts.py (issue 14: a thread mask let it through)
 
 
 def interrupt_inside(e: BaseException) -> bool:

@@ -10,9 +10,11 @@ the README's "Reliability" section.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import threading
+from collections.abc import Iterator
 from typing import Any
 
 STOPPING = b"bipedrl: stopping; the run is finishing its files (SIGKILL ends it at once)\n"
@@ -24,22 +26,67 @@ class StopOnce:
 
     def __init__(self) -> None:
         self.stopping = False
+        self.critical = 0  # depth of :func:`deferred` blocks
+        self.pending = False  # an interrupt arrived inside one
         self._old: dict[int, Any] = {}
 
     def _handler(self, signum: int, frame: Any) -> None:
         if self.stopping:
             os.write(2, STOPPING)  # async-signal-safe: no buffered I/O in a handler
             return
+        if self.critical:
+            self.pending = True
+            return
         self.stopping = True
         raise KeyboardInterrupt
 
     def install(self) -> StopOnce:
+        global _current
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old[sig] = signal.signal(sig, self._handler)
+            self._outer, _current = _current, self
         return self
 
     def restore(self) -> None:
+        global _current
+        if self._old:
+            _current = self._outer
         for sig, old in self._old.items():
             signal.signal(sig, old)
         self._old.clear()
+
+
+_current: StopOnce | None = None
+
+
+@contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """Hold Ctrl-C and SIGTERM until the block is done: a batch handed to the writer and the
+    count of rows sent must change together, or an interrupt between the two sends the batch
+    twice. Inside a run (a :class:`StopOnce` installed) the handler notes the interrupt and
+    it is raised at the end of the block: this holds whichever thread the kernel delivers the
+    signal to (a thread mask does not: a torch or queue thread that does not block SIGINT
+    takes it, and Python still runs the handler at once in the main thread). Elsewhere the
+    signals are blocked with pthread_sigmask (POSIX; a no-op where that does not exist)."""
+    stop = _current
+    if stop is not None and threading.current_thread() is threading.main_thread():
+        stop.critical += 1
+        try:
+            yield
+        finally:
+            stop.critical -= 1
+        if stop.critical == 0 and stop.pending:
+            stop.pending = False
+            stop.stopping = True
+            raise KeyboardInterrupt
+        return
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)

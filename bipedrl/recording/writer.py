@@ -511,7 +511,8 @@ class RunWriter:
             r = self._poll()
             if r is not None and r[0] == "closed":
                 self._proc.join(timeout=10.0)
-                self._q.cancel_join_thread()
+                self._q.close()  # the child read everything: the feeder thread ends now
+                self._q.join_thread()
                 self._proc = None
                 return r[1]
             if r is not None:
