@@ -269,6 +269,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return commands[cmd](rest) or 0
     except KeyboardInterrupt:  # the run folder (if any) already holds its summary
+        import signal
+
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a later Ctrl-C: still exit status 130
         print(f"bipedrl {cmd}: interrupted", file=sys.stderr)
         return 130
 
