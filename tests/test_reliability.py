@@ -214,3 +214,128 @@ def test_ctrl_c_twice_still_writes_the_summary(tmp_path: Path) -> None:
     m = pd.read_csv(folder / "metrics.csv")
     assert len(m) == round(s["duration_s"] / 0.001)
     assert len(read_topic(folder / "log.mcap", "/zmp")) == len(m)
+
+
+# 3. run folders ----------------------------------------------------------------------------
+
+def test_runs_started_together_never_share_a_folder(tmp_path: Path) -> None:
+    """Seen: two runs started in the same second logged the same folder and both exited 0.
+    To make the collision certain, the time-stamped default folders of the next two minutes
+    exist already (not empty): both runs must move on to a suffix, and they race for the same
+    one. Each must end in a folder of its own, holding only its own run."""
+    from datetime import datetime, timedelta
+
+    base = tmp_path / "runs" / "stand"
+    now = datetime.now()
+    for s in range(120):
+        d = base / (now + timedelta(seconds=s)).strftime("%Y-%m-%d_%H-%M-%S")
+        d.mkdir(parents=True)
+        (d / "someone_else.txt").write_text("not yours\n")
+    procs = [_popen("run", "experiment=stand", "duration=0.2", f"seed={k}", cwd=tmp_path)
+             for k in (1, 2)]
+    try:
+        outs = [p.communicate(timeout=180) for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+    for p, (_, err) in zip(procs, outs, strict=True):
+        assert p.returncode == 0, err[-3000:]
+    folders = sorted(s.parent for s in base.glob("*/summary.csv"))
+    assert len(folders) == 2, folders
+    assert all("_" in f.name.rsplit("-", 1)[1] for f in folders)  # suffixed: <time>_2, _3
+    assert sorted(pd.read_csv(f / "summary.csv")["seed"].iloc[0] for f in folders) == [1, 2]
+    for f in folders:
+        assert not (f / "someone_else.txt").exists()
+        assert (f / "bipedrl.log").read_text().count("run folder:") == 1
+
+
+def test_existing_folder_refused_unless_overwrite(tmp_path: Path) -> None:
+    """Seen: a second run into a folder replaced some files and kept the old report.md,
+    figures/ and policy.pt. Now: refused in one line (exit 2, nothing touched); with
+    --overwrite the old folder is replaced as a whole."""
+    folder = tmp_path / "run"
+    (folder / ".hydra").mkdir(parents=True)
+    (folder / "figures").mkdir()
+    for name in ("report.md", "policy.pt", "summary.csv", "figures/old.png"):
+        (folder / name).write_text("old\n")
+    r = _bipedrl("run", "experiment=stand", "duration=0.1", f"hydra.run.dir={folder}",
+                 cwd=tmp_path)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "--overwrite" in lines[0] and str(folder) in lines[0], r.stderr
+    assert (folder / "summary.csv").read_text() == "old\n"
+    from bipedrl import rundir
+
+    assert rundir.claim_named("hydra.run.dir", folder, overwrite=True) == folder
+    assert [p.name for p in folder.iterdir()] == [".hydra"]  # claimed, the old files gone
+    assert not list((folder / ".hydra").iterdir())
+    assert not list(tmp_path.glob(".run.replaced-*"))
+
+
+def test_overwrite_deletes_only_bipedrl_folders(tmp_path: Path) -> None:
+    from bipedrl.cli import main
+
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "thesis.tex").write_text("keep me\n")
+    assert main(["run", "experiment=stand", f"hydra.run.dir={folder}", "--overwrite"]) == 2
+    assert (folder / "thesis.tex").read_text() == "keep me\n"
+
+
+# 7. a bad output path ----------------------------------------------------------------------
+
+def test_output_path_that_cannot_be_created_is_one_line(tmp_path: Path) -> None:
+    """Seen: a 15-line traceback for hydra.run.dir=/proc/nope."""
+    r = _bipedrl("run", "experiment=stand", "duration=0.1", "hydra.run.dir=/proc/nope/run",
+                 cwd=tmp_path)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "hydra.run.dir=/proc/nope/run" in lines[0], r.stderr
+
+
+def test_output_path_under_a_file_is_one_line(tmp_path: Path, capsys) -> None:
+    from bipedrl.cli import main
+
+    (tmp_path / "afile").write_text("x")
+    for key, args in (("hydra.run.dir", []), ("hydra.sweep.dir", ["-m"])):
+        assert main(["run", *args, "experiment=stand", f"{key}={tmp_path}/afile/run"]) == 2
+        lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+        assert len(lines) == 1 and f"{tmp_path}/afile is a file" in lines[0], lines
+
+
+# 4. nonsense values ------------------------------------------------------------------------
+
+def test_nan_slope_stops_before_anything_runs(tmp_path: Path) -> None:
+    """Seen: terrain.slope_x_deg=nan ended in "SVD did not converge" (a traceback)."""
+    r = _bipedrl("run", "experiment=stand", "terrain.slope_x_deg=nan", cwd=tmp_path)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, r.stderr
+    assert "terrain.slope_x_deg=nan" in lines[0] and "[-20, 20]" in lines[0]
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(("override", "needle"), [
+    ("duration=nan", "[0, 600]"),
+    ("duration=inf", "[0, 600]"),
+    ("gait.dt=0", "(0, 0.01]"),
+    ("robot.model_mass_scale=-1", "(0, 10]"),
+    ("robot.model_mass_scale=nan", "(0, 10]"),
+    ("disturbance.payload_kg=-100", "[0, 200]"),
+    ("disturbance.pushes=[{link:nope,start:0.5}]", "upper_trunk"),
+    ("disturbance.pushes=[{lnk:upper_trunk}]", "link, force, point, start, duration"),
+    ("seed=-1", "[0, 4294967295]"),
+    ("experiment=flat_halfstep gait.step_period=0", "[0.2, 5]"),
+])
+def test_nonsense_values_stop_with_the_key_and_its_range(tmp_path: Path, capsys,
+                                                         override: str, needle: str) -> None:
+    from bipedrl.cli import main
+
+    args = override.split() if override.startswith("experiment=") else ["experiment=stand",
+                                                                         override]
+    assert main(["run", *args, f"hydra.run.dir={tmp_path}/run"]) == 2
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(lines) == 1, lines
+    key = override.split()[-1].split("=")[0]
+    assert key in lines[0] and needle in lines[0], lines[0]
+    assert not (tmp_path / "run").exists()
