@@ -46,10 +46,10 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
     "contact.k": (0, 1e6, "(]", "N/m"),
     "contact.lam": (0, 1e7, "[]", "N·s/m²"),
     "contact.c0": (0, 1e5, "[]", "N·s/m"),
-    "contact.k_m": (0, 1e6, "[]", "N/m"),
+    "contact.k_m": (0, 1e6, "(]", "N/m"),
     "contact.tau_m": (0, 10, "(]", "s"),
     "contact.thickness": (0, 0.1, "(]", "m"),
-    "contact.k_t": (0, 1e6, "[]", "N/m"),
+    "contact.k_t": (0, 1e6, "(]", "N/m"),
     "contact.d_t": (0, 1e5, "[]", "N·s/m"),
     "contact.mu": (0, 10, "(]", ""),
     "contact.sensor_noise": (0, 1000, "[]", "N"),
@@ -124,6 +124,12 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
 }
 """Valid range of each numeric key (for a list: of each item; ``disturbance.pushes.*``: of
 that field of every push)."""
+
+CHOICES: dict[str, tuple[str, ...]] = {
+    "robot.name": ("table1",),
+    "toy.start": ("balance", "upright"),
+}
+"""String keys with a fixed set of values that no component checks at start-up."""
 
 
 def _config_error(msg: str) -> Exception:
@@ -224,6 +230,14 @@ def check_values(cfg: Any) -> None:
             raise _config_error(f"{key}={_num(value)}: out of range; valid range "
                                 f"{_range_text(*spec)}")
     _check_pushes(cfg)
+    for key, valid in CHOICES.items():
+        v = _lookup(cfg, key)
+        if v is not None and v not in valid:
+            raise _config_error(f"{key}={v!r} is not valid; choose one of: {', '.join(valid)}")
+    name = _get(cfg, "name")
+    if isinstance(name, str) and (not name or "/" in name or name in (".", "..")):
+        raise _config_error(f"name={name!r}: must be a non-empty word without '/' (it names "
+                            "the run folder)")
     sign = _lookup(cfg, "disturbance.dq0_sign")
     if sign is not None and sign not in (-1, 1):
         raise _config_error(f"disturbance.dq0_sign={sign}: must be -1 or 1")
