@@ -213,6 +213,10 @@ def link_names() -> tuple[str, ...]:
 
 def check_values(cfg: Any) -> None:
     """Raise ConfigError (one line: key, value, valid range) for a value out of range."""
+    if type(cfg).__name__ == "DictConfig":  # plain dicts are walked ten times faster
+        from omegaconf import OmegaConf
+
+        cfg = OmegaConf.to_container(cfg, resolve=False)
     for key, value in _walk(cfg):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
