@@ -225,7 +225,7 @@ def _report(argv: list[str]) -> int:
     p.add_argument("run_dirs", nargs="+", type=Path,
                    help="run folders (with summary.csv) or a multirun folder")
     a = p.parse_args(argv)
-    from bipedrl.report import make_report
+    from bipedrl.report import ReportError, make_report
 
     for d in a.run_dirs:
         if not d.is_dir():
@@ -234,7 +234,7 @@ def _report(argv: list[str]) -> int:
     for d in a.run_dirs:
         try:
             paths = make_report(d)
-        except FileNotFoundError as e:
+        except (FileNotFoundError, ReportError) as e:
             print(f"bipedrl report: error: {e}", file=sys.stderr)
             return 2
         for path in paths:

@@ -339,3 +339,144 @@ def test_nonsense_values_stop_with_the_key_and_its_range(tmp_path: Path, capsys,
     key = override.split()[-1].split("=")[0]
     assert key in lines[0] and needle in lines[0], lines[0]
     assert not (tmp_path / "run").exists()
+
+
+# 5. bipedrl report on damaged folders --------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def stand_folder(tmp_path_factory) -> Path:
+    from bipedrl.config import Config, ContactConfig
+    from bipedrl.experiment import run
+
+    out = tmp_path_factory.mktemp("stand")
+    cfg = Config(name="stand", duration=0.3, contact=ContactConfig(kind="footpad"))
+    cfg.recording.progress = "off"
+    run(cfg.validate(), out, in_process_writer=True)
+    return out
+
+
+def _copy(src: Path, dst: Path, **summary) -> Path:
+    import shutil
+
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("figures", "report.md"))
+    if summary:
+        s = pd.read_csv(dst / "summary.csv")
+        for k, v in summary.items():
+            s[k] = v
+        s.to_csv(dst / "summary.csv", index=False)
+    return dst
+
+
+def _as_gait_run(folder: Path) -> None:
+    """Mark the rows as single support, so that the report draws the gait figures, and with
+    them the stick figure read from log.mcap."""
+    m = pd.read_csv(folder / "metrics.csv")
+    m["phase"] = "ssp"
+    m.to_csv(folder / "metrics.csv", index=False)
+
+
+def test_report_of_a_corrupt_mcap_warns_and_draws_the_rest(tmp_path: Path,
+                                                            stand_folder: Path) -> None:
+    """Seen: a ZstdError traceback, figures/ half written, no report.md."""
+    from bipedrl.report import make_report
+
+    run = _copy(stand_folder, tmp_path / "run")
+    _as_gait_run(run)
+    raw = bytearray((run / "log.mcap").read_bytes())
+    frame = raw.find(b"\x28\xb5\x2f\xfd", len(raw) // 3)  # a zstd frame: a chunk's data
+    assert frame > 0
+    raw[frame + 64:frame + 1088] = bytes(1024)  # the record framing stays, the data is gone
+    (run / "log.mcap").write_bytes(bytes(raw))
+    paths = make_report(run)
+    md = (run / "report.md").read_text()
+    assert "## Warnings" in md and "`log.mcap` is unreadable" in md
+    names = {p.name for p in paths}
+    assert {"fig08_zmp_err_x.png", "fig10_dq.png", "zmp.png"} <= names
+    assert "stick_real.png" not in names
+    assert sorted(p.name for p in (run / "figures").iterdir()) == sorted(names - {"report.md"})
+    assert not list(run.glob(".report-staging-*"))
+
+
+def test_report_that_fails_half_way_leaves_the_old_report(tmp_path: Path, stand_folder: Path,
+                                                           monkeypatch) -> None:
+    import bipedrl.report as rep
+    from bipedrl.report import ReportError, make_report
+
+    run = _copy(stand_folder, tmp_path / "run")
+    make_report(run)
+    before = sorted(p.name for p in (run / "figures").iterdir())
+    md = (run / "report.md").read_text()
+    real = rep.run_figures
+
+    def half(view: Path):  # draw, then fail: figures exist in the staging view only
+        real(view)
+        raise RuntimeError("disk on fire")
+
+    monkeypatch.setattr(rep, "run_figures", half)
+    with pytest.raises(ReportError, match="disk on fire"):
+        make_report(run)
+    assert sorted(p.name for p in (run / "figures").iterdir()) == before
+    assert (run / "report.md").read_text() == md
+    assert not list(run.glob(".report-staging-*"))
+
+
+def test_report_of_a_run_cut_mid_row_warns(tmp_path: Path, stand_folder: Path) -> None:
+    """Seen: figures from partial data, no warning, the table showing the full run."""
+    from bipedrl.report import make_report
+
+    run = _copy(stand_folder, tmp_path / "run")
+    raw = (run / "metrics.csv").read_bytes()
+    (run / "metrics.csv").write_bytes(raw[: len(raw) // 2])  # mid-row, certainly
+    assert not raw[: len(raw) // 2].endswith(b"\n")
+    make_report(run)
+    md = (run / "report.md").read_text()
+    assert "`metrics.csv` ends mid-row" in md
+    assert "summary.csv says duration_s = 0.300 s" in md
+
+
+def test_report_of_a_failed_run(tmp_path: Path, stand_folder: Path) -> None:
+    """Seen: a TypeError for a run with status error (no metrics behind it)."""
+    from bipedrl.report import make_report
+
+    run = _copy(stand_folder, tmp_path / "run", status="error")
+    (run / "metrics.csv").unlink()
+    (run / "log.mcap").unlink()
+    make_report(run)
+    md = (run / "report.md").read_text()
+    assert "`metrics.csv` is missing (status error): no figures" in md
+    assert "| error |" in md
+
+
+def test_sweep_report_lists_failed_fell_and_missing_jobs_and_averages_none_of_them(
+        tmp_path: Path, stand_folder: Path) -> None:
+    """Seen: a job without summary.csv silently missing, a failed job averaged."""
+    from bipedrl.report import make_report
+
+    sweep = tmp_path / "multirun"
+    _copy(stand_folder, sweep / "0_seed=0")
+    _copy(stand_folder, sweep / "1_seed=1", seed=1)
+    _copy(stand_folder, sweep / "2_seed=2", seed=2, status="error", zmp_err_rms_x=1e6)
+    _copy(stand_folder, sweep / "3_seed=3", seed=3, status="fell", zmp_err_rms_x=1e6)
+    (sweep / "4_seed=4" / ".hydra").mkdir(parents=True)  # started, never wrote a summary
+    make_report(sweep)
+    md = (sweep / "report.md").read_text()
+    head, rest = md.split("## Not averaged", 1)
+    listed, compare = rest.split("## Comparison over seeds", 1)
+    for job, why in (("2_seed=2", "status error"), ("3_seed=3", "status fell"),
+                     ("4_seed=4", "no such file")):
+        assert f"`{job}`: {why}" in listed, listed
+    row = next(ln for ln in compare.splitlines() if ln.startswith("| stand |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[5:7] == ["2", "0"]  # n = 2 runs averaged, none fell
+    assert "1e+06" not in compare and "1e6" not in compare
+
+
+def test_report_of_an_unreadable_summary_is_one_line(tmp_path: Path,
+                                                      stand_folder: Path) -> None:
+    run = _copy(stand_folder, tmp_path / "run")
+    (run / "summary.csv").write_text("")
+    r = _bipedrl("report", str(run), cwd=tmp_path)
+    assert r.returncode == 2
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "summary.csv" in lines[0], r.stderr
+    assert not (run / "figures").exists() and not (run / "report.md").exists()

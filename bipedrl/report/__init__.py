@@ -23,38 +23,102 @@ Figures per kind of folder (in ``<folder>/figures/``):
 
 from __future__ import annotations
 
+import os
+import shutil
 from pathlib import Path
 
 from bipedrl.report.figures import run_figures, sweep_figures
+from bipedrl.report.load import (
+    FINISHED,
+    STAGING_PREFIX,
+    ReportError,
+    RunInput,
+    inspect_run,
+    publish,
+    stage,
+)
 from bipedrl.report.tables import comparison_table, markdown_summary
 
-__all__ = ["make_report"]
+__all__ = ["ReportError", "make_report"]
+
+
+def _jobs(folder: Path) -> list[Path]:
+    """The job folders of a sweep: every subfolder Hydra made (``.hydra/``) or that holds a
+    summary.csv, whether or not the job finished."""
+    return sorted(p for p in folder.iterdir() if p.is_dir() and not p.name.startswith(".")
+                  and ((p / ".hydra").is_dir() or (p / "summary.csv").exists()))
 
 
 def make_report(folder: str | Path) -> list[Path]:
     """Write ``figures/*.png`` and ``report.md`` in ``folder``; return the written paths.
-    Raises FileNotFoundError for a folder that is neither a run nor a sweep."""
+    Raises FileNotFoundError for a folder that is neither a run nor a sweep, and
+    :class:`ReportError` (one line) for one that cannot be reported; then figures/ and
+    report.md are as they were (see :mod:`bipedrl.report.load`)."""
     folder = Path(folder)
-    if (folder / "summary.csv").is_file():
-        runs = [folder]
-        figs = run_figures(folder)
-    else:
-        runs = sorted(p.parent for p in folder.glob("*/summary.csv"))
-        if not runs:
+    sweep = not (folder / "summary.csv").exists()
+    if sweep:
+        jobs = _jobs(folder)
+        if not jobs:
             raise FileNotFoundError(f"{folder}: neither a run folder (summary.csv) nor a sweep")
-        figs = sweep_figures(folder, runs)
-    md = folder / "report.md"
-    lines = [f"# bipedrl report: {folder.name}", "", "## Summary", "",
-             "Units: lengths m, angles rad (slopes deg), times s; see the README column table.",
-             "", markdown_summary(runs), ""]
-    compare = comparison_table(runs) if len(runs) > 1 else ""
+        runs = [inspect_run(j, require_summary=False) for j in jobs]
+    else:
+        runs = [inspect_run(folder, require_summary=True)]
+    staging = folder / f"{STAGING_PREFIX}{os.getpid()}"
+    shutil.rmtree(staging, ignore_errors=True)
+    try:
+        figs = _draw(runs, staging, sweep)
+        (staging / "report.md").write_text(_markdown(folder, runs, figs))
+        publish(staging, folder)
+    except ReportError:
+        raise
+    except Exception as e:
+        text = str(e).strip().splitlines()
+        cause = f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
+        raise ReportError(f"{folder}: the report could not be drawn ({cause}); figures/ and "
+                          "report.md are as they were") from e
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return [*(folder / "figures" / f.name for f in figs), folder / "report.md"]
+
+
+def _draw(runs: list[RunInput], staging: Path, sweep: bool) -> list[Path]:
+    """Figures into ``staging/figures`` from staging views of the runs."""
+    if not sweep:
+        view = stage(runs[0], staging)
+        return run_figures(view) if runs[0].metrics_ok else []
+    staging.mkdir(parents=True)
+    views = [stage(r, staging / r.folder.name) for r in runs
+             if r.summary is not None and r.metrics_ok]
+    return sweep_figures(staging, views) if views else []
+
+
+def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
+    tabled = [r.folder for r in runs if r.summary is not None]
+    lines = [f"# bipedrl report: {folder.name}", ""]
+    warnings = [(r, w) for r in runs for w in r.warnings]
+    if warnings:
+        lines += ["## Warnings", ""]
+        lines += [f"- `{r.folder.name}`: {w}" for r, w in warnings]
+        lines += [""]
+    lines += ["## Summary", "",
+              "Units: lengths m, angles rad (slopes deg), times s; see the README column table.",
+              ""]
+    lines += [markdown_summary(tabled) if tabled else "(no run has a summary.csv)", ""]
+    left_out = [r for r in runs if r.status not in FINISHED]
+    if len(runs) > 1 and left_out:
+        lines += ["## Not averaged", "",
+                  f"Only runs with status {', '.join(FINISHED)} are averaged below; these are "
+                  "not:", ""]
+        lines += [f"- `{r.folder.name}`: {r.problem or 'status ' + r.status}"
+                  for r in left_out]
+        lines += [""]
+    finished = [r.folder for r in runs if r.status in FINISHED]
+    compare = comparison_table(finished) if len(finished) > 1 else ""
     if compare:
         lines += ["## Comparison over seeds", "", compare, ""]
     lines += ["## Figures", ""]
     for f in figs:
         lines += [f"- `figures/{f.name}`", "", f"![{f.stem}](figures/{f.name})", ""]
-    gif = folder / "figures" / "fig06_stick.gif"
-    if gif.is_file():
+    if any(f.name == "fig06_stick.png" for f in figs):
         lines += ["- `figures/fig06_stick.gif` (animation of Fig. 6)", ""]
-    md.write_text("\n".join(lines))
-    return [*figs, md]
+    return "\n".join(lines)
