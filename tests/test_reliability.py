@@ -116,14 +116,14 @@ def _fsize_limit(nbytes: int):
 
 
 def test_file_size_limit_fails_one_job_and_the_sweep_goes_on(tmp_path: Path) -> None:
-    """``ulimit -f 2048`` (2 MiB): the 1.5 s job's metrics.csv (≈ 2.9 MB) passes the limit,
-    the 0.2 s job's does not. Seen: a sweep stalled on the first. Now: that job ends with
+    """``ulimit -f 1024`` (1 MiB): the 0.8 s job's metrics.csv (≈ 1.6 MB) passes the limit,
+    the 0.05 s job's does not. Seen: a sweep stalled on the first. Now: that job ends with
     status error ("File too large", one line), the next job runs, and the exit status says a
     job failed."""
     sweep = tmp_path / "sweep"
-    r = _bipedrl("run", "-m", "experiment=stand", "duration=1.5,0.2",
+    r = _bipedrl("run", "-m", "experiment=stand", "duration=0.8,0.05",
                  f"hydra.sweep.dir={sweep}", cwd=tmp_path, timeout=180,
-                 preexec_fn=_fsize_limit(2048 * 1024))
+                 preexec_fn=_fsize_limit(1024 * 1024))
     assert r.returncode == 1, r.stderr[-3000:]
     _no_traceback(r.stdout + r.stderr)
     big, small = sorted(p for p in sweep.iterdir() if p.is_dir())
@@ -196,10 +196,17 @@ def test_ctrl_c_twice_still_writes_the_summary(tmp_path: Path) -> None:
     """Seen (1 of 3): a second Ctrl-C 50 ms after the first cut the shutdown and lost
     summary.csv, with a traceback. Four SIGINTs 50 ms apart: summary.csv says interrupted,
     every recorded step is in metrics.csv and log.mcap, exit 130, no traceback."""
-    folder = tmp_path / "run"
-    p = _popen("run", "experiment=stand", "duration=60", f"hydra.run.dir={folder}",
-               cwd=tmp_path)
+    from datetime import datetime, timedelta
+
+    base, now = tmp_path / "runs" / "stand", datetime.now()
+    for sec in range(120):  # the default folder's name is taken: the run must use <time>_2
+        taken = base / (now + timedelta(seconds=sec)).strftime("%Y-%m-%d_%H-%M-%S")
+        taken.mkdir(parents=True)
+        (taken / "someone_else.txt").write_text("not yours\n")
+    p = _popen("run", "experiment=stand", "duration=60", cwd=tmp_path)
     try:
+        (folder,) = _wait_for(lambda: [f.parent for f in base.glob("*_2/metrics.csv")], 90,
+                              "the run to start")
         _wait_for(_metrics_bigger_than(folder, 300_000), 90, "the run to record")
         for _ in range(4):
             p.send_signal(signal.SIGINT)
@@ -214,42 +221,44 @@ def test_ctrl_c_twice_still_writes_the_summary(tmp_path: Path) -> None:
     m = pd.read_csv(folder / "metrics.csv")
     assert len(m) == round(s["duration_s"] / 0.001)
     assert len(read_topic(folder / "log.mcap", "/zmp")) == len(m)
+    assert not (folder / "someone_else.txt").exists()
 
 
 # 3. run folders ----------------------------------------------------------------------------
 
+RACE = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from bipedrl.rundir import claim_default
+    base, start, n = Path(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+    while time.time() < start:  # both processes start claiming at the same instant
+        pass
+    for k in range(n):
+        print(claim_default("hydra.run.dir", base / f"t{k}"), flush=True)
+""")
+
+
 def test_runs_started_together_never_share_a_folder(tmp_path: Path) -> None:
     """Seen: two runs started in the same second logged the same folder and both exited 0.
-    To make the collision certain, the time-stamped default folders of the next two minutes
-    exist already (not empty): both runs must move on to a suffix, and they race for the same
-    one. Each must end in a folder of its own, holding only its own run."""
-    from datetime import datetime, timedelta
-
-    base = tmp_path / "runs" / "stand"
-    now = datetime.now()
-    for s in range(120):
-        d = base / (now + timedelta(seconds=s)).strftime("%Y-%m-%d_%H-%M-%S")
-        d.mkdir(parents=True)
-        (d / "someone_else.txt").write_text("not yours\n")
-    procs = [_popen("run", "experiment=stand", "duration=0.2", f"seed={k}", cwd=tmp_path)
-             for k in (1, 2)]
+    Two processes claim the same 40 time-stamped names at the same instant: every folder
+    goes to exactly one of them (the other gets the next suffix)."""
+    start = time.time() + 2.0
+    procs = [subprocess.Popen([sys.executable, "-c", RACE, str(tmp_path / "runs"), str(start),
+                               "40"], env=_env(), stdout=subprocess.PIPE, text=True)
+             for _ in range(2)]
     try:
-        outs = [p.communicate(timeout=180) for p in procs]
+        outs = [p.communicate(timeout=60)[0].split() for p in procs]
     finally:
         for p in procs:
             p.kill()
-    for p, (_, err) in zip(procs, outs, strict=True):
-        assert p.returncode == 0, err[-3000:]
-    folders = sorted(s.parent for s in base.glob("*/summary.csv"))
-    assert len(folders) == 2, folders
-    assert all("_" in f.name.rsplit("-", 1)[1] for f in folders)  # suffixed: <time>_2, _3
-    assert sorted(pd.read_csv(f / "summary.csv")["seed"].iloc[0] for f in folders) == [1, 2]
-    for f in folders:
-        assert not (f / "someone_else.txt").exists()
-        assert (f / "bipedrl.log").read_text().count("run folder:") == 1
+    assert all(p.returncode == 0 for p in procs)
+    claimed = outs[0] + outs[1]
+    assert len(claimed) == 80 and len(set(claimed)) == 80  # never shared
+    assert all((Path(c) / ".hydra").is_dir() for c in claimed)
+    assert {Path(c).name for c in claimed} == {f"t{k}{s}" for k in range(40) for s in ("", "_2")}
 
 
-def test_existing_folder_refused_unless_overwrite(tmp_path: Path) -> None:
+def test_existing_folder_refused_unless_overwrite(tmp_path: Path, capsys) -> None:
     """Seen: a second run into a folder replaced some files and kept the old report.md,
     figures/ and policy.pt. Now: refused in one line (exit 2, nothing touched); with
     --overwrite the old folder is replaced as a whole."""
@@ -258,13 +267,13 @@ def test_existing_folder_refused_unless_overwrite(tmp_path: Path) -> None:
     (folder / "figures").mkdir()
     for name in ("report.md", "policy.pt", "summary.csv", "figures/old.png"):
         (folder / name).write_text("old\n")
-    r = _bipedrl("run", "experiment=stand", "duration=0.1", f"hydra.run.dir={folder}",
-                 cwd=tmp_path)
-    assert r.returncode == 2
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and "--overwrite" in lines[0] and str(folder) in lines[0], r.stderr
-    assert (folder / "summary.csv").read_text() == "old\n"
     from bipedrl import rundir
+    from bipedrl.cli import main
+
+    assert main(["run", "experiment=stand", f"hydra.run.dir={folder}"]) == 2
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "--overwrite" in lines[0] and str(folder) in lines[0], lines
+    assert (folder / "summary.csv").read_text() == "old\n"
 
     assert rundir.claim_named("hydra.run.dir", folder, overwrite=True) == folder
     assert [p.name for p in folder.iterdir()] == [".hydra"]  # claimed, the old files gone
