@@ -234,10 +234,11 @@ def check_values(cfg: Any) -> None:
             raise _config_error(f"{key}={_num(value)}: out of range; valid range "
                                 f"{_range_text(*spec)}")
     _check_pushes(cfg)
-    for key, valid in CHOICES.items():
+    for key, options in CHOICES.items():
         v = _lookup(cfg, key)
-        if v is not None and v not in valid:
-            raise _config_error(f"{key}={v!r} is not valid; choose one of: {', '.join(valid)}")
+        if v is not None and v not in options:
+            raise _config_error(f"{key}={v!r} is not valid; choose one of: "
+                                f"{', '.join(options)}")
     name = _get(cfg, "name")
     if isinstance(name, str) and (not name or "/" in name or name in (".", "..")):
         raise _config_error(f"name={name!r}: must be a non-empty word without '/' (it names "

@@ -489,3 +489,28 @@ def test_report_of_an_unreadable_summary_is_one_line(tmp_path: Path,
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "summary.csv" in lines[0], r.stderr
     assert not (run / "figures").exists() and not (run / "report.md").exists()
+
+
+def test_a_killed_writer_child_is_an_error_not_a_hang(tmp_path: Path) -> None:
+    """SIGKILL of the writer child alone: the parent's next batch raises WriterError (one line)
+    instead of blocking on a queue nobody reads, and close() writes summary.csv (error)."""
+    import numpy as np
+
+    from bipedrl.recording.columns import COL, N_METRICS
+    from bipedrl.recording.writer import RunWriter, WriterError
+
+    w = RunWriter(tmp_path, "x: 1", ["pelvis"])
+    rows = np.zeros((250, N_METRICS))
+    rows[:, COL["t"]] = np.arange(250) * 1e-3
+    w.rows(rows)
+    os.kill(w._proc.pid, signal.SIGKILL)  # type: ignore[union-attr]
+    t0 = time.monotonic()
+    with pytest.raises(WriterError, match="writer process ended"):
+        for _ in range(1000):  # the queue holds 64 batches: it must fail before it fills
+            w.rows(rows)
+    assert time.monotonic() - t0 < 30
+    meta = {"experiment": "stand", "controller": "c", "contact": "rigid", "seed": 0,
+            "status": "completed", "episodes": 1, "wall_time_s": 1.0}
+    with pytest.raises(WriterError):
+        w.close(meta)
+    assert pd.read_csv(tmp_path / "summary.csv")["status"].iloc[0] == "error"

@@ -169,7 +169,7 @@ class _Sink:
         cells[COL["phase"]] = cells[COL["support"]] = "%s"
         self.csv_format = ",".join(cells)  # one C-level formatting call per row
         self.link_names = link_names
-        self.mcap = None
+        self.mcap: Any = None
         self.nan_text = "nan"
         if write_mcap:
             with _io(self.mcap_path):
@@ -411,6 +411,7 @@ class RunWriter:
         self.summary: dict[str, Any] | None = None
         """The summary row written by :meth:`close` (None before, or when none was written)."""
         self._last_t = math.nan  # simulated time of the last row sent
+        self._closed = False
         self._proc = None
         self._sink: _Sink | None = None
         if in_process:
@@ -489,6 +490,11 @@ class RunWriter:
         :data:`bipedrl.recording.summary.META_KEYS`) also write summary.csv from the rows of
         the last episode (:attr:`summary`). Safe to call twice. After a write error: summary.csv
         with status ``error`` written here, then :class:`WriterError` raised."""
+        if self._closed:
+            if self.error is not None:
+                raise WriterError(self.error)
+            return
+        self._closed = True
         try:
             if self.error is None:
                 self.summary = self._close(meta, timeout)
@@ -525,7 +531,8 @@ class RunWriter:
         """The run's summary row as summary.csv holds it (as read back), or as :meth:`close`
         made it when summary.csv could not be written."""
         try:
-            return pd.read_csv(self.out / "summary.csv").iloc[0].to_dict()
+            return {str(k): v for k, v in
+                    pd.read_csv(self.out / "summary.csv").iloc[0].to_dict().items()}
         except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, IndexError):
             return dict(self.summary or {"status": "error"})
 

@@ -80,7 +80,8 @@ def _dt(folder: Path) -> float:
     from omegaconf import OmegaConf
 
     with contextlib.suppress(Exception):
-        return float(OmegaConf.load(folder / ".hydra" / "config.yaml").get("dt", 0.001))
+        return float(OmegaConf.select(OmegaConf.load(folder / ".hydra" / "config.yaml"), "dt",
+                                      default=0.001))
     return 0.001
 
 
@@ -111,10 +112,13 @@ def _check_metrics(run: RunInput) -> None:
         dt = _dt(run.folder)
         last = m[m["episode"] == m["episode"].max()]
         recorded = float(last["t"].iloc[-1]) + dt
-        claimed = pd.to_numeric(run.summary.get("duration_s"), errors="coerce")
-        if pd.notna(claimed) and abs(recorded - float(claimed)) > 1.5 * dt:
+        try:
+            claimed = float(run.summary.get("duration_s"))  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            claimed = float("nan")
+        if pd.notna(claimed) and abs(recorded - claimed) > 1.5 * dt:
             run.warnings.append(f"`metrics.csv` ends at t = {recorded:.3f} s but summary.csv "
-                                f"says duration_s = {float(claimed):.3f} s: the tables give the "
+                                f"says duration_s = {claimed:.3f} s: the tables give the "
                                 "run's numbers, the figures what was recorded")
 
 
