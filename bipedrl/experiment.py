@@ -305,18 +305,20 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             raise
         end.status = "interrupted"
     finally:
-        if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
-            end.loop_us = getattr(built, "loop_us", math.nan)
-        meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
-        with contextlib.suppress(WriterError):  # then summary.csv says error (writer.py)
-            writer.close(meta)
-        plant.close()
-        if writer.error is not None:
-            end.status = "error"
-            log.error("run failed: %s", writer.error)
-        log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
-                 meta["wall_time_s"], end.loop_us)
-        stop.restore()
+        try:
+            if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
+                end.loop_us = getattr(built, "loop_us", math.nan)
+            meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
+            with contextlib.suppress(WriterError):  # then summary.csv says error (writer.py)
+                writer.close(meta)
+            plant.close()
+            if writer.error is not None:
+                end.status = "error"
+                log.error("run failed: %s", writer.error)
+            log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
+                     meta["wall_time_s"], end.loop_us)
+        finally:
+            stop.restore()
     return writer.result()
 
 
