@@ -3,12 +3,20 @@
 The control loop only copies one float row per step into a buffer (a few µs);
 every ``flush_every`` steps the batch goes to this writer, which by default runs
 in a child process so that JSON encoding and zstd compression overlap the
-simulation instead of adding to its step time. The child ignores SIGINT: on
-Ctrl-C the parent catches KeyboardInterrupt, sends what it has, and the child
-finishes the MCAP file (footer, summary) and the CSV, so an interrupted run
-still leaves every step up to that point. Chunks are small (256 kB) so that even
-a hard kill leaves a file whose complete chunks are readable
+simulation instead of adding to its step time. The child ignores SIGINT and
+SIGTERM: on Ctrl-C the parent catches KeyboardInterrupt, sends what it has, and
+the child finishes the MCAP file (footer, summary) and the CSV, so an interrupted
+run still leaves every step up to that point. Chunks are small (256 kB) so that
+even a hard kill leaves a file whose complete chunks are readable
 (:func:`bipedrl.recording.reader.read_topic` tolerates a missing footer).
+
+Failures (issue 14). A write error (full disk, file-size limit) in the child is
+sent back as one line naming the file and the cause, and the child ends; the
+parent raises :class:`WriterError` at its next batch or at close, never blocks
+on a queue nobody reads, and writes summary.csv itself with status ``error``.
+When the parent dies (SIGKILL), the kernel sends the child SIGUSR1 (Linux,
+``prctl(PR_SET_PDEATHSIG)``; elsewhere it polls ``os.getppid()``): it finishes
+both files at the last whole batch it holds and ends.
 
 MCAP layout: JSON messages with JSON Schemas, zstd-compressed chunks; log and
 publish times are simulated time in ns; ``/tf`` is ``foxglove.FrameTransforms``
