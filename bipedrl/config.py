@@ -24,14 +24,11 @@ from bipedrl.control.compensator.settings import CompensatorConfig
 from bipedrl.control.gains import GainConfig
 from bipedrl.control.impact import ImpactConfig
 from bipedrl.control.pd import PDConfig
+from bipedrl.errors import ConfigError
 from bipedrl.gait.config import GaitConfig
 from bipedrl.sim.base import TerrainConfig
 from bipedrl.sim.footpad import ContactConfig
 from bipedrl.sim.toy import ToyConfig
-
-
-class ConfigError(ValueError):
-    """A configuration value is out of range or inconsistent; the message names the key."""
 
 
 def _choice(key: str, value: str, valid: tuple[str, ...]) -> None:
@@ -192,6 +189,9 @@ class Config:
                     raise
                 except ValueError as e:
                     raise ConfigError(_with_path(str(e))) from None
+        from bipedrl.validate import check_values
+
+        check_values(self)  # every number finite and in its range (issue 14)
         return self
 
 
@@ -257,6 +257,9 @@ def register() -> None:
 
 def to_typed(cfg: Any) -> Config:
     """DictConfig -> validated :class:`Config` (the only place a DictConfig is read)."""
+    from bipedrl.validate import check_values
+
+    check_values(cfg)  # before a dataclass's __post_init__ divides by gait.dt=0 (issue 14)
     try:
         obj = OmegaConf.to_object(cfg)
     except ValueError as e:  # a __post_init__ check of a nested dataclass (e.g. GaitConfig)

@@ -21,9 +21,7 @@ compensator's weights persist).
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,6 +29,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from bipedrl.interrupts import deferred
 from bipedrl.sim.base import Plant
 
 FLUSH = 250
@@ -70,20 +69,9 @@ class EpisodeEnd:
     """µs of wall time per control step, from the 2nd step (the 1st compiles kernels)."""
 
 
-@contextlib.contextmanager
-def signals_deferred():
-    """Hold SIGINT and SIGTERM until the block is done (POSIX; elsewhere a no-op): a batch
-    handed to the writer and the count of rows sent must change together, or an interrupt
-    between the two sends the batch twice."""
-    mask = getattr(signal, "pthread_sigmask", None)
-    if mask is None:
-        yield
-        return
-    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-    try:
-        yield
-    finally:
-        mask(signal.SIG_SETMASK, old)
+signals_deferred = deferred
+"""Hold Ctrl-C and SIGTERM while a batch goes to the writer
+(:func:`bipedrl.interrupts.deferred`)."""
 
 
 def interrupt_inside(e: BaseException) -> bool:

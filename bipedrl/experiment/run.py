@@ -12,11 +12,10 @@ status that says what happened. ``plant=toy`` and ``plant=none`` go to
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
-import signal
 import sys
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -29,12 +28,13 @@ from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
 from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
+from bipedrl.interrupts import StopOnce
 from bipedrl.jit import kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
 from bipedrl.recording.summary import config_meta, learning_row, write_setup_summary
-from bipedrl.recording.writer import RunWriter
+from bipedrl.recording.writer import RunWriter, WriterError
 from bipedrl.robot.frames import matrix_to_quat
 from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
 from bipedrl.state import Reference, State
@@ -61,25 +61,31 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    stop = StopOnce().install()  # a 2nd Ctrl-C / SIGTERM waits for summary.csv (issue 14)
     try:
         built = build(cfg, out)
+        if on_built is not None:
+            on_built(built)
+        plant = built.plant
+        writer = RunWriter(out, yaml_text, plant.link_names,
+                           scene_update(plant.params, matrix_to_quat(plant.R_gw)),
+                           write_mcap=cfg.recording.mcap, in_process=in_process_writer,
+                           z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
+                           zmp_error_limit=cfg.balance.zmp_error_limit,
+                           body_urdf=plant.urdf_path,
+                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
     except BaseException as e:  # interrupted (or failed) while setting up: still a summary
         status = "interrupted" if interrupt_inside(e) else "error"
-        write_setup_summary(cfg, out, status, time.perf_counter() - t_wall0)
+        try:
+            write_setup_summary(cfg, out, status, time.perf_counter() - t_wall0)
+        finally:
+            stop.restore()
         if status == "interrupted":
             return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
+        if isinstance(e, WriterError):  # metrics.csv / log.mcap could not even be opened
+            log.error("run failed: %s", e)
+            return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
         raise
-    if on_built is not None:
-        on_built(built)
-    plant = built.plant
-    writer = RunWriter(out, yaml_text, plant.link_names,
-                       scene_update(plant.params, matrix_to_quat(plant.R_gw)),
-                       write_mcap=cfg.recording.mcap, in_process=in_process_writer,
-                       z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
-                       zmp_error_limit=cfg.balance.zmp_error_limit,
-                       body_urdf=plant.urdf_path,
-                       tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
-    old = signal.signal(signal.SIGTERM, _sigterm) if _main_thread() else None
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
     agent = BipedAgent(built, writer)
     loop = Loop(plant, agent, clock)
@@ -101,36 +107,40 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         end.status = "interrupted"
     except Diverged:
         end.status = "diverged"
+    except WriterError:  # metrics.csv or log.mcap cannot be written: the run cannot go on
+        end.status = "error"
     except BaseException as e:
         if not interrupt_inside(e):
             end.status = "error"
             raise
         end.status = "interrupted"
     finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
-        if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
-            end.loop_us = loop.loop_us
-        if learner is not None:  # the learner's state and its curve, whatever ended the run
-            import torch
-
-            torch.save(learner.state_dict(), out / "policy.pt")
-            pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv",
-                                                                     index=False)
-        meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
-        writer.close(meta)
-        plant.close()
-        log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
-                 meta["wall_time_s"], end.loop_us)
-    return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
-
-
-def _sigterm(signum, frame):  # turn SIGTERM into the same path as Ctrl-C
-    raise KeyboardInterrupt
+        try:
+            if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
+                end.loop_us = loop.loop_us
+            if learner is not None:  # the learner's state and its curve, whatever ended it
+                with contextlib.suppress(OSError):
+                    _save_learning(out, learner, learning)
+            meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
+            with contextlib.suppress(WriterError):  # then summary.csv says error (writer.py)
+                writer.close(meta)
+            plant.close()
+            if writer.error is not None:
+                end.status = "error"
+                log.error("run failed: %s", writer.error)
+            log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
+                     meta["wall_time_s"], end.loop_us)
+        finally:
+            stop.restore()
+    return writer.result()
 
 
-def _main_thread() -> bool:
-    return threading.current_thread() is threading.main_thread()
+def _save_learning(out: Path, learner, learning: list[dict]) -> None:
+    """policy.pt (the learner's torch state_dict) and learning.csv (one row per episode)."""
+    import torch
+
+    torch.save(learner.state_dict(), out / "policy.pt")
+    pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv", index=False)
 
 
 def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:

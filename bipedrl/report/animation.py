@@ -24,8 +24,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from bipedrl.balance.polygon import CONTACT_MIN_N  # noqa: E402
-from bipedrl.balance.polygon import convex_hull  # noqa: E402
+from bipedrl.balance.polygon import (
+    CONTACT_MIN_N,  # noqa: E402
+    convex_hull,  # noqa: E402
+)
 
 FPS = 20
 """Frames per second of the GIF (played in real time: one frame per 1/FPS s of the run)."""

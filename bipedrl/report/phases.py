@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from bipedrl.balance.polygon import CONTACT_MIN_N
-from bipedrl.balance.polygon import convex_hull
+from bipedrl.balance.polygon import CONTACT_MIN_N, convex_hull
 from bipedrl.recording.steps import nominal_touchdowns, touchdowns
 
 SUPPORT_SHADES = {"double": ("0.80", "double support"), "left": ("#dbe9f6", "single, left"),
