@@ -135,3 +135,39 @@ def test_compensator_inputs_match_numpy() -> None:
     s.sole_forces[:] = 0.0
     assert np.isnan(_inputs(s.sole_forces, s.corner_points, ref.zmp0, s.q, ref.q0, s.dq,
                             ref.dq0)[0])
+
+
+def _garic_pair(seed: int, **kw):
+    from bipedrl.control.compensator.garic import GaricCompensator
+    from bipedrl.control.compensator.settings import GaricConfig
+
+    cfg = GaricConfig(update_every=1, rule_base="zero", lr_antecedent=0.01, p_max=30.0, **kw)
+    fast = GaricCompensator(cfg, seed=seed)
+    ref = GaricCompensator(cfg, seed=seed)
+    ref._learn = ref._learn_numpy  # type: ignore[method-assign]
+    ref._act = ref._act_numpy  # type: ignore[method-assign]
+    return fast, ref
+
+
+@pytest.mark.parametrize("update_every", [1, 7])
+def test_garic_kernels_match_numpy(update_every: int) -> None:
+    """The compiled learner step (ASN, eligibility, TD(λ) of critic and actor) follows its numpy
+    form over 600 steps of learning, ticks, episode ends and a fall."""
+    fast, ref = _garic_pair(5)
+    for c in (fast, ref):
+        c.config.update_every = update_every
+    rng = np.random.default_rng(3)
+    for k in range(600):
+        dM, e, R = rng.normal(0, 15, 2), np.abs(rng.normal(0, 0.05, 2)), float(rng.random() < 0.5)
+        a, b = fast.step(dM, e, R), ref.step(dM, e, R)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9)
+        assert fast.R_hat == pytest.approx(ref.R_hat, rel=1e-9, abs=1e-12)
+        assert fast.sigma == pytest.approx(ref.sigma, rel=1e-9, abs=1e-12)
+        if k % 200 == 199:  # an episode end (the last one a fall), then a new episode
+            for c in (fast, ref):
+                c.end_episode(e, fell=k == 599)
+                c.reset_episode()
+    for name in ("anfis.consequents", "anfis.centres", "aen.A", "aen.B", "aen.C"):
+        np.testing.assert_allclose(fast.state_dict()[name].numpy(),
+                                   ref.state_dict()[name].numpy(), rtol=1e-9, atol=1e-12)
+    assert np.abs(fast.state_dict()["anfis.consequents"].numpy()).max() > 0.0  # it learnt

@@ -41,7 +41,8 @@ TOL: dict[str, tuple[float, float]] = {
     "robot_mass_kg": (1e-6, 0.0),
 }
 # experiments too long for the regression budget run shortened (override list)
-OVERRIDES: dict[str, list[str]] = {"toy_balance": ["episodes=10"]}
+OVERRIDES: dict[str, list[str]] = {"toy_balance": ["episodes=10"],
+                                   "slope_ssp_learn": ["episodes=10"]}
 
 
 def experiments() -> list[str]:

@@ -60,7 +60,9 @@ import numpy as np
 import torch
 from torch import nn
 
+from bipedrl.control.compensator import kernels
 from bipedrl.control.compensator.anfis import (
+    MIN_GAP,
     N_IN,
     N_MF,
     N_OUT,
@@ -229,20 +231,25 @@ class GaricCompensator(nn.Module):
     # ---------------------------------------------------------------- learning
 
     def _inputs(self, e: np.ndarray, R_bar: float) -> np.ndarray:
-        """AEN input x (k + 2,) = (clip(e/error_scale, ±input_clip), R̄, bias 1)."""
-        w = self._w
-        n_e = len(w.err_scale)
-        x = np.empty(n_e + 2)
-        np.clip(e / w.err_scale, -self.config.input_clip, self.config.input_clip, out=x[:n_e])
-        x[n_e] = R_bar
-        x[n_e + 1] = 1.0
-        return x
+        """AEN input x (k + 2,) = (clip(e/error_scale, ±input_clip), R̄, bias 1), compiled."""
+        return kernels.aen_inputs(e, self._w.err_scale, self.config.input_clip, float(R_bar))
 
     def _learn(self, R_bar: float, x: np.ndarray | None, v_terminal: float | None) -> None:
-        """TD update of the interval that ends now (eq. 4–7) for critic and actor.
+        """TD update of the interval that ends now (eq. 4–7) for critic and actor, compiled
+        (:func:`~.kernels.td_update`; :meth:`_learn_numpy` is its numpy form).
 
         Next state x (its value bootstraps the target), or ``x=None`` with the terminal value
         ``v_terminal`` (a fall ends the TD chain)."""
+        cfg, w, r = self.config, self._w, self._r
+        p_lim = cfg.p_max / w.s_out if math.isfinite(cfg.p_max) else math.inf
+        r.R_hat, r.v = kernels.td_update(
+            w.x_prev, w.x_prev if x is None else x, x is not None, float(v_terminal or 0.0),
+            float(R_bar), w.A, w.B, w.C, w.z_A, w.z_B, w.z_C, w.z_p, w.z_c, w.g_p, w.g_c,
+            w.noise, bool(r.explored), int(r.n_g), w.p, w.c, cfg.gamma, cfg.lam, cfg.td_clip,
+            cfg.lr_critic, cfg.lr_actor, cfg.lr_antecedent, p_lim, MIN_GAP)
+
+    def _learn_numpy(self, R_bar: float, x: np.ndarray | None, v_terminal: float | None) -> None:
+        """The numpy form of :meth:`_learn` (the reference a test compares the kernel with)."""
         cfg, w, r = self.config, self._w, self._r
         A, B, C = w.A, w.B, w.C
         v_old, gA, gB, gC = aen_value_grad(w.x_prev, A, B, C)
@@ -286,10 +293,10 @@ class GaricCompensator(nn.Module):
             self._learn(R_bar, x, None)
         elif r.has_prev:
             A, B, C = w.A, w.B, w.C
-            r.v = aen_value(x, A, B, C)
-            r.R_hat = R_bar + cfg.gamma * r.v - aen_value(w.x_prev, A, B, C)  # eq. 4
+            r.v = kernels.aen_value(x, A, B, C)
+            r.R_hat = R_bar + cfg.gamma * r.v - kernels.aen_value(w.x_prev, A, B, C)  # eq. 4
         else:
-            r.v = aen_value(x, w.A, w.B, w.C)
+            r.v = kernels.aen_value(x, w.A, w.B, w.C)
         w.x_prev[:] = x
         r.has_prev = True
         # SAM, eq. 8: σ from the newest R̂; one unit-variance sample held for the interval
@@ -336,13 +343,12 @@ class GaricCompensator(nn.Module):
         r.since += 1
         if not r.has_prev or r.since >= self.config.update_every:
             self._tick(np.asarray(e, dtype=float), learn)
-        c = w.c
-        y, cache = eval_rules(dM[0] / w.s_in, dM[1] / w.s_in, c[0].tolist(), c[1].tolist(), w.p)
-        if learn and r.explored:
-            rule_grads(cache, w.g_p, w.g_c)
+        acc = bool(learn and r.explored)  # the SAM explores: accumulate ∂μ for the actor
+        y0, y1 = self._act(float(dM[0]) / w.s_in, float(dM[1]) / w.s_in, acc)
+        if acc:
             r.n_g += 1
         s = w.s_out
-        r.mu = (s * y[0], s * y[1])
+        r.mu = (s * y0, s * y1)
         lim = self.config.p_max
         if r.explored:
             n = w.noise
@@ -350,6 +356,21 @@ class GaricCompensator(nn.Module):
         else:
             P = r.mu
         return np.array((min(max(P[0], -lim), lim), min(max(P[1], -lim), lim)))
+
+    def _act(self, ux: float, uy: float, accumulate: bool) -> tuple[float, float]:
+        """Normalised ASN output for the scaled ΔM, accumulating ∂μ while exploring: compiled
+        (:func:`~.kernels.act`; :meth:`_act_numpy` is its numpy form)."""
+        w = self._w
+        return kernels.act(ux, uy, w.c, w.p, w.g_p, w.g_c, accumulate)
+
+    def _act_numpy(self, ux: float, uy: float, accumulate: bool) -> tuple[float, float]:
+        """The numpy form of :meth:`_act` (:func:`~.anfis.eval_rules`,
+        :func:`~.anfis.rule_grads`)."""
+        w = self._w
+        y, cache = eval_rules(ux, uy, w.c[0].tolist(), w.c[1].tolist(), w.p)
+        if accumulate:
+            rule_grads(cache, w.g_p, w.g_c)
+        return y[0], y[1]
 
     def recommended(self, dM: np.ndarray) -> np.ndarray:
         """The ASN's recommended P_dr (2,) N·m for ΔM (2,) N·m, without side effects."""

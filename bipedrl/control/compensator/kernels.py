@@ -1,0 +1,159 @@
+"""Compiled kernels of the GARIC learner's per-step work (Numba, :mod:`bipedrl.jit`).
+
+At a learner tick every control step (the biped's setting, issue 12) the numpy form of a step
+costs ≈ 66 µs, most of it call overhead on arrays of 2–25 numbers. These kernels do the same
+arithmetic in loops:
+
+* :func:`act` — the ASN: fuzzify ΔM on the two 5-MF partitions, the 4 rules that fire, the
+  normalised output y (2,) (:func:`~.anfis.eval_rules`) and, while the SAM explores, the
+  accumulation of ∂y/∂p, ∂y/∂c (:func:`~.anfis.rule_grads`);
+* :func:`td_update` — the TD(λ) step of critic and actor at the end of a learner interval
+  (eq. 4–7; :meth:`~.garic.GaricCompensator._learn_numpy` is its numpy form);
+* :func:`aen_value` — the critic's v(x).
+
+``tests/test_kernels.py`` checks each against its numpy form (to 1e-12: the sums are taken in
+another order and ``exp`` is libm's rather than numpy's, so the last bit may differ).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from bipedrl.jit import kernel
+
+
+@kernel
+def _fuzzify(u, c):  # pragma: no cover - compiled
+    """(k, t, 1/h) of u on the centres c (5,): :func:`~.anfis.fuzzify`."""
+    if u <= c[0]:
+        return 0, 0.0, 0.0
+    if u >= c[4]:
+        return 3, 1.0, 0.0
+    k = 0
+    while u >= c[k + 1]:
+        k += 1
+    ih = 1.0 / (c[k + 1] - c[k])
+    return k, (u - c[k]) * ih, ih
+
+
+@kernel
+def act(ux, uy, c, p, g_p, g_c, accumulate):  # pragma: no cover - compiled
+    """Normalised ASN output (y0, y1) for the scaled inputs ux, uy; centres c (2, 5),
+    consequents p (2, 5, 5). With ``accumulate``, adds ∂y/∂p to g_p (5, 5) and ∂y/∂c to
+    g_c (2, 2, 5) (the SAM's eligibility of this step)."""
+    kx, tx, ihx = _fuzzify(ux, c[0])
+    ky, ty, ihy = _fuzzify(uy, c[1])
+    mx0, mx1 = 1.0 - tx, tx
+    my0, my1 = 1.0 - ty, ty
+    y = np.empty(2)
+    for o in range(2):
+        b00, b01 = p[o, kx, ky], p[o, kx, ky + 1]
+        b10, b11 = p[o, kx + 1, ky], p[o, kx + 1, ky + 1]
+        q0 = my0 * b00 + my1 * b01
+        q1 = my0 * b10 + my1 * b11
+        y[o] = mx0 * q0 + mx1 * q1
+        if accumulate:
+            if ihx != 0.0:
+                dq = (q0 - q1) * ihx
+                g_c[o, 0, kx] += (1.0 - tx) * dq
+                g_c[o, 0, kx + 1] += tx * dq
+            if ihy != 0.0:
+                r0 = mx0 * b00 + mx1 * b10
+                r1 = mx0 * b01 + mx1 * b11
+                dr = (r0 - r1) * ihy
+                g_c[o, 1, ky] += (1.0 - ty) * dr
+                g_c[o, 1, ky + 1] += ty * dr
+    if accumulate:
+        g_p[kx, ky] += mx0 * my0
+        g_p[kx, ky + 1] += mx0 * my1
+        g_p[kx + 1, ky] += mx1 * my0
+        g_p[kx + 1, ky + 1] += mx1 * my1
+    return y[0], y[1]
+
+
+@kernel
+def aen_inputs(e, err_scale, clip, R_bar):  # pragma: no cover - compiled
+    """The AEN input x (k + 2,) = (clip(e/err_scale, ±clip), R̄, bias 1)."""
+    n = e.shape[0]
+    x = np.empty(n + 2)
+    for i in range(n):
+        x[i] = min(max(e[i] / err_scale[i], -clip), clip)
+    x[n] = R_bar
+    x[n + 1] = 1.0
+    return x
+
+
+@kernel
+def aen_value(x, A, B, C):  # pragma: no cover - compiled
+    """v = B·x + C·σ(A x) (the AEN, :func:`~.garic.aen_value`)."""
+    n_h, n_x = A.shape
+    v = 0.0
+    for j in range(n_x):
+        v += B[j] * x[j]
+    for i in range(n_h):
+        a = 0.0
+        for j in range(n_x):
+            a += A[i, j] * x[j]
+        v += C[i] * (1.0 / (1.0 + math.exp(-a)))
+    return v
+
+
+@kernel
+def td_update(x_prev, x, has_next, v_terminal, R_bar, A, B, C, zA, zB, zC, zp, zc, g_p, g_c,
+              noise, explored, n_g, p, c, gamma, lam, td_clip, lr_critic, lr_actor,
+              lr_antecedent, p_lim, gap):  # pragma: no cover - compiled
+    """TD(λ) update of the interval that ends now (eq. 4–7), in place; returns (R̂, v).
+
+    Critic: R̂ = R̄ + γ v(x) − v(x_prev) (v(x) → ``v_terminal`` without a next state: a fall),
+    traces z ← γλ z + ∂v/∂w, weights w += β·clip(R̂)·z. Actor (a stochastic real-valued unit):
+    z_θ ← γλ z_θ + n ⊙ ∂μ̄/∂θ, θ −= α·clip(R̂)·z_θ; consequents clamped to ±p_lim (inf: none),
+    centres kept ordered with ``gap``."""
+    n_h, n_x = A.shape
+    gl = gamma * lam
+    y = np.empty(n_h)
+    v_old = 0.0
+    for j in range(n_x):
+        v_old += B[j] * x_prev[j]
+    for i in range(n_h):
+        a = 0.0
+        for j in range(n_x):
+            a += A[i, j] * x_prev[j]
+        y[i] = 1.0 / (1.0 + math.exp(-a))
+        v_old += C[i] * y[i]
+    v_next = aen_value(x, A, B, C) if has_next else v_terminal
+    R_hat = R_bar + gamma * v_next - v_old  # eq. 4
+    R_step = min(max(R_hat, -td_clip), td_clip)  # fall guard (td_clip)
+    step = lr_critic * R_step  # eq. 7
+    for i in range(n_h):
+        g = C[i] * y[i] * (1.0 - y[i])
+        for j in range(n_x):
+            zA[i, j] = zA[i, j] * gl + g * x_prev[j]
+            A[i, j] += step * zA[i, j]
+        zC[i] = zC[i] * gl + y[i]
+        C[i] += step * zC[i]
+    for j in range(n_x):
+        zB[j] = zB[j] * gl + x_prev[j]
+        B[j] += step * zB[j]
+    a_p = lr_actor * R_step
+    inv = 1.0 / n_g if (explored and n_g) else 0.0
+    n0, n1 = noise[0] * inv, noise[1] * inv
+    for a in range(5):
+        for b in range(5):
+            zp[0, a, b] = zp[0, a, b] * gl + n0 * g_p[a, b]
+            zp[1, a, b] = zp[1, a, b] * gl + n1 * g_p[a, b]
+            for o in range(2):
+                q = p[o, a, b] - a_p * zp[o, a, b]
+                p[o, a, b] = min(max(q, -p_lim), p_lim)
+    a_c = lr_antecedent * R_step
+    for d in range(2):
+        for k in range(5):
+            zc[d, k] = zc[d, k] * gl + (n0 * g_c[0, d, k] + n1 * g_c[1, d, k])
+            if a_c != 0.0:
+                c[d, k] -= a_c * zc[d, k]
+        if a_c != 0.0:
+            for k in range(1, 5):
+                c[d, k] = max(c[d, k], c[d, k - 1] + gap)
+    v_after = aen_value(x, A, B, C) if has_next else v_next
+    return R_hat, v_after
