@@ -41,3 +41,21 @@ def regression(session: nox.Session) -> None:
     tests/regression/baseline.csv (tolerances in tests/regression/compare.py)."""
     _install(session)
     session.run("python", "tests/regression/compare.py", *session.posargs)
+
+
+@nox.session
+def ray(session: nox.Session) -> None:
+    """A 4-job sweep through Hydra's Ray launcher on a local Ray instance (not in CI: Ray is
+    a large install; run it where Ray installs: ``nox -s ray``)."""
+    _install(session, "ray")
+    tmp = session.create_tmp()
+    sweep = f"{tmp}/ray_sweep"
+    session.run("bipedrl", "run", "-m", "experiment=stand", "duration=0.3", "seed=0,1,2,3",
+                "hydra/launcher=ray", "hydra.launcher.ray.init.num_cpus=2",
+                f"hydra.sweep.dir={sweep}", "--overwrite")
+    session.run("python", "-c", (
+        "import pathlib, sys, pandas as pd; "
+        f"s = sorted(pathlib.Path('{sweep}').glob('*/summary.csv')); "
+        "st = [pd.read_csv(p)['status'][0] for p in s]; print(len(s), st); "
+        "sys.exit(0 if len(s) == 4 and set(st) == {'completed'} else 1)"))
+
