@@ -315,18 +315,29 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
 
 @contextlib.contextmanager
 def signals_deferred():
-    """Hold SIGINT and SIGTERM until the block is done (POSIX; elsewhere a no-op): a batch
-    handed to the writer and the count of rows sent must change together, or an interrupt
-    between the two sends the batch twice."""
-    mask = getattr(signal, "pthread_sigmask", None)
-    if mask is None:
+    """Hold SIGINT and SIGTERM until the block is done: a batch handed to the writer and the
+    count of rows sent must change together, or an interrupt between the two sends the batch
+    twice. Python-level handlers that note the signal and re-deliver it after the block
+    (issue 15: a thread mask, pthread_sigmask, holds it for the main thread only, and the
+    kernel then hands a process-directed signal to any other thread — seen in the full test
+    suite: the batch sent twice). Off the main thread (no handlers there) a no-op."""
+    if not _main_thread():
         yield
         return
-    old = mask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    held: list[int] = []
+    sigs = (signal.SIGINT, signal.SIGTERM)
+    old = {sig: signal.signal(sig, lambda signum, frame: held.append(signum)) for sig in sigs}
     try:
         yield
     finally:
-        mask(signal.SIG_SETMASK, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(held):  # each signal once, in the order it came
+            handler = old[sig]
+            if callable(handler):
+                handler(sig, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(sig)  # the default action, now that the block is done
 
 
 def interrupt_inside(e: BaseException) -> bool:

@@ -289,10 +289,13 @@ def _learning(folder: Path, m: pd.DataFrame) -> list[Path]:
         if paused.any():
             ax.fill_between(m["t"], 0, 1, where=paused, color="0.85", lw=0,
                             transform=ax.get_xaxis_transform(), label="P2 paused (R̂ empty)")
-        ok = r_hat[np.isfinite(r_hat)]
-        if np.all(ok == 0.0):
-            ax.text(0.02, 0.9, "R̂ = 0 at every learner step: the penalty R̄ was 0 in every tick "
-                    "and the critic v starts at 0", transform=ax.transAxes, fontsize=8)
+        ok = np.isfinite(r_hat)
+        if np.all(r_hat[ok] == 0.0):
+            v = m["v"].to_numpy()[ok]
+            why = (" and v = 0 (the critic starts at 0): no tick saw a penalty R̄ > 0"
+                   if np.all(v == 0.0) else "")
+            ax.text(0.02, 0.9, f"R̂ = 0 at every step the learner ran{why}",
+                    transform=ax.transAxes, fontsize=8)
         ax.set_xlabel("t [s]")
         ax.set_ylabel("R̂ [-]")
         ax.set_title(f"Fig. 12: internal reinforcement, {_label(folder)}")
