@@ -118,6 +118,7 @@ class StickScene:
         self.zmp0_t, = self.ax_t.plot([], [], "x", color="k", ms=7, label="nominal ZMP 0_zmp")
         self.ax_t.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=2)
         self.text = fig.suptitle(title)
+        fig.subplots_adjust(top=0.84, bottom=0.14, left=0.05, right=0.98, wspace=0.25)
 
     def draw(self, k: int) -> None:
         """Move every artist to /tf sample ``k``."""
