@@ -6,19 +6,25 @@ A report reads only the run folder — its ``.hydra/config.yaml``, ``metrics.csv
 
 Figures per kind of folder (in ``<folder>/figures/``):
 
-* every run: ``joints.png``, ``sole_forces.png``, ``zmp.png`` (ZMP, COM, error and margin);
+* every run: ``joints.png``, ``sole_forces.png``, ``zmp.png`` (ZMP, COM, error and margin),
+  titled with the run;
 * nominal gait (``experiment=nominal``, has ``nominal.npz``): ``fig06_stick.png`` + ``.gif``
   (Fig. 6), ``fig07_nominal.png`` (Fig. 7, paper numbering with the support leg of the first
   single support), ``zmp_topview.png`` (model vs planned ZMP over the footprints);
-* physics run with a gait (phase ≠ stand): ``fig08_zmp_err_x.png``, ``fig09_zmp_err_y.png``,
+* physics run with a gait (phase ≠ stand): ``fig08_zmp_err_x.png``, ``fig09_zmp_err_y.png``
+  (with the Z1 bounds, the measured support shaded, measured and nominal touch-downs marked),
   ``fig10_dq.png``, ``fig11_dqd.png`` (support leg 1–6, swing 7–12, trunk 13–14),
-  ``fig13_impact_force.png``, ``fig14_impact_zmp.png`` (where a foot lands: its vertical force
-  and the ZMP error around the touch-down, as Fig. 13 / 14),
-  ``zmp_topview.png`` (ZMP path, footprints from the sole corners, safety zone Z1) and
+  ``fig13_impact_force.png`` (F_x, F_y, F_z of the landing and the supporting foot) and
+  ``fig14_impact_zmp.png`` (ZMP error and driving torques) around the measured touch-down of
+  :mod:`bipedrl.recording.steps` (:mod:`bipedrl.report.impact`), ``zmp_topview.png`` and
   ``stick_real.png`` (the simulated motion from ``/tf``);
-* learning runs: the figures of :mod:`bipedrl.report.learning`, or Fig. 12 from R̂;
-* a sweep folder (no ``summary.csv``, subfolders with one): Fig. 8 / 9 / 13 / 14 overlays
-  labelled by experiment, controller, slope and seed; ``report.md`` adds mean ± std over seeds.
+* every run with ``/tf``: ``animation.gif`` and ``anim_touchdown_<k>.png``
+  (:mod:`bipedrl.report.animation`);
+* learning runs: the figures of :mod:`bipedrl.report.learning`, or Fig. 12 from R̂ where a
+  learner ran (R̂ is empty without one);
+* a sweep folder (no ``summary.csv``, subfolders with one): Fig. 8 / 9 / 13 / 14 overlays,
+  one colour per controller (:mod:`bipedrl.report.style`, the same in every report), labelled
+  by controller and what else varies; ``report.md`` adds mean ± std over seeds.
 """
 
 from __future__ import annotations

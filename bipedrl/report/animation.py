@@ -95,12 +95,12 @@ class StickScene:
         self.ax_s.set_title("side view")
         self.ax_f.set_title("front view")
         self.ax_t.set_title("top view: ZMP, support polygon, Z1")
-        segs = [(a, b, c) for a, b, c in _segments() if a in links and b in links]
-        self.lines = []
+        segs = [(p, q, c) for p, q, c in _segments() if p in links and q in links]
+        self.lines: list[tuple] = []  # (Line2D, from link, to link, (horizontal, vertical) axis)
         for ax, axes in ((self.ax_s, (0, 2)), (self.ax_f, (1, 2))):
-            for a, b, c in segs:
+            for p, q, c in segs:
                 (ln,) = ax.plot([], [], color=c, lw=1.8, solid_capstyle="round")
-                self.lines.append((ln, a, b, axes))
+                self.lines.append((ln, p, q, axes))
         self.poly_s, = self.ax_s.plot([], [], color="0.3", lw=5, alpha=0.5,
                                       solid_capstyle="butt")
         self.poly_f, = self.ax_f.plot([], [], color="0.3", lw=5, alpha=0.5,
@@ -154,8 +154,8 @@ class StickScene:
             self.zmp_f.set_data([zy], [gz])
             self.zmp_t.set_data([zx], [zy])
         else:
-            for a in (self.zmp_s, self.zmp_f, self.zmp_t):
-                a.set_data([], [])
+            for art in (self.zmp_s, self.zmp_f, self.zmp_t):
+                art.set_data([], [])
         lo = max(0, r - 500)
         self.trail_t.set_data(self.m["zmp_x"].to_numpy()[lo:r + 1],
                               self.m["zmp_y"].to_numpy()[lo:r + 1])

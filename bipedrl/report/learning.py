@@ -60,8 +60,8 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
     p = save_figure(fig, fig_dir / "learning_curve.png")
     out.append(p)
 
-    traces = [(name, run / f"episode_{name}.csv") for name in ("first", "last")]
-    traces = [(n, pd.read_csv(f)) for n, f in traces if f.exists()]
+    files = [(name, run / f"episode_{name}.csv") for name in ("first", "last")]
+    traces = [(n, pd.read_csv(f)) for n, f in files if f.exists()]
     if any(T["R_hat"].notna().any() for _, T in traces):  # Fig. 12 only where a learner ran
         fig, ax = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
         for (name, T), c in zip(traces, ("C0", "C3"), strict=False):
