@@ -187,3 +187,47 @@ def test_readme_steps_table_is_current() -> None:
     from bipedrl.recording.steps import STEP_DOC
 
     assert markdown_table(STEP_DOC) in (ROOT / "README.md").read_text()
+
+
+def test_z1_bounds_of_a_hand_made_foot() -> None:
+    from bipedrl.report.phases import z1_error_bounds
+
+    # the left foot alone: x in [0, 0.25], y in [0, 0.10]; Z1 25 mm inside; 0_zmp (0.10, 0.05)
+    row = {"fz_left": 700.0, "fz_right": 0.0, "zmp0_x": 0.10, "zmp0_y": 0.05}
+    for side, (x0, y0) in (("left", (0.0, 0.0)), ("right", (0.0, -0.3))):
+        for k, (dx, dy) in enumerate([(0.25, 0.10), (0.25, 0.0), (0.0, 0.10), (0.0, 0.0)], 1):
+            row[f"corner_x_{side}_{k}"], row[f"corner_y_{side}_{k}"] = x0 + dx, y0 + dy
+    m = pd.DataFrame([row] * 3)
+    np.testing.assert_allclose(z1_error_bounds(m, 0.025, "x", every=1), [[-0.075, 0.125]] * 3)
+    np.testing.assert_allclose(z1_error_bounds(m, 0.025, "y", every=1), [[-0.025, 0.025]] * 3)
+
+
+def test_legends_sit_outside_the_data(gait_run: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import bipedrl.report.figures as F
+    import bipedrl.report.impact as I
+    from bipedrl.report.impact import RunCurves
+
+    seen: list[int] = []
+
+    def check(fig, path, dpi=100):
+        fig.canvas.draw()
+        r = fig.canvas.get_renderer()
+        for ax in fig.axes:
+            leg = ax.get_legend()
+            if leg is not None:
+                a, b = ax.get_window_extent(r), leg.get_window_extent(r)
+                assert b.x0 >= a.x1 - 1 or b.y1 <= a.y0 + 1, f"{path.name}: legend over the data"
+                seen.append(1)
+        for leg in fig.legends:
+            b = leg.get_window_extent(r)
+            assert all(b.x0 >= ax.get_window_extent(r).x1 - 1 for ax in fig.axes), path.name
+            seen.append(1)
+        return path
+
+    monkeypatch.setattr(F, "save_figure", check)
+    monkeypatch.setattr(I, "save_figure", check)
+    m = pd.read_csv(gait_run / "metrics.csv")
+    runs = [RunCurves("a", "tracking", m), RunCurves("b", "hybrid", m)]
+    F.zmp_error_figure(runs, "x", gait_run / "f8.png", 8)
+    I.impact_figures(runs, gait_run)
+    assert len(seen) >= 4
