@@ -20,7 +20,9 @@ from pathlib import Path
 USAGE = """usage: bipedrl <command> [args]
 
 commands:
-  run     [overrides] [-m]   run an experiment (a Hydra app: `bipedrl run --help`)
+  run     [overrides] [-m] [--overwrite]
+                             run an experiment (a Hydra app: `bipedrl run --help`);
+                             --overwrite replaces a named, non-empty run folder
                              e.g. bipedrl run experiment=stand seed=1
                                   bipedrl run -m experiment=stand seed=0,1
   report  RUN_DIR [...]      figures/*.png + report.md from run folders (or a multirun folder)
