@@ -137,6 +137,8 @@ CASES = [
     ("loop/footpad/tracking_rl (flat_halfstep)", ["experiment=flat_halfstep",
                                                   "controller=tracking_rl"]),
     ("loop/footpad/hybrid (flat_halfstep)", ["experiment=flat_halfstep", "controller=hybrid"]),
+    ("loop/footpad/GARIC tick 1 ms (slope_ssp_learn)", ["experiment=slope_ssp_learn",
+                                                        "episodes=1"]),
 ]
 RATIO_CASE = "loop/footpad/tracking (flat_halfstep)"
 """The full loop of the ratio line: footpad, sensing, model, P1 and recording (issue 5's
