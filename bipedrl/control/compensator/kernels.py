@@ -86,8 +86,8 @@ def aen_inputs(e, err_scale, clip, R_bar):  # pragma: no cover - compiled
 
 
 @kernel
-def aen_value(x, A, B, C):  # pragma: no cover - compiled
-    """v = B·x + C·σ(A x) (the AEN, :func:`~.garic.aen_value`)."""
+def _forward(x, A, B, C, y):  # pragma: no cover - compiled
+    """v = B·x + C·y with the hidden units y = σ(A x) written into ``y`` (the AEN)."""
     n_h, n_x = A.shape
     v = 0.0
     for j in range(n_x):
@@ -96,8 +96,15 @@ def aen_value(x, A, B, C):  # pragma: no cover - compiled
         a = 0.0
         for j in range(n_x):
             a += A[i, j] * x[j]
-        v += C[i] * (1.0 / (1.0 + math.exp(-a)))
+        y[i] = 1.0 / (1.0 + math.exp(-a))
+        v += C[i] * y[i]
     return v
+
+
+@kernel
+def aen_value(x, A, B, C):  # pragma: no cover - compiled
+    """v = B·x + C·σ(A x) (the AEN, :func:`~.garic.aen_value`)."""
+    return _forward(x, A, B, C, np.empty(A.shape[0]))
 
 
 @kernel
@@ -113,15 +120,7 @@ def td_update(x_prev, x, has_next, v_terminal, R_bar, A, B, C, zA, zB, zC, zp, z
     n_h, n_x = A.shape
     gl = gamma * lam
     y = np.empty(n_h)
-    v_old = 0.0
-    for j in range(n_x):
-        v_old += B[j] * x_prev[j]
-    for i in range(n_h):
-        a = 0.0
-        for j in range(n_x):
-            a += A[i, j] * x_prev[j]
-        y[i] = 1.0 / (1.0 + math.exp(-a))
-        v_old += C[i] * y[i]
+    v_old = _forward(x_prev, A, B, C, y)
     v_next = aen_value(x, A, B, C) if has_next else v_terminal
     R_hat = R_bar + gamma * v_next - v_old  # eq. 4
     R_step = min(max(R_hat, -td_clip), td_clip)  # fall guard (td_clip)
