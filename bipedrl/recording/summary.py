@@ -68,9 +68,11 @@ def learning_row(ep: int, status: str, rows: np.ndarray,
     ry = float(np.sqrt(np.mean(ey[ok] ** 2))) if ok.any() else math.nan
     rh, v, sg = rows[:, COL["R_hat"]], rows[:, COL["v"]], rows[:, COL["sigma"]]
     n = len(rows)
+    p_dr = np.full((n, 2), math.nan) if p_dr is None else p_dr
 
-    def mean(x: np.ndarray) -> float:
-        return float(np.mean(x)) if n else math.nan
+    def mean(x: np.ndarray) -> float:  # over the steps where it applies (P2 ran)
+        ok = np.isfinite(x)
+        return float(np.mean(x[ok])) if ok.any() else math.nan
 
     return {
         "episode": ep, "status": status, "zmp_err_rms": math.hypot(rx, ry),
@@ -78,8 +80,7 @@ def learning_row(ep: int, status: str, rows: np.ndarray,
         "r_fraction": float(np.nanmean(rows[:, COL["R"]])) if n else math.nan,  # binary R
         "sigma_mean": mean(sg), "r_hat_mean": mean(rh), "r_hat_abs_mean": mean(np.abs(rh)),
         "v_mean": mean(v),
-        "p_dr_x_mean": mean(p_dr[:, 0]) if p_dr is not None else math.nan,
-        "p_dr_y_mean": mean(p_dr[:, 1]) if p_dr is not None else math.nan,
+        "p_dr_x_mean": mean(p_dr[:, 0]), "p_dr_y_mean": mean(p_dr[:, 1]),
     }
 
 
