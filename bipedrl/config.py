@@ -37,6 +37,35 @@ def _choice(key: str, value: str, valid: tuple[str, ...]) -> None:
 
 
 @dataclass
+class GroupScale:
+    """Model error of one link group: factors on its masses and inertias in the controller's
+    model (1.0 = exact)."""
+
+    mass: float = 1.0
+    """Factor on the group's link masses."""
+    inertia: float = 1.0
+    """Factor on the group's inertia tensors."""
+
+
+@dataclass
+class ModelError:
+    """Per link group model error of the controller (on top of ``model_mass_scale``)."""
+
+    trunk: GroupScale = field(default_factory=GroupScale)
+    """Lower and upper trunk, head."""
+    legs: GroupScale = field(default_factory=GroupScale)
+    """Feet, ankle links, shins, thighs."""
+    arms: GroupScale = field(default_factory=GroupScale)
+    """Upper arms, forearms, hands."""
+
+
+LINK_GROUPS = {"trunk": ("lower_trunk", "upper_trunk", "head"),
+               "legs": ("foot", "ankle", "shin", "thigh"),
+               "arms": ("upper_arm", "forearm", "hand")}
+"""Table 1's links in the groups of :class:`ModelError`."""
+
+
+@dataclass
 class RobotConfig:
     """The robot (plant) and the controller's estimate of it."""
 
@@ -47,6 +76,9 @@ class RobotConfig:
     Table 1."""
     model_inertia_scale: float = 1.0
     """Factor on every inertia tensor in the controller's model."""
+    model_error: ModelError = field(default_factory=ModelError)
+    """Per group model error, e.g. ``robot.model_error.trunk.mass=1.2``: the controller thinks
+    the trunk 20 % heavier than it is."""
     torque_limit_leg: float = 400.0
     """Actuator limit of the 12 leg joints, N·m."""
     torque_limit_upper: float = 200.0
@@ -97,11 +129,40 @@ class Push:
 
 
 @dataclass
+class Impulse:
+    """A push given as an impulse at a phase of a step of the gait (world frame)."""
+
+    step: int = 0
+    """Step of the gait (0-based); step k ends at its nominal heel strike k."""
+    phase: float = 0.5
+    """When in the step, 0–1: 0 = one step period before the heel strike, 1 = at it."""
+    impulse: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Impulse vector in the world frame, N·s (applied as a constant force over duration)."""
+    duration: float = 0.05
+    """Time over which the impulse is spread, s."""
+    link: str = "upper_trunk"
+    """Body it acts on (a URDF link name)."""
+    point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Application point in the link frame, m."""
+
+    def as_push(self, heel_strikes: list[float], step_period: float) -> Push:
+        """The :class:`Push` this impulse is, for a gait with these heel-strike times, s."""
+        if not 0 <= self.step < len(heel_strikes):
+            raise ValueError(f"disturbance.impulses: step {self.step} is not a step of this "
+                             f"gait (0..{len(heel_strikes) - 1})")
+        start = heel_strikes[self.step] - (1.0 - self.phase) * step_period
+        return Push(link=self.link, force=[i / self.duration for i in self.impulse],
+                    point=list(self.point), start=max(0.0, start), duration=self.duration)
+
+
+@dataclass
 class DisturbanceConfig:
     """Perturbations the controller does not know of."""
 
     pushes: list[Push] = field(default_factory=list)
     """Pushes applied during the run."""
+    impulses: list[Impulse] = field(default_factory=list)
+    """Pushes as impulses at a phase of a step of the gait (gait runs)."""
     dq0_paper: list[float] = field(default_factory=list)
     """Initial joint deviations Δq in the paper's numbering 1..(≤18), rad (Sect. 5); empty =
     none."""

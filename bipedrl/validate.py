@@ -56,6 +56,18 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
     "contact.d_t": (0, 1e5, "[]", "N·s/m"),
     "contact.mu": (0, 10, "(]", ""),
     "contact.sensor_noise": (0, 1000, "[]", "N"),
+    "contact.sensor_bias": (-1000, 1000, "[]", "N"),
+    "robot.model_error.trunk.mass": (0, 10, "(]", "(factor)"),
+    "robot.model_error.trunk.inertia": (0, 10, "(]", "(factor)"),
+    "robot.model_error.legs.mass": (0, 10, "(]", "(factor)"),
+    "robot.model_error.legs.inertia": (0, 10, "(]", "(factor)"),
+    "robot.model_error.arms.mass": (0, 10, "(]", "(factor)"),
+    "robot.model_error.arms.inertia": (0, 10, "(]", "(factor)"),
+    "disturbance.impulses.step": (0, 100, "[]", ""),
+    "disturbance.impulses.phase": (0, 1, "[]", "(fraction of the step)"),
+    "disturbance.impulses.impulse": (-1e3, 1e3, "[]", "N·s (each)"),
+    "disturbance.impulses.duration": (0, 1, "(]", "s"),
+    "disturbance.impulses.point": (-2, 2, "[]", "m (each)"),
     "terrain.slope_x_deg": (-20, 20, "[]", "deg"),
     "terrain.slope_y_deg": (-20, 20, "[]", "deg"),
     "gait.knee_bend": (0, 1.5, "[]", "rad"),
@@ -267,15 +279,19 @@ def check_values(cfg: Any) -> None:
 
 
 def _check_pushes(cfg: Any) -> None:
-    pushes = _lookup(cfg, "disturbance.pushes") or []
     names = link_names()
-    for i, p in enumerate(pushes):
-        link = _get(p, "link")
-        if link not in names:
-            raise _config_error(f"disturbance.pushes[{i}].link={link}: no such body; choose one "
-                                f"of: {', '.join(names)}")
-        for vec in ("force", "point"):
-            v = _get(p, vec)
-            if v is not None and len(v) != 3:
-                raise _config_error(f"disturbance.pushes[{i}].{vec}: {len(v)} values; must be "
-                                    "3 (x, y, z)")
+    for key, vecs in (("pushes", ("force", "point")), ("impulses", ("impulse", "point"))):
+        for i, p in enumerate(_lookup(cfg, f"disturbance.{key}") or []):
+            link = _get(p, "link")
+            if link not in names:
+                raise _config_error(f"disturbance.{key}[{i}].link={link}: no such body; choose "
+                                    f"one of: {', '.join(names)}")
+            _check_vectors(key, i, p, vecs)
+
+
+def _check_vectors(key: str, i: int, p: Any, vecs: tuple[str, ...]) -> None:
+    for vec in vecs:
+        v = _get(p, vec)
+        if v is not None and len(v) != 3:
+            raise _config_error(f"disturbance.{key}[{i}].{vec}: {len(v)} values; must be 3 "
+                                "(x, y, z)")

@@ -106,3 +106,36 @@ def test_a_forced_fall_is_detected(name: str, tmp_path: Path) -> None:
     assert s["status"] == "fell" and s["fell"]
     assert 0.0 < s["fall_time_s"] < cfg.duration
     assert s["duration_s"] == pytest.approx(s["fall_time_s"] + cfg.dt, abs=2 * cfg.dt)
+
+
+def test_an_impulse_lands_at_its_phase_of_a_step(tmp_path: Path) -> None:
+    """disturbance.impulses: 40 N·s sideways in the middle of the half-step's step 0 is a push
+    of 40/0.05 = 800 N over 50 ms starting half a period before the heel strike; it tips the
+    robot over (the run without it completes: README, P3)."""
+    from bipedrl.config import Impulse
+
+    cfg = compose(["experiment=flat_halfstep", "recording.mcap=false"])
+    cfg.recording.progress = "off"
+    imp = Impulse(step=0, phase=0.5, impulse=[0.0, 40.0, 0.0], duration=0.05)
+    push = imp.as_push([0.6], 0.75)
+    assert push.force == [0.0, 800.0, 0.0]
+    assert push.start == pytest.approx(0.6 - 0.375) and push.duration == 0.05
+    with pytest.raises(ValueError, match="step 3"):
+        Impulse(step=3).as_push([0.6], 0.75)
+    cfg.disturbance.impulses = [imp]
+    cfg.duration = 1.5
+    s = _run(cfg.validate(), tmp_path / "pushed")
+    assert s["status"] == "fell" and s["fall_time_s"] > push.start
+
+
+def test_model_error_of_one_group_changes_only_that_group() -> None:
+    from bipedrl.config import LINK_GROUPS
+    from bipedrl.robot.params import RobotParams
+
+    p = RobotParams()
+    q = p.scaled(1.0, 1.0, {n: 1.2 for n in LINK_GROUPS["trunk"]},
+                 {n: 1.0 for n in LINK_GROUPS["trunk"]})
+    for name, link in p.links.items():
+        k = 1.2 if name in LINK_GROUPS["trunk"] else 1.0
+        assert q.links[name].mass == pytest.approx(k * link.mass)
+        assert q.links[name].inertia == pytest.approx(link.inertia)

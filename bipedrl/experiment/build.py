@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from bipedrl.config import Config
+from bipedrl.config import LINK_GROUPS, Config
 from bipedrl.control.hybrid import HybridController
 from bipedrl.gait.reference import GaitReference, StandReference
 from bipedrl.robot.frames import matrix_to_quat, quat_to_matrix
@@ -89,7 +89,13 @@ def build(cfg: Config, out_dir: Path) -> Built:
     from bipedrl.model.dynamics import RobotModel
 
     plant_params = RobotParams()
-    model_params = plant_params.scaled(cfg.robot.model_mass_scale, cfg.robot.model_inertia_scale)
+    err = cfg.robot.model_error
+    groups = {"trunk": err.trunk, "legs": err.legs, "arms": err.arms}
+    mass = {n: g.mass for k, g in groups.items() for n in LINK_GROUPS[k] if g.mass != 1.0}
+    inertia = {n: g.inertia for k, g in groups.items() for n in LINK_GROUPS[k]
+               if g.inertia != 1.0 or g.mass != 1.0}
+    model_params = plant_params.scaled(cfg.robot.model_mass_scale, cfg.robot.model_inertia_scale,
+                                       mass, inertia)
     plant = Biped(plant_params, cfg.contact, cfg.terrain, cfg.dt, str(out_dir),
                   payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed)
     model = RobotModel(model_params)

@@ -191,8 +191,14 @@ class BipedAgent:
         self.plant, self.ctrl, self.ref_src = b.plant, b.controller, b.reference
         self.lim = torque_limits(cfg)
         self.perms = {"left": paper_to_urdf("left"), "right": paper_to_urdf("right")}
+        pushes = list(cfg.disturbance.pushes)
+        if cfg.disturbance.impulses:  # impulses at a phase of a step of the gait
+            gait = getattr(b.reference, "gait", None)
+            strikes = [] if gait is None else [float(t) for t in gait.heel_strike_times]
+            pushes += [i.as_push(strikes, b.reference.step_period_s)
+                       for i in cfg.disturbance.impulses]
         self.pushes = [(p.start, p.start + p.duration, p.link, np.array(p.force),
-                        np.array(p.point)) for p in cfg.disturbance.pushes]
+                        np.array(p.point)) for p in pushes]
         self.cos_max_tilt = math.cos(math.radians(cfg.fall.max_tilt_deg))
         self.min_pelvis = cfg.fall.min_pelvis_height
         self.contacts = cfg.fall.non_foot_contact

@@ -33,6 +33,7 @@ import os
 import shutil
 from pathlib import Path
 
+from bipedrl.report import robustness
 from bipedrl.report.figures import run_figures, sweep_figures
 from bipedrl.report.load import (
     FINISHED,
@@ -95,7 +96,12 @@ def _draw(runs: list[RunInput], staging: Path, sweep: bool) -> list[Path]:
     staging.mkdir(parents=True)
     views = [stage(r, staging / r.folder.name) for r in runs
              if r.summary is not None and r.metrics_ok]
-    return sweep_figures(staging, views) if views else []
+    figs = sweep_figures(staging, views) if views else []
+    slopes = robustness.slope_table([r.folder for r in runs])
+    if robustness.is_slope_sweep(slopes):  # issue 13: survival and ZMP error over γ1 × γ2
+        (staging / "figures").mkdir(exist_ok=True)
+        figs += robustness.maps(slopes, staging / "figures")
+    return figs
 
 
 def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
@@ -118,6 +124,11 @@ def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
         lines += [f"- `{r.folder.name}`: {r.problem or 'status ' + r.status}"
                   for r in left_out]
         lines += [""]
+    slopes = robustness.slope_table([r.folder for r in runs]) if len(runs) > 1 else None
+    if slopes is not None and robustness.is_slope_sweep(slopes):
+        lines += ["## Robustness over slopes", "",
+                  "Falls are outcomes here: every completed or fallen job counts.", "",
+                  robustness.markdown(slopes), ""]
     finished = [r.folder for r in runs if r.status in FINISHED]
     compare = comparison_table(finished) if len(finished) > 1 else ""
     if compare:

@@ -128,16 +128,20 @@ class RobotParams:
     geometry: Geometry = field(default_factory=Geometry)
 
     def scaled(self, mass_scale: float = 1.0, inertia_scale: float = 1.0,
-               per_link: dict[str, float] | None = None) -> RobotParams:
-        """A copy with every mass and inertia scaled (and optionally per link)."""
+               per_link: dict[str, float] | None = None,
+               per_link_inertia: dict[str, float] | None = None) -> RobotParams:
+        """A copy with every mass and inertia scaled, and per link by ``per_link`` (mass and,
+        unless ``per_link_inertia`` names the link, inertia)."""
         per_link = per_link or {}
+        per_link_inertia = per_link_inertia or {}
         links = {}
         for name, link in self.links.items():
             s = per_link.get(name, 1.0)
+            si = per_link_inertia.get(name, s)
             links[name] = replace(
                 link,
                 mass=link.mass * mass_scale * s,
-                inertia=tuple(i * inertia_scale * s for i in link.inertia),  # type: ignore[arg-type]
+                inertia=tuple(i * inertia_scale * si for i in link.inertia),  # type: ignore[arg-type]
             )
         return replace(self, links=links)
 

@@ -269,9 +269,11 @@ class Biped:
             self._pending = True
             self._points = points
         normal = self._normal_f
-        if self.contact.sensor_noise > 0:
-            normal = np.maximum(0.0, normal + self.rng.normal(0, self.contact.sensor_noise,
-                                                              normal.shape))
+        cc = self.contact
+        if cc.sensor_noise > 0 or cc.sensor_bias:  # the sensors read wrong, the pads do not
+            noise = self.rng.normal(0, cc.sensor_noise, normal.shape) if cc.sensor_noise > 0 \
+                else 0.0
+            normal = np.maximum(0.0, normal + noise + cc.sensor_bias)
         base = np.array([self._base[0], lin, ang])  # (3, 3) position, velocities
         # the force arrays are fresh each step (pad_forces / contact read), no copy needed
         return State(t=self.t, q=qdq[:, 0], dq=qdq[:, 1], base_pos=base[0],

@@ -381,6 +381,8 @@ class ContactConfig(FootpadParams):
     contact on sole corner spheres."""
     sensor_noise: float = 0.0
     """Standard deviation of Gaussian noise on each sole sensor F1..F4, N (0 = off)."""
+    sensor_bias: float = 0.0
+    """Offset added to each sole sensor's reading, N (0 = off; readings stay ≥ 0)."""
 
     def validate(self) -> None:
         if self.kind not in CONTACT_KINDS:
