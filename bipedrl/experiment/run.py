@@ -33,7 +33,13 @@ from bipedrl.jit import kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
-from bipedrl.recording.summary import config_meta, learning_row, write_setup_summary
+from bipedrl.recording.summary import (
+    LEARNING_STEP_COLUMNS,
+    config_meta,
+    learning_row,
+    learning_steps,
+    write_setup_summary,
+)
 from bipedrl.recording.writer import RunWriter, WriterError
 from bipedrl.robot.frames import matrix_to_quat
 from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
@@ -91,11 +97,14 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     loop = Loop(plant, agent, clock)
     learner = built.controller.P2.learner if built.controller.P2 is not None else None
     learning: list[dict] = []
+    per_step: list[dict] = []  # learning_steps.csv (walks)
     try:
         for ep in range(cfg.episodes):
             end = _episode(built, agent, loop, ep, multirun)
             if learner is not None:
-                learning.append(_learning(cfg, agent, ep, end))
+                row, steps = _learning(cfg, agent, ep, end)
+                learning.append(row)
+                per_step += steps
                 if cfg.episodes > 1 and (ep % 10 == 9 or ep == 0 or ep == cfg.episodes - 1):
                     L = learning[-1]
                     log.info("episode %d/%d %s  ZMP error RMS %.1f mm  R %.2f  σ %.2f N·m",
@@ -120,7 +129,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                 end.loop_us = loop.loop_us
             if learner is not None:  # the learner's state and its curve, whatever ended it
                 with contextlib.suppress(OSError):
-                    _save_learning(out, learner, learning)
+                    _save_learning(out, learner, learning, per_step)
             meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
             with contextlib.suppress(WriterError):  # then summary.csv says error (writer.py)
                 writer.close(meta)
@@ -135,12 +144,16 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     return writer.result()
 
 
-def _save_learning(out: Path, learner, learning: list[dict]) -> None:
-    """policy.pt (the learner's torch state_dict) and learning.csv (one row per episode)."""
+def _save_learning(out: Path, learner, learning: list[dict], per_step: list[dict]) -> None:
+    """policy.pt (the learner's torch state_dict), learning.csv (one row per episode) and, for
+    walks, learning_steps.csv (one row per step)."""
     import torch
 
     torch.save(learner.state_dict(), out / "policy.pt")
     pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv", index=False)
+    if per_step:
+        pd.DataFrame(per_step, columns=LEARNING_STEP_COLUMNS).to_csv(
+            out / "learning_steps.csv", index=False)
 
 
 def _meta(cfg: Config, b: Built, end: EpisodeEnd, wall: float) -> dict:
@@ -174,11 +187,14 @@ def _episode(b: Built, agent: BipedAgent, loop: Loop, ep: int, multirun: bool) -
     return end
 
 
-def _learning(cfg: Config, agent: BipedAgent, ep: int, end: EpisodeEnd) -> dict:
-    """The episode's row of learning.csv (the balance columns derived here as the writer does)."""
+def _learning(cfg: Config, agent: BipedAgent, ep: int, end: EpisodeEnd
+              ) -> tuple[dict, list[dict]]:
+    """The episode's row of learning.csv and its steps' rows of learning_steps.csv (the balance
+    columns derived here as the writer does)."""
     rows = agent.rows[:end.steps].copy()
     derive_balance(rows, cfg.balance.z1_margin, cfg.balance.zmp_error_limit)
-    return learning_row(ep, end.status, rows)
+    steps = learning_steps(ep, end.status, rows) if cfg.gait.kind == "walk" else []
+    return learning_row(ep, end.status, rows), steps
 
 
 class BipedAgent:

@@ -84,6 +84,34 @@ def learning_row(ep: int, status: str, rows: np.ndarray,
     }
 
 
+LEARNING_STEP_COLUMNS = ["episode", "step", "foot", "t_touchdown_s", "zmp_err_rms_ssp",
+                         "zmp_err_rms_dsp", "r_hat_abs_mean", "sigma_mean", "fell"]
+"""learning_steps.csv: one row per step of a walk with a learner (from the step's touch-down
+to the next one); ZMP errors m, σ N·m, R̂ dimensionless, ``fell`` the episode fell in it."""
+
+
+def learning_steps(ep: int, status: str, rows: np.ndarray) -> list[dict[str, Any]]:
+    """The rows of ``learning_steps.csv`` for one episode's metric rows (balance filled)."""
+    from bipedrl.recording.steps import steps_from_rows
+
+    steps = steps_from_rows(rows)
+    t = rows[:, COL["t"]]
+    out = []
+    for k, st in enumerate(steps):
+        t1 = steps[k + 1]["t_touchdown_s"] if k + 1 < len(steps) else math.inf
+        span = (t >= st["t_touchdown_s"]) & (t < t1)
+        rh, sg = rows[span, COL["R_hat"]], rows[span, COL["sigma"]]
+        out.append({"episode": ep, "step": st["step"], "foot": st["foot"],
+                    "t_touchdown_s": st["t_touchdown_s"],
+                    "zmp_err_rms_ssp": st["zmp_err_rms_ssp"],
+                    "zmp_err_rms_dsp": st["zmp_err_rms_dsp"],
+                    "r_hat_abs_mean": float(np.nanmean(np.abs(rh))) if np.isfinite(rh).any()
+                    else math.nan,
+                    "sigma_mean": float(np.nanmean(sg)) if np.isfinite(sg).any() else math.nan,
+                    "fell": status == "fell" and k + 1 == len(steps)})
+    return out
+
+
 def config_meta(cfg: Any, status: str, wall: float) -> dict[str, Any]:
     """The :data:`META_KEYS` a run's config fixes (experiment, controller, contact, seed,
     slopes, episodes), with ``status`` and the wall time, s. ``cfg``: the typed Config."""
