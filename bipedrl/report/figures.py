@@ -282,25 +282,42 @@ def _learning(folder: Path, m: pd.DataFrame) -> list[Path]:
     out = list(learning_figures(folder))
     r_hat = m["R_hat"].to_numpy()
     if not any(p.name.startswith("fig12") for p in out) and np.isfinite(r_hat).any():
-        fig, ax = plt.subplots(figsize=(9, 3.5))
+        from bipedrl.report.phases import mark_touchdowns
+
         s = pd.read_csv(folder / "summary.csv").iloc[0]
-        ax.plot(m["t"], r_hat, color=controller_colour(str(s["controller"])), label="R̂")
-        paused = ~np.isfinite(r_hat)
+        eps = sorted(m["episode"].dropna().unique()) if "episode" in m else [0]
+        shown = [eps[0]] if len(eps) == 1 else [eps[0], eps[-1]]
+        fig, ax = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+        colours = [controller_colour(str(s["controller"]))] if len(shown) == 1 else ["C0", "C3"]
+        for e, c in zip(shown, colours, strict=True):
+            me = m[m["episode"] == e] if "episode" in m else m
+            name = "" if len(shown) == 1 else (" first episode" if e == eps[0] else
+                                               f" last episode ({int(e)})")
+            ax[0].plot(me["t"], me["R_hat"], color=c, lw=1, label="R̂" + name)
+            ax[1].plot(me["t"], me["sigma"], color=c, lw=1, label="σ" + name)
+        last = m[m["episode"] == shown[-1]] if "episode" in m else m
+        if (last["phase"].astype(str) != "stand").any():  # the steps of the walk
+            mark_touchdowns(ax[0], last, colour="0.5", label="measured touch-down",
+                            nominal=False)
+        paused = ~np.isfinite(last["R_hat"].to_numpy())
         if paused.any():
-            ax.fill_between(m["t"], 0, 1, where=paused, color="0.85", lw=0,
-                            transform=ax.get_xaxis_transform(), label="P2 paused (R̂ empty)")
+            ax[0].fill_between(last["t"], 0, 1, where=paused, color="0.85", lw=0,
+                               transform=ax[0].get_xaxis_transform(),
+                               label="P2 paused (R̂ empty)")
         ok = np.isfinite(r_hat)
         if np.all(r_hat[ok] == 0.0):
             v = m["v"].to_numpy()[ok]
             why = (" and v = 0 (the critic starts at 0): no tick saw a penalty R̄ > 0"
                    if np.all(v == 0.0) else "")
-            ax.text(0.02, 0.9, f"R̂ = 0 at every step the learner ran{why}",
-                    transform=ax.transAxes, fontsize=8)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("R̂ [-]")
-        ax.set_title(f"Fig. 12: internal reinforcement, {_label(folder)}")
-        ax.grid(alpha=0.3)
-        legend_outside(ax)
+            ax[0].text(0.02, 0.9, f"R̂ = 0 at every step the learner ran{why}",
+                       transform=ax[0].transAxes, fontsize=8)
+        ax[0].set_ylabel("R̂ [-]")
+        ax[1].set_ylabel("SAM σ [N·m]")
+        ax[1].set_xlabel("t [s] (from the start of each episode)")
+        ax[0].set_title(f"Fig. 12: internal reinforcement, {_label(folder)}")
+        for a_ in ax:
+            a_.grid(alpha=0.3)
+            legend_outside(a_)
         out.append(save_figure(fig, folder / "figures" / "fig12_internal_reinforcement.png"))
     return out
 
