@@ -18,7 +18,9 @@ from omegaconf import MISSING, OmegaConf
 
 from bipedrl.control.compensator.garic import GaricConfig
 from bipedrl.control.compensator.pi import PIConfig
+from bipedrl.control.double_support import ForceSplitConfig
 from bipedrl.control.gains import GainConfig
+from bipedrl.control.qref import QRefConfig
 from bipedrl.gait.config import GaitConfig
 from bipedrl.sim.footpad import FootpadParams
 
@@ -236,6 +238,16 @@ class ControllerConfig:
     touch-down; needs ``tracking=computed_torque``."""
     p3: ImpactConfig = field(default_factory=ImpactConfig)
     """P3's gains, axes and switching window."""
+    qref: bool = False
+    """Sect. 4.4: P1 tracks q_ref from whole-body COG balancing (:mod:`bipedrl.control.qref`)
+    instead of q0; needs ``tracking=computed_torque`` and a gait."""
+    balancing: QRefConfig = field(default_factory=QRefConfig)
+    """The q_ref generator's tasks, gains and phase logic."""
+    force_split: bool = False
+    """Double support at the force level (:mod:`bipedrl.control.double_support`): P2 pauses
+    while both feet carry load, a per-foot wrench PI (eq. 11–14 on both feet) acts instead."""
+    split: ForceSplitConfig = field(default_factory=ForceSplitConfig)
+    """The per-foot wrench PI of double support."""
 
     def validate(self) -> None:
         _choice("controller.tracking", self.tracking, ("pd", "computed_torque"))
@@ -244,6 +256,9 @@ class ControllerConfig:
                               "(2·I/dt of the foot); larger destabilises the foot")
         self.compensator.validate()
         self.p3.validate()
+        if (self.qref or self.force_split) and self.tracking != "computed_torque":
+            raise ConfigError("controller.qref / controller.force_split need "
+                              "controller.tracking=computed_torque")
         if self.impact and self.tracking != "computed_torque":
             raise ConfigError("controller.impact=true needs controller.tracking=computed_torque "
                               "(P3 uses its model update)")

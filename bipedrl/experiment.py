@@ -151,7 +151,8 @@ def build(cfg: Config, out_dir: Path) -> Built:
     pivot = _sole_world(plant, nominal, paper_side)
     target = None if isinstance(reference, StandReference) else reference.gait.sole_forces0[0]
     sink, tilt = plant.preload(init, pivot, target)
-    b = Built(cfg, plant, make_controller(cfg, model), reference, init, sink)
+    b = Built(cfg, plant, make_controller(cfg, model, getattr(reference, "gait", None)),
+              reference, init, sink)
     b.pivot = pivot  # type: ignore[attr-defined]
     b.tilt = tilt  # type: ignore[attr-defined]
     b.paper_side = paper_side  # type: ignore[attr-defined]
@@ -188,8 +189,8 @@ def _anchored(plant: Plant, nominal: InitialState, q: np.ndarray, side: str) -> 
     return dataclasses.replace(nominal, q=q, base_pos=pw - Rb @ p1, base_quat=matrix_to_quat(Rb))
 
 
-def make_controller(cfg: Config, model) -> HybridController:
-    """The mix of Fig. 4 named by ``cfg.controller``."""
+def make_controller(cfg: Config, model, gait=None) -> HybridController:
+    """The mix of Fig. 4 named by ``cfg.controller`` (``gait``: the nominal gait, for q_ref)."""
     from bipedrl.control.hybrid import Compensator
 
     c = cfg.controller
@@ -202,7 +203,7 @@ def make_controller(cfg: Config, model) -> HybridController:
         from bipedrl.control.gains import joint_gains
         from bipedrl.control.tracking import ComputedTorque
 
-        P1 = ComputedTorque(model, *joint_gains(c.gains))
+        P1 = ComputedTorque(model, *joint_gains(c.gains), update_model=not c.qref)
     P2 = None
     k = c.compensator
     if k.kind != "none":
@@ -217,7 +218,19 @@ def make_controller(cfg: Config, model) -> HybridController:
         g = c.p3
         gains = impact_gains(g.omega_n, g.zeta, g.axes, g.window, g.f_max, g.m_max, g.fade)
         P3 = ImpactController(model, gains, cfg.dt, foot_sole_offset(model.params))
-    return HybridController(P1, P2, P3)  # type: ignore[arg-type]
+    # --- issue 11: q_ref (Sect. 4.4) and double support at the force level
+    qref = split = None
+    if c.qref:
+        from bipedrl.control.qref import Plan, QRefGenerator
+
+        if gait is None:
+            raise ValueError("controller.qref=true needs a gait (not gait=stand)")
+        qref = QRefGenerator(model, Plan.from_gait(gait), c.balancing, cfg.dt)
+    if c.force_split:
+        from bipedrl.control.double_support import ForceSplit
+
+        split = ForceSplit(model, c.split, cfg.dt)
+    return HybridController(P1, P2, P3, qref, split)  # type: ignore[arg-type]
 
 
 def make_learner(cfg: Config, **garic_extra):
@@ -385,6 +398,7 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
             s.support = support.update(s.foot_normal_force())
             ref = ref_src.at(k)
             tau = ctrl.torques(s, ref)
+            ref = ctrl.ref or ref  # q_ref where the controller made one (dq_<i> = q − q_ref)
             if s.support in ("left", "right"):
                 side = s.support  # the paper's numbering follows the support leg
             tau_sat, finite = _record_step(

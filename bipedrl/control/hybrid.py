@@ -16,6 +16,7 @@ nominal moments vanish), R = 1 when |ZMP − 0_zmp| exceeds ``zmp_error_limit``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Protocol
 
@@ -124,17 +125,39 @@ class Compensator:
 
 class HybridController:
     """P = P1 + P2 + K·P3: one ``torques(state, ref)`` like each of its terms (P3 carries its
-    switch K itself: zero torque while K = 0)."""
+    switch K itself: zero torque while K = 0).
 
-    def __init__(self, P1: Term, P2: Compensator | None = None, P3=None):
+    With ``qref`` (Sect. 4.4, :mod:`bipedrl.control.qref`) P1 and P2 get q_ref, q̇_ref, q̈_ref
+    in place of q0, q̇0, q̈0 (the model is updated here once, before q_ref is solved, so P1
+    must be built with ``update_model=False``). With ``split``
+    (:mod:`bipedrl.control.double_support`) double support is handled at the force level:
+    P2 pauses while both feet carry load and the per-foot wrench PI acts instead."""
+
+    def __init__(self, P1: Term, P2: Compensator | None = None, P3=None, qref=None,
+                 split=None):
         self.P1 = P1
         self.P2 = P2
         self.P3 = P3
+        self.qref = qref
+        self.split = split
+        self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
+        if self.qref is not None:
+            self.qref.m.update(state)
+            ref = self.qref.reference(state, ref)
+        self.ref = ref
         tau = self.P1.torques(state, ref)  # also updates the shared model for this step
-        if self.P2 is not None:
-            tau = tau + self.P2.torques(state, ref)
+        double = self.split is not None and state.support == "double"
+        if self.P2 is not None and not double:
+            ref2 = ref
+            if self.qref is not None and self.qref.cfg.zmp_to_p2:  # P2 puts the ZMP at p_d
+                ref2 = dataclasses.replace(ref, zmp0=self.qref.p_d)
+            tau = tau + self.P2.torques(state, ref2)
+        elif self.P2 is not None:
+            self.P2.R = math.nan
+        if self.split is not None:
+            tau = tau + self.split.torques(state, ref)  # zero unless both feet carry load
         if self.P3 is not None:
             tau = tau + self.P3.torques(state, ref)
         return tau
@@ -150,3 +173,7 @@ class HybridController:
             self.P2.reset_episode()
         if self.P3 is not None:
             self.P3.reset_episode()
+        if self.qref is not None:
+            self.qref.reset_episode()
+        if self.split is not None:
+            self.split.reset_episode()

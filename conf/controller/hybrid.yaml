@@ -4,3 +4,5 @@ defaults:
   - _self_
 name: hybrid
 impact: true
+qref: true
+force_split: true

@@ -1,0 +1,534 @@
+"""Sect. 4.4: q_ref by whole-body COG balancing (Sugihara & Nakamura), the slow part of Fig. 4.
+
+P2's fast ankle/hip/waist torques put the ZMP where the nominal ZMP 0_zmp is, but they fight
+joint tracking (P1 pulls back to q0): the compensated body tilts, the swing foot never lands on
+the slope, or strikes the ground in mid-swing on flat ground. The paper replaces q0 in eq. 3 by
+q_ref, computed in real time so that the motion keeps its contacts and the COG compensates the
+deviation of the real posture. Here q_ref is a *virtual robot* integrated by differential
+inverse kinematics on the controller's Pinocchio model, each control step:
+
+    v* = argmin_v  Σ_t w_t ‖J_t v − ẋ_t‖² + w_p ‖v_j − q̇_p‖² + μ ‖v‖²,
+    q_v ← q_v ⊕ v* dt,     q_ref = joints of q_v,  q̇_ref = v*_j,  q̈_ref = d/dt q̇_ref (filtered)
+
+with the tasks t (all world-aligned; ẋ_t = feed-forward + K_t · error):
+
+* contact feet (6-D, at the sole origin): every foot in contact holds the pose where it landed
+  (latched at the measured touch-down, drifting slowly towards the measured pose), so q_ref
+  never asks the body for a posture its feet cannot reach;
+* swing foot (6-D): its planned path relative to the nominal support sole, placed in the
+  *measured ground frame* under the support foot (a plane fitted to the support corners pushed
+  back out of the pad by their measured deflection δ = F/(k + F/t)), so on an unknown slope it
+  lands flat on the slope; the offset it has at lift-off fades out over the swing; a foot that
+  has not felt the ground at the end of its nominal swing keeps descending along the ground
+  normal at ``descent_speed``; one that lands early stops (it becomes a contact foot);
+* centre of mass (x, y): a COG–ZMP regulator on the linear inverted pendulum
+  (ω = √(g/z_c)): a reference COM c_r integrated as c̈_r = ω² (c_r − p_d) with the desired ZMP
+  p_d = 0_zmp + k_ξ (ξ_r − ξ_0) (ξ = c + ċ/ω the divergent component of motion, ξ_0 the
+  nominal one) clipped ``zmp_margin`` inside the soles in contact, pulled towards the measured
+  COM with ``tau_com``. With k_ξ → 0 the reference moves as the real COM does while P2 holds
+  the ZMP at 0_zmp (every millimetre the regulator moves the ZMP is ZMP error by the paper's
+  measure), k_ξ > 1 brings the DCM back to the plan;
+* trunk (pelvis) orientation (3-D): upright in the world (gravity), yaw as planned;
+* posture: towards the nominal joint angles q0, with what is left.
+
+Conventions (Pinocchio): the free-flyer velocity is in the LOCAL base frame, so the pelvis's
+world angular velocity is R ω_loc (Jacobian [0 R 0]); a sole point's linear Jacobian is
+J_lin − [r]× J_ang with r = R s (foot origin to sole origin, world axes).
+
+Phase logic from the sensors (debounced touch-down by force threshold), not from the clock.
+The controller sees only :class:`~bipedrl.state.State` and its own model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from bipedrl.jit import kernel
+from bipedrl.model.dynamics import N_BASE, NV, RobotModel
+from bipedrl.robot.urdf import foot_sole_offset
+from bipedrl.state import Reference, State
+
+
+@dataclass
+class QRefConfig:
+    """Settings of the q_ref generator (Sect. 4.4). Units SI."""
+
+    k_foot: float = 200.0
+    """Gain of the foot pose tasks (contact and swing), s⁻¹."""
+    k_swing: float = 20.0
+    """Gain of the swing foot task on the error of the MEASURED swing sole, s⁻¹ (integral
+    action through the virtual robot)."""
+    tau_offset: float = 0.01
+    """Low-pass time constant of the measured swing sole pose, s."""
+    k_com: float = 50.0
+    """Gain of the COM task towards the regulator's reference COM, s⁻¹."""
+    k_trunk: float = 50.0
+    """Gain of the trunk orientation task, s⁻¹."""
+    k_posture: float = 5.0
+    """Gain of the posture task towards q0, s⁻¹."""
+    w_contact: float = 100.0
+    """Weight of a contact foot task (per row; m⁻² and rad⁻² alike), 1."""
+    w_swing: float = 30.0
+    """Weight of the swing foot task, 1."""
+    w_com: float = 10.0
+    """Weight of the COM task, 1."""
+    w_trunk: float = 3.0
+    """Weight of the trunk orientation task, 1."""
+    w_posture: float = 0.01
+    """Weight of the posture task (per joint), 1."""
+    damping: float = 1e-6
+    """μ, Levenberg–Marquardt damping of the least-squares solve, 1."""
+    k_dcm: float = 0.0
+    """k_ξ: DCM feedback gain of the desired ZMP p_d = 0_zmp + k_ξ (ξ_r − ξ_0), 1."""
+    zmp_to_p2: bool = True
+    """P2 regulates the ZMP to the regulator's desired ZMP p_d instead of 0_zmp (the two are
+    equal for k_ξ = 0 away from the sole edges)."""
+    zmp_margin: float = 0.02
+    """The desired ZMP is clipped this far inside the soles in contact, m."""
+    tau_com: float = 0.2
+    """Time constant with which the reference COM is pulled to the measured one, s."""
+    com_height: float = 1.07
+    """z_c of the linear inverted pendulum, m."""
+    hold_tau: float = 0.5
+    """Time constant with which a contact foot's held pose follows its measured pose, s."""
+    touchdown_force: float = 50.0
+    """Sole-normal force above which a foot is taken as landed, N."""
+    liftoff_force: float = 20.0
+    """Sole-normal force below which a foot is taken as lifted, N."""
+    debounce: int = 3
+    """Control steps a force must stay beyond its threshold to change the contact, 1."""
+    descent_speed: float = 0.1
+    """A swing foot still in the air after its nominal swing descends along the ground normal
+    at this speed, m/s."""
+    fade: float = 0.7
+    """Fraction of the swing over which the lift-off offset of the swing foot fades out, 1."""
+    pad_k: float = 1.25e5
+    """The controller's estimate of the pad's vertical spring per corner, N/m."""
+    pad_thickness: float = 0.02
+    """The controller's estimate of the pad thickness, m."""
+    tau_ground: float = 0.02
+    """Low-pass time constant of the ground-plane estimate, s."""
+    qdd_filter: float = 0.01
+    """Low-pass time constant of q̈_ref = d/dt q̇_ref, s."""
+
+    def __post_init__(self) -> None:
+        for key in ("k_foot", "k_swing", "tau_offset", "k_com", "k_trunk", "k_posture", "w_contact", "w_swing", "w_com",
+                    "w_trunk", "com_height", "hold_tau", "tau_com", "tau_ground", "pad_k",
+                    "pad_thickness", "qdd_filter"):
+            if getattr(self, key) <= 0:
+                raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
+        if not self.liftoff_force < self.touchdown_force:
+            raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
+        if self.debounce < 1 or not 0.0 < self.fade <= 1.0:
+            raise ValueError("QRefConfig.debounce must be >= 1 and fade in (0, 1]")
+
+
+@dataclass
+class Plan:
+    """What q_ref needs of the nominal gait (flat ground, sampled every ``dt``)."""
+
+    dt: float
+    foot_pos: np.ndarray  # (N, 2, 3) sole origins [left, right], m
+    foot_rot: np.ndarray  # (N, 2, 3, 3) sole orientations
+    com: np.ndarray  # (N, 3) multibody COM, m
+    zmp: np.ndarray  # (N, 2) nominal ZMP on flat ground, m
+    support: np.ndarray  # (N,) "left" | "right" | "double"
+
+    @classmethod
+    def from_gait(cls, gait) -> Plan:
+        """From a :class:`~bipedrl.gait.nominal.NominalGait`."""
+        q = np.asarray(gait.foot_quat, float).reshape(-1, 4)
+        rot = np.array([pin.Quaternion(w, x, y, z).toRotationMatrix() for x, y, z, w in q])
+        return cls(dt=float(gait.t[1] - gait.t[0]), foot_pos=np.asarray(gait.foot_pos, float),
+                   foot_rot=rot.reshape(-1, 2, 3, 3), com=np.asarray(gait.com, float),
+                   zmp=np.asarray(gait.zmp_model, float), support=np.asarray(gait.support))
+
+    def index(self, t: float) -> int:
+        return min(max(int(round(t / self.dt)), 0), len(self.support) - 1)
+
+    def swing_foot(self, k: int) -> int:
+        """Foot (0 left, 1 right) that swings at sample k, −1 in double support."""
+        s = str(self.support[k])
+        return 1 if s == "left" else 0 if s == "right" else -1
+
+    def relative_swing(self, k: int, foot: int) -> tuple[np.ndarray, np.ndarray]:
+        """(p (3,), R (3, 3)) of the swing sole in the nominal support sole's frame."""
+        sup = 1 - foot
+        Rs = self.foot_rot[k, sup]
+        return (Rs.T @ (self.foot_pos[k, foot] - self.foot_pos[k, sup]),
+                Rs.T @ self.foot_rot[k, foot])
+
+    def swing_interval(self, k: int, foot: int) -> tuple[int, int]:
+        """(first, last + 1) sample of the nominal swing of ``foot`` that contains k."""
+        a = k
+        while a > 0 and self.swing_foot(a - 1) == foot:
+            a -= 1
+        b = k
+        n = len(self.support)
+        while b < n and self.swing_foot(b) == foot:
+            b += 1
+        return a, b
+
+
+def pad_deflection(F: np.ndarray, k: float, t: float) -> np.ndarray:
+    """Static pad deflection δ (m) of a corner carrying normal force F (N): k δ/(1 − δ/t) = F."""
+    F = np.maximum(np.asarray(F, float), 0.0)
+    return F / (k + F / t)
+
+
+def ground_plane(corners: np.ndarray, forces: np.ndarray, normal_guess: np.ndarray, k: float,
+                 t: float) -> tuple[np.ndarray, float]:
+    """(n (3,), d) of the ground plane n·p = d under one foot: its four corners (4, 3) pushed back
+    out of the pad along the normal by their deflection (forces (4,) N), least-squares plane."""
+    n = normal_guess / np.linalg.norm(normal_guess)
+    pts = corners + pad_deflection(forces, k, t)[:, None] * n  # (4, 3) on the undeformed ground
+    c = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - c)
+    nn = vt[2] if vt[2] @ n > 0 else -vt[2]
+    return nn, float(nn @ c)
+
+
+def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """(3,) e with exp([e]×) R = R_target (world axes), rad."""
+    return pin.log3(R_target @ R.T)
+
+
+@kernel
+def _solve(A, b, w, nb, wp, qdp, mu):  # pragma: no cover - compiled
+    """v (nv,) minimising Σ w_r (A_r v − b_r)² + wp Σ_j (v_j − qdp_j)² + mu |v|²: normal
+    equations H v = g solved by Cholesky (H symmetric positive definite)."""
+    m, n = A.shape
+    H = np.zeros((n, n))
+    g = np.zeros(n)
+    for r in range(m):
+        wr = w[r]
+        for i in range(n):
+            a = wr * A[r, i]
+            if a == 0.0:
+                continue
+            g[i] += a * b[r]
+            for j in range(i, n):
+                H[i, j] += a * A[r, j]
+    for i in range(n):
+        H[i, i] += mu
+        if i >= nb:
+            H[i, i] += wp
+            g[i] += wp * qdp[i - nb]
+    L = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            acc = H[j, i]
+            for k in range(j):
+                acc -= L[i, k] * L[j, k]
+            L[i, j] = math.sqrt(acc) if i == j else acc / L[j, j]
+    v = np.empty(n)
+    for i in range(n):
+        acc = g[i]
+        for k in range(i):
+            acc -= L[i, k] * v[k]
+        v[i] = acc / L[i, i]
+    for i in range(n - 1, -1, -1):
+        acc = v[i]
+        for k in range(i + 1, n):
+            acc -= L[k, i] * v[k]
+        v[i] = acc / L[i, i]
+    return v
+
+
+def solve_reference(A, b, w, wp, qdp, mu) -> np.ndarray:
+    """:func:`_solve` in numpy (the readable form; a test checks the two agree)."""
+    n = A.shape[1]
+    H = A.T @ (w[:, None] * A) + mu * np.eye(n)
+    H[N_BASE:, N_BASE:] += wp * np.eye(n - N_BASE)
+    g = A.T @ (w * b)
+    g[N_BASE:] += wp * qdp
+    return np.linalg.solve(H, g)
+
+
+class QRefGenerator:
+    """q_ref, q̇_ref, q̈_ref each control step (module docstring). Call :meth:`reference` after
+    ``model.update(state)`` of this step; it returns the :class:`Reference` with q0, q̇0, q̈0
+    replaced by q_ref, q̇_ref, q̈_ref (the nominal ZMP and forces unchanged)."""
+
+    def __init__(self, model: RobotModel, plan: Plan, cfg: QRefConfig, dt: float):
+        self.m = model
+        self.plan = plan
+        self.cfg = cfg
+        self.dt = dt
+        self.data = model.model.createData()  # the virtual robot's
+        self.data_meas = model.model.createData()  # the measured robot's COM
+        self.sole = foot_sole_offset(model.params)  # (3,) sole origin in the foot frame
+        self.omega = math.sqrt(9.81 / cfg.com_height)
+        self.reset_episode()
+
+    # --- episode state -------------------------------------------------------------
+    def reset_episode(self) -> None:
+        self.q_v: np.ndarray | None = None  # (25,) virtual configuration
+        self.v = np.zeros(NV)
+        self.qdd = np.zeros(NV - N_BASE)
+        self.contact = np.array([True, True])
+        self._count = np.zeros(2, dtype=int)
+        self.hold_p = np.zeros((2, 3))  # held sole poses of contact feet, world
+        self.hold_R = np.tile(np.eye(3), (2, 1, 1))
+        self.n_g = np.array([0.0, 0.0, 1.0])  # ground plane n·p = d (estimate)
+        self.d_g = 0.0
+        self.swing = -1  # foot on a swing path, −1 none
+        self.lift = (np.zeros(3), np.zeros(3))  # offset at lift-off (position, rotation vector)
+        self.frame = (np.zeros(3), np.eye(3))  # ground frame under the support foot
+        self.descent = 0.0  # m descended past the nominal swing end
+        self.target_prev: np.ndarray | None = None
+        self.c_r = np.zeros(2)
+        self.cd_r = np.zeros(2)
+        self.p_d = np.zeros(2)
+        self.touchdown_t = [math.nan, math.nan]  # last measured touch-down of each foot, s
+        self._done: dict[int, int] = {}  # foot -> first sample of its last swing started
+        self._prev_swing = -1
+        self.off_p = np.zeros(3)  # low-passed measured swing sole: position, m
+        self.off_r = np.zeros(3)  # and orientation (rotation vector), rad
+        self._fresh = True
+
+    # --- helpers ----------------------------------------------------------------------
+    def sole_pose(self, data, foot: int) -> tuple[np.ndarray, np.ndarray]:
+        oMi = data.oMi[self.m.foot_joint_ids[foot]]
+        return oMi.translation + oMi.rotation @ self.sole, oMi.rotation.copy()
+
+    def sole_jacobian(self, data, q, foot: int) -> np.ndarray:
+        """(6, 24) [v_sole; ω] world-aligned of the sole origin: J_lin − [r]× J_ang."""
+        jid = self.m.foot_joint_ids[foot]
+        J = pin.getJointJacobian(self.m.model, data, jid, pin.LOCAL_WORLD_ALIGNED).copy()
+        r = data.oMi[jid].rotation @ self.sole
+        J[:3] -= np.cross(r[:, None], J[3:], axis=0)  # [r]× J_ang column by column
+        return J
+
+    def _update_contact(self, fz: np.ndarray, state: State) -> list[int]:
+        """Debounced contact of each foot; returns the feet that touched down this step."""
+        c = self.cfg
+        landed = []
+        for i in (0, 1):
+            change = (fz[i] > c.touchdown_force) if not self.contact[i] else \
+                (fz[i] < c.liftoff_force)
+            self._count[i] = self._count[i] + 1 if change else 0
+            if self._count[i] >= c.debounce:
+                self.contact[i] = not self.contact[i]
+                self._count[i] = 0
+                if self.contact[i]:
+                    landed.append(i)
+                    self.touchdown_t[i] = state.t
+        return landed
+
+    def _ground(self, state: State, first: bool) -> None:
+        """Low-pass estimate of the ground plane from every foot with all four corners loaded
+        (the first estimate unfiltered, from the sole normal of the most loaded foot)."""
+        a = self.dt / self.cfg.tau_ground
+        if first:
+            i = int(np.argmax(state.foot_normal_force()))
+            self.n_g = self.m.foot_rot[i][:, 2].copy()
+            self.n_g, self.d_g = ground_plane(state.corner_points[i], state.sole_forces[i],
+                                              self.n_g, self.cfg.pad_k, self.cfg.pad_thickness)
+        for i in (0, 1):
+            f = state.sole_forces[i]
+            if np.all(f > 5.0):
+                n, d = ground_plane(state.corner_points[i], f, self.n_g, self.cfg.pad_k,
+                                    self.cfg.pad_thickness)
+                self.n_g = self.n_g + a * (n - self.n_g)
+                self.n_g /= np.linalg.norm(self.n_g)
+                self.d_g = self.d_g + a * (d - self.d_g)
+
+    def ground_frame(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(origin, R) of the ground frame under a sole at (p, R): origin = p projected onto the
+        ground plane, z = ground normal, x = the sole's x projected onto the plane."""
+        n = self.n_g
+        o = p - (n @ p - self.d_g) * n
+        x = R[:, 0] - (R[:, 0] @ n) * n
+        x /= np.linalg.norm(x)
+        return o, np.column_stack([x, np.cross(n, x), n])
+
+    # --- the step --------------------------------------------------------------------
+    def reference(self, state: State, ref: Reference) -> Reference:
+        c, m, dt = self.cfg, self.m, self.dt
+        model = m.model
+        q_meas = m.q_pin  # filled by model.update(state) this step
+        fz = state.foot_normal_force()
+        first = self.q_v is None
+        if first:
+            self.q_v = q_meas.copy()
+            for i in (0, 1):
+                self.contact[i] = fz[i] > c.touchdown_force
+        landed = self._update_contact(fz, state)
+        self._ground(state, first)
+        meas = [(m.foot_pos[i] + m.foot_rot[i] @ self.sole, m.foot_rot[i]) for i in (0, 1)]
+        if first:
+            for i in (0, 1):
+                self.hold_p[i], self.hold_R[i] = meas[i][0].copy(), meas[i][1].copy()
+        if landed:  # a landed foot's target is where it landed. With two feet down q_ref must
+            # close the chain through the REAL feet (the virtual robot differs from the real one
+            # by the support foot's rocking, which the swing task compensated): the virtual
+            # robot is re-synchronised to the measured configuration and both feet are held
+            # where they are (measured: holding the virtual poses left a 0.05 rad leg error
+            # the two legs fought over, and the pads bounced at 1.7 kN).
+            self.q_v = q_meas.copy()
+            for i in (0, 1):
+                if self.contact[i]:
+                    self.hold_p[i], self.hold_R[i] = meas[i][0].copy(), meas[i][1].copy()
+            if self.swing in landed:
+                self.swing = -1
+        a = dt / c.hold_tau
+        for i in (0, 1):
+            if self.contact[i]:  # held pose drifts slowly to the measured pose
+                self.hold_p[i] += a * (meas[i][0] - self.hold_p[i])
+                self.hold_R[i] = self.hold_R[i] @ pin.exp3(a * pin.log3(self.hold_R[i].T
+                                                                         @ meas[i][1]))
+
+        # --- phase: the nominal swing foot leaves when the plan says, lands when it feels it
+        k = self.plan.index(state.t)
+        sw = self.plan.swing_foot(k)
+        if sw >= 0 and self.swing != sw:
+            start = self.plan.swing_interval(k, sw)[0]
+            if start != self._done.get(sw):  # a new nominal swing (not one already landed)
+                self._lift_off(sw, k, meas)
+                self._done[sw] = start
+        q_v = self.q_v
+        pin.computeJointJacobians(model, self.data, q_v)  # also the forward kinematics
+        rows, rhs, wts = [], [], []
+        for i in (0, 1):
+            p_v, R_v = self.sole_pose(self.data, i)
+            J = self.sole_jacobian(self.data, q_v, i)
+            if i == self.swing:
+                p_t, R_t = self._swing_target(i, k, state.t)
+                w = c.w_swing
+            else:
+                p_t, R_t = self.hold_p[i], self.hold_R[i]
+                w = c.w_contact
+            ff = np.zeros(6)
+            if i == self.swing:
+                if self.target_prev is not None and self._prev_swing == i:  # feed-forward
+                    ff[:3] = (p_t - self.target_prev[:3]) / dt
+                    ff[3:] = pin.log3(R_t @ pin.exp3(self.target_prev[3:]).T) / dt
+                self.target_prev = np.concatenate([p_t, pin.log3(R_t)])
+                # closed on the MEASURED swing sole (low-passed): the real body differs from
+                # the virtual one by the support foot's rocking on its pad (≈ 4 mm at the
+                # landing foot for 10 mrad); the virtual robot integrates the error
+                p_m, R_m = self._measured_swing(meas[i])
+                e = np.concatenate([p_t - p_m, rotation_error(R_t, R_m)])
+                gain = c.k_swing
+            else:
+                e = np.concatenate([p_t - p_v, rotation_error(R_t, R_v)])
+                gain = c.k_foot
+            rows.append(J)
+            rhs.append(ff + gain * e)
+            wts.append(np.full(6, w))
+        self._prev_swing = self.swing
+        # COM (x, y) by the COG–ZMP regulator
+        com_v = pin.centerOfMass(model, self.data, q_v, False)
+        Jc = pin.jacobianCenterOfMass(model, self.data, q_v, False)[:2]
+        self._com_reference(state, ref, k, first)
+        rows.append(Jc)
+        rhs.append(self.cd_r + c.k_com * (self.c_r - com_v[:2]))
+        wts.append(np.full(2, c.w_com))
+        # trunk upright in the world: ω_world = R ω_loc -> J = [0 R 0]
+        Rb = pin.Quaternion(q_v[6], q_v[3], q_v[4], q_v[5]).toRotationMatrix()
+        Jt = np.zeros((3, NV))
+        Jt[:, 3:6] = Rb
+        rows.append(Jt)
+        rhs.append(c.k_trunk * rotation_error(np.eye(3), Rb))
+        wts.append(np.full(3, c.w_trunk))
+        A = np.vstack(rows)  # (17, 24)
+        assert A.shape[0] == sum(len(x) for x in wts)
+        b = np.concatenate(rhs)
+        w = np.concatenate(wts)
+        qdp = ref.dq0 + c.k_posture * (ref.q0 - q_v[7:])
+        v = _solve(A, b, w, N_BASE, c.w_posture, qdp, c.damping)
+        # q̈_ref: low-pass of d/dt q̇_ref
+        beta = dt / (c.qdd_filter + dt)
+        if not first:
+            self.qdd += beta * ((v[N_BASE:] - self.v[N_BASE:]) / dt - self.qdd)
+        self.v = v
+        self.q_v = pin.integrate(model, q_v, v * dt)
+        return Reference(q0=self.q_v[7:].copy(), dq0=v[N_BASE:].copy(), ddq0=self.qdd.copy(),
+                         zmp0=ref.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
+                         F0_landing=ref.F0_landing)
+
+    def _measured_swing(self, meas) -> tuple[np.ndarray, np.ndarray]:
+        """The measured swing sole pose, low-passed with ``tau_offset`` (the pad's vertical mode
+        of the support foot, ≈ 12 Hz, is kept out of the loop)."""
+        p_m, R_m = meas
+        if self._fresh:
+            self.off_p, self.off_r, self._fresh = p_m.copy(), pin.log3(R_m), False
+        a = self.dt / self.cfg.tau_offset
+        self.off_p += a * (p_m - self.off_p)
+        R_f = pin.exp3(self.off_r)
+        self.off_r = pin.log3(R_f @ pin.exp3(a * pin.log3(R_f.T @ R_m)))
+        return self.off_p, pin.exp3(self.off_r)
+
+    def _lift_off(self, foot: int, k: int, meas) -> None:
+        """Start the swing of ``foot``: latch the ground frame under the support foot and the
+        offset of the real foot from its path (faded out over the swing)."""
+        sup = 1 - foot
+        self.swing = foot
+        self.contact[foot] = False
+        self.descent = 0.0
+        self.frame = self.ground_frame(self.hold_p[sup], self.hold_R[sup])
+        self._interval = self.plan.swing_interval(k, foot)
+        p_rel, R_rel = self.plan.relative_swing(k, foot)
+        o, Rg = self.frame
+        p_nom, R_nom = o + Rg @ p_rel, Rg @ R_rel
+        p, R = meas[foot]
+        self.lift = (p - p_nom, pin.log3(R @ R_nom.T))
+        self._fresh = True
+
+    def _swing_target(self, foot: int, k: int, t: float) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._interval
+        o, Rg = self.frame
+        if k < b and self.plan.swing_foot(k) == foot:
+            p_rel, R_rel = self.plan.relative_swing(k, foot)
+            s = (k - a) / max(b - a, 1)
+        else:  # late: the nominal swing has ended and the foot is still in the air
+            p_rel, R_rel = self.plan.relative_swing(b - 1, foot)
+            self.descent += self.cfg.descent_speed * self.dt
+            s = 1.0
+        fade = max(0.0, 1.0 - s / self.cfg.fade)
+        fade = fade * fade * (3 - 2 * fade)  # smooth
+        p = o + Rg @ p_rel + fade * self.lift[0] - self.descent * Rg[:, 2]
+        R = pin.exp3(fade * self.lift[1]) @ Rg @ R_rel
+        return p, R
+
+    def _com_reference(self, state: State, ref: Reference, k: int, first: bool) -> None:
+        """The COG–ZMP regulator: integrate c_r by the LIPM with the clipped desired ZMP p_d."""
+        c, dt, w = self.cfg, self.dt, self.omega
+        model = self.m.model
+        pin.centerOfMass(model, self.data_meas, self.m.q_pin, self.m.v_pin, False)
+        com, vcom = self.data_meas.com[0][:2], self.data_meas.vcom[0][:2]
+        if first:
+            self.c_r, self.cd_r = com.copy(), vcom.copy()
+        pl = self.plan
+        kp = min(k + 1, len(pl.support) - 1)
+        off = pl.com[k, :2] - pl.zmp[k]  # nominal COM relative to the nominal ZMP
+        c0 = ref.zmp0 + off  # gravity-consistent nominal COM in the world
+        cd0 = (pl.com[kp, :2] - pl.com[k, :2]) / pl.dt
+        xi0 = c0 + cd0 / w
+        xi = self.c_r + self.cd_r / w
+        p_d = ref.zmp0 + c.k_dcm * (xi - xi0)
+        self.p_d = self._clip_to_soles(p_d, state)
+        cdd = w * w * (self.c_r - self.p_d)
+        self.c_r = self.c_r + dt * self.cd_r + 0.5 * dt * dt * cdd
+        self.cd_r = self.cd_r + dt * cdd
+        a = dt / c.tau_com
+        self.c_r += a * (com - self.c_r)
+        self.cd_r += a * (vcom - self.cd_r)
+
+    def _clip_to_soles(self, p: np.ndarray, state: State) -> np.ndarray:
+        """p clipped into the bounding box of the soles in contact shrunk by ``zmp_margin``."""
+        feet = [i for i in (0, 1) if self.contact[i]]
+        if not feet:
+            return p
+        pts = state.corner_points[feet].reshape(-1, 3)[:, :2]
+        lo, hi = pts.min(axis=0) + self.cfg.zmp_margin, pts.max(axis=0) - self.cfg.zmp_margin
+        return np.clip(p, np.minimum(lo, hi), np.maximum(lo, hi))
+
+
+__all__ = ["Plan", "QRefConfig", "QRefGenerator", "ground_plane", "pad_deflection",
+           "solve_reference"]
