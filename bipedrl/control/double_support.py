@@ -45,7 +45,13 @@ class ForceSplitConfig:
     """ζ, 1."""
     axes: list[str] = field(default_factory=lambda: ["fz", "mx", "my"])
     """Components of ΔF fed back (among fx fy fz mx my mz)."""
+    share: str = "zmp"
+    """How the load is shared: ``nominal`` (the nominal sensor forces F_i⁰, scaled) or ``zmp``
+    (the share that puts the ZMP at the desired ZMP of the reference, ``ref.zmp0``: with q_ref
+    on, the COG–ZMP regulator's p_d), 1."""
     min_share: float = 0.05
+    p2_fade: float = 0.03
+    """P2 fades out over this time when both feet carry load and back in after, s."""
     """Smallest share of the total normal force asked of a loaded foot whose nominal share is
     not zero, 1."""
     contact_force: float = 50.0
@@ -61,8 +67,39 @@ class ForceSplitConfig:
         bad = [a for a in self.axes if a not in AXES]
         if bad:
             raise ValueError(f"ForceSplitConfig.axes must be among {AXES}, got {bad}")
+        if self.share not in ("nominal", "zmp"):
+            raise ValueError(f"ForceSplitConfig.share={self.share!r}: valid nominal, zmp")
         if not 0.0 <= self.min_share < 0.5:
             raise ValueError("ForceSplitConfig.min_share must be in [0, 0.5)")
+
+
+def zmp_shares(p_d: np.ndarray, centres: np.ndarray, min_share: float) -> np.ndarray:
+    """(2,) shares [left, right] of the total normal force that put the ZMP of two feet with
+    their centres of pressure at ``centres`` (2, 3) as near ``p_d`` (2,) as the segment
+    between them allows: w_R = (p_d − c_L)·(c_R − c_L)/|c_R − c_L|², clipped to
+    [min_share, 1 − min_share]."""
+    a, b = centres[0, :2], centres[1, :2]
+    d = b - a
+    wR = float(np.clip((p_d - a) @ d / (d @ d), min_share, 1.0 - min_share))
+    return np.array([1.0 - wR, wR])
+
+
+def zmp_wrenches(state: State, p_d: np.ndarray, centres: np.ndarray,
+                 min_share: float) -> np.ndarray:
+    """(2, 6) desired wrench of each foot about ``centres`` (2, 3), world axes: the measured
+    total normal force shared by :func:`zmp_shares`, each foot's centre of pressure at its
+    centre (zero moment there)."""
+    share = zmp_shares(p_d, centres, min_share)
+    F = state.foot_normal_force().sum()
+    out = np.zeros((2, 6))
+    for i in (0, 1):
+        pts = state.corner_points[i]
+        n = np.cross(pts[2] - pts[0], pts[1] - pts[0])
+        n /= np.linalg.norm(n)
+        if n[2] < 0:
+            n = -n
+        out[i, :3] = share[i] * F * n
+    return out
 
 
 def desired_wrenches(state: State, F0: np.ndarray, centres: np.ndarray,
@@ -129,13 +166,16 @@ class ForceSplit:
             self.I_Q[:] = 0.0
         m = self.model
         centres = state.corner_points.mean(axis=1)  # (2, 3) sole centres, world
-        Fd = desired_wrenches(state, ref.sole_forces0, centres, c.min_share)
+        if c.share == "zmp":
+            Fd = zmp_wrenches(state, ref.zmp0, centres, c.min_share)
+        else:
+            Fd = desired_wrenches(state, ref.sole_forces0, centres, c.min_share)
         tau = np.zeros(18)
         for i in (0, 1):
             f = state.corner_forces[i]
             r = state.corner_points[i] - centres[i]
             F = np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])
-            if not np.any(ref.sole_forces0[i] > 0.0):
+            if c.share == "nominal" and not np.any(ref.sole_forces0[i] > 0.0):
                 Fd[i] = 0.0  # nominally unloaded: nothing asked, nothing given
                 self.I_dF[i] = 0.0
                 self.I_Q[i] = 0.0

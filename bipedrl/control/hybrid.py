@@ -96,9 +96,11 @@ class Compensator:
         self._distribute = distribute
         self.R = 0.0
         self.P_dr = np.zeros(2)
+        self.pause_nominal_double = True  # pause while the nominal phase is double support
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        if state.support == "none" or (ref.support == "double" and state.support != "double"):
+        if state.support == "none" or (self.pause_nominal_double and ref.support == "double"
+                                        and state.support != "double"):
             # No contact, or the nominal weight transfer to a foot that has not landed yet:
             # the nominal ZMP then moves towards a foot that carries nothing, and joint torques
             # of the support leg cannot put it there (measured: chasing it saturated the ankle
@@ -141,6 +143,10 @@ class HybridController:
         self.qref = qref
         self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
+        self.k_p2 = 1.0  # P2's weight (1 outside double support when ``split`` is on)
+        self.dt_fade = 1e-3 / max(split.cfg.p2_fade, 1e-3) if split is not None else 1.0
+        if P2 is not None and (qref is not None or split is not None):
+            P2.pause_nominal_double = False  # the phase follows the sensors, not the clock
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         if self.qref is not None:
@@ -148,18 +154,27 @@ class HybridController:
             ref = self.qref.reference(state, ref)
         self.ref = ref
         tau = self.P1.torques(state, ref)  # also updates the shared model for this step
+        tau1 = tau
         double = self.split is not None and state.support == "double"
-        if self.P2 is not None and not double:
-            ref2 = ref
-            if self.qref is not None and self.qref.cfg.zmp_to_p2:  # P2 puts the ZMP at p_d
-                ref2 = dataclasses.replace(ref, zmp0=self.qref.p_d)
-            tau = tau + self.P2.torques(state, ref2)
-        elif self.P2 is not None:
-            self.P2.R = math.nan
-        if self.split is not None:
-            tau = tau + self.split.torques(state, ref)  # zero unless both feet carry load
+        if self.P2 is not None:
+            if self.split is not None:  # P2 fades out in double support and back in after
+                # (an abrupt pause, at the nominal or the measured touch-down, dropped its
+                # ≈ 100 N·m at once: the body fell onto the support pad, 1.6 kN)
+                step = self.dt_fade
+                self.k_p2 = max(0.0, self.k_p2 - step) if double else min(1.0, self.k_p2 + step)
+            if self.k_p2 > 0.0:
+                ref2 = ref
+                if self.qref is not None and self.qref.cfg.zmp_to_p2:  # the ZMP to p_d
+                    ref2 = dataclasses.replace(ref, zmp0=self.qref.p_d)
+                tau = tau + self.k_p2 * self.P2.torques(state, ref2)
+            else:
+                self.P2.R = math.nan
+        if self.split is not None:  # zero unless both feet carry load
+            ref3 = ref if self.qref is None else dataclasses.replace(ref, zmp0=self.qref.p_d)
+            tau = tau + self.split.torques(state, ref3)
         if self.P3 is not None:
             tau = tau + self.P3.torques(state, ref)
+        self.tau_P1 = tau1  # (18,) P1's part of the last step, N·m
         return tau
 
     def signals(self) -> tuple[float, float, float, float]:
@@ -177,3 +192,4 @@ class HybridController:
             self.qref.reset_episode()
         if self.split is not None:
             self.split.reset_episode()
+        self.k_p2 = 1.0

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from bipedrl.balance.polygon import support_polygon
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, NV, RobotModel
 from bipedrl.robot.urdf import foot_sole_offset
@@ -66,6 +67,11 @@ class QRefConfig:
     """Low-pass time constant of the measured swing sole pose, s."""
     k_com: float = 50.0
     """Gain of the COM task towards the regulator's reference COM, s⁻¹."""
+    w_height: float = 10.0
+    """Weight of the COM height task, 1."""
+    tau_height: float = 0.1
+    """Time constant with which the COM height target approaches the nominal height above the
+    estimated ground, s."""
     k_trunk: float = 50.0
     """Gain of the trunk orientation task, s⁻¹."""
     k_posture: float = 5.0
@@ -78,12 +84,18 @@ class QRefConfig:
     """Weight of the COM task, 1."""
     w_trunk: float = 3.0
     """Weight of the trunk orientation task, 1."""
+    tau_trunk: float = 0.1
+    """After a touch-down re-synchronises the virtual robot, its trunk target returns from the
+    measured orientation to upright with this time constant, s."""
     w_posture: float = 0.01
     """Weight of the posture task (per joint), 1."""
     damping: float = 1e-6
     """μ, Levenberg–Marquardt damping of the least-squares solve, 1."""
     k_dcm: float = 0.0
     """k_ξ: DCM feedback gain of the desired ZMP p_d = 0_zmp + k_ξ (ξ_r − ξ_0), 1."""
+    k_dcm_double: float = 2.0
+    """k_ξ while both feet are in contact, 1 (the weight transfer: the DCM must come back over
+    the new support before the next step)."""
     zmp_to_p2: bool = True
     """P2 regulates the ZMP to the regulator's desired ZMP p_d instead of 0_zmp (the two are
     equal for k_ξ = 0 away from the sole edges)."""
@@ -116,8 +128,9 @@ class QRefConfig:
     """Low-pass time constant of q̈_ref = d/dt q̇_ref, s."""
 
     def __post_init__(self) -> None:
-        for key in ("k_foot", "k_swing", "tau_offset", "k_com", "k_trunk", "k_posture", "w_contact", "w_swing", "w_com",
-                    "w_trunk", "com_height", "hold_tau", "tau_com", "tau_ground", "pad_k",
+        for key in ("k_foot", "k_swing", "tau_offset", "k_com", "k_trunk", "k_posture",
+                    "w_contact", "w_swing", "w_com", "w_trunk", "tau_trunk", "tau_height",
+                    "com_height", "hold_tau", "tau_com", "tau_ground", "pad_k",
                     "pad_thickness", "qdd_filter"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
@@ -190,6 +203,26 @@ def ground_plane(corners: np.ndarray, forces: np.ndarray, normal_guess: np.ndarr
     _, _, vt = np.linalg.svd(pts - c)
     nn = vt[2] if vt[2] @ n > 0 else -vt[2]
     return nn, float(nn @ c)
+
+
+def clip_to_polygon(p: np.ndarray, poly: np.ndarray, margin: float) -> np.ndarray:
+    """``p`` (2,) moved into the convex CCW polygon (m, 2) shrunk by ``margin`` (m): the
+    polygon is the intersection of the half-planes left of its edges, each shifted inwards by
+    ``margin``; a few passes of projection onto the violated half-planes (exact for one
+    violated edge, close at a vertex)."""
+    q = np.asarray(p, float).copy()
+    V = np.asarray(poly, float)
+    if len(V) < 3:
+        return V.mean(axis=0) if len(V) else q
+    e = np.roll(V, -1, axis=0) - V
+    n = np.column_stack([-e[:, 1], e[:, 0]]) / np.hypot(e[:, 0], e[:, 1])[:, None]  # inward
+    for _ in range(4):
+        d = np.einsum("ij,ij->i", q - V, n) - margin  # (m,) < 0: outside the shifted edge
+        if d.min() >= -1e-9:
+            break
+        j = int(np.argmin(d))
+        q -= d[j] * n[j]
+    return q
 
 
 def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -282,14 +315,18 @@ class QRefGenerator:
         self.descent = 0.0  # m descended past the nominal swing end
         self.target_prev: np.ndarray | None = None
         self.c_r = np.zeros(2)
+        self.z_r = 0.0  # COM height target, m
         self.cd_r = np.zeros(2)
         self.p_d = np.zeros(2)
         self.touchdown_t = [math.nan, math.nan]  # last measured touch-down of each foot, s
         self._done: dict[int, int] = {}  # foot -> first sample of its last swing started
         self._prev_swing = -1
+        self._last_swing = -1  # the foot of the last nominal swing started
+        self.lifted: list[int] = []
         self.off_p = np.zeros(3)  # low-passed measured swing sole: position, m
         self.off_r = np.zeros(3)  # and orientation (rotation vector), rad
         self._fresh = True
+        self.R_trunk = np.eye(3)  # trunk orientation target (upright, after a re-sync blended)
 
     # --- helpers ----------------------------------------------------------------------
     def sole_pose(self, data, foot: int) -> tuple[np.ndarray, np.ndarray]:
@@ -305,9 +342,11 @@ class QRefGenerator:
         return J
 
     def _update_contact(self, fz: np.ndarray, state: State) -> list[int]:
-        """Debounced contact of each foot; returns the feet that touched down this step."""
+        """Debounced contact of each foot; returns the feet that touched down this step (and
+        notes in ``self.lifted`` those that left the ground)."""
         c = self.cfg
         landed = []
+        self.lifted = []
         for i in (0, 1):
             change = (fz[i] > c.touchdown_force) if not self.contact[i] else \
                 (fz[i] < c.liftoff_force)
@@ -318,6 +357,8 @@ class QRefGenerator:
                 if self.contact[i]:
                     landed.append(i)
                     self.touchdown_t[i] = state.t
+                else:
+                    self.lifted.append(i)
         return landed
 
     def _ground(self, state: State, first: bool) -> None:
@@ -356,6 +397,12 @@ class QRefGenerator:
         first = self.q_v is None
         if first:
             self.q_v = q_meas.copy()
+            self.R_trunk = pin.Quaternion(q_meas[6], q_meas[3], q_meas[4],
+                                          q_meas[5]).toRotationMatrix()
+            pin.centerOfMass(model, self.data_meas, q_meas, m.v_pin, False)
+            self.z_r = float(self.data_meas.com[0][2])
+            self.c_r = self.data_meas.com[0][:2].copy()  # the regulator restarts from the
+            self.cd_r = self.data_meas.vcom[0][:2].copy()  # measured COM (no jump of q_ref)
             for i in (0, 1):
                 self.contact[i] = fz[i] > c.touchdown_force
         landed = self._update_contact(fz, state)
@@ -371,6 +418,12 @@ class QRefGenerator:
             # where they are (measured: holding the virtual poses left a 0.05 rad leg error
             # the two legs fought over, and the pads bounced at 1.7 kN).
             self.q_v = q_meas.copy()
+            self.R_trunk = pin.Quaternion(q_meas[6], q_meas[3], q_meas[4],
+                                          q_meas[5]).toRotationMatrix()
+            pin.centerOfMass(model, self.data_meas, q_meas, m.v_pin, False)
+            self.z_r = float(self.data_meas.com[0][2])
+            self.c_r = self.data_meas.com[0][:2].copy()  # the regulator restarts from the
+            self.cd_r = self.data_meas.vcom[0][:2].copy()  # measured COM (no jump of q_ref)
             for i in (0, 1):
                 if self.contact[i]:
                     self.hold_p[i], self.hold_R[i] = meas[i][0].copy(), meas[i][1].copy()
@@ -391,6 +444,14 @@ class QRefGenerator:
             if start != self._done.get(sw):  # a new nominal swing (not one already landed)
                 self._lift_off(sw, k, meas)
                 self._done[sw] = start
+        for i in self.lifted:  # a landed foot lost its contact (a touch-down that was only a
+            # graze, or a bounce): it goes on along its path, and past its end descends along
+            # the ground normal until it feels the ground again (measured: holding it where it
+            # grazed left the body on one leg, which the COM task then extended into a hop)
+            if i != self.swing and i in self._done and i == self._last_swing:
+                self.swing = i
+                self.lift = (np.zeros(3), np.zeros(3))
+                self._fresh = True
         q_v = self.q_v
         pin.computeJointJacobians(model, self.data, q_v)  # also the forward kinematics
         rows, rhs, wts = [], [], []
@@ -424,17 +485,31 @@ class QRefGenerator:
         self._prev_swing = self.swing
         # COM (x, y) by the COG–ZMP regulator
         com_v = pin.centerOfMass(model, self.data, q_v, False)
-        Jc = pin.jacobianCenterOfMass(model, self.data, q_v, False)[:2]
+        Jc = pin.jacobianCenterOfMass(model, self.data, q_v, False)  # (3, 24)
         self._com_reference(state, ref, k, first)
+        # height: the nominal COM height above the (estimated) ground under the reference COM,
+        # approached with tau_height (without it the free pelvis height drifted up 3 mm in
+        # single support and the support foot left its pad before the touch-down)
+        n = self.n_g
+        z_g = (self.d_g - n[0] * self.c_r[0] - n[1] * self.c_r[1]) / n[2]
+        h = z_g + self.plan.com[k, 2]
+        if first:
+            self.z_r = float(com_v[2])
+        self.z_r += (dt / c.tau_height) * (h - self.z_r)
+        zd = -(n[0] * self.cd_r[0] + n[1] * self.cd_r[1]) / n[2]
         rows.append(Jc)
-        rhs.append(self.cd_r + c.k_com * (self.c_r - com_v[:2]))
-        wts.append(np.full(2, c.w_com))
+        rhs.append(np.array([self.cd_r[0] + c.k_com * (self.c_r[0] - com_v[0]),
+                             self.cd_r[1] + c.k_com * (self.c_r[1] - com_v[1]),
+                             zd + c.k_com * (self.z_r - com_v[2])]))
+        wts.append(np.array([c.w_com, c.w_com, c.w_height]))
         # trunk upright in the world: ω_world = R ω_loc -> J = [0 R 0]
         Rb = pin.Quaternion(q_v[6], q_v[3], q_v[4], q_v[5]).toRotationMatrix()
         Jt = np.zeros((3, NV))
         Jt[:, 3:6] = Rb
         rows.append(Jt)
-        rhs.append(c.k_trunk * rotation_error(np.eye(3), Rb))
+        up = np.eye(3)
+        self.R_trunk = self.R_trunk @ pin.exp3((dt / c.tau_trunk) * pin.log3(self.R_trunk.T @ up))
+        rhs.append(c.k_trunk * rotation_error(self.R_trunk, Rb))
         wts.append(np.full(3, c.w_trunk))
         A = np.vstack(rows)  # (17, 24)
         assert A.shape[0] == sum(len(x) for x in wts)
@@ -469,6 +544,7 @@ class QRefGenerator:
         offset of the real foot from its path (faded out over the swing)."""
         sup = 1 - foot
         self.swing = foot
+        self._last_swing = foot
         self.contact[foot] = False
         self.descent = 0.0
         self.frame = self.ground_frame(self.hold_p[sup], self.hold_R[sup])
@@ -511,7 +587,8 @@ class QRefGenerator:
         cd0 = (pl.com[kp, :2] - pl.com[k, :2]) / pl.dt
         xi0 = c0 + cd0 / w
         xi = self.c_r + self.cd_r / w
-        p_d = ref.zmp0 + c.k_dcm * (xi - xi0)
+        k_dcm = c.k_dcm if self.contact.sum() < 2 else c.k_dcm_double
+        p_d = ref.zmp0 + k_dcm * (xi - xi0)
         self.p_d = self._clip_to_soles(p_d, state)
         cdd = w * w * (self.c_r - self.p_d)
         self.c_r = self.c_r + dt * self.cd_r + 0.5 * dt * dt * cdd
@@ -521,13 +598,14 @@ class QRefGenerator:
         self.cd_r += a * (vcom - self.cd_r)
 
     def _clip_to_soles(self, p: np.ndarray, state: State) -> np.ndarray:
-        """p clipped into the bounding box of the soles in contact shrunk by ``zmp_margin``."""
+        """p clipped into the support polygon of the feet in contact (the convex hull of their
+        corners: a bounding box of two feet put the desired ZMP outside the real polygon in
+        double support and tipped the rear foot) shrunk by ``zmp_margin``."""
         feet = [i for i in (0, 1) if self.contact[i]]
         if not feet:
             return p
-        pts = state.corner_points[feet].reshape(-1, 3)[:, :2]
-        lo, hi = pts.min(axis=0) + self.cfg.zmp_margin, pts.max(axis=0) - self.cfg.zmp_margin
-        return np.clip(p, np.minimum(lo, hi), np.maximum(lo, hi))
+        poly = support_polygon(state.corner_points, self.contact)
+        return clip_to_polygon(p, poly, self.cfg.zmp_margin)
 
 
 __all__ = ["Plan", "QRefConfig", "QRefGenerator", "ground_plane", "pad_deflection",
