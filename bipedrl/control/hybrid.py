@@ -144,7 +144,7 @@ class HybridController:
         self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.k_p2 = 1.0  # P2's weight (1 outside double support when ``split`` is on)
-        self.dt_fade = 1e-3 / max(split.cfg.p2_fade, 1e-3) if split is not None else 1.0
+        self.dt_fade = 1e-3 / max(split.cfg.p2_fade, 1e-3) if split is not None else 1e-3 / 0.03
         if P2 is not None and (qref is not None or split is not None):
             P2.pause_nominal_double = False  # the phase follows the sensors, not the clock
 
@@ -155,18 +155,29 @@ class HybridController:
         self.ref = ref
         tau = self.P1.torques(state, ref)  # also updates the shared model for this step
         tau1 = tau
-        double = self.split is not None and state.support == "double"
+        sensed = self.split is not None or self.qref is not None
+        double = sensed and state.support == "double"
         if self.P2 is not None:
-            if self.split is not None:  # P2 fades out in double support and back in after
-                # (an abrupt pause, at the nominal or the measured touch-down, dropped its
-                # ≈ 100 N·m at once: the body fell onto the support pad, 1.6 kN)
-                step = self.dt_fade
-                self.k_p2 = max(0.0, self.k_p2 - step) if double else min(1.0, self.k_p2 + step)
+            s2 = state
+            if sensed:
+                # P2 acts on the foot that carries the robot and fades out as the other one takes
+                # its share: weight k = 1 − F_min/(0.3 ΣF) (0 past a 30 % share). An abrupt pause
+                # at the nominal or the measured touch-down dropped its ≈ 100 N·m at once (the
+                # body fell onto the support pad, 1.6 kN); its double-support distribution to
+                # both legs rocked the landing foot off a light first contact.
+                fz = state.foot_normal_force()
+                if double:
+                    self.k_p2 = float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()), 0.0, 1.0))
+                    s2 = dataclasses.replace(state, support="left" if fz[0] >= fz[1] else "right")
+                else:
+                    self.k_p2 = 1.0
+                if self.qref is not None:
+                    self.k_p2 *= self.qref.p2_weight
             if self.k_p2 > 0.0:
                 ref2 = ref
                 if self.qref is not None and self.qref.cfg.zmp_to_p2:  # the ZMP to p_d
                     ref2 = dataclasses.replace(ref, zmp0=self.qref.p_d)
-                tau = tau + self.k_p2 * self.P2.torques(state, ref2)
+                tau = tau + self.k_p2 * self.P2.torques(s2, ref2)
             else:
                 self.P2.R = math.nan
         if self.split is not None:  # zero unless both feet carry load

@@ -58,6 +58,11 @@ from bipedrl.state import Reference, State
 class QRefConfig:
     """Settings of the q_ref generator (Sect. 4.4). Units SI."""
 
+    mode: str = "virtual"
+    """``virtual``: q_ref is a virtual robot integrated by the IK (q_v ← q_v ⊕ v dt);
+    ``measured``: the tasks are evaluated at the measured configuration and
+    q_ref = q ⊕ Δq with Δq the weighted least-squares step that closes every task error,
+    q̇_ref from the tasks' feed-forward velocities."""
     k_foot: float = 200.0
     """Gain of the foot pose tasks (contact and swing), s⁻¹."""
     k_swing: float = 20.0
@@ -96,6 +101,18 @@ class QRefConfig:
     k_dcm_double: float = 2.0
     """k_ξ while both feet are in contact, 1 (the weight transfer: the DCM must come back over
     the new support before the next step)."""
+    admittance: float = 3e-5
+    """A of the foot force difference control in double support, m/(N·s) (0 = off)."""
+    tau_dz: float = 0.5
+    """Leak time constant of the foot height difference dz, s."""
+    dz_max: float = 0.02
+    """Bound on dz, m."""
+    p2_off: tuple[float, float] = (2.0, 3.0)
+    """P2 fades out between these fractions of the swing (past 1: not before the touch-down), 1."""
+    com_task_single: bool = True
+    """COM (x, y) task in single support too; ``False``: in single support the COM is left to
+    P2, which puts the ZMP at p_d of the measured DCM (the IK keeps trunk, feet, height and
+    posture), and the kinematic COM task acts in double support only."""
     zmp_to_p2: bool = True
     """P2 regulates the ZMP to the regulator's desired ZMP p_d instead of 0_zmp (the two are
     equal for k_ξ = 0 away from the sole edges)."""
@@ -134,6 +151,8 @@ class QRefConfig:
                     "pad_thickness", "qdd_filter"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
+        if self.mode not in ("virtual", "measured"):
+            raise ValueError(f"QRefConfig.mode={self.mode!r}: valid virtual, measured")
         if not self.liftoff_force < self.touchdown_force:
             raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
         if self.debounce < 1 or not 0.0 < self.fade <= 1.0:
@@ -313,9 +332,12 @@ class QRefGenerator:
         self.lift = (np.zeros(3), np.zeros(3))  # offset at lift-off (position, rotation vector)
         self.frame = (np.zeros(3), np.eye(3))  # ground frame under the support foot
         self.descent = 0.0  # m descended past the nominal swing end
+        self.late: tuple[np.ndarray, np.ndarray] | None = None  # start pose of a descent
+        self.phase = 0.0  # progress of the current swing along its nominal interval
         self.target_prev: np.ndarray | None = None
         self.c_r = np.zeros(2)
         self.z_r = 0.0  # COM height target, m
+        self.dz = 0.0  # foot height difference of the force difference control, m
         self.cd_r = np.zeros(2)
         self.p_d = np.zeros(2)
         self.touchdown_t = [math.nan, math.nan]  # last measured touch-down of each foot, s
@@ -436,6 +458,8 @@ class QRefGenerator:
                 self.hold_R[i] = self.hold_R[i] @ pin.exp3(a * pin.log3(self.hold_R[i].T
                                                                          @ meas[i][1]))
 
+        self._force_difference(fz, state)
+
         # --- phase: the nominal swing foot leaves when the plan says, lands when it feels it
         k = self.plan.index(state.t)
         sw = self.plan.swing_foot(k)
@@ -450,11 +474,16 @@ class QRefGenerator:
             # grazed left the body on one leg, which the COM task then extended into a hop)
             if i != self.swing and i in self._done and i == self._last_swing:
                 self.swing = i
-                self.lift = (np.zeros(3), np.zeros(3))
+                pin.forwardKinematics(model, self.data, self.q_v)
+                self.late = self.sole_pose(self.data, i)  # descend from where it is
+                self.descent = 0.0
                 self._fresh = True
+        if c.mode == "measured":  # the tasks at the measured configuration (module docstring)
+            self.q_v = q_meas.copy()
         q_v = self.q_v
         pin.computeJointJacobians(model, self.data, q_v)  # also the forward kinematics
         rows, rhs, wts = [], [], []
+        ffs, errs = [], []  # the feed-forward and the error of each row (measured mode)
         for i in (0, 1):
             p_v, R_v = self.sole_pose(self.data, i)
             J = self.sole_jacobian(self.data, q_v, i)
@@ -473,14 +502,20 @@ class QRefGenerator:
                 # closed on the MEASURED swing sole (low-passed): the real body differs from
                 # the virtual one by the support foot's rocking on its pad (≈ 4 mm at the
                 # landing foot for 10 mrad); the virtual robot integrates the error
-                p_m, R_m = self._measured_swing(meas[i])
+                if c.mode == "measured":
+                    p_m, R_m = p_v, R_v
+                else:
+                    p_m, R_m = self._measured_swing(meas[i])
                 e = np.concatenate([p_t - p_m, rotation_error(R_t, R_m)])
                 gain = c.k_swing
             else:
+                p_t = p_t + (0.5 if i == 0 else -0.5) * self.dz * self.n_g
                 e = np.concatenate([p_t - p_v, rotation_error(R_t, R_v)])
                 gain = c.k_foot
             rows.append(J)
             rhs.append(ff + gain * e)
+            ffs.append(ff)
+            errs.append(e)
             wts.append(np.full(6, w))
         self._prev_swing = self.swing
         # COM (x, y) by the COG–ZMP regulator
@@ -498,10 +533,14 @@ class QRefGenerator:
         self.z_r += (dt / c.tau_height) * (h - self.z_r)
         zd = -(n[0] * self.cd_r[0] + n[1] * self.cd_r[1]) / n[2]
         rows.append(Jc)
-        rhs.append(np.array([self.cd_r[0] + c.k_com * (self.c_r[0] - com_v[0]),
-                             self.cd_r[1] + c.k_com * (self.c_r[1] - com_v[1]),
-                             zd + c.k_com * (self.z_r - com_v[2])]))
-        wts.append(np.array([c.w_com, c.w_com, c.w_height]))
+        e_c = np.array([self.c_r[0] - com_v[0], self.c_r[1] - com_v[1], self.z_r - com_v[2]])
+        ff_c = np.array([self.cd_r[0], self.cd_r[1], zd])
+        rhs.append(ff_c + c.k_com * e_c)
+        ffs.append(ff_c)
+        errs.append(e_c)
+        single = self.contact.sum() < 2
+        w_xy = c.w_com if (c.com_task_single or not single) else 0.0
+        wts.append(np.array([w_xy, w_xy, c.w_height]))
         # trunk upright in the world: ω_world = R ω_loc -> J = [0 R 0]
         Rb = pin.Quaternion(q_v[6], q_v[3], q_v[4], q_v[5]).toRotationMatrix()
         Jt = np.zeros((3, NV))
@@ -509,12 +548,30 @@ class QRefGenerator:
         rows.append(Jt)
         up = np.eye(3)
         self.R_trunk = self.R_trunk @ pin.exp3((dt / c.tau_trunk) * pin.log3(self.R_trunk.T @ up))
-        rhs.append(c.k_trunk * rotation_error(self.R_trunk, Rb))
+        e_t = rotation_error(self.R_trunk, Rb)
+        rhs.append(c.k_trunk * e_t)
+        ffs.append(np.zeros(3))
+        errs.append(e_t)
         wts.append(np.full(3, c.w_trunk))
         A = np.vstack(rows)  # (17, 24)
         assert A.shape[0] == sum(len(x) for x in wts)
         b = np.concatenate(rhs)
         w = np.concatenate(wts)
+        if c.mode == "measured":
+            # q_ref = q + Δq with Δq closing every task error at once (P1's stiffness does the
+            # dynamics), q̇_ref from the feed-forward velocities
+            dqp = _solve(A, np.concatenate(errs), w, N_BASE, c.w_posture, ref.q0 - q_v[7:],
+                         c.damping)
+            v = _solve(A, np.concatenate(ffs), w, N_BASE, c.w_posture, ref.dq0, c.damping)
+            beta = dt / (c.qdd_filter + dt)
+            if not first:
+                self.qdd += beta * ((v[N_BASE:] - self.v[N_BASE:]) / dt - self.qdd)
+            self.v = v
+            self.q_v = pin.integrate(model, q_v, dqp)
+            return Reference(q0=self.q_v[7:].copy(), dq0=v[N_BASE:].copy(),
+                             ddq0=self.qdd.copy(), zmp0=ref.zmp0,
+                             sole_forces0=ref.sole_forces0, support=ref.support,
+                             F0_landing=ref.F0_landing)
         qdp = ref.dq0 + c.k_posture * (ref.q0 - q_v[7:])
         v = _solve(A, b, w, N_BASE, c.w_posture, qdp, c.damping)
         # q̈_ref: low-pass of d/dt q̇_ref
@@ -526,6 +583,35 @@ class QRefGenerator:
         return Reference(q0=self.q_v[7:].copy(), dq0=v[N_BASE:].copy(), ddq0=self.qdd.copy(),
                          zmp0=ref.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
+
+    @property
+    def p2_weight(self) -> float:
+        """Weight of P2 from the swing's progress: 1 until ``p2_off[0]`` of the swing, 0 from
+        ``p2_off[1]`` on and while no foot swings (the landing and the weight transfer are the
+        kinematic COM task's)."""
+        a, b = self.cfg.p2_off
+        if self.swing < 0:
+            return 0.0 if self.contact.all() else 1.0
+        return float(np.clip((b - self.phase) / max(b - a, 1e-9), 0.0, 1.0))
+
+    def _force_difference(self, fz: np.ndarray, state: State) -> None:
+        """Foot force difference control (Kajita 2010; lipm_walking_controller's Stabilizer):
+        in double support the held feet move apart along the ground normal by dz, with
+        ḋz = A [(F_L − F_R) − (F_L,d − F_R,d)] − dz/τ, the desired forces sharing the measured
+        total so that the ZMP goes to p_d (:func:`~bipedrl.control.double_support.zmp_shares`);
+        dz leaks back to 0 outside double support."""
+        c = self.cfg
+        if self.contact.all() and c.admittance > 0.0:
+            from bipedrl.control.double_support import zmp_shares
+
+            centres = state.corner_points.mean(axis=1)
+            w = zmp_shares(self.p_d, centres, 0.05)
+            F = float(fz.sum())
+            err = (fz[0] - fz[1]) - (w[0] - w[1]) * F
+            self.dz += self.dt * (c.admittance * err - self.dz / c.tau_dz)
+        else:
+            self.dz -= self.dt * self.dz / c.tau_dz
+        self.dz = float(np.clip(self.dz, -c.dz_max, c.dz_max))
 
     def _measured_swing(self, meas) -> tuple[np.ndarray, np.ndarray]:
         """The measured swing sole pose, low-passed with ``tau_offset`` (the pad's vertical mode
@@ -544,6 +630,7 @@ class QRefGenerator:
         offset of the real foot from its path (faded out over the swing)."""
         sup = 1 - foot
         self.swing = foot
+        self.late = None
         self._last_swing = foot
         self.contact[foot] = False
         self.descent = 0.0
@@ -557,18 +644,24 @@ class QRefGenerator:
         self._fresh = True
 
     def _swing_target(self, foot: int, k: int, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """The swing sole's target: its path in the latched ground frame; once the nominal swing
+        has ended (late) or the foot has touched once (a graze or a bounce), a descent along
+        the ground normal at ``descent_speed`` from where it was, until it feels the ground."""
         a, b = self._interval
         o, Rg = self.frame
-        if k < b and self.plan.swing_foot(k) == foot:
-            p_rel, R_rel = self.plan.relative_swing(k, foot)
-            s = (k - a) / max(b - a, 1)
-        else:  # late: the nominal swing has ended and the foot is still in the air
-            p_rel, R_rel = self.plan.relative_swing(b - 1, foot)
+        if self.late is None and not (k < b and self.plan.swing_foot(k) == foot):
+            p_rel, R_rel = self.plan.relative_swing(b - 1, foot)  # the end of the path
+            self.late = (o + Rg @ p_rel, Rg @ R_rel)
+            self.descent = 0.0
+        self.phase = (k - a) / max(b - a, 1)
+        if self.late is not None:
             self.descent += self.cfg.descent_speed * self.dt
-            s = 1.0
+            return self.late[0] - self.descent * self.n_g, self.late[1]
+        p_rel, R_rel = self.plan.relative_swing(k, foot)
+        s = (k - a) / max(b - a, 1)
         fade = max(0.0, 1.0 - s / self.cfg.fade)
         fade = fade * fade * (3 - 2 * fade)  # smooth
-        p = o + Rg @ p_rel + fade * self.lift[0] - self.descent * Rg[:, 2]
+        p = o + Rg @ p_rel + fade * self.lift[0]
         R = pin.exp3(fade * self.lift[1]) @ Rg @ R_rel
         return p, R
 
@@ -586,6 +679,10 @@ class QRefGenerator:
         c0 = ref.zmp0 + off  # gravity-consistent nominal COM in the world
         cd0 = (pl.com[kp, :2] - pl.com[k, :2]) / pl.dt
         xi0 = c0 + cd0 / w
+        if not c.com_task_single and self.contact.sum() < 2:
+            # single support without a COM task: P2 is the actuator of the DCM feedback, on the
+            # measured DCM; the reference restarts from the measured COM at each step
+            self.c_r, self.cd_r = com.copy(), vcom.copy()
         xi = self.c_r + self.cd_r / w
         k_dcm = c.k_dcm if self.contact.sum() < 2 else c.k_dcm_double
         p_d = ref.zmp0 + k_dcm * (xi - xi0)

@@ -5,4 +5,4 @@ defaults:
 name: hybrid
 impact: true
 qref: true
-force_split: true
+force_split: false
