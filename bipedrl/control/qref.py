@@ -63,6 +63,9 @@ class QRefConfig:
     ``measured``: the tasks are evaluated at the measured configuration and
     q_ref = q ⊕ Δq with Δq the weighted least-squares step that closes every task error,
     q̇_ref from the tasks' feed-forward velocities."""
+    solve_every: int = 5
+    """The IK is solved every this many control steps; in between q_ref moves on with q̇_ref
+    (a touch-down or lift-off forces a solve), 1."""
     k_foot: float = 200.0
     """Gain of the foot pose tasks (contact and swing), s⁻¹."""
     k_swing: float = 20.0
@@ -122,7 +125,7 @@ class QRefConfig:
     """Time constant with which the reference COM is pulled to the measured one, s."""
     com_height: float = 1.07
     """z_c of the linear inverted pendulum, m."""
-    hold_tau: float = 0.5
+    hold_tau: float = 2.0
     """Time constant with which a contact foot's held pose follows its measured pose, s."""
     touchdown_force: float = 50.0
     """Sole-normal force above which a foot is taken as landed, N."""
@@ -133,6 +136,9 @@ class QRefConfig:
     descent_speed: float = 0.1
     """A swing foot still in the air after its nominal swing descends along the ground normal
     at this speed, m/s."""
+    landing_offset: float = 0.0
+    """The swing path ends this far above the estimated ground (growing linearly over the
+    swing): the ground lower than planned by as much (tests of a late landing), m."""
     fade: float = 0.7
     """Fraction of the swing over which the lift-off offset of the swing foot fades out, 1."""
     pad_k: float = 1.25e5
@@ -155,6 +161,8 @@ class QRefConfig:
             raise ValueError(f"QRefConfig.mode={self.mode!r}: valid virtual, measured")
         if not self.liftoff_force < self.touchdown_force:
             raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
+        if self.solve_every < 1:
+            raise ValueError("QRefConfig.solve_every must be >= 1")
         if self.debounce < 1 or not 0.0 < self.fade <= 1.0:
             raise ValueError("QRefConfig.debounce must be >= 1 and fade in (0, 1]")
 
@@ -206,6 +214,21 @@ class Plan:
         return a, b
 
 
+def desired_zmp(zmp0: np.ndarray, xi: np.ndarray, xi0: np.ndarray, k_xi: float) -> np.ndarray:
+    """COG–ZMP regulator: p_d = 0_zmp + k_ξ (ξ − ξ_0) (2,), m. With k_ξ > 1 the DCM error
+    ξ − ξ_0 decays at the rate (k_ξ − 1) ω under the LIPM (ξ̇ = ω (ξ − p))."""
+    return zmp0 + k_xi * (xi - xi0)
+
+
+def lipm_step(c: np.ndarray, cd: np.ndarray, p: np.ndarray, omega: float,
+              dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step dt of the linear inverted pendulum c̈ = ω² (c − p) with the ZMP p held:
+    (c, ċ) after it (exact for constant p)."""
+    ch, sh = math.cosh(omega * dt), math.sinh(omega * dt)
+    e = c - p
+    return p + e * ch + cd * (sh / omega), e * (omega * sh) + cd * ch
+
+
 def pad_deflection(F: np.ndarray, k: float, t: float) -> np.ndarray:
     """Static pad deflection δ (m) of a corner carrying normal force F (N): k δ/(1 − δ/t) = F."""
     F = np.maximum(np.asarray(F, float), 0.0)
@@ -217,11 +240,13 @@ def ground_plane(corners: np.ndarray, forces: np.ndarray, normal_guess: np.ndarr
     """(n (3,), d) of the ground plane n·p = d under one foot: its four corners (4, 3) pushed back
     out of the pad along the normal by their deflection (forces (4,) N), least-squares plane."""
     n = normal_guess / np.linalg.norm(normal_guess)
-    pts = corners + pad_deflection(forces, k, t)[:, None] * n  # (4, 3) on the undeformed ground
-    c = pts.mean(axis=0)
-    _, _, vt = np.linalg.svd(pts - c)
-    nn = vt[2] if vt[2] @ n > 0 else -vt[2]
-    return nn, float(nn @ c)
+    delta = pad_deflection(forces, k, t)
+    for _ in range(2):  # the second pass pushes back along the fitted normal
+        pts = corners + delta[:, None] * n  # (4, 3) on the undeformed ground
+        c = pts.mean(axis=0)
+        _, _, vt = np.linalg.svd(pts - c)
+        n = vt[2] if vt[2] @ n > 0 else -vt[2]
+    return n, float(n @ c)
 
 
 def clip_to_polygon(p: np.ndarray, poly: np.ndarray, margin: float) -> np.ndarray:
@@ -311,6 +336,7 @@ class QRefGenerator:
         self.plan = plan
         self.cfg = cfg
         self.dt = dt
+        self._dts = dt * cfg.solve_every  # time between two solves, s
         self.data = model.model.createData()  # the virtual robot's
         self.data_meas = model.model.createData()  # the measured robot's COM
         self.sole = foot_sole_offset(model.params)  # (3,) sole origin in the foot frame
@@ -319,6 +345,7 @@ class QRefGenerator:
 
     # --- episode state -------------------------------------------------------------
     def reset_episode(self) -> None:
+        self._n = 0  # control steps since the last solve
         self.q_v: np.ndarray | None = None  # (25,) virtual configuration
         self.v = np.zeros(NV)
         self.qdd = np.zeros(NV - N_BASE)
@@ -358,9 +385,9 @@ class QRefGenerator:
     def sole_jacobian(self, data, q, foot: int) -> np.ndarray:
         """(6, 24) [v_sole; ω] world-aligned of the sole origin: J_lin − [r]× J_ang."""
         jid = self.m.foot_joint_ids[foot]
-        J = pin.getJointJacobian(self.m.model, data, jid, pin.LOCAL_WORLD_ALIGNED).copy()
+        J = pin.getJointJacobian(self.m.model, data, jid, pin.LOCAL_WORLD_ALIGNED)
         r = data.oMi[jid].rotation @ self.sole
-        J[:3] -= np.cross(r[:, None], J[3:], axis=0)  # [r]× J_ang column by column
+        J[:3] -= pin.skew(r) @ J[3:]  # [r]× J_ang
         return J
 
     def _update_contact(self, fz: np.ndarray, state: State) -> list[int]:
@@ -386,7 +413,7 @@ class QRefGenerator:
     def _ground(self, state: State, first: bool) -> None:
         """Low-pass estimate of the ground plane from every foot with all four corners loaded
         (the first estimate unfiltered, from the sole normal of the most loaded foot)."""
-        a = self.dt / self.cfg.tau_ground
+        a = self._dts / self.cfg.tau_ground
         if first:
             i = int(np.argmax(state.foot_normal_force()))
             self.n_g = self.m.foot_rot[i][:, 2].copy()
@@ -412,7 +439,7 @@ class QRefGenerator:
 
     # --- the step --------------------------------------------------------------------
     def reference(self, state: State, ref: Reference) -> Reference:
-        c, m, dt = self.cfg, self.m, self.dt
+        c, m = self.cfg, self.m
         model = m.model
         q_meas = m.q_pin  # filled by model.update(state) this step
         fz = state.foot_normal_force()
@@ -428,6 +455,17 @@ class QRefGenerator:
             for i in (0, 1):
                 self.contact[i] = fz[i] > c.touchdown_force
         landed = self._update_contact(fz, state)
+        self._n += 1
+        if not (first or landed or self.lifted) and self._n < c.solve_every:
+            # between two solves: q_ref moves on with q̇_ref (the IK runs every solve_every
+            # control steps; the phase logic above runs every step)
+            self.q_v = pin.integrate(model, self.q_v, self.v * self.dt)
+            return Reference(q0=self.q_v[7:].copy(), dq0=self.v[N_BASE:].copy(),
+                             ddq0=self.qdd.copy(), zmp0=ref.zmp0,
+                             sole_forces0=ref.sole_forces0, support=ref.support,
+                             F0_landing=ref.F0_landing)
+        dt = self._dts = max(self._n, 1) * self.dt  # the integrations below span the time
+        self._n = 0  # since the last solve
         self._ground(state, first)
         meas = [(m.foot_pos[i] + m.foot_rot[i] @ self.sole, m.foot_rot[i]) for i in (0, 1)]
         if first:
@@ -579,7 +617,7 @@ class QRefGenerator:
         if not first:
             self.qdd += beta * ((v[N_BASE:] - self.v[N_BASE:]) / dt - self.qdd)
         self.v = v
-        self.q_v = pin.integrate(model, q_v, v * dt)
+        self.q_v = pin.integrate(model, q_v, v * self.dt)
         return Reference(q0=self.q_v[7:].copy(), dq0=v[N_BASE:].copy(), ddq0=self.qdd.copy(),
                          zmp0=ref.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
@@ -608,9 +646,9 @@ class QRefGenerator:
             w = zmp_shares(self.p_d, centres, 0.05)
             F = float(fz.sum())
             err = (fz[0] - fz[1]) - (w[0] - w[1]) * F
-            self.dz += self.dt * (c.admittance * err - self.dz / c.tau_dz)
+            self.dz += self._dts * (c.admittance * err - self.dz / c.tau_dz)
         else:
-            self.dz -= self.dt * self.dz / c.tau_dz
+            self.dz -= self._dts * self.dz / c.tau_dz
         self.dz = float(np.clip(self.dz, -c.dz_max, c.dz_max))
 
     def _measured_swing(self, meas) -> tuple[np.ndarray, np.ndarray]:
@@ -619,7 +657,7 @@ class QRefGenerator:
         p_m, R_m = meas
         if self._fresh:
             self.off_p, self.off_r, self._fresh = p_m.copy(), pin.log3(R_m), False
-        a = self.dt / self.cfg.tau_offset
+        a = self._dts / self.cfg.tau_offset
         self.off_p += a * (p_m - self.off_p)
         R_f = pin.exp3(self.off_r)
         self.off_r = pin.log3(R_f @ pin.exp3(a * pin.log3(R_f.T @ R_m)))
@@ -651,14 +689,16 @@ class QRefGenerator:
         o, Rg = self.frame
         if self.late is None and not (k < b and self.plan.swing_foot(k) == foot):
             p_rel, R_rel = self.plan.relative_swing(b - 1, foot)  # the end of the path
+            p_rel = p_rel + np.array([0.0, 0.0, self.cfg.landing_offset])
             self.late = (o + Rg @ p_rel, Rg @ R_rel)
             self.descent = 0.0
         self.phase = (k - a) / max(b - a, 1)
         if self.late is not None:
-            self.descent += self.cfg.descent_speed * self.dt
+            self.descent += self.cfg.descent_speed * self._dts
             return self.late[0] - self.descent * self.n_g, self.late[1]
         p_rel, R_rel = self.plan.relative_swing(k, foot)
         s = (k - a) / max(b - a, 1)
+        p_rel = p_rel + np.array([0.0, 0.0, self.cfg.landing_offset * s])
         fade = max(0.0, 1.0 - s / self.cfg.fade)
         fade = fade * fade * (3 - 2 * fade)  # smooth
         p = o + Rg @ p_rel + fade * self.lift[0]
@@ -667,7 +707,7 @@ class QRefGenerator:
 
     def _com_reference(self, state: State, ref: Reference, k: int, first: bool) -> None:
         """The COG–ZMP regulator: integrate c_r by the LIPM with the clipped desired ZMP p_d."""
-        c, dt, w = self.cfg, self.dt, self.omega
+        c, dt, w = self.cfg, self._dts, self.omega
         model = self.m.model
         pin.centerOfMass(model, self.data_meas, self.m.q_pin, self.m.v_pin, False)
         com, vcom = self.data_meas.com[0][:2], self.data_meas.vcom[0][:2]
@@ -685,11 +725,8 @@ class QRefGenerator:
             self.c_r, self.cd_r = com.copy(), vcom.copy()
         xi = self.c_r + self.cd_r / w
         k_dcm = c.k_dcm if self.contact.sum() < 2 else c.k_dcm_double
-        p_d = ref.zmp0 + k_dcm * (xi - xi0)
-        self.p_d = self._clip_to_soles(p_d, state)
-        cdd = w * w * (self.c_r - self.p_d)
-        self.c_r = self.c_r + dt * self.cd_r + 0.5 * dt * dt * cdd
-        self.cd_r = self.cd_r + dt * cdd
+        self.p_d = self._clip_to_soles(desired_zmp(ref.zmp0, xi, xi0, k_dcm), state)
+        self.c_r, self.cd_r = lipm_step(self.c_r, self.cd_r, self.p_d, w, dt)
         a = dt / c.tau_com
         self.c_r += a * (com - self.c_r)
         self.cd_r += a * (vcom - self.cd_r)
@@ -701,9 +738,12 @@ class QRefGenerator:
         feet = [i for i in (0, 1) if self.contact[i]]
         if not feet:
             return p
-        poly = support_polygon(state.corner_points, self.contact)
+        if len(feet) == 1:  # one sole: its corners 1, 3, 4, 2 are counter-clockwise (Fig. 3a)
+            poly = state.corner_points[feet[0]][[0, 2, 3, 1], :2]
+        else:
+            poly = support_polygon(state.corner_points, self.contact)
         return clip_to_polygon(p, poly, self.cfg.zmp_margin)
 
 
-__all__ = ["Plan", "QRefConfig", "QRefGenerator", "ground_plane", "pad_deflection",
-           "solve_reference"]
+__all__ = ["Plan", "QRefConfig", "QRefGenerator", "clip_to_polygon", "desired_zmp",
+           "ground_plane", "lipm_step", "pad_deflection", "solve_reference"]
