@@ -78,7 +78,7 @@ def test_task_jacobians_match_finite_differences(model: RobotModel, seed: int) -
     pin.computeJointJacobians(model.model, data, q)
     for foot in (0, 1):
         J = gen.sole_jacobian(data, q, foot)
-        J_fd = _fd_columns(lambda x: _sole(model, fd_data, x, foot), q, model)
+        J_fd = _fd_columns(lambda x, f=foot: _sole(model, fd_data, x, f), q, model)
         assert np.allclose(J, J_fd, atol=1e-5), f"sole Jacobian of foot {foot}"
     Jc = pin.jacobianCenterOfMass(model.model, data, q, False)
     Jc_fd = _fd_columns(lambda x: (pin.centerOfMass(model.model, fd_data, x, False).copy(), None),
