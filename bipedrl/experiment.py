@@ -398,13 +398,15 @@ def _episode(b: Built, writer: RunWriter, ep: int, multirun: bool) -> EpisodeEnd
             s.support = support.update(s.foot_normal_force())
             ref = ref_src.at(k)
             tau = ctrl.torques(s, ref)
-            ref = ctrl.ref or ref  # q_ref where the controller made one (dq_<i> = q − q_ref)
+            ref0, ref = ref, ctrl.ref or ref  # q_ref where the controller made one
             if s.support in ("left", "right"):
                 side = s.support  # the paper's numbering follows the support leg
             tau_sat, finite = _record_step(
                 rows[k], s.t, ep, PHASES.index(ref_src.phase_at(k)), SUPPORTS.index(s.support),
                 s.base_pos, s.base_quat, s.sole_forces, ctrl.signals(), tau, lim, s.q, s.dq,
                 ref.q0, ref.dq0, perms[side], ref.zmp0, s.corner_points)
+            if ref is not ref0:  # dq_<i> = q − q_ref; the modification q_ref − q0 beside it
+                rows[k, _QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[perms[side]]
             if not finite:
                 raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
             for t0, t1, link, force, point in pushes:
@@ -450,6 +452,7 @@ def _torque_limits(cfg: Config) -> np.ndarray:
 
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
 _DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
+_QMOD = COL["dqref_1"]
 
 
 def _fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,

@@ -71,7 +71,11 @@ _RAW = [("zmp0_x", "m", "nominal ZMP 0_zmp, world x"), ("zmp0_y", "m", "nominal 
     for side in ("left", "right") for k in range(1, 5) for ax in ("x", "y")
 ]
 
-METRIC_DOC: list[tuple[str, str, str]] = _BASE + _SENSORS + _LEARN + _PAPER + _URDF + _RAW
+_QREF = [(f"dqref_{i}", "rad", f"q_ref − q0 of paper joint {i}: the modification of the nominal "
+           "motion by q_ref (Sect. 4.4; empty without q_ref)") for i in range(1, 19)]
+
+METRIC_DOC: list[tuple[str, str, str]] = (_BASE + _SENSORS + _LEARN + _PAPER + _URDF + _RAW
+                                          + _QREF)
 METRIC_COLUMNS: list[str] = [c for c, _, _ in METRIC_DOC]
 COL = {c: i for i, c in enumerate(METRIC_COLUMNS)}
 N_METRICS = len(METRIC_COLUMNS)
@@ -117,6 +121,9 @@ _FAMILIES = [
      "q − q0 of paper joint i = 1..18 (numbering follows the support leg)"),
     (re.compile(r"^dqd_\d+$"), "`dqd_<i>`", "q̇ − q̇0 of paper joint i"),
     (re.compile(r"^tau_\d+$"), "`tau_<i>`", "applied torque P of paper joint i"),
+    (re.compile(r"^dqref_\d+$"), "`dqref_<i>`",
+     "q_ref − q0 of paper joint i: the modification of the nominal motion by q_ref (Sect. 4.4; "
+     "empty without q_ref); with q_ref, `dq_<i>` and `dqd_<i>` are q − q_ref, q̇ − q̇_ref"),
     (re.compile(r"^q_"), "`q_<joint>`", "angle of a joint by URDF name (fixed order)"),
     (re.compile(r"^qd_"), "`qd_<joint>`", "velocity of a joint by URDF name"),
     (re.compile(r"^base_q"), "`base_qx, base_qy, base_qz, base_qw`",

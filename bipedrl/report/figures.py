@@ -269,6 +269,10 @@ def run_figures(folder: Path) -> list[Path]:
         out.append(tracking_figure(m, "dqd", figs / "fig11_dqd.png",
                                    "Fig. 11: errors of tracking nominal angular velocities, "
                                    f"{label}", "rad/s"))
+        if m["dqref_1"].notna().any():  # q_ref ran: the modification of the nominal motion
+            out.append(tracking_figure(m, "dqref", figs / "qref_modification.png",
+                                       f"q_ref − q0: modification by q_ref (Sect. 4.4), {label}",
+                                       "rad"))
         out += impact_figures([(label, m)], figs)
         out.append(topview_figure(m, figs / "zmp_topview.png", _z1(cfg),
                                   f"ZMP path over the footprints, {label}",
