@@ -364,6 +364,7 @@ class QRefGenerator:
         self.target_prev: np.ndarray | None = None
         self.c_r = np.zeros(2)
         self.z_r = 0.0  # COM height target, m
+        self._xi_end: np.ndarray | None = None  # nominal DCM held past the end of the gait
         self.dz = 0.0  # foot height difference of the force difference control, m
         self.cd_r = np.zeros(2)
         self.p_d = np.zeros(2)
@@ -714,18 +715,27 @@ class QRefGenerator:
         if first:
             self.c_r, self.cd_r = com.copy(), vcom.copy()
         pl = self.plan
-        kp = min(k + 1, len(pl.support) - 1)
+        n = len(pl.support)
+        ended = k >= n - 1
+        k = min(k, n - 2)
         off = pl.com[k, :2] - pl.zmp[k]  # nominal COM relative to the nominal ZMP
         c0 = ref.zmp0 + off  # gravity-consistent nominal COM in the world
-        cd0 = (pl.com[kp, :2] - pl.com[k, :2]) / pl.dt
+        cd0 = (pl.com[k + 1, :2] - pl.com[k, :2]) / pl.dt
         xi0 = c0 + cd0 / w
+        p_nom = ref.zmp0
+        if ended:  # past the end of the gait the reference holds still: its DCM stays where it
+            # was and the nominal ZMP sits on it (a COM at rest with the velocity dropped to 0
+            # moved ξ_0 back by ċ_0/ω ≈ 0.16 m at once, and p_d onto the edge: the robot hopped)
+            if self._xi_end is None:
+                self._xi_end = xi0.copy()
+            xi0 = p_nom = self._xi_end
         if not c.com_task_single and self.contact.sum() < 2:
             # single support without a COM task: P2 is the actuator of the DCM feedback, on the
             # measured DCM; the reference restarts from the measured COM at each step
             self.c_r, self.cd_r = com.copy(), vcom.copy()
         xi = self.c_r + self.cd_r / w
         k_dcm = c.k_dcm if self.contact.sum() < 2 else c.k_dcm_double
-        self.p_d = self._clip_to_soles(desired_zmp(ref.zmp0, xi, xi0, k_dcm), state)
+        self.p_d = self._clip_to_soles(desired_zmp(p_nom, xi, xi0, k_dcm), state)
         self.c_r, self.cd_r = lipm_step(self.c_r, self.cd_r, self.p_d, w, dt)
         a = dt / c.tau_com
         self.c_r += a * (com - self.c_r)
