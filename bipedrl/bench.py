@@ -167,6 +167,12 @@ CASES = [
     ("loop/footpad/tracking_rl (flat_halfstep)", ["experiment=flat_halfstep",
                                                   "controller=tracking_rl"]),
     ("loop/footpad/hybrid (flat_halfstep)", ["experiment=flat_halfstep", "controller=hybrid"]),
+    # issue 11: hybrid is P1(q_ref) + P2 + P3; q_ref's IK runs every 5 steps by default
+    ("loop/footpad/hybrid, no q_ref (flat_halfstep)", ["experiment=flat_halfstep",
+                                                       "controller=hybrid",
+                                                       "controller.qref=false"]),
+    ("loop/footpad/hybrid, q_ref IK every step (flat_halfstep)",
+     ["experiment=flat_halfstep", "controller=hybrid", "controller.balancing.solve_every=1"]),
 ]
 RATIO_CASE = "loop/footpad/tracking (flat_halfstep)"
 """The full loop of the ratio line: footpad, sensing, model, P1 and recording (issue 5's
