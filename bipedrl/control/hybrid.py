@@ -167,12 +167,15 @@ class HybridController:
                 # both legs rocked the landing foot off a light first contact.
                 fz = state.foot_normal_force()
                 if double:
-                    self.k_p2 = float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()), 0.0, 1.0))
+                    w = float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()), 0.0, 1.0))
                     s2 = dataclasses.replace(state, support="left" if fz[0] >= fz[1] else "right")
                 else:
-                    self.k_p2 = 1.0
+                    w = 1.0
                 if self.qref is not None:
-                    self.k_p2 *= self.qref.p2_weight
+                    w *= self.qref.p2_weight
+                # rate-limited (a switch of P2 from ≈ 100 N·m to 0 at the measured touch-down
+                # threw the body onto the support pad, 2 kN 40 ms later)
+                self.k_p2 += float(np.clip(w - self.k_p2, -self.dt_fade, self.dt_fade))
             if self.k_p2 > 0.0:
                 ref2 = ref
                 if self.qref is not None and self.qref.cfg.zmp_to_p2:  # the ZMP to p_d
