@@ -269,7 +269,7 @@ def run_figures(folder: Path) -> list[Path]:
         out.append(tracking_figure(m, "dqd", figs / "fig11_dqd.png",
                                    "Fig. 11: errors of tracking nominal angular velocities, "
                                    f"{label}", "rad/s"))
-        if m["dqref_1"].notna().any():  # q_ref ran: the modification of the nominal motion
+        if "dqref_1" in m and m["dqref_1"].notna().any():  # q_ref ran: its modification of q0
             out.append(tracking_figure(m, "dqref", figs / "qref_modification.png",
                                        f"q_ref − q0: modification by q_ref (Sect. 4.4), {label}",
                                        "rad"))
