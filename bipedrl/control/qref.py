@@ -116,6 +116,11 @@ class QRefConfig:
     """COM (x, y) task in single support too; ``False``: in single support the COM is left to
     P2, which puts the ZMP at p_d of the measured DCM (the IK keeps trunk, feet, height and
     posture), and the kinematic COM task acts in double support only."""
+    com_acc_max: float = 0.0
+    """Bound on the reference COM's horizontal acceleration, m/s² (0 = none)."""
+    resync: str = "full"
+    """At a touch-down the virtual robot is re-synchronised to the measured configuration
+    (``full``) or only moved rigidly onto the measured support sole (``base``)."""
     zmp_to_p2: bool = True
     """P2 regulates the ZMP to the regulator's desired ZMP p_d instead of 0_zmp (the two are
     equal for k_ξ = 0 away from the sole edges)."""
@@ -157,6 +162,8 @@ class QRefConfig:
                     "pad_thickness", "qdd_filter"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
+        if self.resync not in ("full", "base"):
+            raise ValueError(f"QRefConfig.resync={self.resync!r}: valid full, base")
         if self.mode not in ("virtual", "measured"):
             raise ValueError(f"QRefConfig.mode={self.mode!r}: valid virtual, measured")
         if not self.liftoff_force < self.touchdown_force:
@@ -478,15 +485,32 @@ class QRefGenerator:
             # robot is re-synchronised to the measured configuration and both feet are held
             # where they are (measured: holding the virtual poses left a 0.05 rad leg error
             # the two legs fought over, and the pads bounced at 1.7 kN).
-            self.q_v = q_meas.copy()
-            self.R_trunk = pin.Quaternion(q_meas[6], q_meas[3], q_meas[4],
-                                          q_meas[5]).toRotationMatrix()
+            if c.resync == "full":
+                self.q_v = q_meas.copy()
+            else:  # "base": the virtual robot is moved rigidly so that its support sole lies
+                # on the measured one; its joints (and so P1's tracking errors, which the
+                # compensator's torques hold) are kept
+                sup = [i for i in (0, 1) if i not in landed]
+                i0 = sup[0] if sup else landed[0]
+                pin.forwardKinematics(model, self.data, self.q_v)
+                p_v, R_v = self.sole_pose(self.data, i0)
+                Rd = meas[i0][1] @ R_v.T
+                Rb = pin.Quaternion(self.q_v[6], self.q_v[3], self.q_v[4],
+                                    self.q_v[5]).toRotationMatrix()
+                qb = pin.Quaternion(Rd @ Rb)
+                self.q_v[:3] = meas[i0][0] + Rd @ (self.q_v[:3] - p_v)
+                self.q_v[3:7] = [qb.x, qb.y, qb.z, qb.w]
+            self.R_trunk = pin.Quaternion(self.q_v[6], self.q_v[3], self.q_v[4],
+                                          self.q_v[5]).toRotationMatrix()
             pin.centerOfMass(model, self.data_meas, q_meas, m.v_pin, False)
             self.z_r = float(self.data_meas.com[0][2])
             self.c_r = self.data_meas.com[0][:2].copy()  # the regulator restarts from the
             self.cd_r = self.data_meas.vcom[0][:2].copy()  # measured COM (no jump of q_ref)
+            pin.forwardKinematics(model, self.data, self.q_v)
             for i in (0, 1):
-                if self.contact[i]:
+                if self.contact[i] and c.resync == "base":
+                    self.hold_p[i], self.hold_R[i] = self.sole_pose(self.data, i)
+                elif self.contact[i]:
                     self.hold_p[i], self.hold_R[i] = meas[i][0].copy(), meas[i][1].copy()
             if self.swing in landed:
                 self.swing = -1
@@ -736,7 +760,14 @@ class QRefGenerator:
         xi = self.c_r + self.cd_r / w
         k_dcm = c.k_dcm if self.contact.sum() < 2 else c.k_dcm_double
         self.p_d = self._clip_to_soles(desired_zmp(p_nom, xi, xi0, k_dcm), state)
-        self.c_r, self.cd_r = lipm_step(self.c_r, self.cd_r, self.p_d, w, dt)
+        p_eff = self.p_d
+        if c.com_acc_max > 0.0:  # the reference COM accelerates at most com_acc_max: the
+            # LIPM acceleration ω² (c − p) is bounded by moving p towards c
+            e = self.c_r - self.p_d
+            a = w * w * float(np.linalg.norm(e))
+            if a > c.com_acc_max:
+                p_eff = self.c_r - e * (c.com_acc_max / a)
+        self.c_r, self.cd_r = lipm_step(self.c_r, self.cd_r, p_eff, w, dt)
         a = dt / c.tau_com
         self.c_r += a * (com - self.c_r)
         self.cd_r += a * (vcom - self.cd_r)
