@@ -166,8 +166,10 @@ class HybridController:
                 # body fell onto the support pad, 1.6 kN); its double-support distribution to
                 # both legs rocked the landing foot off a light first contact.
                 fz = state.foot_normal_force()
+                keep = self.qref is not None and self.qref.cfg.p2_in_double
                 if double:
-                    w = float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()), 0.0, 1.0))
+                    w = 1.0 if keep else float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()),
+                                                       0.0, 1.0))
                     s2 = dataclasses.replace(state, support="left" if fz[0] >= fz[1] else "right")
                 else:
                     w = 1.0

@@ -92,6 +92,11 @@ class QRefConfig:
     """Weight of the COM task, 1."""
     w_trunk: float = 3.0
     """Weight of the trunk orientation task, 1."""
+    trunk_measured: bool = False
+    """The trunk task closes on the measured pelvis orientation (integral action through the
+    virtual robot, gain ``k_trunk_measured``) instead of the virtual one."""
+    k_trunk_measured: float = 5.0
+    """Gain of the trunk task on the measured pelvis, s⁻¹."""
     tau_trunk: float = 0.1
     """After a touch-down re-synchronises the virtual robot, its trunk target returns from the
     measured orientation to upright with this time constant, s."""
@@ -112,6 +117,8 @@ class QRefConfig:
     """Bound on dz, m."""
     p2_off: tuple[float, float] = (2.0, 3.0)
     """P2 fades out between these fractions of the swing (past 1: not before the touch-down), 1."""
+    p2_in_double: bool = False
+    """P2 keeps acting (on the more loaded foot) through double support, 1."""
     com_task_single: bool = True
     """COM (x, y) task in single support too; ``False``: in single support the COM is left to
     P2, which puts the ZMP at p_d of the measured DCM (the IK keeps trunk, feet, height and
@@ -611,8 +618,15 @@ class QRefGenerator:
         rows.append(Jt)
         up = np.eye(3)
         self.R_trunk = self.R_trunk @ pin.exp3((dt / c.tau_trunk) * pin.log3(self.R_trunk.T @ up))
-        e_t = rotation_error(self.R_trunk, Rb)
-        rhs.append(c.k_trunk * e_t)
+        if c.trunk_measured and c.mode == "virtual":  # closed on the MEASURED pelvis (P2's
+            # torques tilt and turn the real body away from the virtual one: measured 50 mrad of
+            # yaw at the touch-down)
+            R_m = pin.Quaternion(q_meas[6], q_meas[3], q_meas[4], q_meas[5]).toRotationMatrix()
+            e_t = rotation_error(self.R_trunk, R_m)
+            rhs.append(c.k_trunk_measured * e_t)
+        else:
+            e_t = rotation_error(self.R_trunk, Rb)
+            rhs.append(c.k_trunk * e_t)
         ffs.append(np.zeros(3))
         errs.append(e_t)
         wts.append(np.full(3, c.w_trunk))
@@ -653,6 +667,8 @@ class QRefGenerator:
         ``p2_off[1]`` on and while no foot swings (the landing and the weight transfer are the
         kinematic COM task's)."""
         a, b = self.cfg.p2_off
+        if self.cfg.p2_in_double:
+            return 1.0
         if self.swing < 0:
             return 0.0 if self.contact.all() else 1.0
         return float(np.clip((b - self.phase) / max(b - a, 1e-9), 0.0, 1.0))
