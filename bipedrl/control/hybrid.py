@@ -144,6 +144,7 @@ class HybridController:
         self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.k_p2 = 1.0  # P2's weight (1 outside double support when ``split`` is on)
+        self.tau_P2 = np.zeros(18)  # P2's last computed torque, N·m
         self.dt_fade = 1e-3 / max(split.cfg.p2_fade, 1e-3) if split is not None else 1e-3 / 0.03
         if P2 is not None and (qref is not None or split is not None):
             P2.pause_nominal_double = False  # the phase follows the sensors, not the clock
@@ -178,11 +179,20 @@ class HybridController:
                 # rate-limited (a switch of P2 from ≈ 100 N·m to 0 at the measured touch-down
                 # threw the body onto the support pad, 2 kN 40 ms later)
                 self.k_p2 += float(np.clip(w - self.k_p2, -self.dt_fade, self.dt_fade))
-            if self.k_p2 > 0.0:
+            if sensed and double and not (self.qref is not None and
+                                          self.qref.cfg.p2_in_double):
+                # P2's torque is held at its value of the touch-down and fades out: fed the
+                # sole forces of the landing foot, its ΔM jumps (≈ 45 N·m for 110 N at 0.4 m)
+                # and the PI saturated at 40 N·m within 5 ms, which threw the robot off its
+                # support foot (3 kN, measured on flat ground)
+                tau = tau + self.k_p2 * self.tau_P2
+                self.P2.R = math.nan
+            elif self.k_p2 > 0.0:
                 ref2 = ref
                 if self.qref is not None and self.qref.cfg.zmp_to_p2:  # the ZMP to p_d
                     ref2 = dataclasses.replace(ref, zmp0=self.qref.p_d)
-                tau = tau + self.k_p2 * self.P2.torques(s2, ref2)
+                self.tau_P2 = self.P2.torques(s2, ref2)
+                tau = tau + self.k_p2 * self.tau_P2
             else:
                 self.P2.R = math.nan
         if self.split is not None:  # zero unless both feet carry load
@@ -209,3 +219,4 @@ class HybridController:
         if self.split is not None:
             self.split.reset_episode()
         self.k_p2 = 1.0
+        self.tau_P2 = np.zeros(18)

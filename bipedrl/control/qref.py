@@ -111,6 +111,8 @@ class QRefConfig:
     the new support before the next step)."""
     admittance: float = 3e-5
     """A of the foot force difference control in double support, m/(N·s) (0 = off)."""
+    tau_dz_filter: float = 0.0
+    """Low-pass time constant of the force-difference error, s (0 = none)."""
     tau_dz: float = 0.5
     """Leak time constant of the foot height difference dz, s."""
     dz_max: float = 0.02
@@ -139,6 +141,8 @@ class QRefConfig:
     """z_c of the linear inverted pendulum, m."""
     hold_tau: float = 2.0
     """Time constant with which a contact foot's held pose follows its measured pose, s."""
+    hold_tau_double: float = 2.0
+    """Time constant of the held orientation of the feet in double support, s."""
     touchdown_force: float = 50.0
     """Sole-normal force above which a foot is taken as landed, N."""
     liftoff_force: float = 20.0
@@ -380,6 +384,7 @@ class QRefGenerator:
         self.z_r = 0.0  # COM height target, m
         self._xi_end: np.ndarray | None = None  # nominal DCM held past the end of the gait
         self.dz = 0.0  # foot height difference of the force difference control, m
+        self.err_f = 0.0  # its low-passed force error, N
         self.cd_r = np.zeros(2)
         self.p_d = np.zeros(2)
         self.touchdown_t = [math.nan, math.nan]  # last measured touch-down of each foot, s
@@ -522,11 +527,15 @@ class QRefGenerator:
             if self.swing in landed:
                 self.swing = -1
         a = dt / c.hold_tau
+        a_rot = min(1.0, dt / c.hold_tau_double) if self.contact.all() else a
         for i in (0, 1):
-            if self.contact[i]:  # held pose drifts slowly to the measured pose
+            if self.contact[i]:  # held pose drifts slowly to the measured pose (the
+                # orientation quickly in double support: the feet comply with the moments of
+                # the weight transfer instead of the ankles fighting them; measured: a held
+                # rear foot rolled 44 mrad on its inner edge in 25 ms and threw the robot)
                 self.hold_p[i] += a * (meas[i][0] - self.hold_p[i])
-                self.hold_R[i] = self.hold_R[i] @ pin.exp3(a * pin.log3(self.hold_R[i].T
-                                                                         @ meas[i][1]))
+                self.hold_R[i] = self.hold_R[i] @ pin.exp3(a_rot * pin.log3(self.hold_R[i].T
+                                                                             @ meas[i][1]))
 
         self._force_difference(fz, state)
 
@@ -687,9 +696,13 @@ class QRefGenerator:
             w = zmp_shares(self.p_d, centres, 0.05)
             F = float(fz.sum())
             err = (fz[0] - fz[1]) - (w[0] - w[1]) * F
+            if c.tau_dz_filter > 0.0:  # low-pass: the pads' vertical mode kept out of the loop
+                self.err_f += min(1.0, self._dts / c.tau_dz_filter) * (err - self.err_f)
+                err = self.err_f
             self.dz += self._dts * (c.admittance * err - self.dz / c.tau_dz)
         else:
             self.dz -= self._dts * self.dz / c.tau_dz
+            self.err_f = 0.0
         self.dz = float(np.clip(self.dz, -c.dz_max, c.dz_max))
 
     def _measured_swing(self, meas) -> tuple[np.ndarray, np.ndarray]:
