@@ -230,6 +230,10 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         from bipedrl.control.double_support import ForceSplit
 
         split = ForceSplit(model, c.split, cfg.dt)
+    if P2 is not None and (qref is not None or split is not None):
+        from bipedrl.control.p2_gate import GatedCompensator
+
+        P2 = GatedCompensator(P2, qref, cfg.dt, c.split.p2_fade if split is not None else 0.03)
     return HybridController(P1, P2, P3, qref, split)  # type: ignore[arg-type]
 
 

@@ -129,78 +129,34 @@ class HybridController:
     """P = P1 + P2 + K·P3: one ``torques(state, ref)`` like each of its terms (P3 carries its
     switch K itself: zero torque while K = 0).
 
-    With ``qref`` (Sect. 4.4, :mod:`bipedrl.control.qref`) P1 and P2 get q_ref, q̇_ref, q̈_ref
+    With ``qref`` (Sect. 4.4, :mod:`bipedrl.control.qref`) every term gets q_ref, q̇_ref, q̈_ref
     in place of q0, q̇0, q̈0 (the model is updated here once, before q_ref is solved, so P1
-    must be built with ``update_model=False``). With ``split``
-    (:mod:`bipedrl.control.double_support`) double support is handled at the force level:
-    P2 pauses while both feet carry load and the per-foot wrench PI acts instead."""
+    must be built with ``update_model=False``; P2 is then wrapped in
+    :class:`~bipedrl.control.p2_gate.GatedCompensator`). ``split``
+    (:mod:`bipedrl.control.double_support`) adds the per-foot wrench PI of double support."""
 
-    def __init__(self, P1: Term, P2: Compensator | None = None, P3=None, qref=None,
-                 split=None):
+    def __init__(self, P1: Term, P2=None, P3=None, qref=None, split=None):
         self.P1 = P1
         self.P2 = P2
         self.P3 = P3
         self.qref = qref
         self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
-        self.k_p2 = 1.0  # P2's weight (1 outside double support when ``split`` is on)
-        self.tau_P2 = np.zeros(18)  # P2's last computed torque, N·m
-        self.dt_fade = 1e-3 / max(split.cfg.p2_fade, 1e-3) if split is not None else 1e-3 / 0.03
-        if P2 is not None and (qref is not None or split is not None):
-            P2.pause_nominal_double = False  # the phase follows the sensors, not the clock
+        self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        if self.qref is not None:
+        if self.qref is not None:  # Sect. 4.4: q_ref in place of q0
             self.qref.m.update(state)
             ref = self.qref.reference(state, ref)
         self.ref = ref
-        tau = self.P1.torques(state, ref)  # also updates the shared model for this step
-        tau1 = tau
-        sensed = self.split is not None or self.qref is not None
-        double = sensed and state.support == "double"
+        tau = self.tau_P1 = self.P1.torques(state, ref)  # also updates the shared model
         if self.P2 is not None:
-            s2 = state
-            if sensed:
-                # P2 acts on the foot that carries the robot and fades out as the other one takes
-                # its share: weight k = 1 − F_min/(0.3 ΣF) (0 past a 30 % share). An abrupt pause
-                # at the nominal or the measured touch-down dropped its ≈ 100 N·m at once (the
-                # body fell onto the support pad, 1.6 kN); its double-support distribution to
-                # both legs rocked the landing foot off a light first contact.
-                fz = state.foot_normal_force()
-                keep = self.qref is not None and self.qref.cfg.p2_in_double
-                if double:
-                    w = 1.0 if keep else float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()),
-                                                       0.0, 1.0))
-                    s2 = dataclasses.replace(state, support="left" if fz[0] >= fz[1] else "right")
-                else:
-                    w = 1.0
-                if self.qref is not None:
-                    w *= self.qref.p2_weight
-                # rate-limited (a switch of P2 from ≈ 100 N·m to 0 at the measured touch-down
-                # threw the body onto the support pad, 2 kN 40 ms later)
-                self.k_p2 += float(np.clip(w - self.k_p2, -self.dt_fade, self.dt_fade))
-            if sensed and double and not (self.qref is not None and
-                                          self.qref.cfg.p2_in_double):
-                # P2's torque is held at its value of the touch-down and fades out: fed the
-                # sole forces of the landing foot, its ΔM jumps (≈ 45 N·m for 110 N at 0.4 m)
-                # and the PI saturated at 40 N·m within 5 ms, which threw the robot off its
-                # support foot (3 kN, measured on flat ground)
-                tau = tau + self.k_p2 * self.tau_P2
-                self.P2.R = math.nan
-            elif self.k_p2 > 0.0:
-                ref2 = ref
-                if self.qref is not None and self.qref.cfg.zmp_to_p2:  # the ZMP to p_d
-                    ref2 = dataclasses.replace(ref, zmp0=self.qref.p_d)
-                self.tau_P2 = self.P2.torques(s2, ref2)
-                tau = tau + self.k_p2 * self.tau_P2
-            else:
-                self.P2.R = math.nan
+            tau = tau + self.P2.torques(state, ref)
         if self.split is not None:  # zero unless both feet carry load
             ref3 = ref if self.qref is None else dataclasses.replace(ref, zmp0=self.qref.p_d)
             tau = tau + self.split.torques(state, ref3)
         if self.P3 is not None:
             tau = tau + self.P3.torques(state, ref)
-        self.tau_P1 = tau1  # (18,) P1's part of the last step, N·m
         return tau
 
     def signals(self) -> tuple[float, float, float, float]:
@@ -218,5 +174,3 @@ class HybridController:
             self.qref.reset_episode()
         if self.split is not None:
             self.split.reset_episode()
-        self.k_p2 = 1.0
-        self.tau_P2 = np.zeros(18)

@@ -1,0 +1,81 @@
+"""P2 under the phase logic of q_ref (Sect. 4.4): when the compensator acts, on which foot, and
+towards which ZMP.
+
+The compensator of :class:`~bipedrl.control.hybrid.Compensator` pauses while the *nominal* phase
+is double support. With q_ref the phases come from the sensors, and P2 is handed over to the
+kinematic COM task of q_ref through the weight transfer:
+
+* P2 regulates the ZMP to the COG–ZMP regulator's desired ZMP p_d (``zmp_to_p2``);
+* in measured double support it acts as in single support on the more loaded foot (its
+  double-support distribution to both legs rocked the landing foot off a light first contact),
+  its torque held at the value of the touch-down (fed the landing foot's force its ΔM jumps,
+  ≈ 45 N·m for 110 N at 0.4 m, and the PI saturated at 40 N·m within 5 ms, which threw the robot
+  off its support foot, 3 kN on flat ground), weighted by k = 1 − F_min/(0.3 ΣF) and by
+  q_ref's phase weight;
+* k changes by at most dt/``fade`` per step (an abrupt pause dropped ≈ 100 N·m at once and the
+  body fell onto the support pad, 1.6–2 kN).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from bipedrl.state import Reference, State
+
+
+class GatedCompensator:
+    """``torques(state, ref) -> (18,)`` of a compensator P2 gated by the sensed phase."""
+
+    def __init__(self, P2, qref=None, dt: float = 1e-3, fade: float = 0.03):
+        if fade <= 0.0:
+            raise ValueError("GatedCompensator fade must be > 0 s")
+        self.P2 = P2
+        self.qref = qref
+        self.step = dt / fade  # largest change of k per control step
+        P2.pause_nominal_double = False  # the phase follows the sensors, not the clock
+        self.reset_episode()
+
+    def reset_episode(self) -> None:
+        self.k = 1.0  # P2's weight
+        self.tau = np.zeros(18)  # P2's last computed torque, N·m
+        self.P2.reset_episode()
+
+    @property
+    def R(self) -> float:
+        return self.P2.R
+
+    @property
+    def signals(self) -> tuple[float, float, float, float]:
+        return self.P2.signals
+
+    def torques(self, state: State, ref: Reference) -> np.ndarray:
+        qref = self.qref
+        keep = qref is not None and qref.cfg.p2_in_double
+        double = state.support == "double"
+        fz = state.foot_normal_force()
+        s2 = state
+        if double:
+            w = 1.0 if keep else float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()), 0.0, 1.0))
+            s2 = dataclasses.replace(state, support="left" if fz[0] >= fz[1] else "right")
+        else:
+            w = 1.0
+        if qref is not None:
+            w *= qref.p2_weight
+        self.k += float(np.clip(w - self.k, -self.step, self.step))
+        if double and not keep:  # held from the touch-down, fading
+            self.P2.R = math.nan
+            return self.k * self.tau
+        if self.k <= 0.0:
+            self.P2.R = math.nan
+            return np.zeros(18)
+        ref2 = ref
+        if qref is not None and qref.cfg.zmp_to_p2:  # the ZMP to p_d
+            ref2 = dataclasses.replace(ref, zmp0=qref.p_d)
+        self.tau = self.P2.torques(s2, ref2)
+        return self.k * self.tau
+
+
+__all__ = ["GatedCompensator"]
