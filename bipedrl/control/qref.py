@@ -100,6 +100,8 @@ class QRefConfig:
     tau_trunk: float = 0.1
     """After a touch-down re-synchronises the virtual robot, its trunk target returns from the
     measured orientation to upright with this time constant, s."""
+    w_upper: float = 0.0
+    """Weight of the upper trunk's orientation task (upright in the world too), 1 (0 = off)."""
     w_posture: float = 0.01
     """Weight of the posture task (per joint), 1."""
     damping: float = 1e-6
@@ -359,6 +361,7 @@ class QRefGenerator:
         self.data_meas = model.model.createData()  # the measured robot's COM
         self.sole = foot_sole_offset(model.params)  # (3,) sole origin in the foot frame
         self.omega = math.sqrt(9.81 / cfg.com_height)
+        self.upper_id = model.model.getFrameId("upper_trunk")
         self.reset_episode()
 
     # --- episode state -------------------------------------------------------------
@@ -639,6 +642,17 @@ class QRefGenerator:
         ffs.append(np.zeros(3))
         errs.append(e_t)
         wts.append(np.full(3, c.w_trunk))
+        if c.w_upper > 0.0:  # the upper trunk (≈ 40 kg above the waist) upright too: without
+            # it the IK bent the waist by 0.2 rad in single support to move the COM
+            fid = self.upper_id
+            pin.updateFramePlacement(model, self.data, fid)
+            Ju = pin.getFrameJacobian(model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)[3:]
+            e_u = rotation_error(self.R_trunk, self.data.oMf[fid].rotation)
+            rows.append(Ju)
+            rhs.append(c.k_trunk * e_u)
+            ffs.append(np.zeros(3))
+            errs.append(e_u)
+            wts.append(np.full(3, c.w_upper))
         A = np.vstack(rows)  # (17, 24)
         assert A.shape[0] == sum(len(x) for x in wts)
         b = np.concatenate(rhs)
