@@ -142,12 +142,27 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
 }
 """Valid range of each numeric key (for a list: of each item; ``disturbance.pushes.*``: of
 that field of every push)."""
+PREFIX_RANGES: dict[str, tuple[float, float, str, str]] = {
+    "controller.balancing.": (0, 1e6, "[]", "(gains, weights, times, forces: ≥ 0)"),
+    "controller.split.": (0, 1e6, "[]", "(≥ 0)"),
+}
+"""The range of a key under these prefixes that has none of its own in RANGES (the q_ref
+generator's and the double-support PI's many settings, each documented in its dataclass)."""
+RANGES.update({
+    "controller.balancing.landing_offset": (-0.2, 0.2, "[]", "m"),
+    "controller.balancing.com_height": (0.5, 1.5, "[]", "m"),
+    "controller.balancing.solve_every": (1, 1000, "[]", "steps"),
+    "controller.balancing.debounce": (1, 1000, "[]", "steps"),
+    "controller.balancing.p2_off": (0, 10, "[]", "(fractions of the swing, each)"),
+    "controller.split.min_share": (0, 0.5, "[]", ""),
+})
 INF_OK = {"controller.compensator.garic.p_max", "controller.compensator.garic.td_clip"}
 """Keys where +inf means "no limit" (and is their default)."""
 
 CHOICES: dict[str, tuple[str, ...]] = {
     "robot.name": ("table1",),
     "toy.start": ("balance", "upright"),
+    "controller.split.share": ("zmp", "nominal"),
 }
 """String keys with a fixed set of values that no component checks at start-up."""
 
@@ -239,7 +254,8 @@ def check_values(cfg: Any) -> None:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
         sk = _schema_key(key)
-        spec = RANGES.get(sk)
+        spec = RANGES.get(sk) or next((r for p, r in PREFIX_RANGES.items()
+                                       if sk.startswith(p)), None)
         inf_ok = sk in INF_OK and value == INF  # a clamp that is off
         if inf_ok:
             continue

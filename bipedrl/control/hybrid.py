@@ -14,12 +14,12 @@ module is only their sum.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Protocol
 
 import numpy as np
 
-from bipedrl.control.compensator.term import Compensator
 from bipedrl.state import Reference, State
 
 
@@ -29,17 +29,34 @@ class Term(Protocol):
 
 class HybridController:
     """P = P1 + P2 + K·P3: one ``torques(state, ref)`` like each of its terms (P3 carries its
-    switch K itself: zero torque while K = 0)."""
+    switch K itself: zero torque while K = 0).
 
-    def __init__(self, P1: Term, P2: Compensator | None = None, P3=None):
+    With ``qref`` (Sect. 4.4, :mod:`bipedrl.control.qref`) every term gets q_ref, q̇_ref, q̈_ref
+    in place of q0, q̇0, q̈0 (the model is updated here once, before q_ref is solved, so P1
+    must be built with ``update_model=False``; P2 is then wrapped in
+    :class:`~bipedrl.control.p2_gate.GatedCompensator`). ``split``
+    (:mod:`bipedrl.control.double_support`) adds the per-foot wrench PI of double support."""
+
+    def __init__(self, P1: Term, P2=None, P3=None, qref=None, split=None):
         self.P1 = P1
         self.P2 = P2
         self.P3 = P3
+        self.qref = qref
+        self.split = split
+        self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
+        self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        tau = self.P1.torques(state, ref)  # also updates the shared model for this step
+        if self.qref is not None:  # Sect. 4.4: q_ref in place of q0
+            self.qref.m.update(state)
+            ref = self.qref.reference(state, ref)
+        self.ref = ref
+        tau = self.tau_P1 = self.P1.torques(state, ref)  # also updates the shared model
         if self.P2 is not None:
             tau = tau + self.P2.torques(state, ref)
+        if self.split is not None:  # zero unless both feet carry load
+            ref3 = ref if self.qref is None else dataclasses.replace(ref, zmp0=self.qref.p_d)
+            tau = tau + self.split.torques(state, ref3)
         if self.P3 is not None:
             tau = tau + self.P3.torques(state, ref)
         return tau
@@ -60,3 +77,7 @@ class HybridController:
             self.P2.reset_episode()
         if self.P3 is not None:
             self.P3.reset_episode()
+        if self.qref is not None:
+            self.qref.reset_episode()
+        if self.split is not None:
+            self.split.reset_episode()

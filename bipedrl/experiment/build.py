@@ -127,8 +127,8 @@ def build(cfg: Config, out_dir: Path) -> Built:
     pivot = _sole_world(plant, nominal, paper_side)
     target = None if isinstance(reference, StandReference) else reference.gait.sole_forces0[0]
     sink, tilt = plant.preload(init, pivot, target)
-    b = Built(cfg, plant, make_controller(cfg, model), reference, init, sink, pivot, tilt,
-              paper_side)
+    b = Built(cfg, plant, make_controller(cfg, model, getattr(reference, "gait", None)),
+              reference, init, sink, pivot, tilt, paper_side)
     if isinstance(reference, StandReference):
         # Nominal ZMP of the standing posture: the ground projection of the model's COM with
         # the nominal q0 placed as the robot will be (on a slope: projection along gravity).
@@ -162,8 +162,8 @@ def _anchored(plant: Biped, nominal: InitialState, q: np.ndarray, side: str) -> 
     return dataclasses.replace(nominal, q=q, base_pos=pw - Rb @ p1, base_quat=matrix_to_quat(Rb))
 
 
-def make_controller(cfg: Config, model) -> HybridController:
-    """The mix of Fig. 4 named by ``cfg.controller``."""
+def make_controller(cfg: Config, model, gait=None) -> HybridController:
+    """The mix of Fig. 4 named by ``cfg.controller`` (``gait``: the nominal gait, for q_ref)."""
     from bipedrl.control.compensator.term import Compensator
 
     c = cfg.controller
@@ -176,8 +176,8 @@ def make_controller(cfg: Config, model) -> HybridController:
         from bipedrl.control.gains import joint_gains
         from bipedrl.control.tracking import ComputedTorque
 
-        P1 = ComputedTorque(model, *joint_gains(c.gains))
-    P2 = None
+        P1 = ComputedTorque(model, *joint_gains(c.gains), update_model=not c.qref)
+    P2: Any = None
     if c.compensator.kind != "none":
         P2 = Compensator(make_learner(cfg), c.compensator.distribution,
                          cfg.balance.zmp_error_limit, cfg.balance.graded, c.compensator.learn)
@@ -187,7 +187,23 @@ def make_controller(cfg: Config, model) -> HybridController:
         from bipedrl.robot.urdf import foot_sole_offset
 
         P3 = ImpactController(model, c.p3.gains(), cfg.dt, foot_sole_offset(model.params))
-    return HybridController(P1, P2, P3)  # type: ignore[arg-type]
+    # Sect. 4.4: q_ref, and double support at the force level (issue 11)
+    qref = split = None
+    if c.qref:
+        from bipedrl.control.qref import Plan, QRefGenerator
+
+        if gait is None:
+            raise ValueError("controller.qref=true needs a gait (not gait=stand)")
+        qref = QRefGenerator(model, Plan.from_gait(gait), c.balancing, cfg.dt)
+    if c.force_split:
+        from bipedrl.control.double_support import ForceSplit
+
+        split = ForceSplit(model, c.split, cfg.dt)
+    if P2 is not None and (qref is not None or split is not None):
+        from bipedrl.control.p2_gate import GatedCompensator
+
+        P2 = GatedCompensator(P2, qref, cfg.dt, c.split.p2_fade if split is not None else 0.03)
+    return HybridController(P1, P2, P3, qref, split)  # type: ignore[arg-type]
 
 
 def make_learner(cfg: Config, **garic_extra):

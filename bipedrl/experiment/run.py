@@ -236,13 +236,16 @@ class BipedAgent:
     def record(self, k: int, s: State, tau: np.ndarray) -> np.ndarray:
         if s.support in ("left", "right"):
             self.side = s.support  # the paper's numbering follows the support leg
-        ref = self.ref
+        ref0 = self.ref
+        ref = self.ctrl.ref or ref0  # q_ref where the controller made one
         tau_sat, finite = _record_step(
             self.rows[k], s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
             SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
             self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
             self.perms[self.side], ref.zmp0, s.corner_points)
         self.rows[k, _FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
+        if ref is not ref0:  # dq_<i> = q − q_ref; the modification q_ref − q0 beside it
+            self.rows[k, _QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[self.perms[self.side]]
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         for t0, t1, link, force, point in self.pushes:
@@ -280,6 +283,7 @@ def _progress(cfg: Config, n: int, multirun: bool):
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
 _DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
 _FW = COL["Fx_left"]  # Fx, Fy, Fz of the left, then the right foot (world), N
+_QMOD = COL["dqref_1"]  # q_ref − q0, paper numbering (Sect. 4.4)
 
 
 def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,

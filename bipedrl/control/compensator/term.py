@@ -61,11 +61,15 @@ class Compensator:
         self.R = 0.0
         self.P_dr = np.zeros(2)
         self._e = np.zeros(2)  # the critic's last tracking-error input
+        self.pause_nominal_double = True
+        """Pause while the nominal phase is double support and the robot is not (off under
+        q_ref, whose phases follow the sensors: :mod:`bipedrl.control.p2_gate`)."""
         self.learns = bool(getattr(learner, "has_critic", False))
         """The learner has a critic: R̂, v, σ to record (GARIC; the PI has none)."""
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        if state.support == "none" or (ref.support == "double" and state.support != "double"):
+        if state.support == "none" or (self.pause_nominal_double and ref.support == "double"
+                                        and state.support != "double"):
             # No contact, or the nominal weight transfer to a foot that has not landed yet:
             # the nominal ZMP then moves towards a foot that carries nothing, and joint torques
             # of the support leg cannot put it there (measured: chasing it saturated the ankle
