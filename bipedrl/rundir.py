@@ -129,8 +129,8 @@ def claim_output(argv: list[str], base: list[str], multirun: bool, overwrite: bo
     def key_of(a: str) -> str:
         return a.split("=", 1)[0].lstrip("+~")
 
-    hydra_args = [a for a in argv if "=" in a and not a.startswith("-")
-                  and key_of(a).startswith("hydra.")]
+    hydra_args = [a for a in argv if "=" in a and not a.startswith("-")  # with the groups they
+                  and key_of(a).startswith(("hydra.", "hydra/"))]  # need (hydra/launcher=…)
     GlobalHydra.instance().clear()
     try:
         with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):

@@ -28,3 +28,16 @@ def test_submitit_local_runs_a_sweep(tmp_path: Path) -> None:
     for p in sweep.glob("*/summary.csv"):
         row = pd.read_csv(p).iloc[0]
         assert row["status"] == "completed" and row["duration_s"] > 0.19
+
+
+def test_launcher_settings_pass_the_folder_check(tmp_path: Path) -> None:
+    """`hydra/launcher=joblib hydra.launcher.n_jobs=2`: the launcher's own keys are known when
+    the output folder is resolved before Hydra runs (they were refused, exit 2)."""
+    sweep = tmp_path / "sweep"
+    r = subprocess.run(
+        [sys.executable, "-m", "bipedrl", "run", "-m", "experiment=stand", "duration=0.1",
+         "seed=0,1", "recording.mcap=false", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+         f"hydra.sweep.dir={sweep}"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600, env=dict(os.environ))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert len(list(sweep.glob("*/summary.csv"))) == 2
