@@ -29,10 +29,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bipedrl.control.impact import AXES, clamp_wrench
 from bipedrl.robot.urdf import foot_sole_offset
 from bipedrl.state import Reference, State
-
-AXES = ("fx", "fy", "fz", "mx", "my", "mz")
 
 
 @dataclass
@@ -185,13 +184,8 @@ class ForceSplit:
             Q = self.kpf * self.dF[i] + self.kif * self.I_dF[i]  # eq. 13
             self.I_Q[i] += Q * self.dt
             Fc = -self.I_Q[i]  # eq. 11 without F0 (the docstring)
-            fo, mo = Fc[:3], Fc[3:]
-            nf, nm = float(np.linalg.norm(fo)), float(np.linalg.norm(mo))
-            if nf > c.f_max:
-                fo = fo * (c.f_max / nf)
-            if nm > c.m_max:
-                mo = mo * (c.m_max / nm)
-            self.F_c[i] = np.concatenate([fo, mo])
+            self.F_c[i] = clamp_wrench(Fc, c.f_max, c.m_max)
+            fo, mo = self.F_c[i][:3], self.F_c[i][3:]
             o_to_c = centres[i] - m.foot_pos[i]  # sole centre − foot origin, world
             at_foot = np.concatenate([fo, mo + np.cross(o_to_c, fo)])
             tau -= m.J_feet[i][:, 6:].T @ at_foot  # eq. 14: P̂ = −Ĵ_jᵀ F_c

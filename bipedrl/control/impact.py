@@ -116,6 +116,18 @@ def impact_gains(omega_n: float, zeta: float, axes: list[str] | tuple[str, ...],
                        f_max=f_max, m_max=m_max, fade=fade)
 
 
+def clamp_wrench(F: np.ndarray, f_max: float, m_max: float) -> np.ndarray:
+    """(6,) the wrench [f; m] with |f| ≤ f_max (N) and |m| ≤ m_max (N·m), each scaled down
+    along its own direction."""
+    f, mo = F[:3], F[3:]
+    nf, nm = float(np.linalg.norm(f)), float(np.linalg.norm(mo))
+    if nf > f_max:
+        f = f * (f_max / nf)
+    if nm > m_max:
+        mo = mo * (m_max / nm)
+    return np.concatenate([f, mo])
+
+
 class ImpactController:
     """P3 ``torques(state, ref) -> (18,)`` N·m; call after P1 has updated ``model`` this step."""
 
@@ -173,13 +185,8 @@ class ImpactController:
         age = (state.t - self.t_on) / g.window  # in [0, 1)
         if age > 1.0 - g.fade:  # K ramps back to 0 over the last ``fade`` of the window
             F_c = F_c * ((1.0 - age) / g.fade)
-        f, mo = F_c[:3], F_c[3:]
-        nf, nm = float(np.linalg.norm(f)), float(np.linalg.norm(mo))
-        if nf > g.f_max:
-            f = f * (g.f_max / nf)
-        if nm > g.m_max:
-            mo = mo * (g.m_max / nm)
-        self.F_c = np.concatenate([f, mo])
+        self.F_c = clamp_wrench(F_c, g.f_max, g.m_max)
+        f, mo = self.F_c[:3], self.F_c[3:]
         m = self.model
         o_to_s = m.foot_rot[i] @ self.sole_offset  # sole origin − foot origin, world
         at_foot = np.concatenate([f, mo + np.cross(o_to_s, f)])  # the same wrench about o
