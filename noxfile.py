@@ -51,7 +51,7 @@ def ray(session: nox.Session) -> None:
     tmp = session.create_tmp()
     sweep = f"{tmp}/ray_sweep"
     session.run("bipedrl", "run", "-m", "experiment=stand", "duration=0.3", "seed=0,1,2,3",
-                "hydra/launcher=ray", "hydra.launcher.ray.init.num_cpus=2",
+                "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=2",
                 f"hydra.sweep.dir={sweep}", "--overwrite")
     session.run("python", "-c", (
         "import pathlib, sys, pandas as pd; "

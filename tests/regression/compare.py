@@ -45,7 +45,11 @@ OVERRIDES: dict[str, list[str]] = {"toy_balance": ["episodes=10"]}
 
 
 def experiments() -> list[str]:
-    return sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml"))
+    """Every experiment file but the sweep experiments (those carrying ``hydra.sweeper.params``:
+    a grid of runs, not one; their single run is another experiment's, e.g. robust_slopes is
+    flat_walk's walk)."""
+    return sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml")
+                  if "sweeper:" not in p.read_text())
 
 
 def run_one(name: str, tmp: Path) -> pd.Series:
