@@ -47,12 +47,14 @@ def regression(session: nox.Session) -> None:
 def ray(session: nox.Session) -> None:
     """A 4-job sweep through Hydra's Ray launcher on a local Ray instance (not in CI: Ray is
     a large install; run it where Ray installs: ``nox -s ray``)."""
+    import tempfile
+
     _install(session, "ray")
-    tmp = session.create_tmp()
-    sweep = f"{tmp}/ray_sweep"
+    tmp = tempfile.mkdtemp(prefix="bipedrl_ray_")  # Ray refuses a temp dir inside the venv
+    sweep = f"{tmp}/sweep"
     session.run("bipedrl", "run", "-m", "experiment=stand", "duration=0.3", "seed=0,1,2,3",
                 "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=2",
-                f"hydra.sweep.dir={sweep}", "--overwrite")
+                f"hydra.sweep.dir={sweep}", env={"TMPDIR": tmp, "RAY_TMPDIR": tmp})
     session.run("python", "-c", (
         "import pathlib, sys, pandas as pd; "
         f"s = sorted(pathlib.Path('{sweep}').glob('*/summary.csv')); "
