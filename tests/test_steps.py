@@ -151,3 +151,23 @@ def test_recorded_learning_columns_are_empty_without_a_learner(landing_run: Path
         assert m[c].notna().all()
     # on flat ground the world F_z of a foot is its sole-normal force
     np.testing.assert_allclose(m["Fz_left"], m["fz_left"], rtol=1e-6, atol=1e-3)
+
+
+def test_both_feet_landing_at_the_same_step() -> None:
+    """After a flight both feet can touch down at the same control step: each landing is a
+    step, and the first one's span is that one row (it was empty, and the writer failed with
+    'zero-size array to reduction operation fmax')."""
+    import numpy as np
+
+    from bipedrl.recording.steps import step_table
+
+    n = 60
+    t = np.arange(n) * 1e-3
+    fz = np.zeros((n, 2))
+    fz[:10] = 400.0  # standing
+    fz[30:] = 500.0  # both feet land at row 30
+    sole_x = np.tile([0.0, 0.4], (n, 1))
+    rows = step_table(t, fz, sole_x, np.zeros((n, 2)), np.ones(n, bool),
+                      np.zeros(n, bool), fz.min(axis=1) > 10, np.array([]))
+    assert [r["t_touchdown_s"] for r in rows] == [0.03, 0.03]
+    assert rows[0]["fz_max_step"] == 500.0 and rows[1]["fz_max_step"] == 500.0

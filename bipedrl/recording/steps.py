@@ -147,6 +147,7 @@ def step_table(t: np.ndarray, fz: np.ndarray, sole_x: np.ndarray, zmp_err: np.nd
             if j + hold <= len(inside) and inside[j:j + hold].all():
                 back = float(t[i + j] - t[i])
                 break
+        end = max(end, i + 1)  # two feet landing at the same step (after a flight): one row
         span = slice(i, end)
         out.append({
             "step": s + 1, "foot": FEET[f], "t_touchdown_nominal_s": nominal,
