@@ -170,6 +170,42 @@ class Impulse:
                     point=list(self.point), start=max(0.0, start), duration=self.duration)
 
 
+PUSH_DIRECTIONS = {"sagittal": (1.0, 0.0, 0.0), "lateral": (0.0, 1.0, 0.0)}
+"""Unit directions of :class:`GridPush`, world frame (+x forward, +y to the left)."""
+
+
+@dataclass
+class GridPush:
+    """One push given by scalars, so that a sweep can grid it (``robust_push``): an impulse of
+    ``impulse`` N·s at the trunk, along ``direction``, at ``phase`` of step ``step``."""
+
+    impulse: float = 0.0
+    """Magnitude, N·s (0 = no push)."""
+    direction: str = "sagittal"
+    """``sagittal`` (+x, forward) or ``lateral`` (+y, to the left)."""
+    phase: float = 0.5
+    """When in the step, 0–1 (as :class:`Impulse`)."""
+    step: int = 0
+    """Step of the gait (0-based)."""
+    duration: float = 0.05
+    """Time over which the impulse is spread, s."""
+
+    def as_impulse(self) -> Impulse | None:
+        if not self.impulse:
+            return None
+        if self.direction not in PUSH_DIRECTIONS:
+            raise ValueError(f"GridPush.direction={self.direction!r} is not valid; choose one "
+                             f"of: {', '.join(PUSH_DIRECTIONS)}")
+        d = PUSH_DIRECTIONS[self.direction]
+        return Impulse(step=self.step, phase=self.phase, duration=self.duration,
+                       impulse=[self.impulse * x for x in d], point=[0.0, 0.0, 0.3])
+
+    def validate(self) -> None:
+        if self.direction not in PUSH_DIRECTIONS:
+            raise ValueError(f"GridPush.direction={self.direction!r} is not valid; choose one "
+                             f"of: {', '.join(PUSH_DIRECTIONS)}")
+
+
 @dataclass
 class DisturbanceConfig:
     """Perturbations the controller does not know of."""
@@ -178,6 +214,8 @@ class DisturbanceConfig:
     """Pushes applied during the run."""
     impulses: list[Impulse] = field(default_factory=list)
     """Pushes as impulses at a phase of a step of the gait (gait runs)."""
+    test_push: GridPush = field(default_factory=GridPush)
+    """One more impulse, given by scalars (a sweep grids it: ``robust_push``)."""
     dq0_paper: list[float] = field(default_factory=list)
     """Initial joint deviations Δq in the paper's numbering 1..(≤18), rad (Sect. 5); empty =
     none."""

@@ -52,3 +52,27 @@ def test_ci95_is_students() -> None:
     m, h = robustness.ci95([1.0, 2.0, 3.0])
     assert m == 2.0 and h == pytest.approx(4.303 * 1.0 / math.sqrt(3), rel=1e-3)
     assert math.isnan(robustness.ci95([1.0])[1]) and math.isnan(robustness.ci95([])[0])
+
+
+def test_push_table_largest_impulse_survived(tmp_path: Path) -> None:
+    from omegaconf import OmegaConf
+
+    grid = {("tracking", "sagittal"): [False, False, True],  # fell at 20 N·s
+            ("tracking", "lateral"): [False, False, False],
+            ("hybrid", "sagittal"): [True, True, True],
+            ("hybrid", "lateral"): [False, True, True]}
+    k = 0
+    for (ctrl, d), falls in grid.items():
+        for imp, fell in zip((5.0, 10.0, 20.0), falls, strict=True):
+            _job(tmp_path, f"{k}_p", ctrl, 0.0, 0.0, 0, "fell" if fell else "completed")
+            OmegaConf.save({"disturbance": {"test_push": {"impulse": imp, "direction": d,
+                                                          "phase": 0.5}}},
+                           tmp_path / f"{k}_p" / ".hydra" / "config.yaml")
+            k += 1
+    df = robustness.push_table(sorted(tmp_path.iterdir()))
+    assert robustness.is_push_sweep(df)
+    md = robustness.push_markdown(df)
+    assert "| tracking | sagittal | 10 N·s |" in md
+    assert "| tracking | lateral | ≥ 20 N·s |" in md
+    assert "| hybrid | sagittal | < 5 N·s |" in md
+    assert "| hybrid | lateral | 5 N·s |" in md

@@ -208,11 +208,14 @@ class BipedAgent:
         self.lim = torque_limits(cfg)
         self.perms = {"left": paper_to_urdf("left"), "right": paper_to_urdf("right")}
         pushes = list(cfg.disturbance.pushes)
-        if cfg.disturbance.impulses:  # impulses at a phase of a step of the gait
+        impulses = list(cfg.disturbance.impulses)
+        extra = cfg.disturbance.test_push.as_impulse()
+        if extra is not None:
+            impulses.append(extra)
+        if impulses:  # impulses at a phase of a step of the gait
             gait = getattr(b.reference, "gait", None)
             strikes = [] if gait is None else [float(t) for t in gait.heel_strike_times]
-            pushes += [i.as_push(strikes, b.reference.step_period_s)
-                       for i in cfg.disturbance.impulses]
+            pushes += [i.as_push(strikes, b.reference.step_period_s) for i in impulses]
         self.pushes = [(p.start, p.start + p.duration, p.link, np.array(p.force),
                         np.array(p.point)) for p in pushes]
         self.cos_max_tilt = math.cos(math.radians(cfg.fall.max_tilt_deg))

@@ -129,6 +129,11 @@ def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
         lines += ["## Robustness over slopes", "",
                   "Falls are outcomes here: every completed or fallen job counts.", "",
                   robustness.markdown(slopes), ""]
+    pushes = robustness.push_table([r.folder for r in runs]) if len(runs) > 1 else None
+    if pushes is not None and robustness.is_push_sweep(pushes):
+        lines += ["## Pushes: the largest impulse survived", "",
+                  "Per phase of the step and direction; falls are outcomes here.", "",
+                  robustness.push_markdown(pushes), ""]
     finished = [r.folder for r in runs if r.status in FINISHED]
     compare = comparison_table(finished) if len(finished) > 1 else ""
     if compare:

@@ -68,6 +68,59 @@ def slope_table(jobs: list[Path]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def push_table(jobs: list[Path]) -> pd.DataFrame:
+    """One row per job with a summary: controller, the grid push (impulse N·s, direction,
+    phase) from its saved config, and the status."""
+    from omegaconf import OmegaConf
+
+    rows = []
+    for j in jobs:
+        try:
+            s = pd.read_csv(j / "summary.csv").iloc[0]
+            push = OmegaConf.load(j / ".hydra" / "config.yaml").disturbance.test_push
+        except Exception:  # noqa: BLE001 - no summary or config: the load module's warning
+            continue
+        rows.append({"job": j.name, "controller": s["controller"], "status": s["status"],
+                     "impulse": float(push.impulse), "direction": str(push.direction),
+                     "phase": float(push.phase)})
+    return pd.DataFrame(rows)
+
+
+def is_push_sweep(df: pd.DataFrame) -> bool:
+    return len(df) > 1 and df["impulse"].nunique() > 1
+
+
+def push_markdown(df: pd.DataFrame) -> str:
+    """The largest impulse survived (no fall) per controller, direction and phase: the largest
+    grid value up to which every impulse of that cell was survived ("< x": the smallest, x,
+    already fell; "≥ x": none fell)."""
+    ok = df[df["status"].isin(COUNTED)]
+    phases = sorted(ok["phase"].unique())
+    lines = ["| controller | direction | " + " | ".join(f"phase {p:g}" for p in phases) + " |",
+             "| --- | --- | " + " | ".join("---" for _ in phases) + " |"]
+    for (c, d), g in ok.groupby(["controller", "direction"]):
+        cells = []
+        for p in phases:
+            h = g[g["phase"] == p].sort_values("impulse")
+            if h.empty:
+                cells.append("")
+                continue
+            fell = (h["status"] == "fell").to_numpy()
+            imp = h["impulse"].to_numpy()
+            if not fell.any():
+                cells.append(f"≥ {imp[-1]:g} N·s")
+            elif fell[0]:
+                cells.append("falls unpushed" if imp[0] == 0 else f"< {imp[0]:g} N·s")
+            else:
+                cells.append(f"{imp[int(np.argmax(fell)) - 1]:g} N·s")
+        lines.append(f"| {c} | {d} | " + " | ".join(cells) + " |")
+    bad = df[~df["status"].isin(COUNTED)]
+    if len(bad):
+        lines += ["", "Jobs that ended without an outcome (not counted): "
+                  + ", ".join(f"`{r.job}` ({r.status})" for r in bad.itertuples())]
+    return "\n".join(lines)
+
+
 def is_slope_sweep(df: pd.DataFrame) -> bool:
     return len(df) > 1 and (df["slope_x_deg"].nunique() > 1 or df["slope_y_deg"].nunique() > 1)
 

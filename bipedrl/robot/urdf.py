@@ -181,7 +181,7 @@ def foot_sole_offset(params: RobotParams) -> np.ndarray:
 
 def urdf_link_names(params: RobotParams) -> list[str]:
     """``pelvis`` + the child link of every URDF joint in file order: the names PyBullet gives
-    the links (``Plant.link_names``), so nominal and physics runs share ``/tf`` frames."""
+    the links (``Biped.link_names``), so nominal and physics runs share ``/tf`` frames."""
     with tempfile.TemporaryDirectory() as d:
         root = ET.parse(write_urdf(params, Path(d) / "biped.urdf")).getroot()
     return ["pelvis"] + [j.find("child").get("link") for j in root.iter("joint")]  # type: ignore
