@@ -128,8 +128,11 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
                 end.loop_us = loop.loop_us
             if learner is not None:  # the learner's state and its curve, whatever ended it
-                with contextlib.suppress(OSError):
+                try:
                     _save_learning(out, learner, learning, per_step)
+                except OSError as e:  # a full disk: say so, and still close the run's files
+                    log.error("run failed: policy.pt / learning.csv not written: %s", e)
+                    end.status = "error"
             meta = _meta(cfg, built, end, time.perf_counter() - t_wall0)
             with contextlib.suppress(WriterError):  # then summary.csv says error (writer.py)
                 writer.close(meta)
