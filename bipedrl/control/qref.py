@@ -51,6 +51,7 @@ import pinocchio as pin
 from bipedrl.balance.polygon import support_polygon
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, NV, RobotModel
+from bipedrl.model.linalg import cholesky_solve
 from bipedrl.robot.urdf import foot_sole_offset
 from bipedrl.state import Reference, State
 
@@ -316,24 +317,7 @@ def _solve(A, b, w, nb, wp, qdp, mu):  # pragma: no cover - compiled
         if i >= nb:
             H[i, i] += wp
             g[i] += wp * qdp[i - nb]
-    L = np.zeros((n, n))
-    for i in range(n):
-        for j in range(i + 1):
-            acc = H[j, i]
-            for k in range(j):
-                acc -= L[i, k] * L[j, k]
-            L[i, j] = math.sqrt(acc) if i == j else acc / L[j, j]
-    v = np.empty(n)
-    for i in range(n):
-        acc = g[i]
-        for k in range(i):
-            acc -= L[i, k] * v[k]
-        v[i] = acc / L[i, i]
-    for i in range(n - 1, -1, -1):
-        acc = v[i]
-        for k in range(i + 1, n):
-            acc -= L[k, i] * v[k]
-        v[i] = acc / L[i, i]
+    v = cholesky_solve(H, g)  # H's upper triangle holds the normal matrix
     return v
 
 

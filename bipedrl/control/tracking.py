@@ -35,12 +35,11 @@ Pure joint tracking has no balance feedback; that is the compensator's job (P2).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, RobotModel
+from bipedrl.model.linalg import cholesky_solve
 from bipedrl.state import Reference, State
 
 
@@ -128,24 +127,7 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv):  # pragma: no
         for i in range(nj):
             acc -= M[r, nb + i] * qdd[i]
         rhs[r] = acc
-    L = np.zeros((nb, nb))
-    for r in range(nb):
-        for c in range(r + 1):
-            acc = M[r, c]
-            for k in range(c):
-                acc -= L[r, k] * L[c, k]
-            L[r, c] = math.sqrt(acc) if r == c else acc / L[c, c]
-    a_b = np.empty(nb)
-    for r in range(nb):  # L y = rhs
-        acc = rhs[r]
-        for k in range(r):
-            acc -= L[r, k] * a_b[k]
-        a_b[r] = acc / L[r, r]
-    for r in range(nb - 1, -1, -1):  # Lᵀ a = y
-        acc = a_b[r]
-        for k in range(r + 1, nb):
-            acc -= L[k, r] * a_b[k]
-        a_b[r] = acc / L[r, r]
+    a_b = cholesky_solve(M[:nb, :nb], rhs)  # M_bb symmetric (its upper triangle is read)
     # joint rows: P1 = M_jb a_b + M_jj q̈ + h_j − Jtf_j
     tau = np.empty(nj)
     for r in range(nj):

@@ -69,11 +69,6 @@ class EpisodeEnd:
     """µs of wall time per control step, from the 2nd step (the 1st compiles kernels)."""
 
 
-signals_deferred = deferred
-"""Hold Ctrl-C and SIGTERM while a batch goes to the writer
-(:func:`bipedrl.interrupts.deferred`)."""
-
-
 def interrupt_inside(e: BaseException) -> bool:
     """True when ``e`` is, or was caused by, a KeyboardInterrupt (Ctrl-C, or SIGTERM turned
     into one). A Ctrl-C that lands inside a Python callback of a compiled kernel's dispatcher
@@ -133,7 +128,7 @@ class Loop:
                 if k == 0:  # the loop clock starts after the first step, which compiles the
                     t_loop = time.perf_counter()  # kernels on a cold cache (once)
                 if (k + 1) % FLUSH == 0:
-                    with signals_deferred():  # a Ctrl-C here would send the batch twice (seen)
+                    with deferred():  # a Ctrl-C here would send the batch twice (seen)
                         agent.flush(k + 1)
                     if self.progress is not None:
                         self.progress(FLUSH)

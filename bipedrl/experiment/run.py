@@ -224,7 +224,6 @@ class BipedAgent:
         self.cos_max_tilt = math.cos(math.radians(cfg.fall.max_tilt_deg))
         self.min_pelvis = cfg.fall.min_pelvis_height
         self.contacts = cfg.fall.non_foot_contact
-        self.support = SupportDetector()
         self.begin(0, 0)
 
     def begin(self, ep: int, n: int) -> None:
