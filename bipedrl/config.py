@@ -269,7 +269,9 @@ class Config:
     dt: float = 0.001
     """Control and physics period, s (1 kHz)."""
     episodes: int = 1
-    """Episodes run back to back; a learner keeps its weights across them."""
+    """Episodes run back to back; a learner keeps its weights across them. A fall ends its
+    episode only (the next restarts from the start state); summary.csv is the last episode's,
+    learning.csv has one row per episode."""
     plant: str = "biped"
     """``biped`` (the 20-DOF robot in PyBullet), ``toy`` (the reduced balance plant of issue 6)
     or ``none`` (record the nominal gait alone, no physics: ``experiment=nominal``)."""

@@ -76,3 +76,38 @@ def test_the_pi_baseline_writes_its_state_too(tmp_path: Path, kind: str) -> None
     cfg.controller.compensator.kind = kind
     _run(cfg, tmp_path)
     assert (tmp_path / "policy.pt").is_file() and (tmp_path / "learning.csv").is_file()
+
+
+def test_a_fall_ends_its_episode_not_the_run(tmp_path: Path) -> None:
+    """Learning over episodes goes on after a fall: every episode has its row (status fell),
+    the TD chain is closed at each fall and the next episode restarts the motion."""
+    from bipedrl.config import Push
+
+    cfg = _cfg(3)
+    cfg.duration = 0.4
+    cfg.disturbance.pushes = [Push(link="upper_trunk", force=[0.0, 3000.0, 0.0],
+                                   start=0.02, duration=0.1)]
+    s = _run(cfg.validate(), tmp_path)
+    L = pd.read_csv(tmp_path / "learning.csv")
+    assert list(L["episode"]) == [0, 1, 2] and (L["status"] == "fell").all()
+    assert s["status"] == "fell" and s["episodes"] == 3
+    m = pd.read_csv(tmp_path / "metrics.csv")
+    assert sorted(m["episode"].unique()) == [0, 1, 2]
+    assert (m.groupby("episode")["t"].min() < 0.002).all()  # each restarts at t = 0
+
+
+def test_learning_steps_figure(tmp_path: Path) -> None:
+    """learning_steps.png is drawn from learning_steps.csv (walks) and needs nothing else."""
+    from bipedrl.report.learning import learning_figures
+    from bipedrl.recording.summary import LEARNING_STEP_COLUMNS
+
+    pd.DataFrame([{c: 0.0 for c in LEARNING_COLUMNS} | {"episode": e, "status": "fell"}
+                  for e in range(2)]).to_csv(tmp_path / "learning.csv", index=False)
+    rows = [{"episode": e, "step": k, "foot": "right", "t_touchdown_s": 0.75 * k,
+             "zmp_err_rms_ssp": 0.01 * k, "zmp_err_rms_dsp": 0.02, "r_hat_abs_mean": 0.1,
+             "sigma_mean": 1.0, "fell": k == 3} for e in range(2) for k in range(1, 4)]
+    pd.DataFrame(rows, columns=LEARNING_STEP_COLUMNS).to_csv(tmp_path / "learning_steps.csv",
+                                                             index=False)
+    out = learning_figures(tmp_path)
+    assert tmp_path / "figures" / "learning_steps.png" in out
+    assert (tmp_path / "figures" / "learning_steps.png").stat().st_size > 10_000

@@ -110,8 +110,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                     log.info("episode %d/%d %s  ZMP error RMS %.1f mm  R %.2f  σ %.2f N·m",
                              ep + 1, cfg.episodes, end.status, 1e3 * L["zmp_err_rms"],
                              L["r_fraction"], L["sigma_mean"])
-            if end.status != "completed":
-                break
+            if end.status not in ("completed", "fell"):  # a fall ends the episode only:
+                break  # the next one restarts the walk with the weights learned so far
     except KeyboardInterrupt:
         end.status = "interrupted"
     except Diverged:

@@ -3,7 +3,10 @@
 * ``figures/learning_curve.png``: per episode, the RMS ZMP error (total, x, y), the fraction of
   steps with the penalty R = 1, and the mean SAM σ (eq. 8) with the mean |R̂|;
 * ``figures/fig12_internal_reinforcement.png``: R̂ over time within the first and the last
-  episode (from ``episode_first.csv`` / ``episode_last.csv``), as Fig. 12 of the paper, with σ.
+  episode (from ``episode_first.csv`` / ``episode_last.csv``), as Fig. 12 of the paper, with σ;
+* ``figures/learning_steps.png`` (walks, from ``learning_steps.csv``): per step of the walk,
+  the ZMP error RMS in single and double support, the mean |R̂| and the mean σ, for the first
+  and the last episode (online learning within one walk: one episode), falls marked.
 
 Reads only the run folder.
 """
@@ -60,6 +63,11 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
     p = save_figure(fig, fig_dir / "learning_curve.png")
     out.append(p)
 
+    if (run / "learning_steps.csv").exists():
+        p = _steps_figure(plt, pd.read_csv(run / "learning_steps.csv"), fig_dir)
+        if p is not None:
+            out.append(p)
+
     files = [(name, run / f"episode_{name}.csv") for name in ("first", "last")]
     traces = [(n, pd.read_csv(f)) for n, f in files if f.exists()]
     if any(T["R_hat"].notna().any() for _, T in traces):  # Fig. 12 only where a learner ran
@@ -77,3 +85,34 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
         p = save_figure(fig, fig_dir / "fig12_internal_reinforcement.png")
         out.append(p)
     return out
+
+
+def _steps_figure(plt, S: pd.DataFrame, fig_dir: Path) -> Path | None:
+    """``learning_steps.png`` of the rows of ``learning_steps.csv`` (None when it has none)."""
+    if S.empty:
+        return None
+    eps = sorted(S["episode"].unique())
+    shown = [eps[0]] if len(eps) == 1 else [eps[0], eps[-1]]
+    fig, ax = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
+    for e, c in zip(shown, ("C0", "C3"), strict=False):
+        E = S[S["episode"] == e]
+        name = f"episode {int(e) + 1}"
+        ax[0].plot(E["step"], 1e3 * E["zmp_err_rms_ssp"], f"{c}-o", ms=3,
+                   label=f"single support, {name}")
+        ax[0].plot(E["step"], 1e3 * E["zmp_err_rms_dsp"], f"{c}--s", ms=3,
+                   label=f"double support, {name}")
+        ax[1].plot(E["step"], E["r_hat_abs_mean"], f"{c}-o", ms=3, label=name)
+        ax[2].plot(E["step"], E["sigma_mean"], f"{c}-o", ms=3, label=name)
+        fell = E[E["fell"].astype(bool)]
+        if len(fell):
+            ax[0].plot(fell["step"], 1e3 * fell["zmp_err_rms_ssp"].fillna(0.0), "rx", ms=9,
+                       label=f"fell, {name}")
+    ax[0].set_ylabel("ZMP error RMS [mm]")
+    ax[1].set_ylabel("mean |R̂| [-]")
+    ax[2].set_ylabel("mean SAM σ [N·m]")
+    ax[2].set_xlabel("step of the walk (from its touch-down to the next)")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=7)
+    fig.suptitle("Learning through the steps of a walk")
+    return save_figure(fig, fig_dir / "learning_steps.png")

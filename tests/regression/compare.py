@@ -41,7 +41,7 @@ TOL: dict[str, tuple[float, float]] = {
     "robot_mass_kg": (1e-6, 0.0),
 }
 # experiments too long for the regression budget run shortened (override list)
-OVERRIDES: dict[str, list[str]] = {"toy_balance": ["episodes=10"]}
+OVERRIDES: dict[str, list[str]] = {"toy_balance": ["episodes=10"], "slope_learn": ["episodes=3"]}
 
 
 def experiments() -> list[str]:
