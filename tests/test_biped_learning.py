@@ -98,8 +98,8 @@ def test_a_fall_ends_its_episode_not_the_run(tmp_path: Path) -> None:
 
 def test_learning_steps_figure(tmp_path: Path) -> None:
     """learning_steps.png is drawn from learning_steps.csv (walks) and needs nothing else."""
-    from bipedrl.report.learning import learning_figures
     from bipedrl.recording.summary import LEARNING_STEP_COLUMNS
+    from bipedrl.report.learning import learning_figures
 
     pd.DataFrame([{c: 0.0 for c in LEARNING_COLUMNS} | {"episode": e, "status": "fell"}
                   for e in range(2)]).to_csv(tmp_path / "learning.csv", index=False)
