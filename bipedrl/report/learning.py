@@ -64,9 +64,9 @@ def learning_figures(run_dir: str | Path) -> list[Path]:
     out.append(p)
 
     if (run / "learning_steps.csv").exists():
-        p = _steps_figure(plt, pd.read_csv(run / "learning_steps.csv"), fig_dir)
-        if p is not None:
-            out.append(p)
+        steps_png = _steps_figure(plt, pd.read_csv(run / "learning_steps.csv"), fig_dir)
+        if steps_png is not None:
+            out.append(steps_png)
 
     files = [(name, run / f"episode_{name}.csv") for name in ("first", "last")]
     traces = [(n, pd.read_csv(f)) for n, f in files if f.exists()]
