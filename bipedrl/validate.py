@@ -8,7 +8,9 @@ key, the value and its valid range:
 * every float anywhere (lists included) must be finite: NaN and ±inf are refused (+inf only
   where the range says so: a clamp that is off);
 * every key of :data:`RANGES` must lie in its range (an open bound ``(`` excludes the value);
-* pushes act on a body the robot has, ``dq0_sign`` is ±1, ``compensator.load`` exists.
+* pushes act on a body the robot has, ``dq0_sign`` is ±1, ``compensator.load`` exists;
+* a height step (``terrain.height_step.height`` ≠ 0) is under a footstep of the run's gait on
+  the biped.
 
 The ranges keep out what cannot be a robot, a time or a gain (negative masses, a zero time
 step, a model mass scale of −1, an episode of 10^300 s whose rows would not fit in memory);
@@ -74,6 +76,8 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
     "disturbance.impulses.point": (-2, 2, "[]", "m (each)"),
     "terrain.slope_x_deg": (-20, 20, "[]", "deg"),
     "terrain.slope_y_deg": (-20, 20, "[]", "deg"),
+    "terrain.height_step.step": (1, 100, "[]", "(footstep of the gait, 1-based)"),
+    "terrain.height_step.height": (-0.1, 0.1, "[]", "m (0: off)"),
     "gait.knee_bend": (0, 1.5, "[]", "rad"),
     "gait.step_length": (0, 1.0, "(]", "m"),
     "gait.step_period": (0.2, 5, "[]", "s"),
@@ -275,6 +279,7 @@ def check_values(cfg: Any) -> None:
             raise _config_error(f"{key}={_num(value)}: out of range; valid range "
                                 f"{_range_text(*spec)}")
     _check_pushes(cfg)
+    _check_height_step(cfg)
     for key, options in CHOICES.items():
         v = _lookup(cfg, key)
         if v is not None and v not in options:
@@ -296,6 +301,30 @@ def check_values(cfg: Any) -> None:
     if load and _get(comp, "kind") != "none" and not os.path.isfile(str(load)):
         raise _config_error(f"controller.compensator.load={load}: no such file (a policy.pt "
                             "of an earlier run)")
+
+
+def _check_height_step(cfg: Any) -> None:
+    """A height step needs the biped and a gait with footsteps, and its step must be one."""
+    from bipedrl.gait.config import footstep_count
+
+    hs = _lookup(cfg, "terrain.height_step")
+    height, step = _get(hs, "height"), _get(hs, "step")
+    if not height or not isinstance(step, int) or isinstance(height, str):
+        return  # off (or an interpolation the typed pass checks)
+    plant = _lookup(cfg, "plant")
+    if plant not in (None, "biped"):
+        raise _config_error(f"terrain.height_step.height={_num(height)}: a height step needs "
+                            f"plant=biped, not plant={plant}")
+    kind, n = _lookup(cfg, "gait.kind"), _lookup(cfg, "gait.n_steps")
+    if not isinstance(kind, str) or not isinstance(n, int):
+        return
+    count = footstep_count(kind, n)
+    if count == 0:
+        raise _config_error(f"terrain.height_step.height={_num(height)}: gait={kind} has no "
+                            "footsteps; use a walk or the half-step (or height=0: off)")
+    if not 1 <= step <= count:
+        raise _config_error(f"terrain.height_step.step={step}: not a footstep of this gait; "
+                            f"valid 1..{count} (gait.kind={kind})")
 
 
 def _check_pushes(cfg: Any) -> None:

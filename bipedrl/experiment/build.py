@@ -16,11 +16,13 @@ import numpy as np
 
 from bipedrl.config import LINK_GROUPS, Config
 from bipedrl.control.hybrid import HybridController
+from bipedrl.errors import ConfigError
 from bipedrl.gait.reference import GaitReference, StandReference
 from bipedrl.robot.frames import matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS, from_paper
 from bipedrl.robot.params import RobotParams
 from bipedrl.sim.biped import Biped
+from bipedrl.sim.ground import Block
 from bipedrl.state import InitialState
 
 
@@ -96,14 +98,20 @@ def build(cfg: Config, out_dir: Path) -> Built:
                if g.inertia != 1.0 or g.mass != 1.0}
     model_params = plant_params.scaled(cfg.robot.model_mass_scale, cfg.robot.model_inertia_scale,
                                        mass, inertia)
+    gait = None
+    if cfg.gait.kind != "stand":
+        from bipedrl.experiment.gaitcache import plan_cached
+
+        gait = plan_cached(plant_params, dataclasses.replace(cfg.gait, dt=cfg.dt))
     plant = Biped(plant_params, cfg.contact, cfg.terrain, cfg.dt, str(out_dir),
-                  payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed)
+                  payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed,
+                  block=_height_step(cfg, plant_params, gait))
     model = RobotModel(model_params)
     dq_paper = np.zeros(18)
     dq_paper[: len(cfg.disturbance.dq0_paper)] = cfg.disturbance.dq0_paper
     dq_paper *= cfg.disturbance.dq0_sign
     reference: StandReference | GaitReference
-    if cfg.gait.kind == "stand":
+    if gait is None:
         q0 = _centred(plant, standing_posture(cfg.gait.knee_bend))
         reference = StandReference(q0)
         soles = plant.sole_pose_in_base(q0)
@@ -113,9 +121,6 @@ def build(cfg: Config, out_dir: Path) -> Built:
                                base_lin_vel=np.zeros(3), base_ang_vel=np.zeros(3))
         support0 = "left"
     else:
-        from bipedrl.experiment.gaitcache import plan_cached
-
-        gait = plan_cached(plant_params, dataclasses.replace(cfg.gait, dt=cfg.dt))
         support0 = str(gait.support[0])
         nominal = InitialState(q=gait.q0[0], dq=gait.dq0[0], base_pos=gait.base_pos[0],
                                base_quat=gait.base_quat[0], base_lin_vel=gait.base_lin_vel[0],
@@ -135,6 +140,40 @@ def build(cfg: Config, out_dir: Path) -> Built:
         plant.reset(nominal, pivot=pivot, sink=sink, tilt=tilt)
         reference.ref.zmp0 = model.com(plant.sense())[:2].copy()
     return b
+
+
+def _height_step(cfg: Config, params: RobotParams, gait) -> Block | None:
+    """The block of ``terrain.height_step`` under its footstep, in the ground frame (None: off).
+
+    The gait's footprints are on the flat ground; the plant places the start rotated by R_gw
+    about the support sole at t = 0 and moves it onto the plane (:meth:`Biped.reset`), which
+    shifts every ground-frame (x, y) by (R_gwᵀ·pivot − pivot)_xy, the same for the block."""
+    hs = cfg.terrain.height_step
+    if hs.height == 0.0:
+        return None
+    from bipedrl.gait.landings import landings
+    from bipedrl.robot.frames import ground_rotation
+    from bipedrl.robot.urdf import foot_sole_offset
+    from bipedrl.sim.ground import footstep_block
+
+    steps = landings(gait) if gait is not None else []
+    if not 1 <= hs.step <= len(steps):  # validate.py refuses it first; a safeguard
+        raise ConfigError(f"terrain.height_step.step={hs.step}: not a footstep of this gait "
+                          f"(1..{len(steps)})")
+    a = steps[hs.step - 1]
+    corners = params.sole_sensor_positions() + foot_sole_offset(params)  # (4, 3) foot frame
+    block = footstep_block(a.at, a.lift_off, a.next_landing, corners, hs.height)
+    side = str(gait.support[0])
+    pivot = _flat_sole(gait, side if side in ("left", "right") else "left")
+    R = ground_rotation(cfg.terrain.slope_x_deg, cfg.terrain.slope_y_deg)
+    shift = R.T @ pivot - pivot
+    return block.shifted(float(shift[0]), float(shift[1]))
+
+
+def _flat_sole(gait, side: str) -> np.ndarray:
+    """The nominal sole origin of ``side`` at t = 0 (flat ground), m: the pivot of
+    :func:`_sole_world` (both are that sole's origin)."""
+    return np.asarray(gait.foot_pos[0, 0 if side == "left" else 1], float)
 
 
 def _support_sole(gait, support: str) -> np.ndarray:

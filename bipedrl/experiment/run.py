@@ -74,7 +74,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             on_built(built)
         plant = built.plant
         writer = RunWriter(out, yaml_text, plant.link_names,
-                           scene_update(plant.params, matrix_to_quat(plant.R_gw)),
+                           scene_update(plant.params, matrix_to_quat(plant.R_gw),
+                                        _drawn_step(plant)),
                            write_mcap=cfg.recording.mcap, in_process=in_process_writer,
                            z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
                            zmp_error_limit=cfg.balance.zmp_error_limit,
@@ -198,6 +199,14 @@ def _learning(cfg: Config, agent: BipedAgent, ep: int, end: EpisodeEnd
     derive_balance(rows, cfg.balance.z1_margin, cfg.balance.zmp_error_limit)
     steps = learning_steps(ep, end.status, rows) if cfg.gait.kind == "walk" else []
     return learning_row(ep, end.status, rows), steps
+
+
+def _drawn_step(plant) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """The plant's height step as the scene draws it (centre world, size, height), m."""
+    if plant.block is None:
+        return None
+    centre, size = plant.block.cube()
+    return plant.R_gw @ centre, size, plant.block.height
 
 
 class BipedAgent:

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 KINDS = ("stand", "halfstep", "walk")
+HALFSTEP_FOOTSTEPS = 1
+"""Footsteps (nominal heel strikes) of the half-step window: its one landing."""
 ARMS = ("still", "swing")
 SIDES = ("left", "right")
 
@@ -111,3 +113,8 @@ class GaitConfig:
     def t_single(self) -> float:
         """Single-support duration of a step, s."""
         return self.step_period - self.t_double
+
+
+def footstep_count(kind: str, n_steps: int) -> int:
+    """Footsteps of a gait of ``kind`` (walk: ``n_steps``; half-step: 1; stand: 0)."""
+    return {"walk": n_steps, "halfstep": HALFSTEP_FOOTSTEPS}.get(kind, 0)

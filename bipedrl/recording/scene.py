@@ -1,7 +1,8 @@
 """A ``foxglove.SceneUpdate`` of the robot and the ground, so ``log.mcap`` replays in Foxglove.
 
 Each body is an entity locked to its ``/tf`` frame (the URDF link frame); the
-ground is a thin cube in the ``world`` frame, inclined as in the run.
+ground is a thin cube in the ``world`` frame, inclined as in the run, and a height step under
+a footstep one more cube (a block: sand; a pit: translucent red, the hollow below the plane).
 """
 
 from __future__ import annotations
@@ -34,16 +35,24 @@ def _rod(length: float, radius: float, down: bool, color: dict) -> dict:
             "bottom_scale": 1.0, "top_scale": 1.0, "color": color}
 
 
-def scene_update(params: RobotParams, ground_quat: np.ndarray) -> dict[str, Any]:
-    """The scene message (one, at t = 0)."""
+def scene_update(params: RobotParams, ground_quat: np.ndarray,
+                 step: tuple[np.ndarray, np.ndarray, float] | None = None) -> dict[str, Any]:
+    """The scene message (one, at t = 0). ``step``: a height step of the ground as (centre
+    (3,) world, size (3,) along the ground axes, height), m."""
     L, g = params.links, params.geometry
     grey = {"r": 0.7, "g": 0.7, "b": 0.75, "a": 1.0}
     blue = {"r": 0.3, "g": 0.45, "b": 0.8, "a": 1.0}
+    gq = dict(zip("xyzw", map(float, ground_quat), strict=True))
+    ground = [{"pose": _pose((0, 0, 0), gq), "size": {"x": 20.0, "y": 20.0, "z": 0.002},
+               "color": {"r": 0.55, "g": 0.6, "b": 0.55, "a": 1.0}}]
+    if step is not None:
+        centre, size, height = step
+        ground.append({"pose": _pose(tuple(centre), gq),
+                       "size": dict(zip("xyz", map(float, size), strict=True)),
+                       "color": {"r": 0.75, "g": 0.65, "b": 0.45, "a": 1.0} if height > 0
+                       else {"r": 0.8, "g": 0.2, "b": 0.2, "a": 0.4}})
     ents = [
-        _entity("world", cubes=[{
-            "pose": _pose((0, 0, 0), dict(zip("xyzw", map(float, ground_quat), strict=True))),
-            "size": {"x": 20.0, "y": 20.0, "z": 0.002},
-            "color": {"r": 0.55, "g": 0.6, "b": 0.55, "a": 1.0}}]),
+        _entity("world", cubes=ground),
         _entity("pelvis", cylinders=[_rod(L["lower_trunk"].length, 0.09, False, blue)
                                      | {"pose": _pose((0, 0, 0))}]),
         _entity("upper_trunk", cylinders=[_rod(L["upper_trunk"].length, 0.14, False, blue)]),

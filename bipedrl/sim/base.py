@@ -13,7 +13,7 @@ pendulum); the tests add a PyBullet-free mock (``tests/test_loop.py``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -22,14 +22,31 @@ GROUND_HALF = (50.0, 50.0, 0.5)  # m, half extents of the ground box
 
 
 @dataclass
+class HeightStep:
+    """The ground under one footstep of the gait raised or lowered (issue 13): a block (or a
+    pit) of ``height`` under the landing footprint of footstep ``step``, which the controller
+    does not know of. Its extent is :func:`bipedrl.sim.ground.footstep_block`'s."""
+
+    step: int = 1
+    """Footstep of the gait, 1-based, numbered as the rows of ``steps.csv`` (walk: 1 ..
+    ``gait.n_steps``; half-step: 1)."""
+    height: float = 0.0
+    """Height of the block's top above the ground plane along its normal, m (negative: a pit;
+    0 = off), within ±0.1."""
+
+
+@dataclass
 class TerrainConfig:
     """The ground plane. The nominal gait is planned for flat ground; a slope is the unknown
-    perturbation of the paper's Sect. 5."""
+    perturbation of the paper's Sect. 5, and so is a height step under one footstep."""
 
     slope_x_deg: float = 0.0
     """γ1, longitudinal inclination (positive: uphill in +x), degrees, within ±20."""
     slope_y_deg: float = 0.0
     """γ2, lateral inclination (positive: the ground rises towards +y), degrees, within ±20."""
+    height_step: HeightStep = field(default_factory=HeightStep)
+    """A block or pit under one footstep, e.g. ``terrain.height_step.height=0.02`` (2 cm up
+    under footstep ``terrain.height_step.step``)."""
 
     def validate(self) -> None:
         for key in ("slope_x_deg", "slope_y_deg"):

@@ -17,7 +17,9 @@ PyBullet settings that matter (each was a silent trap):
 
 Ground: a large box whose top face is the plane through the world origin with
 rotation ``R_gw`` (ground→world): γ1 about the world y axis (uphill in +x for
-γ1 > 0), then γ2 about the world x axis (rising towards +y for γ2 > 0).
+γ1 > 0), then γ2 about the world x axis (rising towards +y for γ2 > 0). A height step
+under one footstep (``block``, :mod:`bipedrl.sim.ground`) is part of the ground body and of
+the pads' law (each corner on its own level).
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from bipedrl.robot.urdf import foot_sole_offset, write_urdf
 from bipedrl.sim.base import TerrainConfig
 from bipedrl.sim.bullet import apply_corner_forces, new_world
 from bipedrl.sim.footpad import ContactConfig, Pad
+from bipedrl.sim.ground import Block
 from bipedrl.state import FEET, InitialState, State
 
 
@@ -79,11 +82,12 @@ class Biped:
     """The PyBullet biped on (possibly inclined) ground, with its sole sensors.
 
     ``payload_kg`` is added to the upper trunk of the simulated robot only (unknown to the
-    controller's model); ``seed`` seeds the sensor noise."""
+    controller's model); ``seed`` seeds the sensor noise; ``block``: a height step of the
+    ground, ground frame (:func:`bipedrl.sim.ground.footstep_block` under a footstep)."""
 
     def __init__(self, params: RobotParams, contact: ContactConfig, terrain: TerrainConfig,
                  dt: float, urdf_dir: str, payload_kg: float = 0.0, seed: int = 0,
-                 gui: bool = False):
+                 gui: bool = False, block: Block | None = None):
         import pybullet as pb  # lazily: nothing outside bipedrl.sim imports pybullet
 
         self.pb = pb
@@ -93,8 +97,11 @@ class Biped:
         self.rng = np.random.default_rng(seed)
         self.R_gw = ground_rotation(terrain.slope_x_deg, terrain.slope_y_deg)
         self.normal = tuple(self.R_gw[:, 2].tolist())  # ground normal n, world (floats)
-        self.cid, self.ground = new_world(pb, dt, self.R_gw, gui=gui,
-                                          ground_rgba=[0.55, 0.6, 0.55, 1], mu=contact.mu)
+        self.block = block if block is not None and block.height != 0.0 else None
+        self.cid, self.grounds = new_world(pb, dt, self.R_gw, gui=gui,
+                                           ground_rgba=[0.55, 0.6, 0.55, 1], mu=contact.mu,
+                                           block=self.block)
+        self.ground = self.grounds[0]  # the slab under all (the others: the height step)
         c = self.cid
 
         if payload_kg:  # in the plant's URDF, unknown to the controller's model
@@ -130,9 +137,10 @@ class Biped:
         self.corners_foot = params.sole_sensor_positions() + foot_sole_offset(params)  # (4, 3)
         self.pad = None
         if contact.kind == "footpad":
-            self.pad = Pad(contact, dt, self.R_gw)  # a ContactConfig is the pad's parameters
+            self.pad = Pad(contact, dt, self.R_gw, self.block)  # ContactConfig: the pad's params
             for f in self.foot_ids:
-                pb.setCollisionFilterPair(self.robot, self.ground, f, -1, 0, physicsClientId=c)
+                for g in self.grounds:
+                    pb.setCollisionFilterPair(self.robot, g, f, -1, 0, physicsClientId=c)
         self._tau = np.zeros(len(self.joint_ids))
         self._corner_f = np.zeros((2, 4, 3))
         self._normal_f = np.zeros((2, 4))
@@ -170,7 +178,11 @@ class Biped:
         self._normal_f = np.zeros((2, 4))
         self._pending = False
         if self.pad is not None:
-            self.pad.reset()
+            if self.block is not None:  # each corner starts on the ground under it
+                self._read_links()
+                self.pad.reset(self.corner_kinematics()[0])
+            else:
+                self.pad.reset()
 
     def preload(self, init: InitialState, pivot: np.ndarray, target: np.ndarray | None,
                 iterations: int = 6) -> tuple[float, tuple[float, float]]:
@@ -196,7 +208,7 @@ class Biped:
             self._read_links()
             pts, _ = self.corner_kinematics()
             _, fn = pad_forces(pts, np.zeros_like(pts), Rg, self.pad.params, PadState(),  # type: ignore[union-attr]
-                               self.dt)
+                               self.dt, self.pad.level)  # type: ignore[union-attr]
             xy = (pts.reshape(-1, 3) @ Rg)[:, :2]  # ground-frame corner positions
             F = fn.reshape(-1)
             if target is None:
@@ -211,6 +223,9 @@ class Biped:
             return np.array([F.sum(), F @ (xy[:, 1] - c[1]), F @ (xy[:, 0] - c[0])]) - want
 
         x = np.array([self.pad.static_deflection(self.mass * 9.81, 8), 0.0, 0.0])
+        if self.block is not None:  # feet over the block start on its level (a pit: its floor)
+            self.reset(init, pivot=pivot, sink=float(x[0]))
+            x[0] -= float(self.pad.level.mean())
         steps = np.array([1e-5, 1e-5, 1e-5])
         for _ in range(iterations):
             r = residual(x)
@@ -348,7 +363,7 @@ class Biped:
     def _read_rigid_contacts(self) -> None:
         f = np.zeros((2, 4, 3))
         fn = np.zeros((2, 4))
-        pts = self.pb.getContactPoints(self.robot, self.ground, physicsClientId=self.cid)
+        pts = self._ground_contacts()
         feet = [cp for cp in pts if cp[3] in self.foot_ids]
         if feet:
             self._read_links()
@@ -407,8 +422,14 @@ class Biped:
 
     def non_foot_contact(self) -> bool:
         """True when any body other than the feet touches the ground."""
-        pts = self.pb.getContactPoints(self.robot, self.ground, physicsClientId=self.cid)
-        return any(cp[3] not in self.foot_ids for cp in pts)
+        return any(cp[3] not in self.foot_ids for cp in self._ground_contacts())
+
+    def _ground_contacts(self) -> list:
+        """PyBullet's contact points of the robot with the ground's bodies."""
+        pb, r, c = self.pb, self.robot, self.cid
+        if len(self.grounds) == 1:
+            return list(pb.getContactPoints(r, self.ground, physicsClientId=c))
+        return [cp for g in self.grounds for cp in pb.getContactPoints(r, g, physicsClientId=c)]
 
     def close(self) -> None:
         if self.pb.isConnected(self.cid):

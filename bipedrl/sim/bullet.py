@@ -7,32 +7,41 @@ import numpy as np
 
 from bipedrl.robot.frames import matrix_to_quat
 from bipedrl.sim.base import GROUND_HALF
+from bipedrl.sim.ground import Block, ground_boxes
 
 GRAVITY = 9.81  # m/s²
 
 
 def new_world(pb, dt: float, R_gw: np.ndarray, gui: bool = False,
-              ground_rgba: list[float] | None = None, mu: float | None = None) -> tuple[int, int]:
-    """(client id, ground body) of a fresh world: gravity −9.81 m/s² along world z, fixed step
-    ``dt`` without sub-steps, and a large box whose top face is the ground plane through the
-    origin, rotated by ``R_gw`` (ground → world). ``ground_rgba``: a visual shape; ``mu``: the
-    ground's friction coefficient (no restitution)."""
+              ground_rgba: list[float] | None = None, mu: float | None = None,
+              block: Block | None = None) -> tuple[int, list[int]]:
+    """(client id, ground bodies) of a fresh world: gravity −9.81 m/s² along world z, fixed
+    step ``dt`` without sub-steps, and a large box whose top face is the ground plane through
+    the origin, rotated by ``R_gw`` (ground → world). ``ground_rgba``: a visual shape; ``mu``:
+    the ground's friction coefficient (no restitution). ``block``: a height step under a
+    footstep; the ground is then the boxes of :func:`~bipedrl.sim.ground.ground_boxes`, so
+    that the robot's other links (a knee in a fall) and rigid contact meet the same step as
+    the pads. Each box is a body of its own: a compound shape changed PyBullet's rigid contact
+    on the plane itself (measured: the rigid half-step fell with a block 10 m away)."""
     c = pb.connect(pb.GUI if gui else pb.DIRECT)
     pb.resetSimulation(physicsClientId=c)
     pb.setGravity(0, 0, -GRAVITY, physicsClientId=c)
     pb.setPhysicsEngineParameter(fixedTimeStep=dt, numSubSteps=0, physicsClientId=c)
     pb.setTimeStep(dt, physicsClientId=c)
-    shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=GROUND_HALF, physicsClientId=c)
-    vis = -1
-    if ground_rgba is not None:
-        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=GROUND_HALF, rgbaColor=ground_rgba,
-                                   physicsClientId=c)
-    center = R_gw @ np.array([0.0, 0.0, -GROUND_HALF[2]])  # the box's top face through 0
-    ground = pb.createMultiBody(0, shape, vis, center.tolist(), matrix_to_quat(R_gw).tolist(),
-                                physicsClientId=c)
-    if mu is not None:
-        pb.changeDynamics(ground, -1, lateralFriction=mu, restitution=0.0, physicsClientId=c)
-    return c, ground
+    bodies = []
+    for half, centre in ground_boxes(block, GROUND_HALF):
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        vis = -1
+        if ground_rgba is not None:
+            vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=ground_rgba,
+                                       physicsClientId=c)
+        at = R_gw @ np.asarray(centre)  # the plane's box: its top face through 0
+        ground = pb.createMultiBody(0, shape, vis, at.tolist(), matrix_to_quat(R_gw).tolist(),
+                                    physicsClientId=c)
+        if mu is not None:
+            pb.changeDynamics(ground, -1, lateralFriction=mu, restitution=0.0, physicsClientId=c)
+        bodies.append(ground)
+    return c, bodies
 
 
 def apply_corner_forces(pb, cid: int, body: int, links: list[int], f: np.ndarray,

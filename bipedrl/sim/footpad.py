@@ -30,6 +30,10 @@ the corner touched down plus a damper d_t; the total is capped by Coulomb fricti
 On slip the anchor is moved so that the spring force alone equals the capped force
 (stick–slip with re-anchoring), so a sliding corner never stores more than μ·F_n/k_t.
 
+Ground level per corner: each corner unit may see its own plane, the ground plane offset by a
+level ℓ along its normal (a height step under a footstep, :mod:`bipedrl.sim.ground`): then
+δ = ℓ − n·p, and the same law holds on every level. ℓ = 0 everywhere is the one plane.
+
 Shapes: ``(2, 4, ...)`` = (foot: 0 left, 1 right — the caller's order; corner: the sensor
 order 1..4 of :meth:`RobotParams.sole_sensor_positions`). Everything SI.
 """
@@ -42,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bipedrl.jit import kernel
+from bipedrl.sim.ground import Block, corner_levels
 
 _FLIP = np.array([1.0, 1.0, -1.0])
 _KNEE = 0.9  # fraction of the thickness where the rational spring law is continued linearly
@@ -154,12 +159,14 @@ def pad_forces_vectorised(
     params: FootpadParams,
     st: PadState,
     dt: float = 1e-3,
+    level: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Forces of the elastic pads on the 8 sole corners.
 
     p, v: (2, 4, 3) world positions / velocities of the sole corners, m and m/s. R_gw: (3, 3)
     rotation ground → world; the ground plane passes through the world origin and its normal
     is R_gw[:, 2]. dt: the step the forces will be held for, s (integrates the Maxwell arm).
+    level: (2, 4) the ground level ℓ each corner sees, m along the normal (None: 0, the plane).
     Returns (f_world (2, 4, 3) force on each corner in the world frame, N; f_normal (2, 4)
     the vertical-unit forces = sensors F1..F4 of each sole, N). Updates ``st`` in place.
     """
@@ -167,7 +174,8 @@ def pad_forces_vectorised(
     Rn = R_gw * _FLIP  # (3, 3) ground frame with its z axis into the ground
     pg = p.reshape(8, 3) @ Rn  # (8, 3) ground-frame (x, y) and penetration δ = −n·p
     vg = v.reshape(8, 3) @ Rn  # (8, 3) ground-frame (ẋ, ẏ) and δ̇
-    d = np.maximum(pg[:, 2], 0.0)  # (8,) δ, 0 out of contact
+    pen = pg[:, 2] if level is None else pg[:, 2] + np.asarray(level, float).reshape(8)
+    d = np.maximum(pen, 0.0)  # (8,) δ = ℓ − n·p, 0 out of contact
     ddelta = vg[:, 2]  # (8,) δ̇
     contact = d > 0.0  # (8,)
 
@@ -225,6 +233,7 @@ def pad_forces(
     params: FootpadParams,
     st: PadState,
     dt: float = 1e-3,
+    level: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Forces of the elastic pads on the 8 sole corners (same law, arguments and result as
     :func:`pad_forces_vectorised`, which documents it).
@@ -234,18 +243,20 @@ def pad_forces(
     in Python floats 16 µs, compiled 9 µs with the call and its arrays;
     ``tests/test_footpad.py`` checks the forms agree to 1e-12).
     """
+    lev = np.zeros(8) if level is None else np.ascontiguousarray(level, np.float64).reshape(8)
     return pad_step(np.ascontiguousarray(p, dtype=np.float64),
                     np.ascontiguousarray(v, dtype=np.float64),
-                    np.ascontiguousarray(R_gw, dtype=np.float64), kernel_params(params, dt), st)
+                    np.ascontiguousarray(R_gw, dtype=np.float64), kernel_params(params, dt), st,
+                    lev)
 
 
 def pad_step(p: np.ndarray, v: np.ndarray, R_gw: np.ndarray, prm: tuple[float, ...],
-             st: PadState) -> tuple[np.ndarray, np.ndarray]:
+             st: PadState, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`pad_forces` with the parameters already packed (:func:`kernel_params`) and the
-    arrays already contiguous float64 (the plant's per-step call)."""
+    arrays already contiguous float64, ``level`` (8,) (the plant's per-step call)."""
     f, fn, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta = _pad_kernel(
         p.reshape(8, 3), v.reshape(8, 3), R_gw, prm, st.e_m.reshape(8),
-        st.anchor.reshape(8, 2), st.in_contact.reshape(8))
+        st.anchor.reshape(8, 2), st.in_contact.reshape(8), level)
     return f, fn
 
 
@@ -255,11 +266,13 @@ def kernel_params(P: FootpadParams, dt: float) -> tuple[float, ...]:
 
 
 @kernel
-def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was):  # pragma: no cover - compiled
+def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was, lev):  # pragma: no cover - compiled
     """The per-corner law of :func:`pad_forces_vectorised` as a loop (see there).
 
     pl, vl (8, 3) world corner positions/velocities; R (3, 3) R_gw; prm = (t, k, λ, c0, k_m,
-    τ_m, k_t, d_t, μ, dt); e_old (8,), anc_old (8, 2), was (8,) the pad state. Returns
+    τ_m, k_t, d_t, μ, dt); e_old (8,), anc_old (8, 2), was (8,) the pad state; lev (8,) the
+    ground level of each corner, m (0.0 − x is exactly −x: on the plane the law is unchanged
+    to the last bit). Returns
     f (2, 4, 3), f_n (2, 4) and the new state e_m, anchor, stuck, in_contact, delta (2, 4, ...).
     """
     t, kk, lam, c0, km, tau_m, kt, dt_, mu, dt = prm
@@ -279,7 +292,7 @@ def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was):  # pragma: no cover - comp
         vx, vy, vz = vl[i, 0], vl[i, 1], vl[i, 2]
         x = px * R[0, 0] + py * R[1, 0] + pz * R[2, 0]  # ground-frame tangential position
         y = px * R[0, 1] + py * R[1, 1] + pz * R[2, 1]
-        pen = -(px * R[0, 2] + py * R[1, 2] + pz * R[2, 2])  # δ = −n·p
+        pen = lev[i] - (px * R[0, 2] + py * R[1, 2] + pz * R[2, 2])  # δ = ℓ − n·p
         gx = vx * R[0, 0] + vy * R[1, 0] + vz * R[2, 0]
         gy = vx * R[0, 1] + vy * R[1, 1] + vz * R[2, 1]
         dd = -(vx * R[0, 2] + vy * R[1, 2] + vz * R[2, 2])  # δ̇
@@ -317,12 +330,15 @@ def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was):  # pragma: no cover - comp
     return f, fn, e_new, anc, stuck, contact, delta
 
 
-def pad_energy(p: np.ndarray, R_gw: np.ndarray, params: FootpadParams, st: PadState) -> float:
+def pad_energy(p: np.ndarray, R_gw: np.ndarray, params: FootpadParams, st: PadState,
+               level: np.ndarray | None = None) -> float:
     """Elastic energy stored in both pads, J: vertical springs, Maxwell springs and the
-    horizontal springs to their anchors (for corners in contact per ``st``)."""
+    horizontal springs to their anchors (for corners in contact per ``st``; ``level`` (2, 4)
+    the corners' ground levels, m, None: the plane)."""
     pg = np.asarray(p).reshape(8, 3) @ R_gw
     c = st.in_contact.reshape(8)
-    u = spring_energy(params, -pg[:, 2]) * c
+    lev = 0.0 if level is None else np.asarray(level, float).reshape(8)
+    u = spring_energy(params, lev - pg[:, 2]) * c
     um = 0.5 * params.k_m * st.e_m.reshape(8) ** 2
     r = (pg[:, :2] - st.anchor.reshape(8, 2)) * c[:, None]
     ut = 0.5 * params.k_t * np.sum(r * r, axis=1)
@@ -395,18 +411,31 @@ class ContactConfig(FootpadParams):
 
 
 class Pad:
-    """The two elastic footpads (:mod:`bipedrl.sim.footpad`) with their per-corner memory."""
+    """The two elastic footpads (:mod:`bipedrl.sim.footpad`) with their per-corner memory, on
+    the ground plane and, where given, a :class:`~bipedrl.sim.ground.Block` under one
+    footstep (each corner's ground level follows :func:`~bipedrl.sim.ground.corner_levels`)."""
 
-    def __init__(self, params: FootpadParams, dt: float, R_gw: np.ndarray | None = None):
+    def __init__(self, params: FootpadParams, dt: float, R_gw: np.ndarray | None = None,
+                 block: Block | None = None):
         self.params = params
         self._prm = kernel_params(self.params, dt)
         self.state = PadState()
         self.dt = dt
         self.R_gw = R_gw
+        self.block = block
+        self.level = np.zeros((2, 4))
+        """(2, 4) ground level each corner sees, m along the normal (0: the plane)."""
         self._delta = np.zeros((2, 4))
 
-    def reset(self) -> None:
+    def reset(self, p: np.ndarray | None = None) -> None:
+        """No contact memory; with a block, each corner's level is the ground's height under
+        its position ``p`` (2, 4, 3), world (a start is placed, not stepped onto)."""
         self.state = PadState()
+        self.level = np.zeros((2, 4))
+        if self.block is not None and p is not None:
+            assert self.R_gw is not None, "Pad needs the ground rotation R_gw"
+            g = p.reshape(-1, 3) @ self.R_gw
+            self.level = self.block.height_at(g[:, 0], g[:, 1]).reshape(2, 4)
 
     def forces(self, p: np.ndarray, v: np.ndarray, R_gw: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
@@ -414,7 +443,9 @@ class Pad:
         ``R_gw`` defaults to the ground given at construction."""
         R = self.R_gw if R_gw is None else R_gw
         assert R is not None, "Pad needs the ground rotation R_gw"
-        f, fn = pad_step(p, v, R, self._prm, self.state)  # = footpad.pad_forces
+        if self.block is not None:
+            self.level = corner_levels(self.block, self.level, p, R)
+        f, fn = pad_step(p, v, R, self._prm, self.state, self.level.reshape(8))  # = pad_forces
         self._delta = self.state.delta
         return f, fn
 

@@ -197,7 +197,7 @@ class ToyPlant:
         self.params = params or RobotParams()
         self.dt = dt
         self.R_gw = ground_rotation(terrain.slope_x_deg, terrain.slope_y_deg)
-        self.cid, self.ground = new_world(pb, dt, self.R_gw)
+        self.cid, (self.ground,) = new_world(pb, dt, self.R_gw)
         c = self.cid
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "toy.urdf"
