@@ -76,3 +76,63 @@ def test_push_table_largest_impulse_survived(tmp_path: Path) -> None:
     assert "| tracking | lateral | ≥ 20 N·s |" in md
     assert "| hybrid | sagittal | < 5 N·s |" in md
     assert "| hybrid | lateral | 5 N·s |" in md
+
+
+def _model_job(root: Path, name: str, ctrl: str, group: str | None, factor: float, noise: float,
+               seed: int, status: str | None, fall: float = math.nan, ex: float = 0.05,
+               ey: float = 0.02) -> None:
+    """A robust_model job: its saved config (the cell) and, unless ``status`` is None (a job
+    that never wrote one), its summary."""
+    from omegaconf import OmegaConf
+
+    d = root / name
+    (d / ".hydra").mkdir(parents=True)
+    err = {g: {"mass": factor if g == group else 1.0, "inertia": 1.0}
+           for g in ("trunk", "legs", "arms")}
+    OmegaConf.save({"seed": seed, "controller": {"name": ctrl},
+                    "contact": {"sensor_noise": noise},
+                    "robot": {"model_mass_scale": 1.0, "model_inertia_scale": 1.0,
+                              "model_error": err}}, d / ".hydra" / "config.yaml")
+    if status is None:
+        return
+    row = dict.fromkeys(SUMMARY_COLUMNS, math.nan)
+    row.update(experiment="robust_model", controller=ctrl, contact="footpad", seed=seed,
+               status=status, fell=status == "fell", fall_time_s=fall, zmp_err_rms_x=ex,
+               zmp_err_rms_y=ey)
+    pd.DataFrame([row], columns=SUMMARY_COLUMNS).to_csv(d / "summary.csv", index=False)
+
+
+def test_model_error_table_per_cell_over_seeds(tmp_path: Path) -> None:
+    """Per controller and cell: survival (yes / no for one seed, k / n over seeds), the fall
+    time of those that fell and the ZMP error RMS as mean ± Student's 95 % interval; a job
+    that errored or never wrote its summary is named and enters no number."""
+    # tracking, three seeds per cell: exact stands; trunk ×0.8 falls twice; noise 5 N once
+    for s in range(3):
+        _model_job(tmp_path, f"{s}_exact", "tracking", None, 1.0, 0.0, s, "completed",
+                   ex=0.01 * (1 + s), ey=0.002)
+        _model_job(tmp_path, f"{3 + s}_trunk", "tracking", "trunk", 0.8, 0.0, s,
+                   "fell" if s < 2 else "completed", fall=4.0 + s, ex=0.1)
+        _model_job(tmp_path, f"{6 + s}_noise", "tracking", None, 1.0, 5.0, s,
+                   "fell" if s == 0 else "completed", fall=5.5)
+    # hybrid, one seed: legs ×1.2 fell, arms ×1.2 errored, legs ×0.8 never finished
+    _model_job(tmp_path, "10_exact", "hybrid", None, 1.0, 0.0, 0, "completed", ex=0.03)
+    _model_job(tmp_path, "11_legs", "hybrid", "legs", 1.2, 0.0, 0, "fell", fall=4.686)
+    _model_job(tmp_path, "12_arms", "hybrid", "arms", 1.2, 0.0, 0, "error", ex=1e6)
+    _model_job(tmp_path, "13_legs_light", "hybrid", "legs", 0.8, 0.0, 0, None)
+    df = robustness.model_table(sorted(tmp_path.iterdir()))
+    assert len(df) == 13 and robustness.is_model_sweep(df)
+    assert not robustness.is_slope_sweep(robustness.slope_table(sorted(tmp_path.iterdir())))
+    md = robustness.model_markdown(df)
+    rows = [line for line in md.splitlines() if line.startswith("| ") and "---" not in line]
+    ci = 4.303 * 0.01 / math.sqrt(3)  # Student t(2) · std(10, 20, 30 mm) / √3, in m
+    assert rows[1:] == [
+        "| hybrid | exact | 0 N | yes | — | 30.0 mm | 20.0 mm |",
+        "| hybrid | legs mass ×1.2 | 0 N | no | 4.69 s | 50.0 mm | 20.0 mm |",
+        f"| tracking | exact | 0 N | 3 / 3 | — | 20.0 ± {1e3 * ci:.1f} mm | 2.0 ± 0.0 mm |",
+        "| tracking | exact | 5 N | 2 / 3 | 5.50 s (1 fell) | 50.0 ± 0.0 mm | 20.0 ± 0.0 mm |",
+        # falls at 4 and 5 s: t(1) · std / √2 = 12.71 · 0.7071 / 1.4142 = 6.36 s
+        "| tracking | trunk mass ×0.8 | 0 N | 1 / 3 | 4.50 ± 6.36 s (2 fell) | 100.0 ± 0.0 mm "
+        "| 20.0 ± 0.0 mm |",
+    ]
+    assert "`12_arms` (error)" in md and "`13_legs_light` (missing)" in md
+    assert "1000000" not in md and "1e+09" not in md  # the errored job's numbers: nowhere

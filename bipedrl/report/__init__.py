@@ -24,7 +24,9 @@ Figures per kind of folder (in ``<folder>/figures/``):
   learner ran (R̂ is empty without one);
 * a sweep folder (no ``summary.csv``, subfolders with one): Fig. 8 / 9 / 13 / 14 overlays,
   one colour per controller (:mod:`bipedrl.report.style`, the same in every report), labelled
-  by controller and what else varies; ``report.md`` adds mean ± std over seeds.
+  by controller and what else varies; ``report.md`` adds mean ± std over seeds, and the
+  robustness tables of :mod:`bipedrl.report.robustness` where the sweep varies slopes, pushes
+  or model error and sensor noise.
 """
 
 from __future__ import annotations
@@ -134,6 +136,14 @@ def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
         lines += ["## Pushes: the largest impulse survived", "",
                   "Per phase of the step and direction; falls are outcomes here.", "",
                   robustness.push_markdown(pushes), ""]
+    models = robustness.model_table([r.folder for r in runs]) if len(runs) > 1 else None
+    if models is not None and robustness.is_model_sweep(models):
+        lines += ["## Model error and sensor noise", "",
+                  "Per cell: the controller's model error (factors on its link masses and "
+                  "inertias; the plant keeps Table 1) and the σ of the noise on each sole "
+                  "sensor. Falls are outcomes here; the ZMP error RMS of a run that fell is "
+                  "over the time until its fall. Mean ± 95 % CI (Student t) over seeds where "
+                  "a cell has several.", "", robustness.model_markdown(models), ""]
     finished = [r.folder for r in runs if r.status in FINISHED]
     compare = comparison_table(finished) if len(finished) > 1 else ""
     if compare:

@@ -1,4 +1,4 @@
-"""Robustness maps of a sweep over slopes (issue 13): how far each controller holds.
+"""Robustness tables and maps of the sweeps of issue 13: how far each controller holds.
 
 For a sweep whose jobs vary ``terrain.slope_x_deg`` (γ1) and ``terrain.slope_y_deg`` (γ2)
 (``bipedrl run -m experiment=robust_slopes controller=tracking,hybrid``), per controller:
@@ -9,6 +9,12 @@ For a sweep whose jobs vary ``terrain.slope_x_deg`` (γ1) and ``terrain.slope_y_
 * a table in report.md: cells survived by every seed, runs survived, and the ZMP error RMS as
   mean ± 95 % confidence interval (Student t over the seeds) of each controller.
 
+For a push sweep (``robust_push``): the largest impulse survived per controller, direction and
+phase (:func:`push_markdown`). For a sweep over model error and sensor noise
+(``robust_model``): per controller and cell (the per-group mass and inertia factors of the
+controller's model, the sensor noise σ), the runs without a fall, the fall time and the ZMP
+error RMS x / y (:func:`model_markdown`).
+
 Falls are the data here, so jobs that fell are counted, never dropped; jobs that ended with
 ``error``, ``interrupted`` or ``diverged`` or left no summary are listed apart and enter no
 number. Only the report reads this: it needs nothing but the sweep folder.
@@ -16,8 +22,10 @@ number. Only the report reads this: it needs nothing but the sweep folder.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -68,18 +76,38 @@ def slope_table(jobs: list[Path]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _saved(job: Path) -> tuple[pd.Series | None, Any]:
+    """(summary row or None, saved config or None) of a job folder; unreadable = None (the
+    load module warns about it)."""
+    from omegaconf import OmegaConf
+
+    summary = cfg = None
+    with contextlib.suppress(Exception):
+        summary = pd.read_csv(job / "summary.csv").iloc[0]
+    with contextlib.suppress(Exception):
+        cfg = OmegaConf.load(job / ".hydra" / "config.yaml")
+    return summary, cfg
+
+
+def not_counted(df: pd.DataFrame) -> list[str]:
+    """The report lines naming the jobs of ``df`` whose status is no outcome (``error``,
+    ``interrupted``, ``diverged``, ``missing``): they enter no number."""
+    bad = df[~df["status"].isin(COUNTED)]
+    if not len(bad):
+        return []
+    return ["", "Jobs that ended without an outcome (not counted): "
+            + ", ".join(f"`{r.job}` ({r.status})" for r in bad.itertuples())]
+
+
 def push_table(jobs: list[Path]) -> pd.DataFrame:
     """One row per job with a summary: controller, the grid push (impulse N·s, direction,
     phase) from its saved config, and the status."""
-    from omegaconf import OmegaConf
-
     rows = []
     for j in jobs:
-        try:
-            s = pd.read_csv(j / "summary.csv").iloc[0]
-            push = OmegaConf.load(j / ".hydra" / "config.yaml").disturbance.test_push
-        except Exception:  # noqa: BLE001 - no summary or config: the load module's warning
+        s, cfg = _saved(j)
+        if s is None or cfg is None:
             continue
+        push = cfg.disturbance.test_push
         rows.append({"job": j.name, "controller": s["controller"], "status": s["status"],
                      "impulse": float(push.impulse), "direction": str(push.direction),
                      "phase": float(push.phase)})
@@ -114,11 +142,7 @@ def push_markdown(df: pd.DataFrame) -> str:
             else:
                 cells.append(f"{imp[int(np.argmax(fell)) - 1]:g} N·s")
         lines.append(f"| {c} | {d} | " + " | ".join(cells) + " |")
-    bad = df[~df["status"].isin(COUNTED)]
-    if len(bad):
-        lines += ["", "Jobs that ended without an outcome (not counted): "
-                  + ", ".join(f"`{r.job}` ({r.status})" for r in bad.itertuples())]
-    return "\n".join(lines)
+    return "\n".join(lines + not_counted(df))
 
 
 def is_slope_sweep(df: pd.DataFrame) -> bool:
@@ -193,8 +217,80 @@ def markdown(df: pd.DataFrame) -> str:
                                                else f"{m:.1f} ± {h:.1f} mm")
         lines.append(f"| {c} | {int(cells.sum())} / {len(cells)} | {len(stood)} / {len(g)} | "
                      f"{err} |")
-    bad = df[~df["status"].isin(COUNTED)]
-    if len(bad):
-        lines += ["", "Jobs that ended without an outcome (not counted): "
-                  + ", ".join(f"`{r.job}` ({r.status})" for r in bad.itertuples())]
-    return "\n".join(lines)
+    return "\n".join(lines + not_counted(df))
+
+
+MODEL_GROUPS = ("trunk", "legs", "arms")
+"""The link groups of ``robot.model_error``, in the order the table names them."""
+
+
+def _model_cell(cfg: Any) -> tuple[tuple, str]:
+    """(sort key, label) of a job's model error: the factors of the controller's model that
+    differ from 1, e.g. ``trunk mass ×0.8`` (``exact``: none). The key orders the exact model
+    first, then one factor changed (trunk, legs, arms; smaller factor first), then more."""
+    r = cfg.robot
+    named = [("all masses", float(r.model_mass_scale)),
+             ("all inertias", float(r.model_inertia_scale))]
+    named += [(f"{g} {q}", float(r.model_error[g][q])) for g in MODEL_GROUPS
+              for q in ("mass", "inertia")]
+    off = tuple(i for i, (_, f) in enumerate(named) if f != 1.0)
+    label = ", ".join(f"{named[i][0]} ×{named[i][1]:g}" for i in off) or "exact"
+    return (len(off), off, tuple(f for _, f in named)), label
+
+
+def model_table(jobs: list[Path]) -> pd.DataFrame:
+    """One row per job: controller, model-error cell (label and sort key), sensor noise σ (N),
+    seed, status (``missing`` without a summary), fall time (s), ZMP error RMS x, y (m)."""
+    rows = []
+    for j in jobs:
+        s, cfg = _saved(j)
+        if cfg is None:
+            continue  # not a run of this code (no saved config): nothing to place in a cell
+        key, label = _model_cell(cfg)
+        row = {"job": j.name, "controller": str(cfg.controller.name), "cell": label,
+               "cell_key": key, "sensor_noise": float(cfg.contact.sensor_noise),
+               "seed": int(cfg.seed), "status": "missing", "fall_time_s": math.nan,
+               "zmp_err_rms_x": math.nan, "zmp_err_rms_y": math.nan}
+        if s is not None:
+            row.update(controller=str(s["controller"]), status=str(s["status"]),
+                       **{k: float(s[k]) for k in ("fall_time_s", "zmp_err_rms_x",
+                                                   "zmp_err_rms_y")})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def is_model_sweep(df: pd.DataFrame) -> bool:
+    return len(df) > 1 and (df["cell"].nunique() > 1 or df["sensor_noise"].nunique() > 1)
+
+
+def _mean_ci(x: np.ndarray, fmt: str, unit: str) -> str:
+    """``mean ± half-width unit`` over seeds (the mean alone for one value; empty for none)."""
+    m, h = ci95(x)
+    if not math.isfinite(m):
+        return ""
+    return f"{m:{fmt}} {unit}" if not math.isfinite(h) else f"{m:{fmt}} ± {h:{fmt}} {unit}"
+
+
+def model_markdown(df: pd.DataFrame) -> str:
+    """The model-error table of report.md: per controller and cell (model error, sensor noise
+    σ), the runs without a fall (yes / no for one seed, k / n over seeds), the fall time of
+    those that fell and the ZMP error RMS x / y of every counted run (up to the fall where it
+    fell), as mean ± 95 % CI over seeds where there are several. Jobs without an outcome are
+    named below the table and enter no number."""
+    ok = df[df["status"].isin(COUNTED)]
+    lines = ["| controller | model error | sensor noise | no fall | fall time | ZMP error RMS x "
+             "| ZMP error RMS y |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for c, g in ok.groupby("controller", sort=True):
+        cells = sorted(g.groupby(["cell", "sensor_noise"]),
+                       key=lambda kv: (kv[1]["cell_key"].iloc[0], kv[0][1]))
+        for (label, noise), cell in cells:
+            fell = cell[cell["status"] == "fell"]
+            n, k = len(cell), len(cell) - len(fell)
+            stood = ("yes" if k else "no") if n == 1 else f"{k} / {n}"
+            t = _mean_ci(fell["fall_time_s"].to_numpy(), ".2f", "s")
+            if len(fell) and n > 1:
+                t += f" ({len(fell)} fell)"
+            ex, ey = (_mean_ci(1e3 * cell[a].to_numpy(), ".1f", "mm")
+                      for a in ("zmp_err_rms_x", "zmp_err_rms_y"))
+            lines.append(f"| {c} | {label} | {noise:g} N | {stood} | {t or '—'} | {ex} | {ey} |")
+    return "\n".join(lines + not_counted(df))
