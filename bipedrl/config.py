@@ -26,6 +26,7 @@ from bipedrl.control.gains import GainConfig
 from bipedrl.control.impact import ImpactConfig
 from bipedrl.control.pd import PDConfig
 from bipedrl.control.qref import QRefConfig
+from bipedrl.control.stabilizer import StabilizerConfig
 from bipedrl.errors import ConfigError
 from bipedrl.gait.config import GaitConfig
 from bipedrl.sim.base import TerrainConfig
@@ -106,10 +107,17 @@ class ControllerConfig(PDConfig):
     p3: ImpactConfig = field(default_factory=ImpactConfig)
     """P3's gains, axes and switching window."""
     qref: bool = False
-    """Sect. 4.4: P1 tracks q_ref from whole-body COG balancing (:mod:`bipedrl.control.qref`)
-    instead of q0; needs ``tracking=computed_torque`` and a gait."""
+    """Sect. 4.4: P1 tracks q_ref instead of q0; needs ``tracking=computed_torque`` and a
+    gait."""
+    qref_method: str = "footholds"
+    """Which q_ref: ``footholds`` (:mod:`bipedrl.control.stabilizer`: analytic leg IK on the
+    held feet with ankle CoP control and DCM feedback — the one that walks) or ``virtual``
+    (:mod:`bipedrl.control.qref`: a virtual robot by weighted differential IK; measured not
+    to walk, kept for comparison)."""
+    stabilizer: StabilizerConfig = field(default_factory=StabilizerConfig)
+    """Settings of the ``footholds`` q_ref."""
     balancing: QRefConfig = field(default_factory=QRefConfig)
-    """The q_ref generator's tasks, gains and phase logic."""
+    """Settings of the ``virtual`` q_ref: its tasks, gains and phase logic."""
     force_split: bool = False
     """Double support at the force level (:mod:`bipedrl.control.double_support`): P2 pauses
     while both feet carry load, a per-foot wrench PI (eq. 11–14 on both feet) acts instead."""

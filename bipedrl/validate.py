@@ -153,6 +153,7 @@ that field of every push)."""
 PREFIX_RANGES: dict[str, tuple[float, float, str, str]] = {
     "controller.balancing.": (0, 1e6, "[]", "(gains, weights, times, forces: ≥ 0)"),
     "controller.split.": (0, 1e6, "[]", "(≥ 0)"),
+    "controller.stabilizer.": (0, 1e6, "[]", "(gains, times, forces: ≥ 0)"),
 }
 """The range of a key under these prefixes that has none of its own in RANGES (the q_ref
 generator's and the double-support PI's many settings, each documented in its dataclass)."""
@@ -163,6 +164,10 @@ RANGES.update({
     "controller.balancing.debounce": (1, 1000, "[]", "steps"),
     "controller.balancing.p2_off": (0, 10, "[]", "(fractions of the swing, each)"),
     "controller.split.min_share": (0, 0.5, "[]", ""),
+    "controller.stabilizer.com_height": (0.5, 1.5, "[]", "m"),
+    "controller.stabilizer.ankle_max": (0, 0.5, "[]", "rad"),
+    "controller.stabilizer.cop_margin": (0, 0.05, "[]", "m"),
+    "controller.stabilizer.debounce": (1, 1000, "[]", "steps"),
 })
 INF_OK = {"controller.compensator.garic.p_max", "controller.compensator.garic.td_clip"}
 """Keys where +inf means "no limit" (and is their default)."""
@@ -171,6 +176,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "robot.name": ("table1",),
     "toy.start": ("balance", "upright"),
     "controller.split.share": ("zmp", "nominal"),
+    "controller.qref_method": ("footholds", "virtual"),
 }
 """String keys with a fixed set of values that no component checks at start-up."""
 

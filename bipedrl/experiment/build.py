@@ -233,7 +233,12 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
 
         if gait is None:
             raise ValueError("controller.qref=true needs a gait (not gait=stand)")
-        qref = QRefGenerator(model, Plan.from_gait(gait), c.balancing, cfg.dt)
+        if c.qref_method == "footholds":
+            from bipedrl.control.stabilizer import FootholdStabilizer
+
+            qref = FootholdStabilizer(model, gait, c.stabilizer, cfg.dt)
+        else:
+            qref = QRefGenerator(model, Plan.from_gait(gait), c.balancing, cfg.dt)
     if c.force_split:
         from bipedrl.control.double_support import ForceSplit
 

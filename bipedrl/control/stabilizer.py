@@ -1,0 +1,352 @@
+"""Sect. 4.4: q_ref by COG balancing on the footholds, the q_ref that walks (issue 11).
+
+q_ref, q̇_ref, q̈_ref each control step from the nominal gait, the sole sensors and the
+measured base, by the analytic leg inverse kinematics (:func:`~bipedrl.gait.ik.leg_ik`) of a
+pelvis pose and two foot poses. What each part is for was measured on the flat 10-step walk
+(issue 11's note; without it P1 alone falls at 6.66 s):
+
+* **footholds**: a foot in contact is held where it touched down (latched at the measured,
+  debounced touch-down), and the nominal motion follows the feet where they are: the pelvis,
+  the COM and the nominal ZMP 0_zmp are shifted by the offset of the held feet from their
+  planned places (by the nominal share of the load in double support, low-passed with
+  ``tau_foothold``);
+* **pad sink feed-forward** (``pad_feedforward``): a held foot's target is lowered by the
+  deflection its pad will have under the nominal load (minus the one it had when it was
+  latched), so the body stays level while the weight moves from pad to pad. Without it the
+  weight shift rolls the trunk ≈ 10 mrad (the loaded pad sinks 1.8 mm, the other 0) and the
+  ZMP leaves the nominal by ≈ 20 mm in single support. (Following the *measured* sink instead
+  is unstable in double support: a longer leg takes more load and sinks more.)
+* **swing foot aimed at the ground**: its planned path relative to the support sole, in the
+  ground frame under the support foot (the support sole's held orientation), raised by the
+  support pad's measured deflection — the support sole sits that far below the ground
+  surface. Aimed at the sole instead, the tangential landing of the plan arrived 46 ms early
+  and bounced. The swing leg is solved from the *measured* pelvis (``swing_from_measured``):
+  the trunk tilts a little under the ankle control below, and a swing leg hung from the
+  pelvis target then landed 30–75 ms early at up to 2 kN. A foot still in the air at the end
+  of its nominal swing descends along the ground normal at ``descent_speed``; one that lands
+  early stops (it is held);
+* **ankle CoP control with DCM feedback** (``k_cop``): each loaded foot's ankle pitch and roll
+  references are integrated so that the foot's measured centre of pressure goes to its desired
+  one, ``Δθ̇ = k_cop (p_d − p) − Δθ/tau_ankle`` (foot damping control, Kajita et al. 2010):
+  on the elastic pad the light foot turns first, so the ankle reference sets the CoP fast. The
+  desired CoP is the nominal one (from the nominal sensor forces) plus the DCM feedback
+  ``k_dcm (ξ − ξ_0)`` (ξ = c + ċ/ω from the measured COM, ξ_0 from the plan at the
+  footholds; ``k_dcm_single`` in single support, ``k_dcm_double`` in double), clipped
+  ``cop_margin`` inside the sole: with k > 1 the divergent component of the COM decays, at the
+  price of a ZMP error of k·(ξ − ξ_0). Toward the nominal CoP alone the ankle roll wound up to
+  65 mrad in one single support and the body fell sideways;
+* the pelvis is upright in the world with its planned yaw; a start pose other than the
+  nominal one (the robot standing perpendicular to a slope) is blended into it with
+  ``tau_start``.
+
+P1 tracks q_ref (eq. 3 with q_ref in place of q0). q̇_ref = q̇0 + d/dt (q_ref − q0) low-passed
+with ``qd_filter``, q̈_ref = q̈0. The controller sees only :class:`~bipedrl.state.State` (the
+sole sensors, the joints, the base) and its own model; the ground is unknown to it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from bipedrl.control.qref import pad_deflection
+from bipedrl.gait.ik import UnreachableError, hip_offsets, leg_ik
+from bipedrl.model.dynamics import RobotModel
+from bipedrl.robot.frames import quat_to_matrix
+from bipedrl.state import Reference, State
+
+LEGS = (slice(0, 6), slice(6, 12))  # URDF joints of the left and right leg
+ANKLE_PITCH = (4, 10)
+ANKLE_ROLL = (5, 11)
+
+
+@dataclass
+class StabilizerConfig:
+    """Settings of the footholds q_ref (:mod:`bipedrl.control.stabilizer`). Units SI."""
+
+    k_cop: list[float] = field(default_factory=lambda: [2.0, 8.0])
+    """Ankle CoP control gains [x → ankle pitch, y → ankle roll], rad/(m·s) (0 = off). The
+    pad turns ≈ 10 m of CoP per rad of foot pitch and ≈ 2.3 m per rad of roll: both loops
+    then settle in ≈ 50 ms, slower than P1 (ω_n = 20 rad/s)."""
+    k_dcm_single: float = 2.0
+    """DCM feedback gain on the desired CoP in single support, 1."""
+    k_dcm_double: float = 1.0
+    """DCM feedback gain on the desired CoP of each foot in double support, 1."""
+    cop_margin: float = 0.015
+    """The desired CoP is clipped this far inside the sole's sensor rectangle, m."""
+    ankle_max: float = 0.1
+    """Bound on each ankle correction, rad."""
+    tau_ankle: float = 2.0
+    """Leak of the ankle correction of a loaded foot, s."""
+    tau_ankle_swing: float = 0.1
+    """Leak of the ankle correction of an unloaded foot, s."""
+    tau_foothold: float = 0.05
+    """Low-pass of the foothold offset that shifts the nominal motion, s."""
+    tau_sole: float = 0.02
+    """Low-pass of the measured support sole the swing path is placed on, s."""
+    tau_start: float = 0.2
+    """Time constant with which the start pose blends into the nominal pelvis pose, s."""
+    pad_feedforward: bool = True
+    """Lower each held foot by its pad's deflection under the nominal load."""
+    swing_from_measured: bool = True
+    """Solve the swing leg from the measured pelvis (else from the pelvis target)."""
+    descent_speed: float = 0.1
+    """A swing foot still in the air after its nominal swing descends at this speed, m/s."""
+    touchdown_force: float = 50.0
+    """Sole normal force above which a foot is taken as landed, N."""
+    liftoff_force: float = 20.0
+    """Sole normal force below which a foot is taken as lifted, N."""
+    debounce: int = 3
+    """Control steps a force must stay beyond its threshold to change the contact, 1."""
+    pad_k: float = 1.25e5
+    """The controller's estimate of a pad corner's vertical spring, N/m."""
+    pad_thickness: float = 0.02
+    """The controller's estimate of the pad thickness, m."""
+    com_height: float = 1.07
+    """z_c of the linear inverted pendulum (ω = √(g/z_c)), m."""
+    qd_filter: float = 0.01
+    """Low-pass of d/dt (q_ref − q0) in q̇_ref, s."""
+    p2_in_double: bool = False
+    """P2 acts through double support too (:class:`~bipedrl.control.p2_gate.GatedCompensator`)."""
+    zmp_to_p2: bool = True
+    """P2 regulates the ZMP to the desired p_d (with the DCM feedback) instead of 0_zmp."""
+
+    def __post_init__(self) -> None:
+        for key in ("tau_ankle", "tau_ankle_swing", "tau_foothold", "tau_sole", "tau_start",
+                    "pad_k", "pad_thickness", "com_height", "qd_filter"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"StabilizerConfig.{key} must be > 0, got {getattr(self, key)}")
+        if len(self.k_cop) != 2:
+            raise ValueError(f"StabilizerConfig.k_cop must have 2 gains [x, y], got {self.k_cop}")
+        if not self.liftoff_force < self.touchdown_force:
+            raise ValueError("StabilizerConfig.liftoff_force must be < touchdown_force")
+        if self.debounce < 1:
+            raise ValueError("StabilizerConfig.debounce must be >= 1")
+
+
+def centre_of_pressure(F: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """(2,) centre of pressure of corner forces F (4,) N at corner points P (4, ≥2), m."""
+    return (F[:, None] * P[:, :2]).sum(axis=0) / F.sum()
+
+
+def tilt(R: np.ndarray) -> tuple[float, float]:
+    """(roll about x, pitch about y) of a rotation matrix (Z-Y-X angles), rad."""
+    return math.atan2(R[2, 1], R[2, 2]), -math.asin(max(-1.0, min(1.0, R[2, 0])))
+
+
+def leg_angles(params, hip: np.ndarray, R_pelvis: np.ndarray, p_pelvis: np.ndarray,
+               ankle: np.ndarray, R_foot: np.ndarray) -> np.ndarray:
+    """(6,) leg joint angles placing the foot frame (ankle-roll axis) at ``ankle`` with the
+    orientation ``R_foot`` (world) under a pelvis at (``p_pelvis``, ``R_pelvis``): the analytic
+    IK of the foot parallel to the pelvis, then the foot's tilt relative to the pelvis added at
+    the ankle pitch and roll (exact for an upright relative pose, first order in the tilt)."""
+    foot = R_pelvis.T @ (ankle - p_pelvis)
+    q = leg_ik(params, hip[None], foot[None])[0]
+    roll, pitch = tilt(R_pelvis.T @ R_foot)
+    q[4] += pitch
+    q[5] += roll
+    return q
+
+
+class FootholdStabilizer:
+    """q_ref each control step (module docstring). Call :meth:`reference` after
+    ``model.update(state)`` of this step."""
+
+    def __init__(self, model: RobotModel, gait, cfg: StabilizerConfig, dt: float):
+        self.m = model
+        self.gait = gait
+        self.cfg = cfg
+        self.dt = dt
+        self.params = model.params
+        self.hips = hip_offsets(model.params)  # (2, 3) in the pelvis frame
+        self.ankle_h = model.params.geometry.ankle_height
+        self.omega = math.sqrt(9.81 / cfg.com_height)
+        self._data = model.model.createData()  # the measured COM
+        # the nominal swing foot: 0 left, 1 right, -1 none, per sample
+        sup = np.asarray(gait.support).astype(str)
+        self._swing_nom = np.where(sup == "left", 1, np.where(sup == "right", 0, -1))
+        self.p2_weight = 1.0  # P2 is not faded by the phase here (GatedCompensator's interface)
+        self.reset_episode()
+
+    def reset_episode(self) -> None:
+        self.contact = np.array([True, True])
+        self._count = np.zeros(2, dtype=int)
+        self.hold_p: np.ndarray | None = None  # (2, 3) held soles, world
+        self.hold_R = np.tile(np.eye(3), (2, 1, 1))
+        self.hold_delta = np.zeros(2)  # pad deflection at the latch, m
+        self.sole_f = np.zeros((2, 3))  # low-passed measured soles
+        self.offset = np.zeros(3)  # foothold offset of the nominal motion, m
+        self.late: list[np.ndarray | None] = [None, None]  # where a late descent started
+        self.descent = np.zeros(2)
+        self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
+        self.xi_err = np.zeros(2)
+        self.p_d = np.zeros(2)  # desired ZMP (for P2), m
+        self.zmp0 = np.zeros(2)  # nominal ZMP at the footholds, m
+        self.touchdown_t = [math.nan, math.nan]
+        self._start: tuple[np.ndarray, np.ndarray] | None = None  # start pose − nominal
+        self._mod_prev: np.ndarray | None = None
+        self._qd_mod = np.zeros(18)
+
+    # --- sensing ------------------------------------------------------------------------
+    def soles(self) -> tuple[np.ndarray, np.ndarray]:
+        """((2, 3) sole origins, (2, 3, 3) orientations) of the measured feet, world."""
+        R = self.m.foot_rot
+        return self.m.foot_pos - self.ankle_h * R[:, :, 2], R
+
+    def _deflection(self, forces: np.ndarray) -> float:
+        return float(pad_deflection(forces, self.cfg.pad_k, self.cfg.pad_thickness).mean())
+
+    def _contacts(self, state: State, k: int, p: np.ndarray, R: np.ndarray) -> None:
+        """Debounced touch-down / lift-off from the sole forces; a foot is latched where it
+        touched down."""
+        c = self.cfg
+        fz = state.foot_normal_force()
+        for i in (0, 1):
+            change = fz[i] > c.touchdown_force if not self.contact[i] else fz[i] < c.liftoff_force
+            self._count[i] = self._count[i] + 1 if change else 0
+            if self._count[i] >= c.debounce:
+                self.contact[i] = not self.contact[i]
+                self._count[i] = 0
+                if self.contact[i]:
+                    self._latch(i, state, p, R)
+                    self.late[i] = None
+                    self.touchdown_t[i] = state.t
+
+    def _latch(self, i: int, state: State, p: np.ndarray, R: np.ndarray) -> None:
+        assert self.hold_p is not None
+        self.hold_p[i] = p[i]
+        # the ground's orientation: the other foot's, where it stands (a foot is not yet flat
+        # when it is latched, 3 ms after first contact), else the measured
+        self.hold_R[i] = self.hold_R[1 - i] if self.contact[1 - i] else R[i]
+        self.hold_delta[i] = self._deflection(state.sole_forces[i])
+
+    def _measured_dcm(self) -> np.ndarray:
+        pin.centerOfMass(self.m.model, self._data, self.m.q_pin, self.m.v_pin, False)
+        return self._data.com[0][:2] + self._data.vcom[0][:2] / self.omega
+
+    # --- the step -----------------------------------------------------------------------
+    def reference(self, state: State, ref: Reference) -> Reference:
+        c, g, dt = self.cfg, self.gait, self.dt
+        n = len(g.t)
+        k = min(int(round(state.t / dt)), n - 1)
+        kk = min(k, n - 2)
+        p_meas, R_meas = self.soles()
+        first = self.hold_p is None
+        if first:
+            self.hold_p = p_meas.copy()
+            self.hold_R = R_meas.copy()
+            self.hold_delta = np.array([self._deflection(state.sole_forces[i]) for i in (0, 1)])
+            self.sole_f = p_meas.copy()
+        assert self.hold_p is not None
+        self.sole_f += (dt / c.tau_sole) * (p_meas - self.sole_f)
+        self._contacts(state, k, p_meas, R_meas)
+        fp = g.foot_pos[k]  # (2, 3) nominal soles (flat ground)
+        # the nominal motion follows the held feet (by the nominal share of the load)
+        if self.contact.all():
+            wl = float(g.left_weight[k])
+            w = np.array([wl, 1.0 - wl])
+        else:
+            w = np.array([1.0, 0.0]) if self.contact[0] else np.array([0.0, 1.0])
+        target = w @ (self.hold_p - fp)
+        if first:
+            self.offset = target.copy()
+        self.offset += (dt / c.tau_foothold) * (target - self.offset)
+        off = self.offset
+        # DCM error against the plan at the footholds (gravity-consistent: the plan's COM over
+        # its ZMP, moved with the feet)
+        xi0 = g.com[kk, :2] + off[:2] + (g.com[kk + 1, :2] - g.com[kk, :2]) / (dt * self.omega)
+        self.xi_err = self._measured_dcm() - xi0
+        self.zmp0 = np.asarray(g.zmp_model[k], float) + off[:2]
+        single = int(self.contact.sum()) == 1
+        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        self.p_d = self.zmp0 + k_dcm * self.xi_err
+        # pelvis target: the nominal at the footholds, upright, the start pose blended in
+        p_pel = g.base_pos[k] + off
+        R_pel = quat_to_matrix(g.base_quat[k])
+        if first:
+            self._start = (state.base_pos - p_pel, pin.log3(R_pel.T @ quat_to_matrix(state.base_quat)))
+        if self._start is not None:
+            a = math.exp(-state.t / c.tau_start)
+            p_pel = p_pel + a * self._start[0]
+            R_pel = R_pel @ pin.exp3(a * self._start[1])
+        R_base = quat_to_matrix(state.base_quat)
+        q = np.array(ref.q0, float)
+        for i in (0, 1):
+            if self.contact[i]:
+                p_t, R_t = self.hold_p[i].copy(), self.hold_R[i]
+                if c.pad_feedforward:  # lowered by the pad's sink under the nominal load
+                    n_i = R_t[:, 2]
+                    p_t -= (self._deflection(g.sole_forces0[k, i]) - self.hold_delta[i]) * n_i
+                p_pelvis, R_pelvis = p_pel, R_pel
+            else:
+                p_t, R_t = self._swing_target(i, k, state)
+                p_pelvis, R_pelvis = ((state.base_pos, R_base) if c.swing_from_measured
+                                      else (p_pel, R_pel))
+            ankle = p_t + self.ankle_h * R_t[:, 2]
+            try:
+                q[LEGS[i]] = leg_angles(self.params, self.hips[i], R_pelvis, p_pelvis, ankle, R_t)
+            except UnreachableError:  # the leg stays on its nominal angles this step
+                pass
+        self._cop_control(state, k, single)
+        q[list(ANKLE_PITCH)] += self.ankle[:, 0]
+        q[list(ANKLE_ROLL)] += self.ankle[:, 1]
+        mod = q - ref.q0
+        if self._mod_prev is not None:
+            self._qd_mod += (dt / (c.qd_filter + dt)) * ((mod - self._mod_prev) / dt - self._qd_mod)
+        self._mod_prev = mod
+        return Reference(q0=q, dq0=ref.dq0 + self._qd_mod, ddq0=ref.ddq0, zmp0=self.zmp0,
+                         sole_forces0=ref.sole_forces0, support=ref.support,
+                         F0_landing=ref.F0_landing)
+
+    def _swing_target(self, i: int, k: int, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """The swing sole's pose: its nominal path relative to the support sole, in the ground
+        frame of the support foot, on the ground surface (the support sole raised by its pad
+        deflection); past its nominal swing a descent along the ground normal."""
+        g, c = self.gait, self.cfg
+        j = 1 - i
+        Rg = self.hold_R[j]  # the support sole lies on the ground
+        fp, fr = g.foot_pos[k], g.foot_quat[k]
+        rel = quat_to_matrix(fr[j]).T @ (fp[i] - fp[j])  # in the nominal support sole's frame
+        R_rel = quat_to_matrix(fr[j]).T @ quat_to_matrix(fr[i])
+        ground = self.sole_f[j] + self._deflection(state.sole_forces[j]) * Rg[:, 2]
+        p = ground + Rg @ rel
+        R = Rg @ R_rel
+        if self._swing_nom[k] != i:  # the nominal swing is over: descend until it lands
+            if self.late[i] is None:
+                self.late[i] = p.copy()
+                self.descent[i] = 0.0
+            self.descent[i] += c.descent_speed * self.dt
+            late = self.late[i]
+            assert late is not None
+            p = late - self.descent[i] * Rg[:, 2]
+        return p, R
+
+    def _cop_control(self, state: State, k: int, single: bool) -> None:
+        """Integrate the ankle corrections toward the desired CoP of each loaded foot."""
+        c, dt = self.cfg, self.dt
+        gains = np.asarray(c.k_cop, float)
+        if not gains.any():
+            return
+        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        for i in (0, 1):
+            F = state.sole_forces[i]
+            if self.contact[i] and F.sum() > c.touchdown_force:
+                P = state.corner_points[i]
+                F0 = self.gait.sole_forces0[k, i]
+                cop0 = centre_of_pressure(F0, P) if F0.sum() > 1.0 else P[:, :2].mean(axis=0)
+                lo = P[:, :2].min(axis=0) + c.cop_margin
+                hi = P[:, :2].max(axis=0) - c.cop_margin
+                p_d = np.clip(cop0 + k_dcm * self.xi_err, lo, hi)
+                e = p_d - centre_of_pressure(F, P)
+                # x: toe down (ankle pitch +) moves the CoP forward; y: ankle roll + moves it −y
+                self.ankle[i] += dt * (gains * e * np.array([1.0, -1.0])
+                                       - self.ankle[i] / c.tau_ankle)
+            else:
+                self.ankle[i] -= dt * self.ankle[i] / c.tau_ankle_swing
+        np.clip(self.ankle, -c.ankle_max, c.ankle_max, out=self.ankle)
+
+
+__all__ = ["FootholdStabilizer", "StabilizerConfig", "centre_of_pressure", "leg_angles", "tilt"]
