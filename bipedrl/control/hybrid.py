@@ -45,6 +45,8 @@ class HybridController:
         self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
+        if qref is not None and P2 is not None:
+            qref._p2_on = True
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         if self.qref is not None:  # Sect. 4.4: q_ref in place of q0
@@ -53,12 +55,20 @@ class HybridController:
         self.ref = ref
         tau = self.tau_P1 = self.P1.torques(state, ref)  # also updates the shared model
         if self.P2 is not None:
-            tau = tau + self.P2.torques(state, ref)
+            t2 = self.P2.torques(state, ref)
+            if self.qref is not None and getattr(self.qref, "absorbs_p2", False):
+                self.qref.absorb(t2)  # Sect. 4.4: q_ref takes P2's action (footholds q_ref)
+            else:
+                tau = tau + t2
         if self.split is not None:  # zero unless both feet carry load
             ref3 = ref if self.qref is None else dataclasses.replace(ref, zmp0=self.qref.p_d)
             tau = tau + self.split.torques(state, ref3)
         if self.P3 is not None:
-            tau = tau + self.P3.torques(state, ref)
+            t3 = self.P3.torques(state, ref)
+            if self.qref is not None and getattr(self.qref, "absorbs_p3", False):
+                self.qref.absorb_p3(self.P3.foot, self.P3.F_c)  # the landing foot's target
+            else:
+                tau = tau + t3
         return tau
 
     def signals(self) -> tuple[float, float, float, float]:

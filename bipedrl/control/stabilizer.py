@@ -39,8 +39,9 @@ pelvis pose and two foot poses. What each part is for was measured on the flat 1
   nominal one (the robot standing perpendicular to a slope) is blended into it with
   ``tau_start``.
 
-P1 tracks q_ref (eq. 3 with q_ref in place of q0). q̇_ref = q̇0 + d/dt (q_ref − q0) low-passed
-with ``qd_filter``, q̈_ref = q̈0. The controller sees only :class:`~bipedrl.state.State` (the
+P1 tracks q_ref (eq. 3 with q_ref in place of q0); q̇_ref = q̇0 + d/dt (q_ref − q0)
+low-passed with ``qd_filter``, q̈_ref = q̈0 (the derivatives of q_ref itself, once and twice,
+were measured worse: the flat walk fell at 5.4 s). The controller sees only :class:`~bipedrl.state.State` (the
 sole sensors, the joints, the base) and its own model; the ground is unknown to it.
 """
 
@@ -107,8 +108,26 @@ class StabilizerConfig:
     """The controller's estimate of the pad thickness, m."""
     com_height: float = 1.07
     """z_c of the linear inverted pendulum (ω = √(g/z_c)), m."""
-    qd_filter: float = 0.01
-    """Low-pass of d/dt (q_ref − q0) in q̇_ref, s."""
+    qd_filter: float = 0.002
+    """Low-pass of d/dt (q_ref − q0) in q̇_ref, s (10 ms: the flat walk had 33 / 20 mm of ZMP
+    error against 19 / 12 mm)."""
+    p2_mode: str = "reference"
+    """How P2's torques act (Sect. 4.4): ``reference`` — q_ref takes P2's ankle torques as
+    rates of the ankle references, Δθ̇ = P̂2 / ``p2_damping`` (and the own CoP loop of
+    ``k_cop`` is off: P2 is the CoP controller); ``torque`` — added to P1's torques as in
+    eq. 3 + P2 (they fight P1's ankle tracking: measured to throw the walk at the first
+    landing)."""
+    p2_damping: list[float] = field(default_factory=lambda: [190.0, 48.0])
+    """[ankle pitch, ankle roll] damping of the ``reference`` mode, N·m·s/rad: the PI
+    baseline's kp = 0.5 then gives the same loop as ``k_cop`` (0.5 · m·g / 190 ≈ 2 rad/(m·s),
+    0.5 · m·g / 48 ≈ 8)."""
+    p3_stiffness: float = 5.0e4
+    """P3 (the impact PI, eq. 11–14) in the ``reference`` mode too: its corrective force F_c
+    on the landing foot becomes a displacement of that foot's held target, −F_c / this
+    stiffness along the ground normal (N/m); 0 = P3's torques are added to P1's."""
+    p2_filter: float = 0.0
+    """Low-pass of P2's torques (:class:`~bipedrl.control.p2_gate.GatedCompensator`), s (0 =
+    none)."""
     p2_in_double: bool = False
     """P2 acts through double support too (:class:`~bipedrl.control.p2_gate.GatedCompensator`)."""
     zmp_to_p2: bool = True
@@ -169,6 +188,7 @@ class FootholdStabilizer:
         sup = np.asarray(gait.support).astype(str)
         self._swing_nom = np.where(sup == "left", 1, np.where(sup == "right", 0, -1))
         self.p2_weight = 1.0  # P2 is not faded by the phase here (GatedCompensator's interface)
+        self._p2_on = False  # set by the controller when a P2 is in the mix
         self.reset_episode()
 
     def reset_episode(self) -> None:
@@ -181,14 +201,19 @@ class FootholdStabilizer:
         self.offset = np.zeros(3)  # foothold offset of the nominal motion, m
         self.late: list[np.ndarray | None] = [None, None]  # where a late descent started
         self.descent = np.zeros(2)
+        self.swung = [False, False]  # the foot's nominal swing has started since it landed
         self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
         self.xi_err = np.zeros(2)
+        self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
         self.p_d = np.zeros(2)  # desired ZMP (for P2), m
         self.zmp0 = np.zeros(2)  # nominal ZMP at the footholds, m
         self.touchdown_t = [math.nan, math.nan]
         self._start: tuple[np.ndarray, np.ndarray] | None = None  # start pose − nominal
         self._mod_prev: np.ndarray | None = None
         self._qd_mod = np.zeros(18)
+        self._q_prev: np.ndarray | None = None  # q_ref of the legs at the last step
+        self._qd_leg = np.zeros(12)
+        self._qdd_leg = np.zeros(12)
 
     # --- sensing ------------------------------------------------------------------------
     def soles(self) -> tuple[np.ndarray, np.ndarray]:
@@ -213,6 +238,7 @@ class FootholdStabilizer:
                 if self.contact[i]:
                     self._latch(i, state, p, R)
                     self.late[i] = None
+                    self.swung[i] = False
                     self.touchdown_t[i] = state.t
 
     def _latch(self, i: int, state: State, p: np.ndarray, R: np.ndarray) -> None:
@@ -277,9 +303,10 @@ class FootholdStabilizer:
         for i in (0, 1):
             if self.contact[i]:
                 p_t, R_t = self.hold_p[i].copy(), self.hold_R[i]
+                n_i = R_t[:, 2]
                 if c.pad_feedforward:  # lowered by the pad's sink under the nominal load
-                    n_i = R_t[:, 2]
                     p_t -= (self._deflection(g.sole_forces0[k, i]) - self.hold_delta[i]) * n_i
+                p_t += self.p3_dz[i] * n_i  # P3 (eq. 11–14) as a displacement
                 p_pelvis, R_pelvis = p_pel, R_pel
             else:
                 p_t, R_t = self._swing_target(i, k, state)
@@ -293,11 +320,17 @@ class FootholdStabilizer:
         self._cop_control(state, k, single)
         q[list(ANKLE_PITCH)] += self.ankle[:, 0]
         q[list(ANKLE_ROLL)] += self.ankle[:, 1]
+        # q̇_ref = q̇0 + d/dt (q_ref − q0), low-passed with qd_filter (2 ms: with 10 ms the lag
+        # let the plan's joint rates through at the end of a swing); q̈_ref = q̈0
         mod = q - ref.q0
+        qd = np.array(ref.dq0, float)
         if self._mod_prev is not None:
-            self._qd_mod += (dt / (c.qd_filter + dt)) * ((mod - self._mod_prev) / dt - self._qd_mod)
+            beta = dt / (c.qd_filter + dt)
+            self._qd_mod += beta * ((mod - self._mod_prev) / dt - self._qd_mod)
         self._mod_prev = mod
-        return Reference(q0=q, dq0=ref.dq0 + self._qd_mod, ddq0=ref.ddq0, zmp0=self.zmp0,
+        qd += self._qd_mod
+        qdd = ref.ddq0
+        return Reference(q0=q, dq0=qd, ddq0=qdd, zmp0=self.zmp0,
                          sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
 
@@ -314,7 +347,9 @@ class FootholdStabilizer:
         ground = self.sole_f[j] + self._deflection(state.sole_forces[j]) * Rg[:, 2]
         p = ground + Rg @ rel
         R = Rg @ R_rel
-        if self._swing_nom[k] != i:  # the nominal swing is over: descend until it lands
+        if self._swing_nom[k] == i:
+            self.swung[i] = True
+        elif self.swung[i]:  # its nominal swing is over: descend until it lands
             if self.late[i] is None:
                 self.late[i] = p.copy()
                 self.descent[i] = 0.0
@@ -324,12 +359,40 @@ class FootholdStabilizer:
             p = late - self.descent[i] * Rg[:, 2]
         return p, R
 
+    @property
+    def absorbs_p3(self) -> bool:
+        """P3's correction becomes a displacement of the landing foot's target."""
+        return self.cfg.p3_stiffness > 0.0
+
+    def absorb_p3(self, foot: int, F_c: np.ndarray) -> None:
+        """P3's corrective wrench F_c (6,) on ``foot`` (−1: none) as the landing foot's target
+        displacement −F_c,n / ``p3_stiffness`` along the ground normal (next step's q_ref)."""
+        self.p3_dz[:] = 0.0
+        if foot >= 0:
+            n = self.hold_R[foot][:, 2]
+            self.p3_dz[foot] = -float(n @ F_c[:3]) / self.cfg.p3_stiffness
+
+    @property
+    def absorbs_p2(self) -> bool:
+        """P2's torques become ankle-reference rates (``p2_mode=reference``)."""
+        return self.cfg.p2_mode == "reference"
+
+    def absorb(self, tau_p2: np.ndarray) -> None:
+        """Take P2's torques (18,) N·m as rates of the ankle references (next step's q_ref)."""
+        if int(self.contact.sum()) != 1:  # single support only: double support is the own
+            return  # loop's (the gate holds P2's torque there, which would only drift)
+        D = np.asarray(self.cfg.p2_damping, float)
+        for i in (0, 1):
+            self.ankle[i, 0] += self.dt * tau_p2[ANKLE_PITCH[i]] / D[0]
+            self.ankle[i, 1] += self.dt * tau_p2[ANKLE_ROLL[i]] / D[1]
+
     def _cop_control(self, state: State, k: int, single: bool) -> None:
-        """Integrate the ankle corrections toward the desired CoP of each loaded foot."""
+        """Integrate the ankle corrections toward the desired CoP of each loaded foot (the own
+        loop, off while P2 is absorbed), with their leaks and bounds."""
         c, dt = self.cfg, self.dt
         gains = np.asarray(c.k_cop, float)
-        if not gains.any():
-            return
+        if self._p2_on and self.absorbs_p2 and single:
+            gains = np.zeros(2)
         k_dcm = c.k_dcm_single if single else c.k_dcm_double
         for i in (0, 1):
             F = state.sole_forces[i]
