@@ -41,7 +41,9 @@ pelvis pose and two foot poses. What each part is for was measured on the flat 1
 
 P1 tracks q_ref (eq. 3 with q_ref in place of q0); q̇_ref = q̇0 + d/dt (q_ref − q0)
 low-passed with ``qd_filter``, q̈_ref = q̈0 (the derivatives of q_ref itself, once and twice,
-were measured worse: the flat walk fell at 5.4 s). The controller sees only :class:`~bipedrl.state.State` (the
+were measured worse: the flat walk fell at 5.4 s).
+
+The controller sees only :class:`~bipedrl.state.State` (the
 sole sensors, the joints, the base) and its own model; the ground is unknown to it.
 """
 
@@ -293,7 +295,8 @@ class FootholdStabilizer:
         p_pel = g.base_pos[k] + off
         R_pel = quat_to_matrix(g.base_quat[k])
         if first:
-            self._start = (state.base_pos - p_pel, pin.log3(R_pel.T @ quat_to_matrix(state.base_quat)))
+            R0 = quat_to_matrix(state.base_quat)
+            self._start = (state.base_pos - p_pel, pin.log3(R_pel.T @ R0))
         if self._start is not None:
             a = math.exp(-state.t / c.tau_start)
             p_pel = p_pel + a * self._start[0]
