@@ -173,7 +173,7 @@ def test_contact_foot_keeps_its_pose_and_the_swing_foot_lands(tmp_path) -> None:
     from bipedrl.experiment.build import build, torque_limits
 
     cfg = compose(["experiment=slope_3deg", "controller=tracking", "controller.qref=true",
-                   "controller.balancing.k_dcm=2"]).validate()
+                   "controller.qref_method=virtual", "controller.balancing.k_dcm=2"]).validate()
     b = build(cfg, tmp_path)
     plant, ctrl, ref_src = b.plant, b.controller, b.reference
     b.reset()
@@ -209,7 +209,8 @@ def test_a_landing_2cm_late_does_not_throw_the_robot(tmp_path) -> None:
     import pandas as pd
 
     s = _run(tmp_path, "late", "experiment=flat_halfstep", "controller=tracking",
-             "controller.qref=true", "controller.balancing.landing_offset=0.02", "duration=1.0")
+             "controller.qref=true", "controller.qref_method=virtual",
+             "controller.balancing.landing_offset=0.02", "duration=1.0")
     assert s["status"] == "completed" and not s["fell"]
     m = pd.read_csv(tmp_path / "late" / "metrics.csv")
     td = m.t[m.fz_right > 50.0].iloc[0]

@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from bipedrl.control.qref import pad_deflection
+from bipedrl.control.qref import ground_plane, pad_deflection
 from bipedrl.gait.ik import UnreachableError, hip_offsets, leg_ik
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.frames import quat_to_matrix
@@ -70,13 +70,13 @@ ANKLE_ROLL = (5, 11)
 class StabilizerConfig:
     """Settings of the footholds q_ref (:mod:`bipedrl.control.stabilizer`). Units SI."""
 
-    k_cop: list[float] = field(default_factory=lambda: [2.0, 8.0])
+    k_cop: list[float] = field(default_factory=lambda: [1.0, 8.0])
     """Ankle CoP control gains [x → ankle pitch, y → ankle roll], rad/(m·s) (0 = off). The
     pad turns ≈ 10 m of CoP per rad of foot pitch and ≈ 2.3 m per rad of roll: both loops
     then settle in ≈ 50 ms, slower than P1 (ω_n = 20 rad/s)."""
     k_dcm_single: float = 2.0
     """DCM feedback gain on the desired CoP in single support, 1."""
-    k_dcm_double: float = 1.0
+    k_dcm_double: float = 2.0
     """DCM feedback gain on the desired CoP of each foot in double support, 1."""
     cop_margin: float = 0.015
     """The desired CoP is clipped this far inside the sole's sensor rectangle, m."""
@@ -90,12 +90,19 @@ class StabilizerConfig:
     """Low-pass of the foothold offset that shifts the nominal motion, s."""
     tau_sole: float = 0.02
     """Low-pass of the measured support sole the swing path is placed on, s."""
-    tau_start: float = 0.2
+    tau_ground: float = 0.05
+    """Low-pass of the ground orientation estimated under each loaded held foot, s."""
+    tau_start: float = 0.8
     """Time constant with which the start pose blends into the nominal pelvis pose, s."""
     pad_feedforward: bool = True
     """Lower each held foot by its pad's deflection under the nominal load."""
     swing_from_measured: bool = True
-    """Solve the swing leg from the measured pelvis (else from the pelvis target)."""
+    """Solve the swing leg from the measured pelvis orientation (else the pelvis target's)."""
+    swing_position_measured: bool = False
+    """... and from the measured pelvis position (else the pelvis target's)."""
+    ground_estimate: bool = False
+    """Re-estimate the ground under each loaded held foot from its corners and deflections
+    (else the ground orientation is the one latched at t = 0 and carried from foot to foot)."""
     descent_speed: float = 0.1
     """A swing foot still in the air after its nominal swing descends at this speed, m/s."""
     touchdown_force: float = 50.0
@@ -137,6 +144,7 @@ class StabilizerConfig:
 
     def __post_init__(self) -> None:
         for key in ("tau_ankle", "tau_ankle_swing", "tau_foothold", "tau_sole", "tau_start",
+                    "tau_ground",
                     "pad_k", "pad_thickness", "com_height", "qd_filter"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"StabilizerConfig.{key} must be > 0, got {getattr(self, key)}")
@@ -163,10 +171,22 @@ def leg_angles(params, hip: np.ndarray, R_pelvis: np.ndarray, p_pelvis: np.ndarr
     """(6,) leg joint angles placing the foot frame (ankle-roll axis) at ``ankle`` with the
     orientation ``R_foot`` (world) under a pelvis at (``p_pelvis``, ``R_pelvis``): the analytic
     IK of the foot parallel to the pelvis, then the foot's tilt relative to the pelvis added at
-    the ankle pitch and roll (exact for an upright relative pose, first order in the tilt)."""
+    the ankle pitch and roll (the position exact, the orientation first order in the tilt and
+    the hip roll: tested against the forward kinematics)."""
     foot = R_pelvis.T @ (ankle - p_pelvis)
-    q = leg_ik(params, hip[None], foot[None])[0]
     roll, pitch = tilt(R_pelvis.T @ R_foot)
+    # the ankle pitch axis sits L3 above the foot frame (the ankle link): turning it by
+    # ``pitch`` swings the foot frame by (R_y(pitch) − I) [0, 0, −L3] in the hip-roll frame,
+    # so the parallel-foot IK is aimed that much the other way (two passes: hip roll moves)
+    link = np.array([0.0, 0.0, -params.links["ankle"].length])
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    swing = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]]) @ link - link
+    target = foot
+    for _ in range(2):
+        q = leg_ik(params, hip[None], target[None])[0]
+        c, s = math.cos(q[0]), math.sin(q[0])
+        target = foot - np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]) @ swing
+    q = leg_ik(params, hip[None], target[None])[0]
     q[4] += pitch
     q[5] += roll
     return q
@@ -206,6 +226,7 @@ class FootholdStabilizer:
         self.swung = [False, False]  # the foot's nominal swing has started since it landed
         self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
         self.xi_err = np.zeros(2)
+        self._tgt = np.zeros((2, 3))  # the feet targets of the last step (soles), world
         self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
         self.p_d = np.zeros(2)  # desired ZMP (for P2), m
         self.zmp0 = np.zeros(2)  # nominal ZMP at the footholds, m
@@ -251,6 +272,34 @@ class FootholdStabilizer:
         self.hold_R[i] = self.hold_R[1 - i] if self.contact[1 - i] else R[i]
         self.hold_delta[i] = self._deflection(state.sole_forces[i])
 
+    def _ground(self, state: State, first: bool) -> None:
+        """The ground's orientation under each held foot with all four corners loaded: the
+        plane through its corners pushed back out of the pad by their measured deflection
+        (:func:`~bipedrl.control.qref.ground_plane`), low-passed with ``tau_ground``. The
+        sole's own orientation is off by the pad's tilt under an off-centre load (≈ 4 mrad on
+        the slope: the swing foot then landed 35 ms late and the trailing foot scuffed the
+        ground at lift-off)."""
+        c = self.cfg
+        a = 1.0 if first else min(1.0, self.dt / c.tau_ground)
+        for i in (0, 1):
+            F = state.sole_forces[i]
+            if not (self.contact[i] and np.all(F > 5.0)):
+                continue
+            R = self.hold_R[i]
+            n, _ = ground_plane(state.corner_points[i], F, R[:, 2], c.pad_k, c.pad_thickness)
+            n = R[:, 2] + a * (n - R[:, 2])
+            n /= np.linalg.norm(n)
+            x = R[:, 0] - (R[:, 0] @ n) * n
+            x /= np.linalg.norm(x)
+            self.hold_R[i] = np.column_stack([x, np.cross(n, x), n])
+
+    def _ground_z(self, i: int, xy: np.ndarray) -> float:
+        """Height at ``xy`` of the plane of held foot i (through its held sole, normal the held
+        sole's z), m (the plan's ground is z = 0)."""
+        assert self.hold_p is not None
+        p, n = self.hold_p[i], self.hold_R[i][:, 2]
+        return float(p[2] - (n[0] * (xy[0] - p[0]) + n[1] * (xy[1] - p[1])) / n[2])
+
     def _measured_dcm(self) -> np.ndarray:
         pin.centerOfMass(self.m.model, self._data, self.m.q_pin, self.m.v_pin, False)
         return self._data.com[0][:2] + self._data.vcom[0][:2] / self.omega
@@ -271,6 +320,8 @@ class FootholdStabilizer:
         assert self.hold_p is not None
         self.sole_f += (dt / c.tau_sole) * (p_meas - self.sole_f)
         self._contacts(state, k, p_meas, R_meas)
+        if c.ground_estimate:
+            self._ground(state, first)
         fp = g.foot_pos[k]  # (2, 3) nominal soles (flat ground)
         # the nominal motion follows the held feet (by the nominal share of the load)
         if self.contact.all():
@@ -279,6 +330,11 @@ class FootholdStabilizer:
         else:
             w = np.array([1.0, 0.0]) if self.contact[0] else np.array([0.0, 1.0])
         target = w @ (self.hold_p - fp)
+        # height: the ground under the pelvis (each held foot's plane, by the same share), so
+        # that on a slope the body rises with the ground under it, not in double support only
+        # (the share moved it 22 mm in 0.15 s there and the robot left the ground)
+        xy = g.base_pos[k, :2] + target[:2]
+        target[2] = sum(w[i] * self._ground_z(i, xy) for i in (0, 1) if w[i] > 0.0)
         if first:
             self.offset = target.copy()
         self.offset += (dt / c.tau_foothold) * (target - self.offset)
@@ -313,9 +369,10 @@ class FootholdStabilizer:
                 p_pelvis, R_pelvis = p_pel, R_pel
             else:
                 p_t, R_t = self._swing_target(i, k, state)
-                p_pelvis, R_pelvis = ((state.base_pos, R_base) if c.swing_from_measured
-                                      else (p_pel, R_pel))
+                p_pelvis, R_pelvis = ((state.base_pos if c.swing_position_measured else p_pel,
+                                       R_base) if c.swing_from_measured else (p_pel, R_pel))
             ankle = p_t + self.ankle_h * R_t[:, 2]
+            self._tgt[i] = p_t
             try:
                 q[LEGS[i]] = leg_angles(self.params, self.hips[i], R_pelvis, p_pelvis, ankle, R_t)
             except UnreachableError:  # the leg stays on its nominal angles this step

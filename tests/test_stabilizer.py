@@ -1,0 +1,204 @@
+"""The footholds q_ref (Sect. 4.4, issue 11; :mod:`bipedrl.control.stabilizer`): its leg IK
+against the forward kinematics, the DCM feedback and the ankle CoP loop's directions, a held
+foot that keeps its pose, the hybrid walk, and a landing into a 2 cm pit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pinocchio as pin
+import pytest
+
+from bipedrl.control.stabilizer import centre_of_pressure, leg_angles, tilt
+from bipedrl.gait.ik import hip_offsets
+from bipedrl.model.dynamics import RobotModel
+from bipedrl.robot.joints import URDF_JOINTS
+
+
+@pytest.fixture(scope="module")
+def model() -> RobotModel:
+    return RobotModel()
+
+
+def _rot(roll: float, pitch: float, yaw: float = 0.0) -> np.ndarray:
+    return pin.rpy.rpyToMatrix(roll, pitch, yaw)
+
+
+@pytest.mark.parametrize("roll, pitch", [(0.0, 0.0), (0.03, -0.05), (-0.02, 0.04)])
+def test_tilt_of_known_rotations(roll: float, pitch: float) -> None:
+    r, p = tilt(_rot(roll, pitch))
+    assert r == pytest.approx(roll, abs=1e-12) and p == pytest.approx(pitch, abs=1e-12)
+
+
+@pytest.mark.parametrize("foot_tilt", [(0.0, 0.0), (0.035, -0.052), (-0.02, 0.03)])
+@pytest.mark.parametrize("pelvis_tilt", [(0.0, 0.0), (0.01, 0.02)])
+def test_leg_angles_put_the_foot_where_asked(model: RobotModel, foot_tilt, pelvis_tilt) -> None:
+    """Forward kinematics of the IK's angles: the ankle (foot frame) within 0.1 mm of its
+    target and the foot orientation within 3 mrad (first order in the tilt, by design), for
+    a tilted pelvis and a foot on a 3° / 2° slope."""
+    params = model.params
+    hips = hip_offsets(params)
+    R_p = _rot(*pelvis_tilt)
+    p_p = np.array([0.1, 0.02, 1.05])
+    q = np.zeros(18)
+    targets = []
+    for i, sl in ((0, slice(0, 6)), (1, slice(6, 12))):
+        R_f = _rot(*foot_tilt)
+        ankle = p_p + R_p @ hips[i] + np.array([0.05 * (1 - 2 * i), 0.01, -0.80])
+        q[sl] = leg_angles(params, hips[i], R_p, p_p, ankle, R_f)
+        targets.append((ankle, R_f))
+    q_pin = np.concatenate([p_p, pin.Quaternion(R_p).coeffs(), q])
+    data = model.model.createData()
+    pin.forwardKinematics(model.model, data, q_pin)
+    for i, (ankle, R_f) in enumerate(targets):
+        oMi = data.oMi[model.foot_joint_ids[i]]
+        assert np.linalg.norm(oMi.translation - ankle) < 1e-4
+        assert np.linalg.norm(pin.log3(R_f.T @ oMi.rotation)) < 3e-3
+
+
+def test_centre_of_pressure_of_a_known_load() -> None:
+    P = np.array([[0.17, 0.06, 0.0], [0.17, -0.06, 0.0], [-0.08, 0.06, 0.0], [-0.08, -0.06, 0.0]])
+    F = np.array([300.0, 100.0, 100.0, 100.0])
+    c = centre_of_pressure(F, P)
+    assert c == pytest.approx([(0.17 * 400 - 0.08 * 200) / 600, 0.06 * 200 / 600])
+
+
+def _built(tmp_path, *over: str):
+    from bipedrl.config import compose
+    from bipedrl.experiment.build import build
+
+    cfg = compose(list(over)).validate()
+    return cfg, build(cfg, tmp_path)
+
+
+def _loop(cfg, b, n: int, each=None) -> None:
+    from bipedrl.balance.support import SupportDetector
+    from bipedrl.experiment.build import torque_limits
+
+    plant, ctrl, ref_src = b.plant, b.controller, b.reference
+    b.reset()
+    ctrl.reset_episode()
+    sup, lim = SupportDetector(), torque_limits(cfg)
+    for k in range(n):
+        s = plant.sense()
+        s.support = sup.update(s.foot_normal_force())
+        tau = ctrl.torques(s, ref_src.at(k))
+        if each is not None:
+            each(k, s, ctrl)
+        plant.apply(np.clip(tau, -lim, lim))
+        plant.step()
+    plant.close()
+
+
+def test_dcm_feedback_and_the_ankle_loop_push_the_right_way(tmp_path) -> None:
+    """The desired ZMP is 0_zmp + k (ξ − ξ_0) (k > 1: the divergent component decays); a CoP
+    behind its desired place turns the ankle toe down (pitch +), one to the left of it rolls
+    the ankle + (the +y side up)."""
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true")
+    qr = b.controller.qref
+    # the ankle loop on one synthetic step: the CoP moved off its desired place by an uneven
+    # load on the corners
+    b.reset()
+    s = b.plant.sense()
+    b.controller.qref.m.update(s)
+    qr.reset_episode()
+    P = s.corner_points[0]
+    F0 = np.array(b.reference.gait.sole_forces0[0, 0], float)
+    want = centre_of_pressure(F0, P)
+    F = F0 * np.array([1.0, 1.3, 0.7, 0.9])  # corners: rear right, rear left, front right, front left
+    s.sole_forces = np.array(s.sole_forces, float)
+    s.sole_forces[0] = F
+    qr.xi_err = np.zeros(2)
+    qr._cop_control(s, 0, single=False)
+    e = want - centre_of_pressure(F, P)
+    assert abs(e[0]) > 0.005 and abs(e[1]) > 0.005
+    assert np.sign(qr.ankle[0, 0]) == np.sign(e[0])  # CoP behind its target: toe down (+)
+    assert np.sign(qr.ankle[0, 1]) == -np.sign(e[1])  # CoP left (+y) of it: roll − (+y up)
+    # the DCM feedback through the first steps of the loop
+    seen = []
+
+    def each(k, s, ctrl):
+        seen.append((qr.p_d - qr.zmp0, qr.xi_err.copy(), qr.contact.copy()))
+
+    _loop(cfg, b, 50, each)
+    c = cfg.controller.stabilizer
+    for dp, xi, contact in seen:
+        k = c.k_dcm_double if contact.all() else c.k_dcm_single
+        assert np.allclose(dp, k * xi)
+
+
+def test_a_held_foot_keeps_its_pose_through_a_step(tmp_path) -> None:
+    """Flat walk, tracking on the footholds q_ref: through the first single support the
+    support foot's target stays within 1 mm of where it stood (the pad-sink feed-forward moves
+    it < 1 mm), the real sole within 5 mm (its pad is horizontally compliant), and the swing foot
+    lands within 30 ms of the nominal 4.4 s."""
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true")
+    qr = b.controller.qref
+    target, real, fz = [], [], []
+
+    def each(k, s, ctrl):
+        target.append(qr.hold_p[0].copy())
+        real.append(s.corner_points[0].mean(axis=0))
+        fz.append(s.foot_normal_force())
+
+    _loop(cfg, b, 4500, each)
+    target, real, fz = np.array(target), np.array(real), np.array(fz)
+    ss = slice(3850, 4350)  # the first single support on the left foot
+    assert np.linalg.norm(target[ss] - target[ss.start], axis=1).max() < 1e-3
+    assert np.linalg.norm(real[ss] - real[ss.start], axis=1).max() < 5e-3
+    td = (3800 + np.flatnonzero(fz[3800:, 1] > 50.0)[0]) * cfg.dt
+    assert abs(td - 4.4) < 0.03
+
+
+def _run(tmp_path, name: str, *over: str) -> dict:
+    from bipedrl.config import compose
+    from bipedrl.experiment.run import run
+
+    cfg = compose(list(over))
+    cfg.recording.progress = "off"
+    cfg.recording.mcap = False
+    return run(cfg.validate(), tmp_path / name, in_process_writer=True)
+
+
+def test_the_hybrid_controller_walks_ten_steps(tmp_path) -> None:
+    """flat_walk under the full hybrid controller (P1 on the footholds q_ref, GARIC, P3): no
+    fall, every one of the 10 steps lands within 50 ms of its nominal touch-down, each step
+    0.40 m within 5 %, the ZMP inside Z1 ≥ 95 % of the time."""
+    s = _run(tmp_path, "walk", "experiment=flat_walk", "controller=hybrid")
+    assert s["status"] == "completed" and not s["fell"]
+    assert s["safety_zone_fraction"] >= 0.95
+    st = pd.read_csv(tmp_path / "walk" / "steps.csv")
+    nominal = sorted(st["t_touchdown_nominal_s"].dropna().unique())
+    assert len(nominal) == 11  # 10 steps and the closing one beside the other foot
+    for t0 in nominal:  # the first touch-down nearest each nominal one
+        first = st[st["t_touchdown_nominal_s"] == t0].iloc[0]
+        assert abs(first["t_touchdown_s"] - t0) < 0.05, first.to_dict()
+        if t0 < nominal[-1]:
+            assert abs(abs(first["step_length_m"]) - 0.40) < 0.02
+
+
+def test_a_landing_into_a_2cm_pit_does_not_throw_the_robot(tmp_path) -> None:
+    """The ground 2 cm lower under the first footstep of the flat walk (unknown to the
+    controller): the swing foot keeps descending at the bounded speed, lands late and softly,
+    and the walk goes on without a fall."""
+    s = _run(tmp_path, "pit", "experiment=flat_walk", "controller=hybrid",
+             "terrain.height_step.step=1", "terrain.height_step.height=-0.02", "duration=6.0")
+    assert s["status"] == "completed" and not s["fell"]
+    m = pd.read_csv(tmp_path / "pit" / "metrics.csv")
+    td = m.t[(m.t > 4.0) & (m.fz_right > 50.0)].iloc[0]
+    assert td > 4.45  # late: 2 cm lower than planned
+    after = m[m.t > td]
+    assert not ((after.fz_left < 1.0) & (after.fz_right < 1.0)).any()
+    assert after.fz_right[after.t < td + 0.1].max() < 1.3 * 78.66 * 9.81
+    assert math.isfinite(s["zmp_err_rms_x"])
+
+
+def test_urdf_ankle_indices() -> None:
+    from bipedrl.control.stabilizer import ANKLE_PITCH, ANKLE_ROLL
+
+    assert [URDF_JOINTS[i] for i in ANKLE_PITCH] == ["left_ankle_pitch", "right_ankle_pitch"]
+    assert [URDF_JOINTS[i] for i in ANKLE_ROLL] == ["left_ankle_roll", "right_ankle_roll"]
