@@ -139,12 +139,14 @@ CASES = [
     ("loop/footpad/hybrid (flat_halfstep)", ["experiment=flat_halfstep", "controller=hybrid"]),
     ("loop/footpad/GARIC tick 1 ms (slope_ssp_learn)", ["experiment=slope_ssp_learn",
                                                         "episodes=1"]),
-    # issue 11: hybrid is P1(q_ref) + P2 + P3; q_ref's IK runs every 5 steps by default
+    # issue 11: hybrid is P1(q_ref) + P2 + P3 with the footholds q_ref (analytic IK every step)
     ("loop/footpad/hybrid, no q_ref (flat_halfstep)", ["experiment=flat_halfstep",
                                                        "controller=hybrid",
                                                        "controller.qref=false"]),
-    ("loop/footpad/hybrid, q_ref IK every step (flat_halfstep)",
-     ["experiment=flat_halfstep", "controller=hybrid", "controller.balancing.solve_every=1"]),
+    ("loop/footpad/tracking + q_ref footholds (flat_halfstep)",
+     ["experiment=flat_halfstep", "controller.qref=true"]),
+    ("loop/footpad/hybrid, virtual q_ref (flat_halfstep)",
+     ["experiment=flat_halfstep", "controller=hybrid", "controller.qref_method=virtual"]),
 ]
 RATIO_CASE = "loop/footpad/tracking (flat_halfstep)"
 """The full loop of the ratio line: footpad, sensing, model, P1 and recording (issue 5's

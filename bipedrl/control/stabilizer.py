@@ -312,7 +312,8 @@ class FootholdStabilizer:
         kk = min(k, n - 2)
         p_meas, R_meas = self.soles()
         first = self.hold_p is None
-        if first:
+        if first:  # the contacts as the sensors say (the half-step starts in single support)
+            self.contact = state.foot_normal_force() > c.touchdown_force
             self.hold_p = p_meas.copy()
             self.hold_R = R_meas.copy()
             self.hold_delta = np.array([self._deflection(state.sole_forces[i]) for i in (0, 1)])
