@@ -55,8 +55,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from bipedrl.control.qref import ground_plane, pad_deflection
-from bipedrl.gait.ik import UnreachableError, hip_offsets, leg_ik
+from bipedrl.control.qref import ground_plane
+from bipedrl.gait.ik import hip_offsets, leg_ik
+from bipedrl.jit import kernel
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.state import Reference, State
@@ -192,6 +193,56 @@ def leg_angles(params, hip: np.ndarray, R_pelvis: np.ndarray, p_pelvis: np.ndarr
     return q
 
 
+@kernel
+def _ik(hx, hy, hz, fx, fy, fz, L1, L2, L3, out):  # pragma: no cover - compiled
+    """:func:`~bipedrl.gait.ik.leg_ik` of one leg into ``out`` (6,); False if unreachable."""
+    dx, dy, dz = fx - hx, fy - hy, fz - hz
+    w = -math.hypot(dy, dz)
+    hr = math.atan2(dy, -dz)
+    az = w + L3
+    r2 = dx * dx + az * az
+    c_kn = (r2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
+    if c_kn > 1.0 + 1e-12:
+        return False
+    kn = math.acos(min(1.0, max(-1.0, c_kn)))
+    hp = math.atan2(-dx, -az) - math.atan2(L2 * math.sin(kn), L1 + L2 * math.cos(kn))
+    out[0], out[1], out[2], out[3], out[4], out[5] = hr, 0.0, hp, kn, -(hp + kn), -hr
+    return True
+
+
+@kernel
+def _leg_kernel(hip, R_p, p_p, ankle, R_f, L1, L2, L3, out):  # pragma: no cover - compiled
+    """:func:`leg_angles` into ``out`` (6,) in one compiled pass; False if unreachable."""
+    foot = np.empty(3)
+    for r in range(3):
+        foot[r] = R_p[0, r] * (ankle[0] - p_p[0]) + R_p[1, r] * (ankle[1] - p_p[1]) \
+            + R_p[2, r] * (ankle[2] - p_p[2])
+    # R_rel = R_pᵀ R_f: row 2 only (the tilt)
+    r20 = R_p[0, 2] * R_f[0, 0] + R_p[1, 2] * R_f[1, 0] + R_p[2, 2] * R_f[2, 0]
+    r21 = R_p[0, 2] * R_f[0, 1] + R_p[1, 2] * R_f[1, 1] + R_p[2, 2] * R_f[2, 1]
+    r22 = R_p[0, 2] * R_f[0, 2] + R_p[1, 2] * R_f[1, 2] + R_p[2, 2] * R_f[2, 2]
+    roll = math.atan2(r21, r22)
+    pitch = -math.asin(min(1.0, max(-1.0, r20)))
+    # swing of the foot frame by the pitch at the ankle: (R_y(pitch) − I) [0, 0, −L3]
+    sx, sz = -L3 * math.sin(pitch), -L3 * math.cos(pitch) + L3
+    tx, ty, tz = foot[0], foot[1], foot[2]
+    for _ in range(2):
+        if not _ik(hip[0], hip[1], hip[2], tx, ty, tz, L1, L2, L3, out):
+            return False
+        c, s = math.cos(out[0]), math.sin(out[0])
+        tx, ty, tz = foot[0] - sx, foot[1] + s * sz, foot[2] - c * sz
+    if not _ik(hip[0], hip[1], hip[2], tx, ty, tz, L1, L2, L3, out):
+        return False
+    out[4] += pitch
+    out[5] += roll
+    return True
+
+
+def _quat_matrix(q) -> np.ndarray:
+    """(3, 3) rotation of a quaternion (x, y, z, w), by Pinocchio (one C++ call)."""
+    return pin.Quaternion(float(q[3]), float(q[0]), float(q[1]), float(q[2])).toRotationMatrix()
+
+
 class FootholdStabilizer:
     """q_ref each control step (module docstring). Call :meth:`reference` after
     ``model.update(state)`` of this step."""
@@ -206,6 +257,12 @@ class FootholdStabilizer:
         self.ankle_h = model.params.geometry.ankle_height
         self.omega = math.sqrt(9.81 / cfg.com_height)
         self._data = model.model.createData()  # the measured COM
+        links = model.params.links
+        self._L = (links["thigh"].length, links["shin"].length, links["ankle"].length)
+        self._leg = np.zeros(6)
+        # the plan's rotations, once: pelvis (N, 3, 3) and soles (N, 2, 3, 3)
+        self._R_base = quat_to_matrix(np.asarray(gait.base_quat, float))
+        self._R_feet = quat_to_matrix(np.asarray(gait.foot_quat, float))
         # the nominal swing foot: 0 left, 1 right, -1 none, per sample
         sup = np.asarray(gait.support).astype(str)
         self._swing_nom = np.where(sup == "left", 1, np.where(sup == "right", 0, -1))
@@ -245,7 +302,13 @@ class FootholdStabilizer:
         return self.m.foot_pos - self.ankle_h * R[:, :, 2], R
 
     def _deflection(self, forces: np.ndarray) -> float:
-        return float(pad_deflection(forces, self.cfg.pad_k, self.cfg.pad_thickness).mean())
+        """Mean static deflection of a sole's four pads (:func:`pad_deflection`), m."""
+        k, t = self.cfg.pad_k, self.cfg.pad_thickness
+        d = 0.0
+        for f in forces:
+            f = max(float(f), 0.0)
+            d += f / (k + f / t)
+        return d / len(forces)
 
     def _contacts(self, state: State, k: int, p: np.ndarray, R: np.ndarray) -> None:
         """Debounced touch-down / lift-off from the sole forces; a foot is latched where it
@@ -350,15 +413,15 @@ class FootholdStabilizer:
         self.p_d = self.zmp0 + k_dcm * self.xi_err
         # pelvis target: the nominal at the footholds, upright, the start pose blended in
         p_pel = g.base_pos[k] + off
-        R_pel = quat_to_matrix(g.base_quat[k])
+        R_pel = self._R_base[k]
         if first:
-            R0 = quat_to_matrix(state.base_quat)
+            R0 = _quat_matrix(state.base_quat)
             self._start = (state.base_pos - p_pel, pin.log3(R_pel.T @ R0))
         if self._start is not None:
             a = math.exp(-state.t / c.tau_start)
             p_pel = p_pel + a * self._start[0]
             R_pel = R_pel @ pin.exp3(a * self._start[1])
-        R_base = quat_to_matrix(state.base_quat)
+        R_base = _quat_matrix(state.base_quat)
         q = np.array(ref.q0, float)
         for i in (0, 1):
             if self.contact[i]:
@@ -374,10 +437,10 @@ class FootholdStabilizer:
                                        R_base) if c.swing_from_measured else (p_pel, R_pel))
             ankle = p_t + self.ankle_h * R_t[:, 2]
             self._tgt[i] = p_t
-            try:
-                q[LEGS[i]] = leg_angles(self.params, self.hips[i], R_pelvis, p_pelvis, ankle, R_t)
-            except UnreachableError:  # the leg stays on its nominal angles this step
-                pass
+            if _leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
+                           self._L[0], self._L[1], self._L[2], self._leg):
+                q[LEGS[i]] = self._leg
+            # (unreachable: the leg stays on its nominal angles this step)
         self._cop_control(state, k, single)
         q[list(ANKLE_PITCH)] += self.ankle[:, 0]
         q[list(ANKLE_ROLL)] += self.ankle[:, 1]
@@ -402,9 +465,10 @@ class FootholdStabilizer:
         g, c = self.gait, self.cfg
         j = 1 - i
         Rg = self.hold_R[j]  # the support sole lies on the ground
-        fp, fr = g.foot_pos[k], g.foot_quat[k]
-        rel = quat_to_matrix(fr[j]).T @ (fp[i] - fp[j])  # in the nominal support sole's frame
-        R_rel = quat_to_matrix(fr[j]).T @ quat_to_matrix(fr[i])
+        fp = g.foot_pos[k]
+        Rj = self._R_feet[k, j]
+        rel = Rj.T @ (fp[i] - fp[j])  # in the nominal support sole's frame
+        R_rel = Rj.T @ self._R_feet[k, i]
         ground = self.sole_f[j] + self._deflection(state.sole_forces[j]) * Rg[:, 2]
         p = ground + Rg @ rel
         R = Rg @ R_rel
@@ -449,7 +513,19 @@ class FootholdStabilizer:
 
     def _cop_control(self, state: State, k: int, single: bool) -> None:
         """Integrate the ankle corrections toward the desired CoP of each loaded foot (the own
-        loop, off while P2 is absorbed), with their leaks and bounds."""
+        loop, off while P2 is absorbed), with their leaks and bounds (compiled:
+        :func:`_cop_kernel`; the same law in numpy: :meth:`_cop_control_reference`)."""
+        c = self.cfg
+        gains = np.asarray(c.k_cop, float)
+        if self._p2_on and self.absorbs_p2 and single:
+            gains = np.zeros(2)
+        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        _cop_kernel(state.sole_forces, state.corner_points, self.gait.sole_forces0[k],
+                    self.contact, self.xi_err, gains, k_dcm, c.cop_margin, c.touchdown_force,
+                    self.dt, c.tau_ankle, c.tau_ankle_swing, c.ankle_max, self.ankle)
+
+    def _cop_control_reference(self, state: State, k: int, single: bool) -> None:
+        """:meth:`_cop_control` in numpy (the readable form; a test checks the two agree)."""
         c, dt = self.cfg, self.dt
         gains = np.asarray(c.k_cop, float)
         if self._p2_on and self.absorbs_p2 and single:
@@ -471,6 +547,34 @@ class FootholdStabilizer:
             else:
                 self.ankle[i] -= dt * self.ankle[i] / c.tau_ankle_swing
         np.clip(self.ankle, -c.ankle_max, c.ankle_max, out=self.ankle)
+
+
+@kernel
+def _cop_kernel(F, P, F0, contact, xi, gains, k_dcm, margin, f_min, dt, tau, tau_swing,
+                ankle_max, ankle):  # pragma: no cover - compiled
+    """:meth:`FootholdStabilizer._cop_control_reference` on ``ankle`` (2, 2) in place."""
+    sign = (1.0, -1.0)
+    for i in range(2):
+        Fs = F[i, 0] + F[i, 1] + F[i, 2] + F[i, 3]
+        if contact[i] and Fs > f_min:
+            F0s = F0[i, 0] + F0[i, 1] + F0[i, 2] + F0[i, 3]
+            for a in range(2):
+                lo, hi, c0, cm = 1e300, -1e300, 0.0, 0.0
+                for j in range(4):
+                    x = P[i, j, a]
+                    lo, hi = min(lo, x), max(hi, x)
+                    cm += F[i, j] * x
+                    c0 += (F0[i, j] * x) if F0s > 1.0 else 0.25 * x
+                if F0s > 1.0:
+                    c0 /= F0s
+                p_d = min(max(c0 + k_dcm * xi[a], lo + margin), hi - margin)
+                e = p_d - cm / Fs
+                ankle[i, a] += dt * (gains[a] * e * sign[a] - ankle[i, a] / tau)
+        else:
+            for a in range(2):
+                ankle[i, a] -= dt * ankle[i, a] / tau_swing
+        for a in range(2):
+            ankle[i, a] = min(max(ankle[i, a], -ankle_max), ankle_max)
 
 
 __all__ = ["FootholdStabilizer", "StabilizerConfig", "centre_of_pressure", "leg_angles", "tilt"]

@@ -227,7 +227,8 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
 
         P3 = ImpactController(model, c.p3.gains(), cfg.dt, foot_sole_offset(model.params))
     # Sect. 4.4: q_ref, and double support at the force level (issue 11)
-    qref = split = None
+    qref: Any = None
+    split = None
     if c.qref:
         from bipedrl.control.qref import Plan, QRefGenerator
 
