@@ -127,6 +127,8 @@ class StabilizerConfig:
     ``k_cop`` is off: P2 is the CoP controller); ``torque`` — added to P1's torques as in
     eq. 3 + P2 (they fight P1's ankle tracking: measured to throw the walk at the first
     landing)."""
+    cop_with_p2: bool = False
+    """Keep the own CoP loop in single support beside an absorbed P2 (P2 then adds to it)."""
     p2_damping: list[float] = field(default_factory=lambda: [190.0, 48.0])
     """[ankle pitch, ankle roll] damping of the ``reference`` mode, N·m·s/rad: the PI
     baseline's kp = 0.5 then gives the same loop as ``k_cop`` (0.5 · m·g / 190 ≈ 2 rad/(m·s),
@@ -517,7 +519,7 @@ class FootholdStabilizer:
         :func:`_cop_kernel`; the same law in numpy: :meth:`_cop_control_reference`)."""
         c = self.cfg
         gains = np.asarray(c.k_cop, float)
-        if self._p2_on and self.absorbs_p2 and single:
+        if self._p2_on and self.absorbs_p2 and single and not c.cop_with_p2:
             gains = np.zeros(2)
         k_dcm = c.k_dcm_single if single else c.k_dcm_double
         _cop_kernel(state.sole_forces, state.corner_points, self.gait.sole_forces0[k],
@@ -528,7 +530,7 @@ class FootholdStabilizer:
         """:meth:`_cop_control` in numpy (the readable form; a test checks the two agree)."""
         c, dt = self.cfg, self.dt
         gains = np.asarray(c.k_cop, float)
-        if self._p2_on and self.absorbs_p2 and single:
+        if self._p2_on and self.absorbs_p2 and single and not c.cop_with_p2:
             gains = np.zeros(2)
         k_dcm = c.k_dcm_single if single else c.k_dcm_double
         for i in (0, 1):

@@ -17,6 +17,11 @@ gait:
 balance:
   reinforcement: graded
 controller:
+  # the footholds q_ref keeps its own ankle CoP loop beside P2 (P2's ankle torques add to it as
+  # ankle-reference rates): from zero rules P2 gives nothing, and without the loop the walk
+  # falls in its first single support (measured: 10 of 10 episodes fell)
+  stabilizer:
+    cop_with_p2: true
   compensator:
     garic:
       rule_base: zero
