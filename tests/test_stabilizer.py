@@ -245,3 +245,21 @@ def test_compiled_cop_loop_matches_numpy(tmp_path, single: bool) -> None:
         qr.ankle = start.copy()
         qr._cop_control_reference(s, k, single)
         assert np.allclose(fast, qr.ankle, atol=1e-15)
+
+
+def test_debounced_contact_changes_after_the_debounce_only() -> None:
+    """The q_ref generators' contact: a foot lands after ``debounce`` steps above ``on`` and
+    lifts after as many below ``off``; a shorter spike or dip changes nothing."""
+    from bipedrl.balance.support import DebouncedContact
+
+    d = DebouncedContact(on=50.0, off=20.0, debounce=3)
+    d.reset((True, False))
+    assert d.update(np.array([10.0, 60.0])) == ([], [])
+    assert d.update(np.array([10.0, 60.0])) == ([], [])
+    assert d.update(np.array([30.0, 10.0])) == ([], [])  # the right dips: its count restarts
+    for _ in range(2):
+        assert d.update(np.array([10.0, 60.0])) == ([], [])
+    assert d.update(np.array([10.0, 60.0])) == ([1], [0])  # 3 steps each: right lands, left lifts
+    assert list(d.contact) == [False, True]
+    with pytest.raises(ValueError):
+        DebouncedContact(on=20.0, off=50.0, debounce=3)

@@ -41,6 +41,39 @@ class SupportDetector:
         return "right" if right else "none"
 
 
+class DebouncedContact:
+    """Contact of each foot with hysteresis *and* a debounce: a foot changes state once its
+    normal force has stayed beyond the threshold of the other state (above ``on`` to land,
+    below ``off`` to lift) for ``debounce`` control steps (the q_ref generators' phase logic,
+    where a 1 ms flicker must not re-latch a foot)."""
+
+    def __init__(self, on: float, off: float, debounce: int):
+        if not off < on:
+            raise ValueError(f"hysteresis needs off < on, got off={off}, on={on}")
+        if debounce < 1:
+            raise ValueError(f"debounce must be >= 1 control step, got {debounce}")
+        self.on, self.off, self.debounce = on, off, debounce
+        self.contact = np.array([True, True])
+        self._count = np.zeros(2, dtype=int)
+
+    def reset(self, contact=(True, True)) -> None:
+        self.contact = np.array(contact, dtype=bool)
+        self._count[:] = 0
+
+    def update(self, fz: np.ndarray) -> tuple[list[int], list[int]]:
+        """``fz`` (2,) normal forces, N -> (feet that touched down, feet that lifted off)."""
+        landed: list[int] = []
+        lifted: list[int] = []
+        for i in (0, 1):
+            change = (fz[i] > self.on) if not self.contact[i] else (fz[i] < self.off)
+            self._count[i] = self._count[i] + 1 if change else 0
+            if self._count[i] >= self.debounce:
+                self.contact[i] = not self.contact[i]
+                self._count[i] = 0
+                (landed if self.contact[i] else lifted).append(i)
+        return landed, lifted
+
+
 def classify(contact: np.ndarray) -> Support:
     left, right = bool(contact[0]), bool(contact[1])
     if left and right:

@@ -46,7 +46,7 @@ class HybridController:
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
         if qref is not None and P2 is not None:
-            qref._p2_on = True
+            qref.p2_on = True
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         if self.qref is not None:  # Sect. 4.4: q_ref in place of q0

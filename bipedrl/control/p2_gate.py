@@ -35,7 +35,6 @@ class GatedCompensator:
         self.P2 = P2
         self.qref = qref
         self.step = dt / fade  # largest change of k per control step
-        self.dt = dt
         P2.pause_nominal_double = False  # the phase follows the sensors, not the clock
         self.reset_episode()
 
@@ -83,12 +82,7 @@ class GatedCompensator:
         ref2 = ref
         if qref is not None and qref.cfg.zmp_to_p2:  # the ZMP to p_d
             ref2 = dataclasses.replace(ref, zmp0=qref.p_d)
-        tau = self.P2.torques(s2, ref2)
-        tau_f = getattr(qref.cfg, "p2_filter", 0.0) if qref is not None else 0.0
-        if tau_f > 0.0:  # low-passed: P2's loop kept off the pads' vertical mode (≈ 12 Hz)
-            self.tau = self.tau + min(1.0, self.dt / tau_f) * (tau - self.tau)
-        else:
-            self.tau = tau
+        self.tau = self.P2.torques(s2, ref2)
         return self.k * self.tau
 
 

@@ -49,6 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.balance.polygon import support_polygon
+from bipedrl.balance.support import DebouncedContact
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, NV, RobotModel
 from bipedrl.model.linalg import cholesky_solve
@@ -347,7 +348,13 @@ class QRefGenerator:
         self.sole = foot_sole_offset(model.params)  # (3,) sole origin in the foot frame
         self.omega = math.sqrt(9.81 / cfg.com_height)
         self.upper_id = model.model.getFrameId("upper_trunk")
+        self._phase = DebouncedContact(cfg.touchdown_force, cfg.liftoff_force, cfg.debounce)
         self.reset_episode()
+
+    @property
+    def contact(self) -> np.ndarray:
+        """(2,) debounced contact of [left, right] (the detector's own array)."""
+        return self._phase.contact
 
     # --- episode state -------------------------------------------------------------
     def reset_episode(self) -> None:
@@ -355,8 +362,7 @@ class QRefGenerator:
         self.q_v: Any = None  # (25,) virtual configuration (None before the first step)
         self.v = np.zeros(NV)
         self.qdd = np.zeros(NV - N_BASE)
-        self.contact = np.array([True, True])
-        self._count = np.zeros(2, dtype=int)
+        self._phase.reset()  # the debounced contacts (``self.contact``)
         self.hold_p = np.zeros((2, 3))  # held sole poses of contact feet, world
         self.hold_R = np.tile(np.eye(3), (2, 1, 1))
         self.n_g = np.array([0.0, 0.0, 1.0])  # ground plane n·p = d (estimate)
@@ -401,21 +407,9 @@ class QRefGenerator:
     def _update_contact(self, fz: np.ndarray, state: State) -> list[int]:
         """Debounced contact of each foot; returns the feet that touched down this step (and
         notes in ``self.lifted`` those that left the ground)."""
-        c = self.cfg
-        landed = []
-        self.lifted = []
-        for i in (0, 1):
-            change = (fz[i] > c.touchdown_force) if not self.contact[i] else \
-                (fz[i] < c.liftoff_force)
-            self._count[i] = self._count[i] + 1 if change else 0
-            if self._count[i] >= c.debounce:
-                self.contact[i] = not self.contact[i]
-                self._count[i] = 0
-                if self.contact[i]:
-                    landed.append(i)
-                    self.touchdown_t[i] = state.t
-                else:
-                    self.lifted.append(i)
+        landed, self.lifted = self._phase.update(fz)
+        for i in landed:
+            self.touchdown_t[i] = state.t
         return landed
 
     def _ground(self, state: State, first: bool) -> None:

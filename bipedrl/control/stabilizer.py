@@ -55,6 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from bipedrl.balance.support import DebouncedContact
 from bipedrl.control.qref import ground_plane
 from bipedrl.gait.ik import hip_offsets, leg_ik
 from bipedrl.jit import kernel
@@ -137,9 +138,6 @@ class StabilizerConfig:
     """P3 (the impact PI, eq. 11–14) in the ``reference`` mode too: its corrective force F_c
     on the landing foot becomes a displacement of that foot's held target, −F_c / this
     stiffness along the ground normal (N/m); 0 = P3's torques are added to P1's."""
-    p2_filter: float = 0.0
-    """Low-pass of P2's torques (:class:`~bipedrl.control.p2_gate.GatedCompensator`), s (0 =
-    none)."""
     p2_in_double: bool = False
     """P2 acts through double support too (:class:`~bipedrl.control.p2_gate.GatedCompensator`)."""
     zmp_to_p2: bool = True
@@ -269,12 +267,17 @@ class FootholdStabilizer:
         sup = np.asarray(gait.support).astype(str)
         self._swing_nom = np.where(sup == "left", 1, np.where(sup == "right", 0, -1))
         self.p2_weight = 1.0  # P2 is not faded by the phase here (GatedCompensator's interface)
-        self._p2_on = False  # set by the controller when a P2 is in the mix
+        self.p2_on = False  # set by the controller when a P2 is in the mix
+        self._phase = DebouncedContact(cfg.touchdown_force, cfg.liftoff_force, cfg.debounce)
         self.reset_episode()
 
+    @property
+    def contact(self) -> np.ndarray:
+        """(2,) debounced contact of [left, right] (the detector's own array)."""
+        return self._phase.contact
+
     def reset_episode(self) -> None:
-        self.contact = np.array([True, True])
-        self._count = np.zeros(2, dtype=int)
+        self._phase.reset()
         self.hold_p: np.ndarray | None = None  # (2, 3) held soles, world
         self.hold_R = np.tile(np.eye(3), (2, 1, 1))
         self.hold_delta = np.zeros(2)  # pad deflection at the latch, m
@@ -285,17 +288,12 @@ class FootholdStabilizer:
         self.swung = [False, False]  # the foot's nominal swing has started since it landed
         self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
         self.xi_err = np.zeros(2)
-        self._tgt = np.zeros((2, 3))  # the feet targets of the last step (soles), world
         self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
         self.p_d = np.zeros(2)  # desired ZMP (for P2), m
         self.zmp0 = np.zeros(2)  # nominal ZMP at the footholds, m
-        self.touchdown_t = [math.nan, math.nan]
         self._start: tuple[np.ndarray, np.ndarray] | None = None  # start pose − nominal
         self._mod_prev: np.ndarray | None = None
         self._qd_mod = np.zeros(18)
-        self._q_prev: np.ndarray | None = None  # q_ref of the legs at the last step
-        self._qd_leg = np.zeros(12)
-        self._qdd_leg = np.zeros(12)
 
     # --- sensing ------------------------------------------------------------------------
     def soles(self) -> tuple[np.ndarray, np.ndarray]:
@@ -304,7 +302,8 @@ class FootholdStabilizer:
         return self.m.foot_pos - self.ankle_h * R[:, :, 2], R
 
     def _deflection(self, forces: np.ndarray) -> float:
-        """Mean static deflection of a sole's four pads (:func:`pad_deflection`), m."""
+        """Mean static deflection of a sole's four pads, m: the law of
+        :func:`~bipedrl.control.qref.pad_deflection` in scalars (it runs 3 times a step)."""
         k, t = self.cfg.pad_k, self.cfg.pad_thickness
         d = 0.0
         for f in forces:
@@ -315,19 +314,11 @@ class FootholdStabilizer:
     def _contacts(self, state: State, k: int, p: np.ndarray, R: np.ndarray) -> None:
         """Debounced touch-down / lift-off from the sole forces; a foot is latched where it
         touched down."""
-        c = self.cfg
-        fz = state.foot_normal_force()
-        for i in (0, 1):
-            change = fz[i] > c.touchdown_force if not self.contact[i] else fz[i] < c.liftoff_force
-            self._count[i] = self._count[i] + 1 if change else 0
-            if self._count[i] >= c.debounce:
-                self.contact[i] = not self.contact[i]
-                self._count[i] = 0
-                if self.contact[i]:
-                    self._latch(i, state, p, R)
-                    self.late[i] = None
-                    self.swung[i] = False
-                    self.touchdown_t[i] = state.t
+        landed, _ = self._phase.update(state.foot_normal_force())
+        for i in landed:
+            self._latch(i, state, p, R)
+            self.late[i] = None
+            self.swung[i] = False
 
     def _latch(self, i: int, state: State, p: np.ndarray, R: np.ndarray) -> None:
         assert self.hold_p is not None
@@ -378,7 +369,7 @@ class FootholdStabilizer:
         p_meas, R_meas = self.soles()
         first = self.hold_p is None
         if first:  # the contacts as the sensors say (the half-step starts in single support)
-            self.contact = state.foot_normal_force() > c.touchdown_force
+            self._phase.reset(state.foot_normal_force() > c.touchdown_force)
             self.hold_p = p_meas.copy()
             self.hold_R = R_meas.copy()
             self.hold_delta = np.array([self._deflection(state.sole_forces[i]) for i in (0, 1)])
@@ -438,7 +429,6 @@ class FootholdStabilizer:
                 p_pelvis, R_pelvis = ((state.base_pos if c.swing_position_measured else p_pel,
                                        R_base) if c.swing_from_measured else (p_pel, R_pel))
             ankle = p_t + self.ankle_h * R_t[:, 2]
-            self._tgt[i] = p_t
             if _leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
                            self._L[0], self._L[1], self._L[2], self._leg):
                 q[LEGS[i]] = self._leg
@@ -513,15 +503,21 @@ class FootholdStabilizer:
             self.ankle[i, 0] += self.dt * tau_p2[ANKLE_PITCH[i]] / D[0]
             self.ankle[i, 1] += self.dt * tau_p2[ANKLE_ROLL[i]] / D[1]
 
+    def _cop_gains(self, single: bool) -> tuple[np.ndarray, float]:
+        """(k_cop (2,), k_dcm) of this step: the own loop is off in single support while P2
+        is absorbed (unless ``cop_with_p2``)."""
+        c = self.cfg
+        gains = np.asarray(c.k_cop, float)
+        if self.p2_on and self.absorbs_p2 and single and not c.cop_with_p2:
+            gains = np.zeros(2)
+        return gains, c.k_dcm_single if single else c.k_dcm_double
+
     def _cop_control(self, state: State, k: int, single: bool) -> None:
         """Integrate the ankle corrections toward the desired CoP of each loaded foot (the own
         loop, off while P2 is absorbed), with their leaks and bounds (compiled:
         :func:`_cop_kernel`; the same law in numpy: :meth:`_cop_control_reference`)."""
         c = self.cfg
-        gains = np.asarray(c.k_cop, float)
-        if self._p2_on and self.absorbs_p2 and single and not c.cop_with_p2:
-            gains = np.zeros(2)
-        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        gains, k_dcm = self._cop_gains(single)
         _cop_kernel(state.sole_forces, state.corner_points, self.gait.sole_forces0[k],
                     self.contact, self.xi_err, gains, k_dcm, c.cop_margin, c.touchdown_force,
                     self.dt, c.tau_ankle, c.tau_ankle_swing, c.ankle_max, self.ankle)
@@ -529,10 +525,7 @@ class FootholdStabilizer:
     def _cop_control_reference(self, state: State, k: int, single: bool) -> None:
         """:meth:`_cop_control` in numpy (the readable form; a test checks the two agree)."""
         c, dt = self.cfg, self.dt
-        gains = np.asarray(c.k_cop, float)
-        if self._p2_on and self.absorbs_p2 and single and not c.cop_with_p2:
-            gains = np.zeros(2)
-        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        gains, k_dcm = self._cop_gains(single)
         for i in (0, 1):
             F = state.sole_forces[i]
             if self.contact[i] and F.sum() > c.touchdown_force:
