@@ -60,16 +60,23 @@ class DebouncedContact:
         self.contact = np.array(contact, dtype=bool)
         self._count[:] = 0
 
+    def update_foot(self, i: int, fz: float) -> bool:
+        """One foot's step: its normal force ``fz`` (N) -> whether its contact changed (the
+        callers that act on a change before the other foot is updated loop over the feet)."""
+        change = (fz > self.on) if not self.contact[i] else (fz < self.off)
+        self._count[i] = self._count[i] + 1 if change else 0
+        if self._count[i] < self.debounce:
+            return False
+        self.contact[i] = not self.contact[i]
+        self._count[i] = 0
+        return True
+
     def update(self, fz: np.ndarray) -> tuple[list[int], list[int]]:
         """``fz`` (2,) normal forces, N -> (feet that touched down, feet that lifted off)."""
         landed: list[int] = []
         lifted: list[int] = []
         for i in (0, 1):
-            change = (fz[i] > self.on) if not self.contact[i] else (fz[i] < self.off)
-            self._count[i] = self._count[i] + 1 if change else 0
-            if self._count[i] >= self.debounce:
-                self.contact[i] = not self.contact[i]
-                self._count[i] = 0
+            if self.update_foot(i, fz[i]):
                 (landed if self.contact[i] else lifted).append(i)
         return landed, lifted
 

@@ -314,11 +314,12 @@ class FootholdStabilizer:
     def _contacts(self, state: State, k: int, p: np.ndarray, R: np.ndarray) -> None:
         """Debounced touch-down / lift-off from the sole forces; a foot is latched where it
         touched down."""
-        landed, _ = self._phase.update(state.foot_normal_force())
-        for i in landed:
-            self._latch(i, state, p, R)
-            self.late[i] = None
-            self.swung[i] = False
+        fz = state.foot_normal_force()
+        for i in (0, 1):  # foot by foot: a latch reads the other foot's contact as it is then
+            if self._phase.update_foot(i, fz[i]) and self.contact[i]:
+                self._latch(i, state, p, R)
+                self.late[i] = None
+                self.swung[i] = False
 
     def _latch(self, i: int, state: State, p: np.ndarray, R: np.ndarray) -> None:
         assert self.hold_p is not None
