@@ -54,6 +54,26 @@ def test_halfstep_window(halfstep):
     assert g.base_lin_vel[0, 0] > 0.3
 
 
+def test_halfstep_window_follows_a_longer_run(halfstep):
+    """A run longer than T keeps the walk the half-step is cut from going: the first T of the
+    longer window is the half-step itself, what follows is the next single support (the right
+    foot now carries, the left swings), and a window past the walk's end is refused."""
+    from bipedrl.gait.config import gait_for_run
+
+    cfg = GaitConfig(kind="halfstep")
+    assert gait_for_run(cfg, 0.001, 0.0) == cfg  # 0: the gait's length
+    assert gait_for_run(cfg, 0.001, 0.5) == cfg  # shorter runs stop early, same plan
+    g = plan(PARAMS, gait_for_run(cfg, 0.001, 1.0))
+    assert len(g.t) == 1000
+    for key in ("q0", "base_pos", "foot_pos", "zmp_model", "com", "sole_forces0"):
+        np.testing.assert_allclose(getattr(g, key)[:750], getattr(halfstep, key)[:750],
+                                   atol=1e-9, err_msg=key)
+    assert np.all(g.support[750:] == "right") and np.all(g.swing[750:] == "left")
+    assert g.foot_pos[-1, 0, 2] > 0.01  # the left foot is in the air at 1.0 s
+    with pytest.raises(ValueError, match="past the walk"):
+        plan(PARAMS, gait_for_run(cfg, 0.001, 30.0))
+
+
 def test_zmp_inside_z1_and_close_to_plan(gait):
     sensors = PARAMS.sole_sensor_positions()
     margins = np.empty(len(gait.t))

@@ -101,8 +101,9 @@ def build(cfg: Config, out_dir: Path) -> Built:
     gait = None
     if cfg.gait.kind != "stand":
         from bipedrl.experiment.gaitcache import plan_cached
+        from bipedrl.gait.config import gait_for_run
 
-        gait = plan_cached(plant_params, dataclasses.replace(cfg.gait, dt=cfg.dt))
+        gait = plan_cached(plant_params, gait_for_run(cfg.gait, cfg.dt, cfg.duration))
     plant = Biped(plant_params, cfg.contact, cfg.terrain, cfg.dt, str(out_dir),
                   payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed,
                   block=_height_step(cfg, plant_params, gait))

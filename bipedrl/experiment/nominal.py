@@ -19,7 +19,6 @@ Metric rows, per sample k of the gait:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from pathlib import Path
@@ -31,6 +30,7 @@ from omegaconf import OmegaConf
 
 from bipedrl.config import Config
 from bipedrl.experiment.gaitcache import plan_cached
+from bipedrl.gait.config import gait_for_run
 from bipedrl.gait.nominal import NominalGait
 from bipedrl.model.kinematics import BodyModel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
@@ -151,7 +151,7 @@ def run_nominal(cfg: Config, out_dir: str | Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
     params = RobotParams()
-    gait = plan_cached(params, dataclasses.replace(cfg.gait, dt=cfg.dt))
+    gait = plan_cached(params, gait_for_run(cfg.gait, cfg.dt, cfg.duration))
     save_gait(gait, out / "nominal.npz")
     body = BodyModel(params)
     tau, _ = nominal_torques(body, gait)

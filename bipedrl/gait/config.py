@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 KINDS = ("stand", "halfstep", "walk")
@@ -64,8 +65,11 @@ class GaitConfig:
     halfstep_support: str = "left"
     """Support foot of the half-step window."""
     halfstep_ds_tail: float | None = None
-    """s of double support kept after heel strike in the half-step window; None = the
-    whole double support, so the window lasts exactly T."""
+    """s kept after heel strike in the half-step window; None = the whole double support, so
+    the window lasts exactly T. Longer than the double support, the window goes on with the
+    walk it is cut from (the next single support): a run longer than T sets it from its
+    ``duration`` (:func:`gait_for_run`), so that past T the plan is still a motion the body
+    can follow (holding its last sample asks a body moving at 0.5 m/s to stop dead)."""
     t_stand: float = 3.2
     """Standing still at the start of a walk, s; at least the preview horizon, so that at
     t = 0 the preview does not yet see the first ZMP transfer and the robot really stands
@@ -113,6 +117,16 @@ class GaitConfig:
     def t_single(self) -> float:
         """Single-support duration of a step, s."""
         return self.step_period - self.t_double
+
+
+def gait_for_run(gait: GaitConfig, dt: float, duration: float) -> GaitConfig:
+    """``gait`` at the control step ``dt``, its half-step window long enough for a run of
+    ``duration`` s (0: the gait's length): :attr:`GaitConfig.halfstep_ds_tail` = duration −
+    the single support, when that is longer than T and no tail was set."""
+    g = dataclasses.replace(gait, dt=dt)
+    if g.kind == "halfstep" and g.halfstep_ds_tail is None and duration > g.step_period + 1e-9:
+        g = dataclasses.replace(g, halfstep_ds_tail=duration - g.t_single)
+    return g
 
 
 def footstep_count(kind: str, n_steps: int) -> int:

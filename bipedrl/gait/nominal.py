@@ -228,6 +228,10 @@ def plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
         tail = cfg.t_double if cfg.halfstep_ds_tail is None else cfg.halfstep_ds_tail
         i0 = int(round(seg.t0 / cfg.dt))
         i1 = int(round((seg.t1 + tail) / cfg.dt))
+        if i1 > t.shape[0] - 1:
+            raise ValueError(f"gait.halfstep_ds_tail={tail:g} s: the half-step window would end "
+                             f"past the walk it is cut from ({t[-1] - seg.t1:.2f} s after its "
+                             f"heel strike); use a shorter duration")
         sup_f = 0 if seg.support == "left" else 1
         x_shift = float(feet[i0, sup_f, 0])  # the support foot's sole origin at x = 0
     sl = slice(i0, i1 + 1) if cfg.kind == "walk" else slice(i0, i1)  # window [t0, t0 + T)
