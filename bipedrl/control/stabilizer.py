@@ -102,9 +102,23 @@ class StabilizerConfig:
     """Solve the swing leg from the measured pelvis orientation (else the pelvis target's)."""
     swing_position_measured: bool = False
     """... and from the measured pelvis position (else the pelvis target's)."""
+    swing_pelvis_tau: float = 0.05
+    """The swing leg hangs from the pelvis target moved by the low-passed pelvis position error
+    (measured − target, this time constant, s; 0 = the pelvis target alone): the slow error
+    (the body ≈ 2 mm off its target) put the swing foot that much off its aim — 26–44 ms early
+    landings on the 3° downhill — while the measured position itself fed the pads' vertical
+    mode back. With it (and the walk's 0.05 m/s touch-down) the hybrid 10-step walk stands on
+    31 of 45 slope cells × seeds, against 19 without (README, Results)."""
     ground_estimate: bool = False
     """Re-estimate the ground under each loaded held foot from its corners and deflections
     (else the ground orientation is the one latched at t = 0 and carried from foot to foot)."""
+    k_fdc: float = 0.0
+    """Foot force difference control (Kajita et al. 2010) in double support, m/(N·s): the held
+    feet move apart along their normals by Δz, Δż = k_fdc (ΔF_d − ΔF) − Δz / ``tau_fdc``, with
+    ΔF = F_left − F_right measured and ΔF_d its nominal share of the measured total (the
+    left foot goes down by Δz / 2, the right up); 0 = off."""
+    tau_fdc: float = 1.0
+    """Leak of Δz, s (with a foot unloaded Δz leaks with ``tau_ankle_swing``)."""
     descent_speed: float = 0.1
     """A swing foot still in the air after its nominal swing descends at this speed, m/s."""
     touchdown_force: float = 50.0
@@ -289,6 +303,8 @@ class FootholdStabilizer:
         self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
         self.xi_err = np.zeros(2)
         self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
+        self.fdc = 0.0  # Δz of the foot force difference control, m
+        self.pelvis_err: np.ndarray | None = None  # low-passed pelvis position error, m
         self.p_d = np.zeros(2)  # desired ZMP (for P2), m
         self.zmp0 = np.zeros(2)  # nominal ZMP at the footholds, m
         self._start: tuple[np.ndarray, np.ndarray] | None = None  # start pose − nominal
@@ -417,6 +433,15 @@ class FootholdStabilizer:
             R_pel = R_pel @ pin.exp3(a * self._start[1])
         R_base = _quat_matrix(state.base_quat)
         q = np.array(ref.q0, float)
+        p_swing = p_pel
+        if c.swing_pelvis_tau > 0.0:
+            e = state.base_pos - p_pel
+            if self.pelvis_err is None:
+                self.pelvis_err = e.copy()
+            self.pelvis_err += (dt / c.swing_pelvis_tau) * (e - self.pelvis_err)
+            p_swing = p_pel + self.pelvis_err
+        if c.k_fdc > 0.0:
+            self._force_difference(state, k)
         for i in (0, 1):
             if self.contact[i]:
                 p_t, R_t = self.hold_p[i].copy(), self.hold_R[i]
@@ -424,11 +449,12 @@ class FootholdStabilizer:
                 if c.pad_feedforward:  # lowered by the pad's sink under the nominal load
                     p_t -= (self._deflection(g.sole_forces0[k, i]) - self.hold_delta[i]) * n_i
                 p_t += self.p3_dz[i] * n_i  # P3 (eq. 11–14) as a displacement
+                p_t -= (0.5 - i) * self.fdc * n_i  # force difference: left down by Δz / 2
                 p_pelvis, R_pelvis = p_pel, R_pel
             else:
                 p_t, R_t = self._swing_target(i, k, state)
-                p_pelvis, R_pelvis = ((state.base_pos if c.swing_position_measured else p_pel,
-                                       R_base) if c.swing_from_measured else (p_pel, R_pel))
+                p_pelvis, R_pelvis = ((state.base_pos if c.swing_position_measured else p_swing,
+                                       R_base) if c.swing_from_measured else (p_swing, R_pel))
             ankle = p_t + self.ankle_h * R_t[:, 2]
             if _leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
                            self._L[0], self._L[1], self._L[2], self._leg):
@@ -450,6 +476,18 @@ class FootholdStabilizer:
         return Reference(q0=q, dq0=qd, ddq0=qdd, zmp0=self.zmp0,
                          sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
+
+    def _force_difference(self, state: State, k: int) -> None:
+        """Δz of the foot force difference control (``k_fdc``), this step."""
+        c = self.cfg
+        fz = state.foot_normal_force()
+        if self.contact.all() and fz.min() > c.liftoff_force:
+            F0 = self.gait.sole_forces0[k].sum(axis=1)
+            share = (F0[0] - F0[1]) / max(F0.sum(), 1.0)
+            e = share * (fz[0] + fz[1]) - (fz[0] - fz[1])
+            self.fdc += self.dt * (c.k_fdc * e - self.fdc / c.tau_fdc)
+        else:
+            self.fdc -= self.dt * self.fdc / c.tau_ankle_swing
 
     def _swing_target(self, i: int, k: int, state: State) -> tuple[np.ndarray, np.ndarray]:
         """The swing sole's pose: its nominal path relative to the support sole, in the ground
