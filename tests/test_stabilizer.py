@@ -186,9 +186,12 @@ def test_a_landing_into_a_2cm_pit_does_not_throw_the_robot(tmp_path) -> None:
     """The half-step with the ground 2 cm lower under its landing foot (unknown to the
     controller): the swing foot keeps descending at the bounded speed, lands late, and the
     robot neither falls nor leaves the ground. (The strike is hard — measured 2.1 kN — and in
-    the 10-step walk a 1 cm pit under the first step still ends in a fall: README.)"""
+    the 10-step walk a 1 cm pit under the first step still ends in a fall: README.) The plan
+    ends with the half-step's double support (``halfstep_ds_tail``: a longer run would go on
+    with the next step by the clock, and lift the support foot before the late one lands)."""
     s = _run(tmp_path, "pit", "experiment=flat_halfstep", "controller=hybrid",
-             "terrain.height_step.step=1", "terrain.height_step.height=-0.02", "duration=1.0")
+             "terrain.height_step.step=1", "terrain.height_step.height=-0.02", "duration=1.0",
+             "gait.halfstep_ds_tail=0.15")
     assert s["status"] == "completed" and not s["fell"]
     m = pd.read_csv(tmp_path / "pit" / "metrics.csv")
     td = m.t[m.fz_right > 50.0].iloc[0]

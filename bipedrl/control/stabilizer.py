@@ -107,7 +107,9 @@ class StabilizerConfig:
     (measured − target, this time constant, s; 0 = the pelvis target alone): the slow error
     (the body ≈ 2 mm off its target) put the swing foot that much off its aim — 26–44 ms early
     landings on the 3° downhill — while the measured position itself fed the pads' vertical
-    mode back. With it (and the walk's 0.05 m/s touch-down) the hybrid 10-step walk stands on
+    mode back. Frozen while a late foot descends (a body sinking toward a pit drove the foot
+    down faster than ``descent_speed``: 3.5 kN at the 2 cm pit). With it (and the walk's
+    0.05 m/s touch-down) the hybrid 10-step walk stands on
     31 of 45 slope cells × seeds, against 19 without (README, Results)."""
     ground_estimate: bool = False
     """Re-estimate the ground under each loaded held foot from its corners and deflections
@@ -438,7 +440,8 @@ class FootholdStabilizer:
             e = state.base_pos - p_pel
             if self.pelvis_err is None:
                 self.pelvis_err = e.copy()
-            self.pelvis_err += (dt / c.swing_pelvis_tau) * (e - self.pelvis_err)
+            if self.late[0] is None and self.late[1] is None:  # frozen in a late descent
+                self.pelvis_err += (dt / c.swing_pelvis_tau) * (e - self.pelvis_err)
             p_swing = p_pel + self.pelvis_err
         if c.k_fdc > 0.0:
             self._force_difference(state, k)
