@@ -266,3 +266,72 @@ def test_debounced_contact_changes_after_the_debounce_only() -> None:
     assert list(d.contact) == [False, True]
     with pytest.raises(ValueError):
         DebouncedContact(on=20.0, off=50.0, debounce=3)
+
+
+def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
+    """``swing_pelvis_tau``: held at a pelvis 3 mm below its target in mid-swing, the swing
+    leg's angles converge to the ones solved from the measured pelvis position (the swing foot
+    then lands where it is aimed, not 3 mm lower); with the correction off they stay apart."""
+    import dataclasses
+
+    from bipedrl.control.stabilizer import LEGS
+
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true")
+    qr = b.controller.qref
+    k_mid = 4100  # mid-swing of the right foot in the first single support
+    states = {}
+
+    def each(k, s, ctrl):
+        if k == k_mid:
+            states["s"] = s
+
+    _loop(cfg, b, k_mid + 1, each)
+    s = states["s"]
+    s = dataclasses.replace(s, base_pos=np.asarray(s.base_pos, float) + [0.0, 0.0, -0.003])
+    ref = b.reference.at(k_mid)
+    qr.m.update(s)
+    assert qr.contact.tolist() == [True, False]
+
+    def swing_leg(**opts) -> np.ndarray:
+        qr.cfg = dataclasses.replace(qr.cfg, **opts)
+        for _ in range(400):  # 8 time constants of 0.05 s
+            r = qr.reference(s, ref)
+        return np.asarray(r.q0)[LEGS[1]]
+
+    measured = swing_leg(swing_position_measured=True)
+    qr.pelvis_err = None
+    filtered = swing_leg(swing_position_measured=False, swing_pelvis_tau=0.05)
+    target = swing_leg(swing_pelvis_tau=0.0)
+    assert np.abs(filtered - measured).max() < 2e-4
+    assert np.abs(target - measured).max() > 2e-3  # 3 mm at a 0.8 m leg
+
+
+def test_foot_force_difference_control_loads_the_light_foot(tmp_path) -> None:
+    """``k_fdc``: in double support with the left foot carrying less than its nominal share,
+    Δz grows and the left foot's target goes down (the right's up) along the normal."""
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true", "controller.stabilizer.k_fdc=4e-5")
+    qr = b.controller.qref
+    b.reset()
+    s = b.plant.sense()
+    qr.m.update(s)
+    ref = b.reference.at(0)
+    qr.reference(s, ref)  # latches both feet (standing: nominal share 50 / 50)
+    assert qr.contact.all()
+    F = np.array(s.sole_forces, float)
+    F[0] *= 0.6
+    F[1] *= 1.4
+    s.sole_forces = F
+    for _ in range(20):
+        qr._force_difference(s, 0)
+    assert qr.fdc > 0.0
+    e = 0.0 * F.sum() - (F[0].sum() - F[1].sum())
+    assert qr.fdc == pytest.approx(20 * cfg.dt * 4e-5 * e, rel=0.02)  # leak 1 s: < 2 %
+    # the left foot's target goes down by Δz / 2: its leg is longer than without Δz
+    r = qr.reference(s, ref)
+    fdc, qr.fdc = qr.fdc, 0.0
+    qr.cfg = __import__("dataclasses").replace(qr.cfg, k_fdc=0.0)
+    r0 = qr.reference(s, ref)
+    assert fdc > 0.0
+    assert np.asarray(r.q0)[3] < np.asarray(r0.q0)[3]  # left knee less bent (URDF 3)

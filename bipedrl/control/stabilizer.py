@@ -22,7 +22,9 @@ pelvis pose and two foot poses. What each part is for was measured on the flat 1
   surface. Aimed at the sole instead, the tangential landing of the plan arrived 46 ms early
   and bounced. The swing leg is solved from the *measured* pelvis (``swing_from_measured``):
   the trunk tilts a little under the ankle control below, and a swing leg hung from the
-  pelvis target then landed 30–75 ms early at up to 2 kN. A foot still in the air at the end
+  pelvis target then landed 30–75 ms early at up to 2 kN — and from the pelvis target moved by
+  its low-passed position error (``swing_pelvis_tau``: the slow ≈ 2 mm error put the foot
+  that much below its aim on the 3° downhill). A foot still in the air at the end
   of its nominal swing descends along the ground normal at ``descent_speed``; one that lands
   early stops (it is held);
 * **ankle CoP control with DCM feedback** (``k_cop``): each loaded foot's ankle pitch and roll
@@ -35,6 +37,9 @@ pelvis pose and two foot poses. What each part is for was measured on the flat 1
   ``cop_margin`` inside the sole: with k > 1 the divergent component of the COM decays, at the
   price of a ZMP error of k·(ξ − ξ_0). Toward the nominal CoP alone the ankle roll wound up to
   65 mrad in one single support and the body fell sideways;
+* **foot force difference control** (``k_fdc``, off by default: measured no gain) — in double
+  support the held feet move apart along their normals so that the difference of their loads
+  follows the nominal share (Kajita et al. 2010);
 * the pelvis is upright in the world with its planned yaw; a start pose other than the
   nominal one (the robot standing perpendicular to a slope) is blended into it with
   ``tau_start``.
