@@ -205,12 +205,14 @@ def test_contact_foot_keeps_its_pose_and_the_swing_foot_lands(tmp_path) -> None:
 def test_a_landing_2cm_late_does_not_throw_the_robot(tmp_path) -> None:
     """flat_halfstep with the ground 2 cm lower than planned under the landing foot (the swing
     path ends 2 cm above it): the foot keeps descending at the bounded speed, lands late and
-    softly, and the robot stays on the ground."""
+    softly, and the robot stays on the ground. The plan ends with the half-step's double
+    support (a longer run would go on with the next step by the clock)."""
     import pandas as pd
 
     s = _run(tmp_path, "late", "experiment=flat_halfstep", "controller=tracking",
              "controller.qref=true", "controller.qref_method=virtual",
-             "controller.balancing.landing_offset=0.02", "duration=1.0")
+             "controller.balancing.landing_offset=0.02", "duration=1.0",
+             "gait.halfstep_ds_tail=0.15")
     assert s["status"] == "completed" and not s["fell"]
     m = pd.read_csv(tmp_path / "late" / "metrics.csv")
     td = m.t[m.fz_right > 50.0].iloc[0]
