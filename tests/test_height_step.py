@@ -11,7 +11,6 @@ with height 0 gives the metrics.csv of before the change (sha256 bcf0c8fd…).
 
 from __future__ import annotations
 
-import dataclasses
 import tempfile
 from pathlib import Path
 
@@ -109,13 +108,14 @@ def test_the_block_lies_under_its_footstep_only() -> None:
     other footprint of either foot, and its edges lie halfway along the swings in and out."""
     from bipedrl.experiment.build import _height_step
     from bipedrl.experiment.gaitcache import plan_cached
+    from bipedrl.gait.config import gait_for_run
     from bipedrl.gait.landings import landings
     from bipedrl.robot.params import RobotParams
     from bipedrl.robot.urdf import foot_sole_offset
 
     params = RobotParams()
     cfg = compose(["experiment=flat_walk", "terrain.height_step.height=0.02"])
-    gait = plan_cached(params, dataclasses.replace(cfg.gait, dt=cfg.dt))
+    gait = plan_cached(params, gait_for_run(cfg.gait, cfg.dt, cfg.duration))  # as build plans it
     steps = landings(gait)
     assert len(steps) == cfg.gait.n_steps
     assert [s.foot for s in steps[:3]] == ["right", "left", "right"]

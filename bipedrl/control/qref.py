@@ -58,7 +58,41 @@ from bipedrl.state import Reference, State
 
 
 @dataclass
-class QRefConfig:
+class SensedContactConfig:
+    """What both q_ref generators (:class:`QRefConfig`, and the footholds q_ref's
+    :class:`~bipedrl.control.stabilizer.StabilizerConfig`) assume of the feet and the body:
+    the debounced contact thresholds, the controller's pad estimate, the LIPM height and the
+    late foot's descent. Units SI."""
+
+    com_height: float = 1.07
+    """z_c of the linear inverted pendulum (ω = √(g/z_c)), m."""
+    touchdown_force: float = 50.0
+    """Sole-normal force above which a foot is taken as landed, N."""
+    liftoff_force: float = 20.0
+    """Sole-normal force below which a foot is taken as lifted, N."""
+    debounce: int = 3
+    """Control steps a force must stay beyond its threshold to change the contact, 1."""
+    descent_speed: float = 0.1
+    """A swing foot still in the air after its nominal swing descends along the ground normal
+    at this speed, m/s."""
+    pad_k: float = 1.25e5
+    """The controller's estimate of the pad's vertical spring per corner, N/m."""
+    pad_thickness: float = 0.02
+    """The controller's estimate of the pad thickness, m."""
+
+    def __post_init__(self) -> None:
+        name = type(self).__name__
+        for key in ("com_height", "pad_k", "pad_thickness"):
+            if not getattr(self, key) > 0:
+                raise ValueError(f"{name}.{key} must be > 0, got {getattr(self, key)}")
+        if not self.liftoff_force < self.touchdown_force:
+            raise ValueError(f"{name}.liftoff_force must be < touchdown_force")
+        if self.debounce < 1:
+            raise ValueError(f"{name}.debounce must be >= 1")
+
+
+@dataclass
+class QRefConfig(SensedContactConfig):
     """Settings of the q_ref generator (Sect. 4.4). Units SI."""
 
     mode: str = "virtual"
@@ -142,52 +176,35 @@ class QRefConfig:
     """The desired ZMP is clipped this far inside the soles in contact, m."""
     tau_com: float = 0.2
     """Time constant with which the reference COM is pulled to the measured one, s."""
-    com_height: float = 1.07
-    """z_c of the linear inverted pendulum, m."""
     hold_tau: float = 2.0
     """Time constant with which a contact foot's held pose follows its measured pose, s."""
     hold_tau_double: float = 2.0
     """Time constant of the held orientation of the feet in double support, s."""
-    touchdown_force: float = 50.0
-    """Sole-normal force above which a foot is taken as landed, N."""
-    liftoff_force: float = 20.0
-    """Sole-normal force below which a foot is taken as lifted, N."""
-    debounce: int = 3
-    """Control steps a force must stay beyond its threshold to change the contact, 1."""
-    descent_speed: float = 0.1
-    """A swing foot still in the air after its nominal swing descends along the ground normal
-    at this speed, m/s."""
     landing_offset: float = 0.0
     """The swing path ends this far above the estimated ground (growing linearly over the
     swing): the ground lower than planned by as much (tests of a late landing), m."""
     fade: float = 0.7
     """Fraction of the swing over which the lift-off offset of the swing foot fades out, 1."""
-    pad_k: float = 1.25e5
-    """The controller's estimate of the pad's vertical spring per corner, N/m."""
-    pad_thickness: float = 0.02
-    """The controller's estimate of the pad thickness, m."""
     tau_ground: float = 0.02
     """Low-pass time constant of the ground-plane estimate, s."""
     qdd_filter: float = 0.01
     """Low-pass time constant of q̈_ref = d/dt q̇_ref, s."""
 
     def __post_init__(self) -> None:
+        super().__post_init__()  # com_height, pad estimate, contact thresholds, debounce
         for key in ("k_foot", "k_swing", "tau_offset", "k_com", "k_trunk", "k_posture",
                     "w_contact", "w_swing", "w_com", "w_trunk", "tau_trunk", "tau_height",
-                    "com_height", "hold_tau", "tau_com", "tau_ground", "pad_k",
-                    "pad_thickness", "qdd_filter"):
+                    "hold_tau", "tau_com", "tau_ground", "qdd_filter"):
             if getattr(self, key) <= 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
         if self.resync not in ("full", "base"):
             raise ValueError(f"QRefConfig.resync={self.resync!r}: valid full, base")
         if self.mode not in ("virtual", "measured"):
             raise ValueError(f"QRefConfig.mode={self.mode!r}: valid virtual, measured")
-        if not self.liftoff_force < self.touchdown_force:
-            raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
         if self.solve_every < 1:
             raise ValueError("QRefConfig.solve_every must be >= 1")
-        if self.debounce < 1 or not 0.0 < self.fade <= 1.0:
-            raise ValueError("QRefConfig.debounce must be >= 1 and fade in (0, 1]")
+        if not 0.0 < self.fade <= 1.0:
+            raise ValueError("QRefConfig.fade must be in (0, 1]")
 
 
 @dataclass

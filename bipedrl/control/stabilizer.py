@@ -61,7 +61,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.balance.support import DebouncedContact
-from bipedrl.control.qref import ground_plane
+from bipedrl.control.qref import SensedContactConfig, ground_plane
 from bipedrl.gait.ik import hip_offsets, leg_ik
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import RobotModel
@@ -74,8 +74,10 @@ ANKLE_ROLL = (5, 11)
 
 
 @dataclass
-class StabilizerConfig:
-    """Settings of the footholds q_ref (:mod:`bipedrl.control.stabilizer`). Units SI."""
+class StabilizerConfig(SensedContactConfig):
+    """Settings of the footholds q_ref (:mod:`bipedrl.control.stabilizer`; the contact
+    thresholds, pad estimate, LIPM height and late descent are the shared
+    :class:`~bipedrl.control.qref.SensedContactConfig`). Units SI."""
 
     k_cop: list[float] = field(default_factory=lambda: [1.0, 8.0])
     """Ankle CoP control gains [x → ankle pitch, y → ankle roll], rad/(m·s) (0 = off). The
@@ -126,20 +128,6 @@ class StabilizerConfig:
     left foot goes down by Δz / 2, the right up); 0 = off."""
     tau_fdc: float = 1.0
     """Leak of Δz, s (with a foot unloaded Δz leaks with ``tau_ankle_swing``)."""
-    descent_speed: float = 0.1
-    """A swing foot still in the air after its nominal swing descends at this speed, m/s."""
-    touchdown_force: float = 50.0
-    """Sole normal force above which a foot is taken as landed, N."""
-    liftoff_force: float = 20.0
-    """Sole normal force below which a foot is taken as lifted, N."""
-    debounce: int = 3
-    """Control steps a force must stay beyond its threshold to change the contact, 1."""
-    pad_k: float = 1.25e5
-    """The controller's estimate of a pad corner's vertical spring, N/m."""
-    pad_thickness: float = 0.02
-    """The controller's estimate of the pad thickness, m."""
-    com_height: float = 1.07
-    """z_c of the linear inverted pendulum (ω = √(g/z_c)), m."""
     qd_filter: float = 0.002
     """Low-pass of d/dt (q_ref − q0) in q̇_ref, s (10 ms: the flat walk had 33 / 20 mm of ZMP
     error against 19 / 12 mm)."""
@@ -165,17 +153,13 @@ class StabilizerConfig:
     """P2 regulates the ZMP to the desired p_d (with the DCM feedback) instead of 0_zmp."""
 
     def __post_init__(self) -> None:
+        super().__post_init__()  # com_height, pad estimate, contact thresholds, debounce
         for key in ("tau_ankle", "tau_ankle_swing", "tau_foothold", "tau_sole", "tau_start",
-                    "tau_ground",
-                    "pad_k", "pad_thickness", "com_height", "qd_filter"):
+                    "tau_ground", "qd_filter"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"StabilizerConfig.{key} must be > 0, got {getattr(self, key)}")
         if len(self.k_cop) != 2:
             raise ValueError(f"StabilizerConfig.k_cop must have 2 gains [x, y], got {self.k_cop}")
-        if not self.liftoff_force < self.touchdown_force:
-            raise ValueError("StabilizerConfig.liftoff_force must be < touchdown_force")
-        if self.debounce < 1:
-            raise ValueError("StabilizerConfig.debounce must be >= 1")
 
 
 def centre_of_pressure(F: np.ndarray, P: np.ndarray) -> np.ndarray:
