@@ -116,8 +116,9 @@ class StabilizerConfig(SensedContactConfig):
     landings on the 3° downhill — while the measured position itself fed the pads' vertical
     mode back. Frozen while a late foot descends (a body sinking toward a pit drove the foot
     down faster than ``descent_speed``: 3.5 kN at the 2 cm pit). With it (and the walk's
-    0.05 m/s touch-down) the hybrid 10-step walk stands on
-    31 of 45 slope cells × seeds, against 19 without (README, Results)."""
+    0.05 m/s touch-down) the hybrid 10-step walk stands on 30 of 45 slope cells × seeds
+    (the ``robust_slopes`` sweep, |γ1| ≤ 3°, |γ2| ≤ 2°, seeds 0–2), against 19 without
+    (README, Results)."""
     ground_estimate: bool = False
     """Re-estimate the ground under each loaded held foot from its corners and deflections
     (else the ground orientation is the one latched at t = 0 and carried from foot to foot)."""
