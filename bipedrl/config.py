@@ -99,6 +99,10 @@ class ControllerConfig(PDConfig):
     """P1: ``pd`` (joint PD + gravity compensation, the stand-in) or ``computed_torque`` (eq. 3)."""
     gains: GainConfig = field(default_factory=GainConfig)
     """Computed torque (eq. 3): closed-loop poles per joint group, f(s) = s² + k_v s + k_p."""
+    observer_tau: float = 0.0
+    """P1's model-error observer (:mod:`bipedrl.control.tracking`): the residual of the
+    model's equation of motion over the last step, low-passed with this time constant (s),
+    added to ĥ in eq. 3; 0 = off. Needs ``tracking=computed_torque``."""
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
@@ -130,6 +134,12 @@ class ControllerConfig(PDConfig):
         if (self.qref or self.force_split) and self.tracking != "computed_torque":
             raise ConfigError("controller.qref / controller.force_split need "
                               "controller.tracking=computed_torque")
+        if self.observer_tau < 0.0:
+            raise ConfigError(f"controller.observer_tau={self.observer_tau}: a time constant, "
+                              "s, >= 0 (0 = off)")
+        if self.observer_tau > 0.0 and self.tracking != "computed_torque":
+            raise ConfigError("controller.observer_tau > 0 needs "
+                              "controller.tracking=computed_torque (it corrects eq. 3's model)")
         if self.impact and self.tracking != "computed_torque":
             raise ConfigError("controller.impact=true needs controller.tracking=computed_torque "
                               "(P3 uses its model update)")

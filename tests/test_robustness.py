@@ -80,13 +80,18 @@ def test_push_table_largest_impulse_survived(tmp_path: Path) -> None:
 
 def _model_job(root: Path, name: str, ctrl: str, group: str | None, factor: float, noise: float,
                seed: int, status: str | None, fall: float = math.nan, ex: float = 0.05,
-               ey: float = 0.02) -> None:
-    """A robust_model job: its saved config (the cell) and, unless ``status`` is None (a job
-    that never wrote one), its summary."""
+               ey: float = 0.02, extra: tuple[str, ...] = ()) -> None:
+    """A robust_model job: its saved config (the cell), its command-line overrides (the cell's,
+    the seed's and ``extra``) and, unless ``status`` is None (a job that never wrote one), its
+    summary."""
     from omegaconf import OmegaConf
 
     d = root / name
     (d / ".hydra").mkdir(parents=True)
+    cell = f"robot.model_error={{{group}:{{mass:{factor}}}}}" if group else "robot.model_error={}"
+    OmegaConf.save(OmegaConf.create([cell, f"contact.sensor_noise={noise:g}",
+                                     "experiment=robust_model", f"controller={ctrl}",
+                                     *extra, f"seed={seed}"]), d / ".hydra" / "overrides.yaml")
     err = {g: {"mass": factor if g == group else 1.0, "inertia": 1.0}
            for g in ("trunk", "legs", "arms")}
     OmegaConf.save({"seed": seed, "controller": {"name": ctrl},
@@ -136,3 +141,24 @@ def test_model_error_table_per_cell_over_seeds(tmp_path: Path) -> None:
     ]
     assert "`12_arms` (error)" in md and "`13_legs_light` (missing)" in md
     assert "1000000" not in md and "1e+09" not in md  # the errored job's numbers: nowhere
+
+
+def test_sweep_tables_keep_other_overrides_apart(tmp_path: Path) -> None:
+    """Jobs that differ in an override other than the seed and the cell (here
+    ``controller.observer_tau``) are two rows of the model table and two groups of the
+    comparison table, never pooled as seeds."""
+    from bipedrl.report.tables import comparison_table, variant
+
+    for s in range(2):
+        _model_job(tmp_path, f"{s}_off", "hybrid", "trunk", 1.2, 0.0, s, "fell", fall=5.8,
+                   extra=("controller.observer_tau=0",))
+        _model_job(tmp_path, f"{2 + s}_on", "hybrid", "trunk", 1.2, 0.0, s, "completed",
+                   ex=0.05, extra=("controller.observer_tau=0.05",))
+    assert variant(tmp_path / "0_off", ("robot.model_error", "contact.sensor_noise")) == \
+        "controller.observer_tau=0"
+    md = robustness.model_markdown(robustness.model_table(sorted(tmp_path.iterdir())))
+    assert "| hybrid (controller.observer_tau=0) | trunk mass ×1.2 | 0 N | 0 / 2 |" in md
+    assert "| hybrid (controller.observer_tau=0.05) | trunk mass ×1.2 | 0 N | 2 / 2 |" in md
+    table = comparison_table(sorted(tmp_path.iterdir()))
+    rows = [r for r in table.splitlines()[2:]]
+    assert len(rows) == 2 and sum("observer_tau=0.05" in r for r in rows) == 1, table

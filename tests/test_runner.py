@@ -32,6 +32,8 @@ def _cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedPro
     ("seed=abc", "seed"),
     ("experiment=nope", "experiment=nope"),
     ("contact.kind=soft", "contact.kind"),
+    ("controller.observer_tau=-1", "observer_tau"),
+    ("controller.observer_tau=0.05", "observer_tau"),  # stand's P1 is the PD, not eq. 3
 ])
 def test_bad_overrides_stop_before_running(tmp_path: Path, override: str, needle: str) -> None:
     r = _cli("run", "experiment=stand", override, cwd=tmp_path)

@@ -171,19 +171,24 @@ class World:
 
 
 def run_stand(tmp_path, contact: str, T: float, mass_scale: float = 1.0,
-              kp: float = 400.0, seed: int = 0, lag: bool = False) -> dict[str, np.ndarray]:
+              kp: float = 400.0, seed: int = 0, lag: bool = False,
+              per_link: dict[str, float] | None = None,
+              observer_tau: float = 0.0) -> dict[str, np.ndarray]:
     """Hold ``standing_posture`` from an initial deviation for T s; return the history.
 
-    ``lag=True`` gives the controller the corner forces of the previous step.
+    ``lag=True`` gives the controller the corner forces of the previous step; ``per_link``
+    scales the model's masses (and inertias) of the named links (a model error); P1's
+    model-error observer runs with ``observer_tau`` (0 = off).
     """
     params = RobotParams()
     q0 = standing_posture()
     rng = np.random.default_rng(seed)
     dq_init = rng.uniform(-0.03, 0.03, 18)  # rad, initial deviation Δq
     world = World(params, q0 + dq_init, contact, tmp_path)
-    model = RobotModel(params.scaled(mass_scale=mass_scale, inertia_scale=mass_scale))
+    model = RobotModel(params.scaled(mass_scale, mass_scale, per_link or {}, per_link or {}))
     kp_, kv_ = gains(np.sqrt(kp), 1.0)
-    p1 = ComputedTorque(model, np.full(18, kp_), np.full(18, kv_))
+    p1 = ComputedTorque(model, np.full(18, kp_), np.full(18, kv_), observer_tau=observer_tau,
+                        dt=DT)
     ref = Reference(q0, np.zeros(18), np.zeros(18))
     err, z, tilt, nsat = [], [], [], 0
     previous = np.zeros((2, 4, 3))
@@ -193,6 +198,7 @@ def run_stand(tmp_path, contact: str, T: float, mass_scale: float = 1.0,
             if lag:
                 previous, s.corner_forces = s.corner_forces, previous
             tau, n = saturate(p1.torques(s, ref), TORQUE_LIMIT)
+            p1.applied(tau)
             nsat += n
             world.apply(tau)
             err.append(np.abs(s.q - q0).max())
@@ -202,7 +208,7 @@ def run_stand(tmp_path, contact: str, T: float, mass_scale: float = 1.0,
     finally:
         world.close()
     return {"err": np.array(err), "z": np.array(z), "tilt": np.array(tilt),
-            "nsat": np.array(nsat)}
+            "nsat": np.array(nsat), "d_hat": p1.d_hat.copy(), "state": s}
 
 
 def test_gains_pole_placement():
@@ -233,6 +239,31 @@ def test_p1_holds_posture_on_compliant_pad(tmp_path, mass_scale):
     assert h["err"][-200:].max() < 1e-3, h["err"][-1]
     assert h["tilt"].max() < 0.1  # rad: did not fall
     assert h["z"].min() > h["z"][0] - 0.05
+
+
+def test_model_error_observer_finds_the_missing_generalized_force(tmp_path):
+    """The observer's residual is ≈ 0 with the model the plant is; with a trunk 20 % heavy in
+    the model it finds the trunk's extra weight on the base's vertical row (ĥ_true − ĥ_model:
+    the other rows also carry (Ĥ_true − Ĥ_model) v̇ of this world's slow sway) and nothing on
+    the leg joints (the trunk is in no leg joint's subtree from the pelvis); and it takes the
+    steady joint error the wrong trunk leaves."""
+    trunk = {"lower_trunk": 1.2, "upper_trunk": 1.2}
+    exact = run_stand(tmp_path, "pad", T=1.0, observer_tau=0.05)
+    assert np.abs(exact["d_hat"]).max() < 0.05, np.abs(exact["d_hat"]).max()  # N, N·m
+    off = run_stand(tmp_path, "pad", T=1.5, per_link=trunk)
+    on = run_stand(tmp_path, "pad", T=1.5, per_link=trunk, observer_tau=0.05)
+    params = RobotParams()
+    truth, wrong = RobotModel(params), RobotModel(params.scaled(1.0, 1.0, trunk, trunk))
+    truth.update(on["state"])
+    wrong.update(on["state"])
+    dh = truth.h - wrong.h  # N (base rows 0–2), N·m
+    assert abs(dh[2]) > 50.0  # the trunk's extra weight on the base's vertical row
+    np.testing.assert_allclose(on["d_hat"][2], dh[2], rtol=0.01)
+    assert np.abs(on["d_hat"][6:18]).max() < 0.01  # N·m, the 12 leg joints
+    assert off["err"][-200:].max() > 5e-3  # the wrong trunk leaves a steady joint error...
+    assert on["err"][-200:].max() < 0.2 * off["err"][-200:].max()  # ...the observer takes it
+    with pytest.raises(ValueError):
+        ComputedTorque(truth, np.ones(18), np.ones(18), observer_tau=-1.0)
 
 
 def test_p1_stands_on_rigid_contact(tmp_path):

@@ -82,7 +82,15 @@ class HybridController:
         if self.P2 is not None:
             self.P2.end_episode(fell)
 
+    def applied(self, tau: np.ndarray) -> None:
+        """The torques (18,) the plant received this step (saturated): P1's model-error
+        observer reads them (:meth:`~bipedrl.control.tracking.ComputedTorque.applied`)."""
+        if hasattr(self.P1, "applied"):
+            self.P1.applied(tau)
+
     def reset_episode(self) -> None:
+        if hasattr(self.P1, "reset_episode"):
+            self.P1.reset_episode()
         if self.P2 is not None:
             self.P2.reset_episode()
         if self.P3 is not None:

@@ -31,6 +31,21 @@ forces. Why this form (measured on the elastic pad, issue 5):
   while the real foot on the pad has ~0.017 kg·m²;
 * using forces one step old made the standing robot fall within 3 s.
 Pure joint tracking has no balance feedback; that is the compensator's job (P2).
+
+MODEL ERROR (``observer_tau`` > 0, issue 13). The model's equation of motion, with the torques
+applied in step k and the velocity change measured over it, leaves a residual
+
+    r = Ĵᵀ F − ĥ + S τ − Ĥ (v_{k+1} − v_k) / dt      (24,: base rows and joint rows)
+
+which is ≈ 0 when the model is the plant (measured on the flat walk: below 3·10⁻⁴ standing,
+transients up to 6 N on the base rows at the landings) and is the generalized force the model
+is missing otherwise (a trunk 20 % heavy in the model: −86 N on the base's vertical row in
+its local frame, −1.1 N·m on the waist pitch).
+Low-passed with ``observer_tau`` into d̂, it is added to ĥ in eq. 3 (ĥ + d̂; a disturbance
+observer on the generalized forces). It reads the applied torques from :meth:`applied` (the
+saturated sum the plant received; P1's own torques when nobody calls it) and needs the
+measured base and joint velocities (here the simulator's; a real robot would differentiate
+its IMU and encoders, noisier).
 """
 
 from __future__ import annotations
@@ -53,13 +68,27 @@ class ComputedTorque:
     """
 
     def __init__(self, model: RobotModel, kp: np.ndarray, kv: np.ndarray,
-                 update_model: bool = True):
+                 update_model: bool = True, observer_tau: float = 0.0, dt: float = 1e-3):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (18,)).copy()
         self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (18,)).copy()
         if np.any(self.kp <= 0.0) or np.any(self.kv <= 0.0):
             raise ValueError("Kp and Kv must be positive (f(s) = s² + kv s + kp stable)")
         self.update_model = update_model
+        if observer_tau < 0.0 or not dt > 0.0:
+            raise ValueError(f"observer_tau must be >= 0 (0 = off) and dt > 0, got "
+                             f"{observer_tau}, {dt}")
+        self.observer_tau = float(observer_tau)
+        self.dt = float(dt)
+        n = model.M.shape[0]
+        self.d_hat = np.zeros(n)  # (24,) the observer's generalized force d̂, N / N·m
+        self._h = np.zeros(n)  # ĥ + d̂ of this step
+        self._Jtf = np.zeros(n)  # Ĵᵀ F of this step
+        self._M_prev = np.zeros((n, n))
+        self._rhs_prev = np.zeros(n)  # Ĵᵀ F − ĥ of the previous step
+        self._v_prev = np.zeros(n)
+        self._tau_applied = np.zeros(18)
+        self._has_prev = False
         self.qdd_cmd = np.zeros(18)  # (18,) last commanded joint acceleration, rad/s²
         self.a_base = np.zeros(N_BASE)  # (6,) last predicted base acceleration (local)
         # views into the model's preallocated M (24, 24) and h (24,), updated in place
@@ -73,10 +102,34 @@ class ComputedTorque:
         m = self.model
         if self.update_model:
             m.update(state)
+        if self.observer_tau > 0.0:
+            if self._has_prev:
+                _observe(self._M_prev, self._rhs_prev, self._tau_applied, self._v_prev, m.v_pin,
+                         self.dt, min(1.0, self.dt / self.observer_tau), self.d_hat)
+            np.add(m.h, self.d_hat, out=self._h)
+            h = self._h
+        else:
+            h = m.h
         tau, self.qdd_cmd, self.a_base = _p1_kernel(
-            m.M, m.h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q, state.dq,
-            ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv)
+            m.M, h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q, state.dq,
+            ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv, self._Jtf)
+        if self.observer_tau > 0.0:  # this step's model, for the residual of the next
+            np.copyto(self._M_prev, m.M)
+            np.subtract(self._Jtf, m.h, out=self._rhs_prev)
+            np.copyto(self._v_prev, m.v_pin)
+            np.copyto(self._tau_applied, tau)
+            self._has_prev = True
         return tau
+
+    def applied(self, tau: np.ndarray) -> None:
+        """The torques (18,) the plant received this step (P1 + P2 + P3, saturated): the
+        observer's S τ."""
+        np.copyto(self._tau_applied, tau)
+
+    def reset_episode(self) -> None:
+        """A new episode: the observer starts from d̂ = 0."""
+        self.d_hat[:] = 0.0
+        self._has_prev = False
 
     def torques_reference(self, state: State, ref: Reference) -> np.ndarray:
         """:meth:`torques` in numpy (the readable form; tests check the two agree)."""
@@ -94,8 +147,9 @@ class ComputedTorque:
 
 
 @kernel
-def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv):  # pragma: no cover - compiled
-    """(P1 (18,), q̈_cmd (18,), a_b (6,)) of :meth:`ComputedTorque.torques_reference`.
+def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf):  # pragma: no cover
+    """(P1 (18,), q̈_cmd (18,), a_b (6,)) of :meth:`ComputedTorque.torques_reference`; Ĵᵀ F
+    into ``Jtf`` (24,).
 
     M (24, 24), h (24,) model; JL (2, 6, 24) foot Jacobians (LOCAL), Rf (2, 3, 3) foot
     rotations, W (6, 12) corner forces -> foot wrench; cf (2, 4, 3) measured corner forces,
@@ -107,7 +161,7 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv):  # pragma: no
     for i in range(nj):
         qdd[i] = ddq0[i] - kv[i] * (dq[i] - dq0[i]) - kp[i] * (q[i] - q0[i])
     # Ĵᵀ F = Σ_feet J_footᵀ W Rᵀ f (the foot wrench from the corner forces in foot axes)
-    Jtf = np.zeros(M.shape[0])
+    Jtf[:] = 0.0
     fl = np.empty(12)
     for s in range(2):
         for c in range(4):
@@ -138,6 +192,18 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv):  # pragma: no
             acc += M[nb + r, nb + k] * qdd[k]
         tau[r] = acc
     return tau, qdd, a_b
+
+
+@kernel
+def _observe(M, rhs, tau, v_prev, v, dt, alpha, d):  # pragma: no cover - compiled
+    """d += alpha (r − d) in place, r = rhs + S τ − M (v − v_prev) / dt (module docstring)."""
+    n = M.shape[0]
+    nb = n - tau.shape[0]
+    for i in range(n):
+        r = rhs[i] + (tau[i - nb] if i >= nb else 0.0)
+        for j in range(n):
+            r -= M[i, j] * (v[j] - v_prev[j]) / dt
+        d[i] += alpha * (r - d[i])
 
 
 def saturate(tau: np.ndarray, limits: np.ndarray | float) -> tuple[np.ndarray, int]:

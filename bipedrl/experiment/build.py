@@ -216,7 +216,8 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         from bipedrl.control.gains import joint_gains
         from bipedrl.control.tracking import ComputedTorque
 
-        P1 = ComputedTorque(model, *joint_gains(c.gains), update_model=not c.qref)
+        P1 = ComputedTorque(model, *joint_gains(c.gains), update_model=not c.qref,
+                            observer_tau=c.observer_tau, dt=cfg.dt)
     P2: Any = None
     if c.compensator.kind != "none":
         P2 = Compensator(make_learner(cfg), c.compensator.distribution,

@@ -262,6 +262,7 @@ class BipedAgent:
             self.rows[k, _QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[self.perms[self.side]]
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
+        self.ctrl.applied(tau_sat)
         for t0, t1, link, force, point in self.pushes:
             if t0 <= s.t < t1:
                 self.plant.push(link, force, point)

@@ -15,6 +15,11 @@ phase (:func:`push_markdown`). For a sweep over model error and sensor noise
 controller's model, the sensor noise σ), the runs without a fall, the fall time and the ZMP
 error RMS x / y (:func:`model_markdown`).
 
+Jobs that differ in an override other than their seed and their cell's own coordinates (e.g.
+``controller.observer_tau=0,0.05`` swept beside the model errors) are told apart: the
+controller's label carries those overrides (:func:`variant`), so they are never pooled as if
+they were seeds.
+
 Falls are the data here, so jobs that fell are counted, never dropped; jobs that ended with
 ``error``, ``interrupted`` or ``diverged`` or left no summary are listed apart and enter no
 number. Only the report reads this: it needs nothing but the sweep folder.
@@ -35,6 +40,12 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from bipedrl.report.style import DPI  # noqa: E402
+from bipedrl.report.tables import variant  # noqa: E402
+
+SLOPE_KEYS = ("terrain.slope_x_deg", "terrain.slope_y_deg")
+PUSH_KEYS = ("disturbance.test_push",)
+MODEL_KEYS = ("robot.model_error", "robot.model_mass_scale", "robot.model_inertia_scale",
+              "contact.sensor_noise")
 
 COUNTED = ("completed", "fell")
 """Statuses that are outcomes of the experiment (a fall is one); the others are failures."""
@@ -56,6 +67,12 @@ def ci95(x: np.ndarray) -> tuple[float, float]:
     return float(x.mean()), float(t * x.std(ddof=1) / math.sqrt(len(x)))
 
 
+def controller_label(controller: str, job: Path, cell_keys: tuple[str, ...]) -> str:
+    """``controller``, followed by the job's :func:`variant` in parentheses where it has one."""
+    v = variant(job, cell_keys)
+    return f"{controller} ({v})" if v else str(controller)
+
+
 def slope_table(jobs: list[Path]) -> pd.DataFrame:
     """One row per job with a summary: controller, γ1, γ2, seed, status, |ZMP error| RMS."""
     rows = []
@@ -67,7 +84,7 @@ def slope_table(jobs: list[Path]) -> pd.DataFrame:
             s = pd.read_csv(p).iloc[0]
         except Exception:  # noqa: BLE001 - a damaged summary is the load module's warning
             continue
-        rows.append({"job": j.name, "controller": s["controller"],
+        rows.append({"job": j.name, "controller": controller_label(s["controller"], j, SLOPE_KEYS),
                      "slope_x_deg": float(s["slope_x_deg"]),
                      "slope_y_deg": float(s["slope_y_deg"]), "seed": s["seed"],
                      "status": s["status"],
@@ -108,9 +125,10 @@ def push_table(jobs: list[Path]) -> pd.DataFrame:
         if s is None or cfg is None:
             continue
         push = cfg.disturbance.test_push
-        rows.append({"job": j.name, "controller": s["controller"], "status": s["status"],
-                     "impulse": float(push.impulse), "direction": str(push.direction),
-                     "phase": float(push.phase)})
+        name = controller_label(s["controller"], j, PUSH_KEYS)
+        rows.append({"job": j.name, "controller": name,
+                     "status": s["status"], "impulse": float(push.impulse),
+                     "direction": str(push.direction), "phase": float(push.phase)})
     return pd.DataFrame(rows)
 
 
@@ -255,6 +273,7 @@ def model_table(jobs: list[Path]) -> pd.DataFrame:
             row.update(controller=str(s["controller"]), status=str(s["status"]),
                        **{k: float(s[k]) for k in ("fall_time_s", "zmp_err_rms_x",
                                                    "zmp_err_rms_y")})
+        row["controller"] = controller_label(str(row["controller"]), j, MODEL_KEYS)
         rows.append(row)
     return pd.DataFrame(rows)
 

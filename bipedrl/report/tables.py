@@ -11,18 +11,54 @@ KEY_COLUMNS = ["experiment", "controller", "contact", "seed", "status", "slope_x
                "zmp_err_max", "safety_zone_fraction", "min_zmp_margin", "dq_rms_final",
                "impact_peak_fz", "step_length_m", "step_period_s", "real_time_factor"]
 """Columns of the per-run table (units: README column table; lengths m, angles deg)."""
-GROUP_KEYS = ["experiment", "controller", "contact", "slope_x_deg", "slope_y_deg"]
-"""A comparison group: everything but the seed."""
+GROUP_KEYS = ["experiment", "controller", "contact", "slope_x_deg", "slope_y_deg", "variant"]
+"""A comparison group: everything but the seed (``variant``: the run's other overrides)."""
 COMPARE_COLUMNS = ["duration_s", "zmp_err_rms_x", "zmp_err_rms_y", "zmp_err_max",
                    "safety_zone_fraction", "min_zmp_margin", "dq_rms_final", "dqd_rms_final",
                    "impact_peak_fz"]
 
 
+ALWAYS_APART = ("seed", "experiment", "controller")
+"""Override keys that never name a variant (these keys exactly; ``controller.observer_tau`` is
+one): the seed (what a cell pools), the experiment and the controller (named by the label
+itself). Hydra's own (``hydra.*``) never do either."""
+
+
+def variant_items(job: Path, cell_keys: tuple[str, ...] = ()) -> list[str]:
+    """The job's command-line overrides (``.hydra/overrides.yaml``) other than its seed, its
+    experiment, its controller and the keys of its cell (``cell_keys`` and everything under
+    them), sorted; none when there is no overrides file."""
+    from omegaconf import OmegaConf
+
+    try:
+        items = [str(o) for o in OmegaConf.load(job / ".hydra" / "overrides.yaml")]
+    except Exception:  # noqa: BLE001 - no overrides saved: no variant
+        return []
+    kept = []
+    for o in items:
+        key = o.split("=", 1)[0].lstrip("+~")
+        if key in ALWAYS_APART or key.startswith("hydra."):
+            continue
+        if not any(key == k or key.startswith(k + ".") for k in cell_keys):
+            kept.append(o.lstrip("+"))
+    return sorted(kept)
+
+
+def variant(job: Path, cell_keys: tuple[str, ...] = ()) -> str:
+    """:func:`variant_items` joined by ``", "`` (``""``: none)."""
+    return ", ".join(variant_items(job, cell_keys))
+
+
 def load_summaries(runs: list[Path]) -> pd.DataFrame:
+    """summary.csv of each run, with its folder name (``run``) and its :func:`variant` beside
+    the group keys (``variant``: the overrides that are not its seed, experiment, controller,
+    contact model or slope)."""
     frames = []
     for r in runs:
         df = pd.read_csv(r / "summary.csv")
         df.insert(0, "run", r.name)
+        items = variant_items(r, ("terrain.slope_x_deg", "terrain.slope_y_deg"))
+        df["variant"] = ", ".join(o for o in items if not o.startswith("contact="))
         frames.append(df)
     return pd.concat(frames, ignore_index=True)
 
