@@ -134,6 +134,8 @@ CASES = [
     ("loop/rigid/stand_pd", ["experiment=stand", "contact=rigid"]),
     ("loop/footpad/stand_pd", ["experiment=stand"]),
     ("loop/footpad/tracking (flat_halfstep)", ["experiment=flat_halfstep"]),
+    ("loop/footpad/tracking + model-error observer (flat_halfstep)",
+     ["experiment=flat_halfstep", "controller.observer_tau=0.05"]),
     ("loop/footpad/tracking_rl (flat_halfstep)", ["experiment=flat_halfstep",
                                                   "controller=tracking_rl"]),
     ("loop/footpad/hybrid (flat_halfstep)", ["experiment=flat_halfstep", "controller=hybrid"]),

@@ -476,7 +476,7 @@ def test_sweep_report_lists_failed_fell_and_missing_jobs_and_averages_none_of_th
         assert f"`{job}`: {why}" in listed, listed
     row = next(ln for ln in compare.splitlines() if ln.startswith("| stand |"))
     cells = [c.strip() for c in row.strip("|").split("|")]
-    assert cells[5:7] == ["2", "0"]  # n = 2 runs averaged, none fell
+    assert cells[5:8] == ["", "2", "0"]  # no variant; n = 2 runs averaged, none fell
     assert "1e+06" not in compare and "1e6" not in compare
 
 
