@@ -113,6 +113,8 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
     "controller.gains.waist.zeta": (0, 10, "(]", ""),
     "controller.gains.arms.omega_n": (0, 200, "(]", "rad/s"),
     "controller.gains.arms.zeta": (0, 10, "(]", ""),
+    "controller.gains.swing_omega_n": (0, 200, "[]", "rad/s (0 = the legs' poles)"),
+    "controller.gains.swing_force": (0, 1e4, "[]", "N"),
     "controller.compensator.garic.gamma": (0, 1, "[]", ""),
     "controller.compensator.garic.lam": (0, 1, "[]", ""),
     "controller.compensator.garic.lr_critic": (0, 10, "[]", ""),

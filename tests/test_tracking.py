@@ -266,6 +266,30 @@ def test_model_error_observer_finds_the_missing_generalized_force(tmp_path):
         ComputedTorque(truth, np.ones(18), np.ones(18), observer_tau=-1.0)
 
 
+def test_swing_leg_takes_its_own_poles_while_unloaded():
+    """``swing_omega_n``: the leg whose sole carries < ``swing_force`` tracks with the swing
+    poles (its q̈_cmd answers an error with k_p = ω², k_v = 2ζω), the loaded leg and the upper
+    body keep theirs; with both feet loaded nothing changes."""
+    from bipedrl.control.gains import swing_gains
+
+    model = RobotModel(RobotParams())
+    Kp, Kv = joint_gains()
+    p1 = ComputedTorque(model, Kp, Kv, swing=swing_gains(GainConfig(swing_omega_n=25.0)))
+    q0 = standing_posture()
+    s = _empty_state(q0 + 0.01)  # every joint 10 mrad off
+    s.sole_forces[0] = 200.0  # left loaded, right in the air
+    ref = Reference(q0, np.zeros(18), np.zeros(18))
+    p1.torques(s, ref)
+    np.testing.assert_allclose(p1.qdd_cmd[6:12], -625.0 * 0.01)  # right leg: 25²
+    np.testing.assert_allclose(p1.qdd_cmd[:6], -400.0 * 0.01)  # left leg: 20²
+    np.testing.assert_allclose(p1.qdd_cmd[12:], -400.0 * 0.01)
+    assert p1.kv[6] == 50.0 and p1.kv[0] == 40.0
+    s.sole_forces[1] = 200.0  # both loaded: the configured poles again
+    p1.torques(s, ref)
+    np.testing.assert_allclose(p1.qdd_cmd, -400.0 * 0.01)
+    assert swing_gains(GainConfig()) is None  # 0 = the legs' poles
+
+
 def test_p1_stands_on_rigid_contact(tmp_path):
     """PyBullet's rigid contact with last step's forces: stands for 1 s, errors bounded
     (it does not converge and falls later, see the module docstring)."""

@@ -55,6 +55,15 @@ class GainConfig:
     """Waist pitch and roll."""
     arms: PolePlacement = field(default_factory=PolePlacement)
     """Shoulders and elbows."""
+    swing_omega_n: float = 0.0
+    """Natural frequency of a leg whose sole carries less than ``swing_force`` (the swing leg),
+    rad/s, with the legs' ζ; 0 = the legs' poles. The swing leg carries no load and its own
+    tracking error sets the landing: on the 3° downhill its sole ran 0.4 → 1.4 mm below q_ref's
+    target over the last 70 ms and touched down ≈ 25 ms early. 25 rad/s (stance legs at 20)
+    measured: hybrid 10-step walks on 61 of 75 slope cells × seeds (|γ1| ≤ 3°, |γ2| ≤ 2°, seeds
+    0–4) against 52, the 3° downhill 8 of 15 against 0; at 35 rad/s 21 of 45 (seeds 0–2)."""
+    swing_force: float = 20.0
+    """Sole force below which a leg takes ``swing_omega_n``, N."""
 
 
 def per_group(values: dict[str, float]) -> np.ndarray:
@@ -63,6 +72,13 @@ def per_group(values: dict[str, float]) -> np.ndarray:
     if missing:
         raise KeyError(f"missing joint groups {sorted(missing)}; valid groups: {GROUPS}")
     return np.array([float(values[g]) for g in JOINT_GROUP])
+
+
+def swing_gains(cfg: GainConfig) -> tuple[float, float] | None:
+    """(k_p, k_v) of an unloaded leg (``swing_omega_n``), or None when it keeps the legs'."""
+    if cfg.swing_omega_n <= 0.0:
+        return None
+    return gains(cfg.swing_omega_n, cfg.legs.zeta)
 
 
 def joint_gains(cfg: GainConfig | None = None) -> tuple[np.ndarray, np.ndarray]:

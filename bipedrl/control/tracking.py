@@ -68,13 +68,18 @@ class ComputedTorque:
     """
 
     def __init__(self, model: RobotModel, kp: np.ndarray, kv: np.ndarray,
-                 update_model: bool = True, observer_tau: float = 0.0, dt: float = 1e-3):
+                 update_model: bool = True, observer_tau: float = 0.0, dt: float = 1e-3,
+                 swing: tuple[float, float] | None = None, swing_force: float = 20.0):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (18,)).copy()
         self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (18,)).copy()
         if np.any(self.kp <= 0.0) or np.any(self.kv <= 0.0):
             raise ValueError("Kp and Kv must be positive (f(s) = s² + kv s + kp stable)")
         self.update_model = update_model
+        # the swing leg's poles (k_p, k_v) while its sole carries < swing_force (None: the legs')
+        self.swing = None if swing is None else (float(swing[0]), float(swing[1]))
+        self.swing_force = float(swing_force)
+        self._kp0, self._kv0 = self.kp.copy(), self.kv.copy()
         if observer_tau < 0.0 or not dt > 0.0:
             raise ValueError(f"observer_tau must be >= 0 (0 = off) and dt > 0, got "
                              f"{observer_tau}, {dt}")
@@ -110,6 +115,8 @@ class ComputedTorque:
             h = self._h
         else:
             h = m.h
+        if self.swing is not None:
+            self._swing_gains(state)
         tau, self.qdd_cmd, self.a_base = _p1_kernel(
             m.M, h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q, state.dq,
             ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv, self._Jtf)
@@ -120,6 +127,18 @@ class ComputedTorque:
             np.copyto(self._tau_applied, tau)
             self._has_prev = True
         return tau
+
+    def _swing_gains(self, state: State) -> None:
+        """Kp, Kv of this step: each leg whose sole carries < ``swing_force`` takes the swing
+        poles, the others the configured ones."""
+        assert self.swing is not None
+        kp, kv = self.swing
+        fz = state.foot_normal_force()
+        for i, legs in enumerate((slice(0, 6), slice(6, 12))):
+            if fz[i] < self.swing_force:
+                self.kp[legs], self.kv[legs] = kp, kv
+            else:
+                self.kp[legs], self.kv[legs] = self._kp0[legs], self._kv0[legs]
 
     def applied(self, tau: np.ndarray) -> None:
         """The torques (18,) the plant received this step (P1 + P2 + P3, saturated): the

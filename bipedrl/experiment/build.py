@@ -213,11 +213,12 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
 
         P1 = JointPD(c, model)
     else:
-        from bipedrl.control.gains import joint_gains
+        from bipedrl.control.gains import joint_gains, swing_gains
         from bipedrl.control.tracking import ComputedTorque
 
         P1 = ComputedTorque(model, *joint_gains(c.gains), update_model=not c.qref,
-                            observer_tau=c.observer_tau, dt=cfg.dt)
+                            observer_tau=c.observer_tau, dt=cfg.dt,
+                            swing=swing_gains(c.gains), swing_force=c.gains.swing_force)
     P2: Any = None
     if c.compensator.kind != "none":
         P2 = Compensator(make_learner(cfg), c.compensator.distribution,
