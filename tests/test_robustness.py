@@ -153,9 +153,12 @@ def test_sweep_tables_keep_other_overrides_apart(tmp_path: Path) -> None:
         _model_job(tmp_path, f"{s}_off", "hybrid", "trunk", 1.2, 0.0, s, "fell", fall=5.8,
                    extra=("controller.observer_tau=0",))
         _model_job(tmp_path, f"{2 + s}_on", "hybrid", "trunk", 1.2, 0.0, s, "completed",
-                   ex=0.05, extra=("controller.observer_tau=0.05",))
+                   ex=0.05, extra=("controller.observer_tau=0.05", f"recording.mcap={s == 0}"))
     assert variant(tmp_path / "0_off", ("robot.model_error", "contact.sensor_noise")) == \
         "controller.observer_tau=0"
+    # how a run is recorded is no variant: the two seeds of "on" differ in it and still pool
+    assert variant(tmp_path / "2_on", ("robot.model_error", "contact.sensor_noise")) == \
+        "controller.observer_tau=0.05"
     md = robustness.model_markdown(robustness.model_table(sorted(tmp_path.iterdir())))
     assert "| hybrid (controller.observer_tau=0) | trunk mass ×1.2 | 0 N | 0 / 2 |" in md
     assert "| hybrid (controller.observer_tau=0.05) | trunk mass ×1.2 | 0 N | 2 / 2 |" in md

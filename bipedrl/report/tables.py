@@ -21,7 +21,11 @@ COMPARE_COLUMNS = ["duration_s", "zmp_err_rms_x", "zmp_err_rms_y", "zmp_err_max"
 ALWAYS_APART = ("seed", "experiment", "controller")
 """Override keys that never name a variant (these keys exactly; ``controller.observer_tau`` is
 one): the seed (what a cell pools), the experiment and the controller (named by the label
-itself). Hydra's own (``hydra.*``) never do either."""
+itself). Hydra's own and the recording's (:data:`NEVER_A_VARIANT`) never do either."""
+
+
+NEVER_A_VARIANT = ("hydra.", "hydra/", "recording.")
+"""Override prefixes that change how a run is launched or recorded, not what it measures."""
 
 
 def variant_items(job: Path, cell_keys: tuple[str, ...] = ()) -> list[str]:
@@ -37,7 +41,7 @@ def variant_items(job: Path, cell_keys: tuple[str, ...] = ()) -> list[str]:
     kept = []
     for o in items:
         key = o.split("=", 1)[0].lstrip("+~")
-        if key in ALWAYS_APART or key.startswith("hydra."):
+        if key in ALWAYS_APART or key.startswith(NEVER_A_VARIANT):
             continue
         if not any(key == k or key.startswith(k + ".") for k in cell_keys):
             kept.append(o.lstrip("+"))
