@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -207,7 +208,8 @@ def maps(df: pd.DataFrame, out: Path) -> list[Path]:
             ax.set_yticks(range(len(gy)), [f"{y:g}" for y in gy])
             ax.set_xlabel("γ1 = slope_x [deg]")
             ax.set_ylabel("γ2 = slope_y [deg]")
-            ax.set_title(c)
+            lines = str(c).replace(" (", "\n(", 1).split("\n")  # the variant on its own lines
+            ax.set_title("\n".join(w for ln in lines for w in textwrap.wrap(ln, 36)), fontsize=9)
         fig.suptitle(f"Robustness over slopes: {title}{unit} (one scale for all panels)")
         fig.tight_layout()
         if im is not None:  # its own axis right of the panels, after the layout
