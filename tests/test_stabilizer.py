@@ -274,7 +274,7 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     then lands where it is aimed, not 3 mm lower); with the correction off they stay apart."""
     import dataclasses
 
-    from bipedrl.control.stabilizer import LEGS
+    from bipedrl.robot.joints import LEG_SLICES as LEGS
 
     cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
                     "controller.qref=true")

@@ -66,9 +66,9 @@ from bipedrl.gait.ik import hip_offsets, leg_ik
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.frames import quat_to_matrix
+from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
-LEGS = (slice(0, 6), slice(6, 12))  # URDF joints of the left and right leg
 ANKLE_PITCH = (4, 10)
 ANKLE_ROLL = (5, 11)
 
@@ -451,7 +451,7 @@ class FootholdStabilizer:
             ankle = p_t + self.ankle_h * R_t[:, 2]
             if _leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
                            self._L[0], self._L[1], self._L[2], self._leg):
-                q[LEGS[i]] = self._leg
+                q[LEG_SLICES[i]] = self._leg
             # (unreachable: the leg stays on its nominal angles this step)
         self._cop_control(state, k, single)
         q[list(ANKLE_PITCH)] += self.ankle[:, 0]

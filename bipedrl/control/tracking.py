@@ -55,6 +55,7 @@ import numpy as np
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, RobotModel
 from bipedrl.model.linalg import cholesky_solve
+from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
 
@@ -134,7 +135,7 @@ class ComputedTorque:
         assert self.swing is not None
         kp, kv = self.swing
         fz = state.foot_normal_force()
-        for i, legs in enumerate((slice(0, 6), slice(6, 12))):
+        for i, legs in enumerate(LEG_SLICES):
             if fz[i] < self.swing_force:
                 self.kp[legs], self.kv[legs] = kp, kv
             else:
@@ -218,10 +219,13 @@ def _observe(M, rhs, tau, v_prev, v, dt, alpha, d):  # pragma: no cover - compil
     """d += alpha (r − d) in place, r = rhs + S τ − M (v − v_prev) / dt (module docstring)."""
     n = M.shape[0]
     nb = n - tau.shape[0]
+    dv = np.empty(n)
+    for j in range(n):
+        dv[j] = v[j] - v_prev[j]
     for i in range(n):
         r = rhs[i] + (tau[i - nb] if i >= nb else 0.0)
         for j in range(n):
-            r -= M[i, j] * (v[j] - v_prev[j]) / dt
+            r -= M[i, j] * dv[j] / dt
         d[i] += alpha * (r - d[i])
 
 

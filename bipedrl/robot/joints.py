@@ -79,6 +79,10 @@ assert len(URDF_JOINTS) == N_JOINTS
 
 URDF_INDEX = {name: i for i, name in enumerate(URDF_JOINTS)}
 
+LEG_SLICES = (slice(0, 6), slice(6, 12))
+"""The URDF-order joints of the left and of the right leg (pelvis down to the ankle roll)."""
+assert all(URDF_JOINTS[s][0].endswith("hip_roll") for s in LEG_SLICES)
+
 
 def joint_kind(name: str) -> str:
     """'left_knee' -> 'knee', 'waist_roll' -> 'waist_roll'."""

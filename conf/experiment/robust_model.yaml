@@ -5,7 +5,8 @@
 # P1's model-error observer off and on (controller.observer_tau = 0 / 0.05 s).
 # One group at a time: 7 model cells (exact, trunk / legs / arms × 0.8, 1.2) × 2 noise levels
 # × 2 observer settings = 28 walks per controller.
-# `bipedrl run -m experiment=robust_model controller=tracking,hybrid` runs them (add seed=0,1,2 for intervals over seeds, hydra/launcher=joblib to use the cores);
+# `bipedrl run -m experiment=robust_model controller=tracking,hybrid` runs them (add
+# seed=0,1,2 for intervals over seeds, hydra/launcher=joblib to use the cores);
 # `bipedrl report` on the sweep folder tabulates survival, fall time and the ZMP error per
 # controller and cell (bipedrl/report/robustness.py).
 defaults:
