@@ -335,3 +335,35 @@ def test_foot_force_difference_control_loads_the_light_foot(tmp_path) -> None:
     r0 = qr.reference(s, ref)
     assert fdc > 0.0
     assert np.asarray(r.q0)[3] < np.asarray(r0.q0)[3]  # left knee less bent (URDF 3)
+
+
+@pytest.mark.parametrize("over", [
+    # the 2 cm pit: a late foot's descent, the P3 displacement, the swing poles' late landing
+    ("experiment=flat_halfstep", "terrain.height_step.step=1",
+     "terrain.height_step.height=-0.02", "duration=1.0", "gait.halfstep_ds_tail=0.15"),
+    # the slope: the start pose blended in, the ground under each foot, weight transfers;
+    # force difference control and the pelvis position measured for the swing leg
+    ("experiment=slope_3deg", "duration=1.0", "controller.stabilizer.k_fdc=4e-5",
+     "controller.stabilizer.swing_position_measured=true"),
+])
+def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -> None:
+    """The footholds q_ref after its first step runs in one compiled pass
+    (``_footholds_kernel``); the numpy step (``compiled = False``) is its readable form. Through
+    a landing both give the same q_ref, q̇_ref, ZMP targets and so the same run, to the bit."""
+    refs: dict[bool, list[np.ndarray]] = {}
+    for compiled in (False, True):
+        cfg, b = _built(tmp_path / str(compiled), "controller=hybrid", *over)
+        b.controller.qref.compiled = compiled
+        rows: list[np.ndarray] = []
+
+        def each(k, s, ctrl, rows=rows):
+            r, qr = ctrl.ref, ctrl.qref
+            rows.append(np.concatenate([r.q0, r.dq0, r.zmp0, qr.p_d, qr.xi_err, qr.ankle.ravel(),
+                                        qr.offset, s.q, s.base_pos]))
+
+        _loop(cfg, b, int(round(cfg.duration / cfg.dt)), each)
+        refs[compiled] = rows
+    a, c = np.array(refs[False]), np.array(refs[True])
+    assert a.shape == c.shape and len(a) == 1000
+    assert np.array_equal(a, c)  # bit for bit, not approximately
+    assert np.abs(a[:, :18] - a[0, :18]).max() > 0.05  # the references moved (a step was taken)

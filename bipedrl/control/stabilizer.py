@@ -275,6 +275,11 @@ class FootholdStabilizer:
         self.p2_weight = 1.0  # P2 is not faded by the phase here (GatedCompensator's interface)
         self.p2_on = False  # set by the controller when a P2 is in the mix
         self._phase = DebouncedContact(cfg.touchdown_force, cfg.liftoff_force, cfg.debounce)
+        self.compiled = True
+        """Every step after the first in one compiled pass (False: the numpy step)."""
+        self._settings_of: StabilizerConfig | None = None
+        self._settings = np.zeros(17)
+        self._flags = np.zeros(4, dtype=np.bool_)
         self.reset_episode()
 
     @property
@@ -289,9 +294,10 @@ class FootholdStabilizer:
         self.hold_delta = np.zeros(2)  # pad deflection at the latch, m
         self.sole_f = np.zeros((2, 3))  # low-passed measured soles
         self.offset = np.zeros(3)  # foothold offset of the nominal motion, m
-        self.late: list[np.ndarray | None] = [None, None]  # where a late descent started
+        self._late_on = np.zeros(2, dtype=np.bool_)  # the foot is in a late descent
+        self._late_p = np.zeros((2, 3))  # where its late descent started, world
         self.descent = np.zeros(2)
-        self.swung = [False, False]  # the foot's nominal swing has started since it landed
+        self._swung = np.zeros(2, dtype=np.bool_)  # its nominal swing started since it landed
         self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
         self.xi_err = np.zeros(2)
         self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
@@ -326,8 +332,8 @@ class FootholdStabilizer:
         for i in (0, 1):  # foot by foot: a latch reads the other foot's contact as it is then
             if self._phase.update_foot(i, fz[i]) and self.contact[i]:
                 self._latch(i, state, p, R)
-                self.late[i] = None
-                self.swung[i] = False
+                self._late_on[i] = False
+                self._swung[i] = False
 
     def _latch(self, i: int, state: State, p: np.ndarray, R: np.ndarray) -> None:
         assert self.hold_p is not None
@@ -388,6 +394,69 @@ class FootholdStabilizer:
         self._contacts(state, k, p_meas, R_meas)
         if c.ground_estimate:
             self._ground(state, first)
+        if (first or not self.compiled or self._mod_prev is None
+                or (self.pelvis_err is None and c.swing_pelvis_tau > 0.0)):  # (re)starts
+            return self._step_numpy(state, ref, k, kk, first)
+        return self._step_compiled(state, ref, k, kk)
+
+    def _step_compiled(self, state: State, ref: Reference, k: int, kk: int) -> Reference:
+        """:meth:`_step_numpy` after the first step, in one compiled pass
+        (:func:`_footholds_kernel`: the same arithmetic in the same order, the small matrix
+        products by the same BLAS as numpy's — bit for bit the numpy step, tested)."""
+        c = self.cfg
+        assert self._start is not None and self.hold_p is not None
+        if c.k_fdc > 0.0:
+            self._force_difference(state, k)
+        if self._settings_of is not c:  # the settings as the kernel reads them (cfg may change)
+            self._kernel_settings(c)
+        single = bool(self.contact[0]) != bool(self.contact[1])
+        own_off = self.p2_on and self.absorbs_p2 and single and not c.cop_with_p2
+        gains = self._no_gains if own_off else self._k_cop  # :meth:`_cop_gains`
+        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        a = math.exp(-state.t / c.tau_start)
+        R_pel = self._R_base[k] @ pin.exp3(a * self._start[1])
+        R_base = _quat_matrix(state.base_quat)
+        pin.centerOfMass(self.m.model, self._data, self.m.q_pin, self.m.v_pin, False)
+        q0 = np.asarray(ref.q0, float)
+        q, qd = q0.copy(), np.empty(18)
+        self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
+        assert self._mod_prev is not None
+        pe = self.pelvis_err if self.pelvis_err is not None else np.zeros(3)
+        g = self.gait
+        _footholds_kernel(k, kk, g.foot_pos, g.left_weight, g.base_pos, g.com, g.zmp_model,
+                          self._R_feet, self._swing_nom, g.sole_forces0, state.base_pos,
+                          R_base, R_pel,
+                          a, self._start[0], self._data.com[0], self._data.vcom[0],
+                          state.sole_forces, state.corner_points,
+                          self.contact, self.hold_p, self.hold_R, self.hold_delta, self.sole_f,
+                          self.offset, pe, self._late_on, self._late_p, self.descent,
+                          self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev,
+                          self._qd_mod, self.hips, self._settings, self._flags, gains,
+                          float(k_dcm), q0, np.asarray(ref.dq0, float), q, qd, self.xi_err,
+                          self.zmp0, self.p_d)
+        return Reference(q0=q, dq0=qd, ddq0=ref.ddq0, zmp0=self.zmp0,
+                         sole_forces0=ref.sole_forces0, support=ref.support,
+                         F0_landing=ref.F0_landing)
+
+    def _kernel_settings(self, c: StabilizerConfig) -> None:
+        """The settings as :func:`_footholds_kernel` reads them, from ``c`` (the config may be
+        replaced between steps: rebuilt when it is)."""
+        self._settings_of = c
+        self._settings = np.array([
+            self.dt, self.omega, c.tau_foothold, c.swing_pelvis_tau, c.pad_k, c.pad_thickness,
+            self.ankle_h, c.descent_speed, c.qd_filter, *self._L, c.cop_margin,
+            c.touchdown_force, c.tau_ankle, c.tau_ankle_swing, c.ankle_max], float)
+        self._flags = np.array([c.pad_feedforward, c.swing_from_measured,
+                                c.swing_position_measured, c.swing_pelvis_tau > 0.0])
+        self._k_cop = np.asarray(c.k_cop, float)
+        self._no_gains = np.zeros(2)
+
+    def _step_numpy(self, state: State, ref: Reference, k: int, kk: int,
+                    first: bool) -> Reference:
+        """The step after the contacts in numpy: the readable form (and the first step, which
+        also takes the start pose); :meth:`_step_compiled` is the same step compiled."""
+        c, g, dt = self.cfg, self.gait, self.dt
+        assert self.hold_p is not None
         fp = g.foot_pos[k]  # (2, 3) nominal soles (flat ground)
         # the nominal motion follows the held feet (by the nominal share of the load)
         if self.contact.all():
@@ -430,7 +499,7 @@ class FootholdStabilizer:
             e = state.base_pos - p_pel
             if self.pelvis_err is None:
                 self.pelvis_err = e.copy()
-            if self.late[0] is None and self.late[1] is None:  # frozen in a late descent
+            if not (self._late_on[0] or self._late_on[1]):  # frozen in a late descent
                 self.pelvis_err += (dt / c.swing_pelvis_tau) * (e - self.pelvis_err)
             p_swing = p_pel + self.pelvis_err
         if c.k_fdc > 0.0:
@@ -497,15 +566,14 @@ class FootholdStabilizer:
         p = ground + Rg @ rel
         R = Rg @ R_rel
         if self._swing_nom[k] == i:
-            self.swung[i] = True
-        elif self.swung[i]:  # its nominal swing is over: descend until it lands
-            if self.late[i] is None:
-                self.late[i] = p.copy()
+            self._swung[i] = True
+        elif self._swung[i]:  # its nominal swing is over: descend until it lands
+            if not self._late_on[i]:
+                self._late_on[i] = True
+                self._late_p[i] = p
                 self.descent[i] = 0.0
             self.descent[i] += c.descent_speed * self.dt
-            late = self.late[i]
-            assert late is not None
-            p = late - self.descent[i] * Rg[:, 2]
+            p = self._late_p[i] - self.descent[i] * Rg[:, 2]
         return p, R
 
     @property
@@ -602,6 +670,128 @@ def _cop_kernel(F, P, F0, contact, xi, gains, k_dcm, margin, f_min, dt, tau, tau
                 ankle[i, a] -= dt * ankle[i, a] / tau_swing
         for a in range(2):
             ankle[i, a] = min(max(ankle[i, a], -ankle_max), ankle_max)
+
+
+@kernel
+def _defl(F, k, t):  # pragma: no cover - compiled
+    """:meth:`FootholdStabilizer._deflection` of one sole's forces F (4,)."""
+    d = 0.0
+    for j in range(F.shape[0]):
+        f = max(F[j], 0.0)
+        d += f / (k + f / t)
+    return d / F.shape[0]
+
+
+@kernel
+def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_plan, R_feet,
+                      swing_nom, F0, base_pos, R_base, R_pel, a, start_p, com, vcom, F, P,
+                      contact,
+                      hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err, late_on, late_p,
+                      descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod, hips, st, flags,
+                      gains, k_dcm, q0, dq0, q, qd, xi_err, zmp0, p_d):  # pragma: no cover
+    """:meth:`FootholdStabilizer._step_numpy` (not the first step) in one pass: the state
+    arrays in place; ``com``, ``vcom`` (3,) the measured COM and its velocity; q (18,) enters
+    as a copy of q0 and leaves as q_ref; qd (18,), xi_err, zmp0, p_d (2,) are written.
+    ``st``: the settings (dt, ω, tau_foothold, swing_pelvis_tau, pad k, pad thickness, ankle
+    height, descent speed, qd_filter, L1, L2, L3, cop_margin, touch-down force, tau_ankle,
+    tau_ankle_swing, ankle_max); ``flags``: pad_feedforward, swing_from_measured,
+    swing_position_measured, swing_pelvis_tau > 0. Each operation is
+    the numpy step's, in its order; the matrix products are ``np.dot`` (the BLAS numpy uses)."""
+    dt, omega, tau_fh, tau_pe, pk, pt = st[0], st[1], st[2], st[3], st[4], st[5]
+    ankle_h, v_desc, qd_filter, L1, L2, L3 = st[6], st[7], st[8], st[9], st[10], st[11]
+    fp = foot_pos[k]
+    w = np.empty(2)
+    if contact[0] and contact[1]:
+        w[0] = left_weight[k]
+        w[1] = 1.0 - left_weight[k]
+    elif contact[0]:
+        w[0], w[1] = 1.0, 0.0
+    else:
+        w[0], w[1] = 0.0, 1.0
+    target = np.dot(w, hold_p - fp)
+    x0 = base_plan[k, 0] + target[0]
+    x1 = base_plan[k, 1] + target[1]
+    z = 0.0
+    for i in range(2):
+        if w[i] > 0.0:
+            n = hold_R[i, :, 2]
+            p = hold_p[i]
+            z += w[i] * (p[2] - (n[0] * (x0 - p[0]) + n[1] * (x1 - p[1])) / n[2])
+    target[2] = z
+    b = dt / tau_fh
+    for r in range(3):
+        offset[r] += b * (target[r] - offset[r])
+    dto = dt * omega
+    for r in range(2):
+        xi0 = com_plan[kk, r] + offset[r] + (com_plan[kk + 1, r] - com_plan[kk, r]) / dto
+        xi_err[r] = (com[r] + vcom[r] / omega) - xi0  # the measured DCM − ξ_0
+        zmp0[r] = zmp_plan[k, r] + offset[r]
+        p_d[r] = zmp0[r] + k_dcm * xi_err[r]
+    p_pel = np.empty(3)
+    for r in range(3):
+        p_pel[r] = (base_plan[k, r] + offset[r]) + a * start_p[r]
+    p_swing = p_pel
+    if flags[3]:
+        if not (late_on[0] or late_on[1]):
+            b = dt / tau_pe
+            for r in range(3):
+                pelvis_err[r] += b * ((base_pos[r] - p_pel[r]) - pelvis_err[r])
+        p_swing = p_pel + pelvis_err
+    leg = np.empty(6)
+    for i in range(2):
+        if contact[i]:
+            R_t = hold_R[i]
+            n_i = R_t[:, 2]
+            p_t = hold_p[i].copy()
+            if flags[0]:
+                s = _defl(F0[k, i], pk, pt) - hold_delta[i]
+                for r in range(3):
+                    p_t[r] -= s * n_i[r]
+            s3 = (0.5 - i) * fdc
+            for r in range(3):
+                p_t[r] += p3_dz[i] * n_i[r]
+            for r in range(3):
+                p_t[r] -= s3 * n_i[r]
+            pp, Rp = p_pel, R_pel
+        else:  # FootholdStabilizer._swing_target
+            j = 1 - i
+            Rg = hold_R[j]
+            Rj = R_feet[k, j]
+            rel = np.dot(Rj.T, fp[i] - fp[j])
+            R_rel = np.dot(Rj.T, R_feet[k, i])
+            dj = _defl(F[j], pk, pt)
+            p_t = (sole_f[j] + dj * Rg[:, 2]) + np.dot(Rg, rel)
+            R_t = np.dot(Rg, R_rel)
+            if swing_nom[k] == i:
+                swung[i] = True
+            elif swung[i]:
+                if not late_on[i]:
+                    late_on[i] = True
+                    late_p[i] = p_t
+                    descent[i] = 0.0
+                descent[i] += v_desc * dt
+                p_t = late_p[i] - descent[i] * Rg[:, 2]
+            if flags[1]:
+                pp = base_pos if flags[2] else p_swing
+                Rp = R_base
+            else:
+                pp, Rp = p_swing, R_pel
+        ank = p_t + ankle_h * R_t[:, 2]
+        if _leg_kernel(hips[i], Rp, pp, ank, R_t, L1, L2, L3, leg):
+            for r in range(6):
+                q[6 * i + r] = leg[r]
+    _cop_kernel(F, P, F0[k], contact, xi_err, gains, k_dcm, st[12], st[13], dt, st[14],
+                st[15], st[16], ankle)
+    q[4] += ankle[0, 0]
+    q[10] += ankle[1, 0]
+    q[5] += ankle[0, 1]
+    q[11] += ankle[1, 1]
+    beta = dt / (qd_filter + dt)
+    for r in range(18):
+        mod = q[r] - q0[r]
+        qd_mod[r] += beta * ((mod - mod_prev[r]) / dt - qd_mod[r])
+        mod_prev[r] = mod
+        qd[r] = dq0[r] + qd_mod[r]
 
 
 __all__ = ["FootholdStabilizer", "StabilizerConfig", "centre_of_pressure", "leg_angles", "tilt"]
