@@ -18,12 +18,17 @@ handed over to the kinematic COM task of q_ref through the weight transfer:
 
 from __future__ import annotations
 
-import dataclasses
+import copy
 import math
 
 import numpy as np
 
 from bipedrl.state import Reference, State
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of one float (nan stays nan), without numpy's call."""
+    return x if x != x else min(max(x, lo), hi)
 
 
 class GatedCompensator:
@@ -66,13 +71,15 @@ class GatedCompensator:
         fz = state.foot_normal_force()
         s2 = state
         if double:
-            w = 1.0 if keep else float(np.clip(1.0 - fz.min() / (0.3 * fz.sum()), 0.0, 1.0))
-            s2 = dataclasses.replace(state, support="left" if fz[0] >= fz[1] else "right")
+            f0, f1 = float(fz[0]), float(fz[1])
+            w = 1.0 if keep else _clip(1.0 - min(f0, f1) / (0.3 * (f0 + f1)), 0.0, 1.0)
+            s2 = copy.copy(state)  # the same State, on the more loaded foot
+            s2.support = "left" if f0 >= f1 else "right"
         else:
             w = 1.0
         if qref is not None:
             w *= qref.p2_weight
-        self.k += float(np.clip(w - self.k, -self.step, self.step))
+        self.k += _clip(w - self.k, -self.step, self.step)
         if double and not keep:  # held from the touch-down, fading
             self.P2.R = math.nan
             return self.k * self.tau
@@ -81,7 +88,8 @@ class GatedCompensator:
             return np.zeros(18)
         ref2 = ref
         if qref is not None and qref.cfg.zmp_to_p2:  # the ZMP to p_d
-            ref2 = dataclasses.replace(ref, zmp0=qref.p_d)
+            ref2 = copy.copy(ref)
+            ref2.zmp0 = qref.p_d
         self.tau = self.P2.torques(s2, ref2)
         return self.k * self.tau
 
