@@ -19,11 +19,16 @@ handed over to the kinematic COM task of q_ref through the weight transfer:
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 
 import numpy as np
 
 from bipedrl.state import Reference, State
+
+# the gate builds P2's Reference field by field (faster than dataclasses.replace): every field
+assert [f.name for f in dataclasses.fields(Reference)] == [
+    "q0", "dq0", "ddq0", "zmp0", "sole_forces0", "support", "F0_landing"]
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -69,12 +74,9 @@ class GatedCompensator:
         keep = qref is not None and qref.cfg.p2_in_double
         double = state.support == "double"
         fz = state.foot_normal_force()
-        s2 = state
+        f0, f1 = float(fz[0]), float(fz[1])
         if double:
-            f0, f1 = float(fz[0]), float(fz[1])
             w = 1.0 if keep else _clip(1.0 - min(f0, f1) / (0.3 * (f0 + f1)), 0.0, 1.0)
-            s2 = copy.copy(state)  # the same State, on the more loaded foot
-            s2.support = "left" if f0 >= f1 else "right"
         else:
             w = 1.0
         if qref is not None:
@@ -86,10 +88,15 @@ class GatedCompensator:
         if self.k <= 0.0:
             self.P2.R = math.nan
             return np.zeros(18)
+        s2 = state
+        if double:  # (p2_in_double) the same State, on the more loaded foot
+            s2 = copy.copy(state)
+            s2.support = "left" if f0 >= f1 else "right"
         ref2 = ref
         if qref is not None and qref.cfg.zmp_to_p2:  # the ZMP to p_d
-            ref2 = copy.copy(ref)
-            ref2.zmp0 = qref.p_d
+            ref2 = Reference(q0=ref.q0, dq0=ref.dq0, ddq0=ref.ddq0, zmp0=qref.p_d,
+                             sole_forces0=ref.sole_forces0, support=ref.support,
+                             F0_landing=ref.F0_landing)
         self.tau = self.P2.torques(s2, ref2)
         return self.k * self.tau
 
