@@ -132,6 +132,17 @@ class StabilizerConfig(SensedContactConfig):
     qd_filter: float = 0.002
     """Low-pass of d/dt (q_ref − q0) in q̇_ref, s (10 ms: the flat walk had 33 / 20 mm of ZMP
     error against 19 / 12 mm)."""
+    swing_qdd: bool = False
+    """Feed the swing leg's q̈ of its modification forward: q̈_ref = q̈0 + d/dt of the
+    (low-passed) d/dt (q_ref − q0) on the leg whose foot is in the air, ``swing_qdd_settle``
+    after its lift-off and outside a late descent (else q̈0 alone). On a slope the swing path in
+    the support sole's frame is the flat plan's turned by the slope, and P1 at ω_n tracks a
+    missing acceleration a with an error a / ω_n²."""
+    swing_qdd_filter: float = 0.005
+    """Low-pass of that second derivative, s."""
+    swing_qdd_settle: float = 0.03
+    """Time after a lift-off before the swing leg's q̈ feed-forward starts, s (the references
+    jump at the held / swing switch)."""
     p2_mode: str = "reference"
     """How P2's torques act (Sect. 4.4): ``reference`` — q_ref takes P2's ankle torques as
     rates of the ankle references, Δθ̇ = P̂2 / ``p2_damping`` (and the own CoP loop of
@@ -156,7 +167,7 @@ class StabilizerConfig(SensedContactConfig):
     def __post_init__(self) -> None:
         super().__post_init__()  # com_height, pad estimate, contact thresholds, debounce
         for key in ("tau_ankle", "tau_ankle_swing", "tau_foothold", "tau_sole", "tau_start",
-                    "tau_ground", "qd_filter"):
+                    "tau_ground", "qd_filter", "swing_qdd_filter"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"StabilizerConfig.{key} must be > 0, got {getattr(self, key)}")
         if len(self.k_cop) != 2:
@@ -308,6 +319,9 @@ class FootholdStabilizer:
         self._start: tuple[np.ndarray, np.ndarray] | None = None  # start pose − nominal
         self._mod_prev: np.ndarray | None = None
         self._qd_mod = np.zeros(18)
+        self._qd_mod_prev = np.zeros(18)
+        self._qdd_mod = np.zeros(18)
+        self._swing_age = [0, 0]  # control steps each foot has been in the air
 
     # --- sensing ------------------------------------------------------------------------
     def soles(self) -> tuple[np.ndarray, np.ndarray]:
@@ -396,8 +410,29 @@ class FootholdStabilizer:
             self._ground(state, first)
         if (first or not self.compiled or self._mod_prev is None
                 or (self.pelvis_err is None and c.swing_pelvis_tau > 0.0)):  # (re)starts
-            return self._step_numpy(state, ref, k, kk, first)
-        return self._step_compiled(state, ref, k, kk)
+            r = self._step_numpy(state, ref, k, kk, first)
+        else:
+            r = self._step_compiled(state, ref, k, kk)
+        if c.swing_qdd:
+            self._swing_feedforward(r, first)
+        return r
+
+    def _swing_feedforward(self, r: Reference, first: bool) -> None:
+        """``swing_qdd``: the swing leg's q̈_ref gets d/dt of the low-passed d/dt (q_ref − q0)."""
+        c, dt = self.cfg, self.dt
+        raw = np.zeros(18) if first else (self._qd_mod - self._qd_mod_prev) / dt
+        self._qd_mod_prev = self._qd_mod.copy()
+        self._qdd_mod += dt / (c.swing_qdd_filter + dt) * (raw - self._qdd_mod)
+        settle = int(round(c.swing_qdd_settle / dt))
+        qdd = None
+        for i in (0, 1):
+            self._swing_age[i] = 0 if self.contact[i] else self._swing_age[i] + 1
+            if self._swing_age[i] > settle and not self._late_on[i]:
+                if qdd is None:
+                    qdd = np.array(r.ddq0, float)
+                qdd[LEG_SLICES[i]] += self._qdd_mod[LEG_SLICES[i]]
+        if qdd is not None:
+            r.ddq0 = qdd
 
     def _step_compiled(self, state: State, ref: Reference, k: int, kk: int) -> Reference:
         """:meth:`_step_numpy` after the first step, in one compiled pass
