@@ -45,8 +45,10 @@ pelvis pose and two foot poses. What each part is for was measured on the flat 1
   ``tau_start``.
 
 P1 tracks q_ref (eq. 3 with q_ref in place of q0); q̇_ref = q̇0 + d/dt (q_ref − q0)
-low-passed with ``qd_filter``, q̈_ref = q̈0 (the derivatives of q_ref itself, once and twice,
-were measured worse: the flat walk fell at 5.4 s).
+low-passed with ``qd_filter``, q̈_ref = q̈0 plus, on the swing leg from shortly after its
+lift-off (``swing_qdd``), d/dt of that low-passed rate (the derivatives of q_ref itself, once
+and twice, were measured worse: the flat walk fell at 5.4 s; the second derivative on every
+leg jumps where a foot is latched).
 
 The controller sees only :class:`~bipedrl.state.State` (the
 sole sensors, the joints, the base) and its own model; the ground is unknown to it.
@@ -132,14 +134,19 @@ class StabilizerConfig(SensedContactConfig):
     qd_filter: float = 0.002
     """Low-pass of d/dt (q_ref − q0) in q̇_ref, s (10 ms: the flat walk had 33 / 20 mm of ZMP
     error against 19 / 12 mm)."""
-    swing_qdd: bool = False
+    swing_qdd: bool = True
     """Feed the swing leg's q̈ of its modification forward: q̈_ref = q̈0 + d/dt of the
     (low-passed) d/dt (q_ref − q0) on the leg whose foot is in the air, ``swing_qdd_settle``
     after its lift-off and outside a late descent (else q̈0 alone). On a slope the swing path in
     the support sole's frame is the flat plan's turned by the slope, and P1 at ω_n tracks a
-    missing acceleration a with an error a / ω_n²."""
-    swing_qdd_filter: float = 0.005
-    """Low-pass of that second derivative, s."""
+    missing acceleration a with an error a / ω_n² (the sole ran 0.4 → 1.4 mm below its aim and
+    the 3° downhill feet landed 26–44 ms early). Measured (hybrid 10-step walks, README): the
+    slope cells |γ1| ≤ 3°, |γ2| ≤ 2° × seeds 0–2 walk 45 of 45 against 30 without, every
+    touch-down within −10 … +4 ms of the plan; the flat walk's ZMP error 12.6 / 7.7 mm against
+    18.3 / 10.7."""
+    swing_qdd_filter: float = 0.002
+    """Low-pass of that second derivative, s (5 ms: 44 of 45 cells, the flat walk's landing
+    peak twice as high; 10–20 ms: the walks fell, the lag)."""
     swing_qdd_settle: float = 0.03
     """Time after a lift-off before the swing leg's q̈ feed-forward starts, s (the references
     jump at the held / swing switch)."""
@@ -170,6 +177,9 @@ class StabilizerConfig(SensedContactConfig):
                     "tau_ground", "qd_filter", "swing_qdd_filter"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"StabilizerConfig.{key} must be > 0, got {getattr(self, key)}")
+        if not self.swing_qdd_settle >= 0.0:
+            raise ValueError(f"StabilizerConfig.swing_qdd_settle must be >= 0, got "
+                             f"{self.swing_qdd_settle}")
         if len(self.k_cop) != 2:
             raise ValueError(f"StabilizerConfig.k_cop must have 2 gains [x, y], got {self.k_cop}")
 
@@ -414,11 +424,14 @@ class FootholdStabilizer:
         else:
             r = self._step_compiled(state, ref, k, kk)
         if c.swing_qdd:
-            self._swing_feedforward(r, first)
+            self._swing_feedforward(r, first, int(self._swing_nom[k]))
         return r
 
-    def _swing_feedforward(self, r: Reference, first: bool) -> None:
-        """``swing_qdd``: the swing leg's q̈_ref gets d/dt of the low-passed d/dt (q_ref − q0)."""
+    def _swing_feedforward(self, r: Reference, first: bool, swing_nom: int) -> None:
+        """``swing_qdd``: the swing leg's q̈_ref gets d/dt of the low-passed d/dt (q_ref − q0):
+        the leg whose foot is in the air *and* in its nominal swing (``swing_nom``: 0 left,
+        1 right, -1 none; a foot that lost its contact while standing on a 3° lateral slope
+        took the feed-forward and struck at 1.7 kN)."""
         c, dt = self.cfg, self.dt
         raw = np.zeros(18) if first else (self._qd_mod - self._qd_mod_prev) / dt
         self._qd_mod_prev = self._qd_mod.copy()
@@ -427,7 +440,7 @@ class FootholdStabilizer:
         qdd = None
         for i in (0, 1):
             self._swing_age[i] = 0 if self.contact[i] else self._swing_age[i] + 1
-            if self._swing_age[i] > settle and not self._late_on[i]:
+            if self._swing_age[i] > settle and not self._late_on[i] and swing_nom == i:
                 if qdd is None:
                     qdd = np.array(r.ddq0, float)
                 qdd[LEG_SLICES[i]] += self._qdd_mod[LEG_SLICES[i]]
