@@ -367,3 +367,21 @@ def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -
     assert a.shape == c.shape and len(a) == 1000
     assert np.array_equal(a, c)  # bit for bit, not approximately
     assert np.abs(a[:, :18] - a[0, :18]).max() > 0.05  # the references moved (a step was taken)
+
+
+def test_swing_leg_acceleration_feedforward_lands_the_downhill_step_on_time(tmp_path) -> None:
+    """``swing_qdd``: on the 3° downhill the swing path in the support sole's frame is the flat
+    plan's turned by the slope; without its acceleration in q̈_ref, P1 (ω_n = 20 rad/s) leaves
+    the swing sole ≈ a / ω_n² below its aim and the first steps land 26–44 ms early (measured);
+    with it every touch-down of the first two steps is within 15 ms of the plan."""
+    early = {}
+    for on in (False, True):
+        _run(tmp_path, str(on), "experiment=slope_walk", "controller=hybrid",
+             "terrain.slope_x_deg=-3", "terrain.slope_y_deg=0", "duration=4.2",
+             f"controller.stabilizer.swing_qdd={str(on).lower()}")
+        st = pd.read_csv(tmp_path / str(on) / "steps.csv")
+        first = st.groupby("t_touchdown_nominal_s").first().reset_index()
+        early[on] = (first.t_touchdown_s - first.t_touchdown_nominal_s).to_numpy()
+        assert len(early[on]) >= 2, st
+    assert np.min(early[False][:2]) < -0.02  # without it: a step lands > 20 ms early
+    assert np.max(np.abs(early[True][:2])) < 0.015
