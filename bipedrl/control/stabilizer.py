@@ -150,6 +150,15 @@ class StabilizerConfig(SensedContactConfig):
     swing_qdd_settle: float = 0.03
     """Time after a lift-off before the swing leg's q̈ feed-forward starts, s (the references
     jump at the held / swing switch)."""
+    hold_load: float = 0.0
+    """A foot that the plan has in double support with a nominal load above this (N), and not
+    falling (not unloading for its lift-off), is held where it last landed even while its
+    sensed contact drops (0 = off, the default: an unloaded
+    foot is aimed at the ground surface like a swing foot, which left the closing step's foot
+    tapping at ≈ 50 N while the body toppled toward it). A probe (flat walk, seed 0, 100 N):
+    the walk pushed with 10 N·s at mid-step and the 5 kg payload walk, which fell in the closing
+    step, stand; the 10 kg payload walk now lands its first step 43 ms late and falls at 4.8 s
+    (it fell at 12.9 s without); the unpushed flat and slope walks are unchanged."""
     p2_mode: str = "reference"
     """How P2's torques act (Sect. 4.4): ``reference`` — q_ref takes P2's ankle torques as
     rates of the ankle references, Δθ̇ = P̂2 / ``p2_damping`` (and the own CoP loop of
@@ -177,6 +186,8 @@ class StabilizerConfig(SensedContactConfig):
                     "tau_ground", "qd_filter", "swing_qdd_filter"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"StabilizerConfig.{key} must be > 0, got {getattr(self, key)}")
+        if not self.hold_load >= 0.0:
+            raise ValueError(f"StabilizerConfig.hold_load must be >= 0 N, got {self.hold_load}")
         if not self.swing_qdd_settle >= 0.0:
             raise ValueError(f"StabilizerConfig.swing_qdd_settle must be >= 0, got "
                              f"{self.swing_qdd_settle}")
@@ -447,6 +458,16 @@ class FootholdStabilizer:
         if qdd is not None:
             r.ddq0 = qdd
 
+    def _held(self, k: int) -> np.ndarray:
+        """(2,) the feet whose legs take the held foot's target this step: those in contact,
+        and (``hold_load``) those the plan has in double support with a nominal load above it."""
+        c = self.cfg
+        if c.hold_load <= 0.0 or self._swing_nom[k] != -1:
+            return self.contact
+        F0 = self.gait.sole_forces0[k].sum(axis=1)
+        F0_prev = self.gait.sole_forces0[max(k - 1, 0)].sum(axis=1)
+        return self.contact | ((F0 > c.hold_load) & (F0 >= F0_prev))  # loaded, not unloading
+
     def _step_compiled(self, state: State, ref: Reference, k: int, kk: int) -> Reference:
         """:meth:`_step_numpy` after the first step, in one compiled pass
         (:func:`_footholds_kernel`: the same arithmetic in the same order, the small matrix
@@ -476,7 +497,8 @@ class FootholdStabilizer:
                           R_base, R_pel,
                           a, self._start[0], self._data.com[0], self._data.vcom[0],
                           state.sole_forces, state.corner_points,
-                          self.contact, self.hold_p, self.hold_R, self.hold_delta, self.sole_f,
+                          self.contact, self._held(k), self.hold_p, self.hold_R,
+                          self.hold_delta, self.sole_f,
                           self.offset, pe, self._late_on, self._late_p, self.descent,
                           self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev,
                           self._qd_mod, self.hips, self._settings, self._flags, gains,
@@ -542,6 +564,7 @@ class FootholdStabilizer:
             R_pel = R_pel @ pin.exp3(a * self._start[1])
         R_base = _quat_matrix(state.base_quat)
         q = np.array(ref.q0, float)
+        held = self._held(k)
         p_swing = p_pel
         if c.swing_pelvis_tau > 0.0:
             e = state.base_pos - p_pel
@@ -553,7 +576,7 @@ class FootholdStabilizer:
         if c.k_fdc > 0.0:
             self._force_difference(state, k)
         for i in (0, 1):
-            if self.contact[i]:
+            if held[i]:
                 p_t, R_t = self.hold_p[i].copy(), self.hold_R[i]
                 n_i = R_t[:, 2]
                 if c.pad_feedforward:  # lowered by the pad's sink under the nominal load
@@ -733,12 +756,13 @@ def _defl(F, k, t):  # pragma: no cover - compiled
 @kernel
 def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_plan, R_feet,
                       swing_nom, F0, base_pos, R_base, R_pel, a, start_p, com, vcom, F, P,
-                      contact,
+                      contact, held,
                       hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err, late_on, late_p,
                       descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod, hips, st, flags,
                       gains, k_dcm, q0, dq0, q, qd, xi_err, zmp0, p_d):  # pragma: no cover
     """:meth:`FootholdStabilizer._step_numpy` (not the first step) in one pass: the state
-    arrays in place; ``com``, ``vcom`` (3,) the measured COM and its velocity; q (18,) enters
+    arrays in place; ``com``, ``vcom`` (3,) the measured COM and its velocity; ``held`` (2,) the
+    feet that take the held target (:meth:`FootholdStabilizer._held`); q (18,) enters
     as a copy of q0 and leaves as q_ref; qd (18,), xi_err, zmp0, p_d (2,) are written.
     ``st``: the settings (dt, ω, tau_foothold, swing_pelvis_tau, pad k, pad thickness, ankle
     height, descent speed, qd_filter, L1, L2, L3, cop_margin, touch-down force, tau_ankle,
@@ -787,7 +811,7 @@ def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_pla
         p_swing = p_pel + pelvis_err
     leg = np.empty(6)
     for i in range(2):
-        if contact[i]:
+        if held[i]:
             R_t = hold_R[i]
             n_i = R_t[:, 2]
             p_t = hold_p[i].copy()
