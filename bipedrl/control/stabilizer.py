@@ -309,9 +309,11 @@ class FootholdStabilizer:
         self._phase = DebouncedContact(cfg.touchdown_force, cfg.liftoff_force, cfg.debounce)
         self.compiled = True
         """Every step after the first in one compiled pass (False: the numpy step)."""
-        self._settings_of: StabilizerConfig | None = None
+        self._settings_of: StabilizerConfig | None = None  # the config the arrays below are of
         self._settings = np.zeros(17)
         self._flags = np.zeros(4, dtype=np.bool_)
+        self._k_cop = np.zeros(2)
+        self._no_gains = np.zeros(2)
         self.reset_episode()
 
     @property
@@ -479,9 +481,7 @@ class FootholdStabilizer:
         if self._settings_of is not c:  # the settings as the kernel reads them (cfg may change)
             self._kernel_settings(c)
         single = bool(self.contact[0]) != bool(self.contact[1])
-        own_off = self.p2_on and self.absorbs_p2 and single and not c.cop_with_p2
-        gains = self._no_gains if own_off else self._k_cop  # :meth:`_cop_gains`
-        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        gains, k_dcm = self._cop_gains(single)
         a = math.exp(-state.t / c.tau_start)
         R_pel = self._R_base[k] @ pin.exp3(a * self._start[1])
         R_base = _quat_matrix(state.base_quat)
@@ -678,10 +678,11 @@ class FootholdStabilizer:
         """(k_cop (2,), k_dcm) of this step: the own loop is off in single support while P2
         is absorbed (unless ``cop_with_p2``)."""
         c = self.cfg
-        gains = np.asarray(c.k_cop, float)
-        if self.p2_on and self.absorbs_p2 and single and not c.cop_with_p2:
-            gains = np.zeros(2)
-        return gains, c.k_dcm_single if single else c.k_dcm_double
+        if self._settings_of is not c:  # the gain arrays with the kernel's settings
+            self._kernel_settings(c)
+        own_off = self.p2_on and self.absorbs_p2 and single and not c.cop_with_p2
+        return (self._no_gains if own_off else self._k_cop,
+                c.k_dcm_single if single else c.k_dcm_double)
 
     def _cop_control(self, state: State, k: int, single: bool) -> None:
         """Integrate the ankle corrections toward the desired CoP of each loaded foot (the own
