@@ -385,3 +385,41 @@ def test_swing_leg_acceleration_feedforward_lands_the_downhill_step_on_time(tmp_
         assert len(early[on]) >= 2, st
     assert np.min(early[False][:2]) < -0.02  # without it: a step lands > 20 ms early
     assert np.max(np.abs(early[True][:2])) < 0.015
+
+
+@pytest.mark.parametrize("reland", [0.0, 100.0])
+def test_a_foot_unloaded_in_double_support_descends_until_it_lands(tmp_path, reland) -> None:
+    """``reland_load``: standing (the plan loads both feet), the left sole's sensors go to zero:
+    once the debounced contact drops, the left foot's target descends along the ground normal
+    at ``descent_speed`` (its leg lengthens step by step: the knee unbends), and where its load
+    comes back it is latched (held) again. Off, the unloaded foot is aimed at the ground
+    surface, and its target stays where it is."""
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true", f"controller.stabilizer.reland_load={reland}")
+    qr, c = b.controller.qref, cfg.controller.stabilizer
+    b.reset()
+    s = b.plant.sense()
+    qr.m.update(s)
+    ref = b.reference.at(0)
+    qr.reference(s, ref)
+    assert qr.contact.all()
+    loaded = np.array(s.sole_forces, float)
+    s.sole_forces = loaded.copy()
+    s.sole_forces[0] = 0.0
+    knee, up = [], 0
+    for _ in range(c.debounce + 20):
+        knee.append(float(np.asarray(qr.reference(s, ref).q0)[3]))  # left knee (URDF 3)
+        up += not qr.contact[0]
+    assert not qr.contact[0] and up >= 20
+    after = np.diff(knee[-(up - 1):])
+    if reland > 0.0:
+        assert qr._late_on[0]
+        assert np.all(after < 0.0)  # the foot goes down every step
+        assert qr.descent[0] == pytest.approx(up * c.descent_speed * cfg.dt)  # at 0.1 m/s
+    else:
+        assert not qr._late_on[0]
+        assert np.abs(after).max() < 1e-9
+    s.sole_forces = loaded
+    for _ in range(c.debounce + 1):
+        qr.reference(s, ref)
+    assert qr.contact[0] and not qr._late_on[0] and not qr._swung[0]  # landed, latched

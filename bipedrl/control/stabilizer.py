@@ -26,7 +26,8 @@ pelvis pose and two foot poses. What each part is for was measured on the flat 1
   its low-passed position error (``swing_pelvis_tau``: the slow ≈ 2 mm error put the foot
   that much below its aim on the 3° downhill). A foot still in the air at the end
   of its nominal swing descends along the ground normal at ``descent_speed``; one that lands
-  early stops (it is held);
+  early stops (it is held); one that loses its contact after it landed, while the plan loads
+  it, descends the same way until it lands again (``reland_load``);
 * **ankle CoP control with DCM feedback** (``k_cop``): each loaded foot's ankle pitch and roll
   references are integrated so that the foot's measured centre of pressure goes to its desired
   one, ``Δθ̇ = k_cop (p_d − p) − Δθ/tau_ankle`` (foot damping control, Kajita et al. 2010):
@@ -151,14 +152,22 @@ class StabilizerConfig(SensedContactConfig):
     """Time after a lift-off before the swing leg's q̈ feed-forward starts, s (the references
     jump at the held / swing switch)."""
     hold_load: float = 0.0
-    """A foot that the plan has in double support with a nominal load above this (N), and not
-    falling (not unloading for its lift-off), is held where it last landed even while its
-    sensed contact drops (0 = off, the default: an unloaded
-    foot is aimed at the ground surface like a swing foot, which left the closing step's foot
-    tapping at ≈ 50 N while the body toppled toward it). A probe (flat walk, seed 0, 100 N):
-    the walk pushed with 10 N·s at mid-step and the 5 kg payload walk, which fell in the closing
-    step, stand; the 10 kg payload walk now lands its first step 43 ms late and falls at 4.8 s
-    (it fell at 12.9 s without); the unpushed flat and slope walks are unchanged."""
+    """A foot that the plan has in double support with a nominal load above this (N), not
+    falling (not unloading for its lift-off), and landed since its last swing, is held where
+    it landed even while its sensed contact drops (0 = off, the default; ``reland_load`` sends
+    such a foot down instead). A probe (100 N, hybrid): the pushed, 5 kg and 10 kg flat walks
+    stand, but 9 of the 15 walks on the 5° downhill fall (a foot bouncing at its landing is held
+    at the pad surface where it first touched)."""
+    reland_load: float = 100.0
+    """A foot that lost its sensed contact after it landed, while the plan has it in double
+    support with a nominal load above this (N) and not unloading, descends along the ground
+    normal at ``descent_speed`` until it lands again, as a late foot does (a foot that has not
+    touched down keeps descending until it feels force: lipm_walking_controller). 0 = off: it
+    is aimed at the ground surface like a swing foot and carries nothing — the closing step's
+    foot then tapped at ≈ 50 N while the body toppled toward it (12.9 s: the walk pushed with
+    10 N·s at mid-step, the 5 and 10 kg payloads). Measured with 100 N (hybrid 10-step walks,
+    README): those walks stand; the slope sweep keeps 86 of 105 (the same 19 walks fall), the
+    flat walk is unchanged to the bit."""
     p2_mode: str = "reference"
     """How P2's torques act (Sect. 4.4): ``reference`` — q_ref takes P2's ankle torques as
     rates of the ankle references, Δθ̇ = P̂2 / ``p2_damping`` (and the own CoP loop of
@@ -186,6 +195,9 @@ class StabilizerConfig(SensedContactConfig):
                     "tau_ground", "qd_filter", "swing_qdd_filter"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"StabilizerConfig.{key} must be > 0, got {getattr(self, key)}")
+        if not self.reland_load >= 0.0:
+            raise ValueError(f"StabilizerConfig.reland_load must be >= 0 N, got "
+                             f"{self.reland_load}")
         if not self.hold_load >= 0.0:
             raise ValueError(f"StabilizerConfig.hold_load must be >= 0 N, got {self.hold_load}")
         if not self.swing_qdd_settle >= 0.0:
@@ -331,7 +343,9 @@ class FootholdStabilizer:
         self._late_on = np.zeros(2, dtype=np.bool_)  # the foot is in a late descent
         self._late_p = np.zeros((2, 3))  # where its late descent started, world
         self.descent = np.zeros(2)
-        self._swung = np.zeros(2, dtype=np.bool_)  # its nominal swing started since it landed
+        # it left the ground since it landed (its nominal swing started, or ``reland_load``):
+        # past the nominal swing it descends until it lands
+        self._swung = np.zeros(2, dtype=np.bool_)
         self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
         self.xi_err = np.zeros(2)
         self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
@@ -429,6 +443,8 @@ class FootholdStabilizer:
         assert self.hold_p is not None
         self.sole_f += (dt / c.tau_sole) * (p_meas - self.sole_f)
         self._contacts(state, k, p_meas, R_meas)
+        if c.reland_load > 0.0:
+            self._reland(k)
         if c.ground_estimate:
             self._ground(state, first)
         if (first or not self.compiled or self._mod_prev is None
@@ -460,6 +476,20 @@ class FootholdStabilizer:
         if qdd is not None:
             r.ddq0 = qdd
 
+    def _reland(self, k: int) -> None:
+        """``reland_load``: a foot the plan loads in double support (nominal load above it, not
+        falling) that has lost its contact since it landed is sent back down: marked as past its
+        swing, so this step's target is a descent along the ground normal until it lands (and is
+        latched there)."""
+        if self._swing_nom[k] != -1:
+            return
+        F0 = self.gait.sole_forces0[k].sum(axis=1)
+        F0_prev = self.gait.sole_forces0[max(k - 1, 0)].sum(axis=1)
+        for i in (0, 1):
+            if (not self.contact[i] and not self._swung[i] and F0[i] > self.cfg.reland_load
+                    and F0[i] >= F0_prev[i]):
+                self._swung[i] = True
+
     def _held(self, k: int) -> np.ndarray:
         """(2,) the feet whose legs take the held foot's target this step: those in contact,
         and (``hold_load``) those the plan has in double support with a nominal load above it."""
@@ -468,7 +498,9 @@ class FootholdStabilizer:
             return self.contact
         F0 = self.gait.sole_forces0[k].sum(axis=1)
         F0_prev = self.gait.sole_forces0[max(k - 1, 0)].sum(axis=1)
-        return self.contact | ((F0 > c.hold_load) & (F0 >= F0_prev))  # loaded, not unloading
+        # loaded, not unloading, and landed since its last swing (a late foot that has not yet
+        # touched down would be held at the foothold it lifted from)
+        return self.contact | ((F0 > c.hold_load) & (F0 >= F0_prev) & ~self._swung)
 
     def _step_compiled(self, state: State, ref: Reference, k: int, kk: int) -> Reference:
         """:meth:`_step_numpy` after the first step, in one compiled pass
