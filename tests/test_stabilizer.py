@@ -358,7 +358,8 @@ def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -
 
         def each(k, s, ctrl, rows=rows):
             r, qr = ctrl.ref, ctrl.qref
-            rows.append(np.concatenate([r.q0, r.dq0, r.zmp0, qr.p_d, qr.xi_err, qr.ankle.ravel(),
+            rows.append(np.concatenate([r.q0, r.dq0, r.ddq0, r.zmp0, qr.p_d, qr.xi_err,
+                                        qr.ankle.ravel(),
                                         qr.offset, s.q, s.base_pos]))
 
         _loop(cfg, b, int(round(cfg.duration / cfg.dt)), each)

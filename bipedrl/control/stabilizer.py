@@ -462,9 +462,13 @@ class FootholdStabilizer:
         1 right, -1 none; a foot that lost its contact while standing on a 3° lateral slope
         took the feed-forward and struck at 1.7 kN)."""
         c, dt = self.cfg, self.dt
-        raw = np.zeros(18) if first else (self._qd_mod - self._qd_mod_prev) / dt
-        self._qd_mod_prev = self._qd_mod.copy()
-        self._qdd_mod += dt / (c.swing_qdd_filter + dt) * (raw - self._qdd_mod)
+        beta = dt / (c.swing_qdd_filter + dt)
+        if self.compiled:  # the three lines below in one compiled pass, bit for bit
+            _qdd_kernel(self._qd_mod, self._qd_mod_prev, self._qdd_mod, beta, dt, first)
+        else:
+            raw = np.zeros(18) if first else (self._qd_mod - self._qd_mod_prev) / dt
+            self._qd_mod_prev[:] = self._qd_mod
+            self._qdd_mod += beta * (raw - self._qdd_mod)
         settle = int(round(c.swing_qdd_settle / dt))
         qdd = None
         for i in (0, 1):
@@ -699,12 +703,13 @@ class FootholdStabilizer:
 
     def absorb(self, tau_p2: np.ndarray) -> None:
         """Take P2's torques (18,) N·m as rates of the ankle references (next step's q_ref)."""
-        if int(self.contact.sum()) != 1:  # single support only: double support is the own
-            return  # loop's (the gate holds P2's torque there, which would only drift)
-        D = np.asarray(self.cfg.p2_damping, float)
+        if bool(self.contact[0]) == bool(self.contact[1]):  # single support only: double
+            return  # support is the own loop's (the gate holds P2's torque there: it would drift)
+        d_pitch, d_roll = self.cfg.p2_damping
+        dt, a = self.dt, self.ankle
         for i in (0, 1):
-            self.ankle[i, 0] += self.dt * tau_p2[ANKLE_PITCH[i]] / D[0]
-            self.ankle[i, 1] += self.dt * tau_p2[ANKLE_ROLL[i]] / D[1]
+            a[i, 0] += dt * float(tau_p2[ANKLE_PITCH[i]]) / d_pitch
+            a[i, 1] += dt * float(tau_p2[ANKLE_ROLL[i]]) / d_roll
 
     def _cop_gains(self, single: bool) -> tuple[np.ndarray, float]:
         """(k_cop (2,), k_dcm) of this step: the own loop is off in single support while P2
@@ -746,6 +751,16 @@ class FootholdStabilizer:
             else:
                 self.ankle[i] -= dt * self.ankle[i] / c.tau_ankle_swing
         np.clip(self.ankle, -c.ankle_max, c.ankle_max, out=self.ankle)
+
+
+@kernel
+def _qdd_kernel(qd_mod, qd_mod_prev, qdd_mod, beta, dt, first):  # pragma: no cover - compiled
+    """The swing feed-forward's filter (:meth:`FootholdStabilizer._swing_feedforward`): raw =
+    d/dt of the low-passed rate, the previous rate kept, the second derivative low-passed."""
+    for j in range(qd_mod.shape[0]):
+        raw = 0.0 if first else (qd_mod[j] - qd_mod_prev[j]) / dt
+        qd_mod_prev[j] = qd_mod[j]
+        qdd_mod[j] += beta * (raw - qdd_mod[j])
 
 
 @kernel
