@@ -424,3 +424,28 @@ def test_a_foot_unloaded_in_double_support_descends_until_it_lands(tmp_path, rel
     for _ in range(c.debounce + 1):
         qr.reference(s, ref)
     assert qr.contact[0] and not qr._late_on[0] and not qr._swung[0]  # landed, latched
+
+
+@pytest.mark.parametrize("liftoff", [0.0, 50.0])
+def test_a_foot_in_its_nominal_swing_lifts_off_below_liftoff_swing(tmp_path, liftoff) -> None:
+    """``liftoff_swing``: at the plan's lift-off a trailing foot that still carries 30 N (above
+    the 20 N lift-off threshold) is released, debounced, with 50 N; without it stays in contact,
+    held at its foothold (the frozen zero rules on the slope walk never swung that foot)."""
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true", f"controller.stabilizer.liftoff_swing={liftoff}")
+    qr, c = b.controller.qref, cfg.controller.stabilizer
+    b.reset()
+    s = b.plant.sense()
+    qr.m.update(s)
+    qr.reference(s, b.reference.at(0))
+    assert qr.contact.all()
+    k = int(np.flatnonzero(qr._swing_nom >= 0)[0])  # the first nominal swing
+    i = int(qr._swing_nom[k])
+    s.t = k * cfg.dt
+    s.sole_forces = np.array(s.sole_forces, float)
+    s.sole_forces[i] = 30.0 / 4  # 30 N on the swing foot, between the two thresholds
+    s.sole_forces[1 - i] = 2 * np.array(b.reference.gait.sole_forces0[0].sum() / 8)
+    for _ in range(c.debounce + 1):
+        qr.reference(s, b.reference.at(k))
+    assert qr.contact[1 - i]
+    assert qr.contact[i] == (liftoff == 0.0)

@@ -168,6 +168,11 @@ class StabilizerConfig(SensedContactConfig):
     10 N·s at mid-step, the 5 and 10 kg payloads). Measured with 100 N (hybrid 10-step walks,
     README): those walks stand; the slope sweep keeps 86 of 105 (the same 19 walks fall), the
     flat walk is unchanged to the bit."""
+    liftoff_swing: float = 0.0
+    """A foot in sensed contact whose nominal swing has begun lifts off (debounced) once its
+    normal force is below this, N (0 = off: ``liftoff_force`` alone). A trailing foot that kept
+    30–50 N on its heel past its nominal lift-off stayed held at its foothold and never swung
+    (the frozen zero rule base on the slope walk, 3.70 s)."""
     p2_mode: str = "reference"
     """How P2's torques act (Sect. 4.4): ``reference`` — q_ref takes P2's ankle torques as
     rates of the ankle references, Δθ̇ = P̂2 / ``p2_damping`` (and the own CoP loop of
@@ -198,6 +203,9 @@ class StabilizerConfig(SensedContactConfig):
         if not self.reland_load >= 0.0:
             raise ValueError(f"StabilizerConfig.reland_load must be >= 0 N, got "
                              f"{self.reland_load}")
+        if not self.liftoff_swing >= 0.0:
+            raise ValueError(f"StabilizerConfig.liftoff_swing must be >= 0 N, got "
+                             f"{self.liftoff_swing}")
         if not self.hold_load >= 0.0:
             raise ValueError(f"StabilizerConfig.hold_load must be >= 0 N, got {self.hold_load}")
         if not self.swing_qdd_settle >= 0.0:
@@ -380,8 +388,12 @@ class FootholdStabilizer:
         """Debounced touch-down / lift-off from the sole forces; a foot is latched where it
         touched down."""
         fz = state.foot_normal_force()
+        lo = self.cfg.liftoff_swing
         for i in (0, 1):  # foot by foot: a latch reads the other foot's contact as it is then
-            if self._phase.update_foot(i, fz[i]) and self.contact[i]:
+            f = fz[i]
+            if lo > 0.0 and self.contact[i] and self._swing_nom[k] == i and f < lo:
+                f = 0.0  # in its nominal swing: it lifts off below liftoff_swing
+            if self._phase.update_foot(i, f) and self.contact[i]:
                 self._latch(i, state, p, R)
                 self._late_on[i] = False
                 self._swung[i] = False

@@ -1,9 +1,9 @@
 # @package _global_
 # Online learning within one walk, as Fig. 12 (issue 12): a 20-step walk on the paper's slope
 # (γ1 = 3°, γ2 = 2°) under the full hybrid controller from an all-zero rule base, one episode;
-# the learner ticks every control step through every step of the walk (learning_steps.csv:
+# the learner ticks every 10 control steps through every step of the walk (learning_steps.csv:
 # one row per step; fig12_internal_reinforcement.png: R̂ through the walk with the touch-downs
-# marked). Learner settings as slope_learn.
+# marked). Learner settings as slope_learn (ticks of 10 ms, lr_actor 0.01).
 defaults:
   - override /gait: walk
   - override /contact: footpad
@@ -22,9 +22,19 @@ controller:
   # falls in its first single support (measured: 10 of 10 episodes fell)
   stabilizer:
     cop_with_p2: true
+    # the trailing foot lifts off below 50 N once its nominal swing has begun: with zero rules it
+    # kept 30-50 N on its heel past its lift-off (above liftoff_force, 20 N), stayed held and
+    # never swung, and the walk fell at 4.04 s; with it the frozen zero rules walk the 10 steps
+    liftoff_swing: 50.0
   compensator:
     garic:
       rule_base: zero
-      update_every: 1
+      # ticks of 10 ms and a 5x smaller actor step (measured on slope_learn, 20 episodes, seed
+      # 0): the one setting tried that learns on the walk (0 falls, 36.5 -> 32.5 mm), where
+      # ticks of 1 ms (17 falls, 2.8x worse), 5 ms, lr_actor >= 0.02 or lambda 0.9 drift and
+      # fall; P2 acts on the ZMP through the ankle references ~50 ms later, beyond the reach
+      # of 1-ms ticks with gamma 0.9 (README, Learning on walks)
+      update_every: 10
+      lr_actor: 0.01
       sigma_scale: 5.0
       input_scale: 10.0
