@@ -260,14 +260,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"bipedrl: unknown command '{cmd}'; choose one of: run, report, bench",
               file=sys.stderr)
         return 2
+    from bipedrl.interrupts import StopOnce
+
+    # the first Ctrl-C / SIGTERM stops the command; from then on (also after a run has put back
+    # this handler) a later one only says it is stopping, until the exit below
+    outer = StopOnce().install()
     try:
-        return commands[cmd](rest) or 0
+        code = commands[cmd](rest) or 0
     except KeyboardInterrupt:  # the run folder (if any) already holds its summary
         import signal
 
+        outer.stop()
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a later Ctrl-C: still exit status 130
         print(f"bipedrl {cmd}: interrupted", file=sys.stderr)
         return 130
+    outer.restore()
+    return code
 
 
 if __name__ == "__main__":

@@ -29,6 +29,17 @@ class StopOnce:
         self.critical = 0  # depth of :func:`deferred` blocks
         self.pending = False  # an interrupt arrived inside one
         self._old: dict[int, Any] = {}
+        self._outer: StopOnce | None = None  # the enclosing install (the CLI's), if any
+
+    def stop(self) -> None:
+        """Mark this and every enclosing install as stopping: once the run has restored the
+        handler it found (the CLI's), a later Ctrl-C still only says it is stopping (seen: a
+        Ctrl-C between the run's restore and the CLI's exit raised in the CLI's own handler,
+        with a traceback)."""
+        o: StopOnce | None = self
+        while o is not None:
+            o.stopping = True
+            o = o._outer
 
     def _handler(self, signum: int, frame: Any) -> None:
         if self.stopping:
@@ -37,7 +48,7 @@ class StopOnce:
         if self.critical:
             self.pending = True
             return
-        self.stopping = True
+        self.stop()
         raise KeyboardInterrupt
 
     def install(self) -> StopOnce:
@@ -78,7 +89,7 @@ def deferred() -> Iterator[None]:
             stop.critical -= 1
         if stop.critical == 0 and stop.pending:
             stop.pending = False
-            stop.stopping = True
+            stop.stop()
             raise KeyboardInterrupt
         return
     mask = getattr(signal, "pthread_sigmask", None)

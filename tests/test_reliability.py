@@ -514,3 +514,25 @@ def test_a_killed_writer_child_is_an_error_not_a_hang(tmp_path: Path) -> None:
     with pytest.raises(WriterError):
         w.close(meta)
     assert pd.read_csv(tmp_path / "summary.csv")["status"].iloc[0] == "error"
+
+
+def test_a_ctrl_c_after_the_run_put_back_the_cli_handler_only_says_stopping(capfd) -> None:
+    """Seen under load: the run's first Ctrl-C stopped it, the run put back the handler it had
+    found, and a later Ctrl-C (default handler) raised inside the CLI's own exit path, with a
+    traceback. The CLI's install is marked stopping by the run's first Ctrl-C: the later one
+    only writes the stopping line."""
+    from bipedrl.interrupts import STOPPING, StopOnce
+
+    outer = StopOnce().install()  # the CLI's
+    try:
+        inner = StopOnce().install()  # the run's
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)  # the handler runs at the next bytecode
+        inner.restore()
+        assert outer.stopping
+        os.kill(os.getpid(), signal.SIGINT)  # would raise KeyboardInterrupt if not stopping
+        time.sleep(0.2)
+    finally:
+        outer.restore()
+    assert STOPPING.decode() in capfd.readouterr().err
