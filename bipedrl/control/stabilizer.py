@@ -172,7 +172,10 @@ class StabilizerConfig(SensedContactConfig):
     """A foot in sensed contact whose nominal swing has begun lifts off (debounced) once its
     normal force is below this, N (0 = off: ``liftoff_force`` alone). A trailing foot that kept
     30–50 N on its heel past its nominal lift-off stayed held at its foothold and never swung
-    (the frozen zero rule base on the slope walk, 3.70 s)."""
+    (the frozen zero rule base on the slope walk, 3.70 s). Off in ``hybrid``: with 50 N its
+    slope sweep walks 85 of 105 (86 without) and the pushed walks meet issue 13's target, but
+    the 10 kg payload walk stands on 1 of 3 seeds (3 of 3 without); on in the learning
+    experiments (``slope_learn``, ``slope_walk_learn``)."""
     p2_mode: str = "reference"
     """How P2's torques act (Sect. 4.4): ``reference`` — q_ref takes P2's ankle torques as
     rates of the ankle references, Δθ̇ = P̂2 / ``p2_damping`` (and the own CoP loop of
