@@ -266,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     # this handler) a later one only says it is stopping, until the exit below
     outer = StopOnce().install()
     try:
-        code = commands[cmd](rest) or 0
+        return commands[cmd](rest) or 0
     except KeyboardInterrupt:  # the run folder (if any) already holds its summary
         import signal
 
@@ -274,8 +274,9 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # a later Ctrl-C: still exit status 130
         print(f"bipedrl {cmd}: interrupted", file=sys.stderr)
         return 130
-    outer.restore()
-    return code
+    finally:
+        if not outer.stopping:  # done (or failed) without an interrupt: the handler it found
+            outer.restore()
 
 
 if __name__ == "__main__":

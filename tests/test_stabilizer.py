@@ -92,6 +92,21 @@ def _loop(cfg, b, n: int, each=None) -> None:
     plant.close()
 
 
+def _standing(tmp_path, *over: str):
+    """The flat walk's footholds q_ref (tracking) at t = 0, after one step that latched both
+    feet: (cfg, built, stabilizer, the sensed State, the reference at 0)."""
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true", *over)
+    qr = b.controller.qref
+    b.reset()
+    s = b.plant.sense()
+    qr.m.update(s)
+    ref = b.reference.at(0)
+    qr.reference(s, ref)  # latches both feet (standing: nominal share 50 / 50)
+    assert qr.contact.all()
+    return cfg, b, qr, s, ref
+
+
 def test_dcm_feedback_and_the_ankle_loop_push_the_right_way(tmp_path) -> None:
     """The desired ZMP is 0_zmp + k (ξ − ξ_0) (k > 1: the divergent component decays); a CoP
     behind its desired place turns the ankle toe down (pitch +), one to the left of it rolls
@@ -310,15 +325,7 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
 def test_foot_force_difference_control_loads_the_light_foot(tmp_path) -> None:
     """``k_fdc``: in double support with the left foot carrying less than its nominal share,
     Δz grows and the left foot's target goes down (the right's up) along the normal."""
-    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
-                    "controller.qref=true", "controller.stabilizer.k_fdc=4e-5")
-    qr = b.controller.qref
-    b.reset()
-    s = b.plant.sense()
-    qr.m.update(s)
-    ref = b.reference.at(0)
-    qr.reference(s, ref)  # latches both feet (standing: nominal share 50 / 50)
-    assert qr.contact.all()
+    cfg, b, qr, s, ref = _standing(tmp_path, "controller.stabilizer.k_fdc=4e-5")
     F = np.array(s.sole_forces, float)
     F[0] *= 0.6
     F[1] *= 1.4
@@ -395,15 +402,8 @@ def test_a_foot_unloaded_in_double_support_descends_until_it_lands(tmp_path, rel
     at ``descent_speed`` (its leg lengthens step by step: the knee unbends), and where its load
     comes back it is latched (held) again. Off, the unloaded foot is aimed at the ground
     surface, and its target stays where it is."""
-    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
-                    "controller.qref=true", f"controller.stabilizer.reland_load={reland}")
-    qr, c = b.controller.qref, cfg.controller.stabilizer
-    b.reset()
-    s = b.plant.sense()
-    qr.m.update(s)
-    ref = b.reference.at(0)
-    qr.reference(s, ref)
-    assert qr.contact.all()
+    cfg, b, qr, s, ref = _standing(tmp_path, f"controller.stabilizer.reland_load={reland}")
+    c = cfg.controller.stabilizer
     loaded = np.array(s.sole_forces, float)
     s.sole_forces = loaded.copy()
     s.sole_forces[0] = 0.0
@@ -431,14 +431,8 @@ def test_a_foot_in_its_nominal_swing_lifts_off_below_liftoff_swing(tmp_path, lif
     """``liftoff_swing``: at the plan's lift-off a trailing foot that still carries 30 N (above
     the 20 N lift-off threshold) is released, debounced, with 50 N; without it stays in contact,
     held at its foothold (the frozen zero rules on the slope walk never swung that foot)."""
-    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
-                    "controller.qref=true", f"controller.stabilizer.liftoff_swing={liftoff}")
-    qr, c = b.controller.qref, cfg.controller.stabilizer
-    b.reset()
-    s = b.plant.sense()
-    qr.m.update(s)
-    qr.reference(s, b.reference.at(0))
-    assert qr.contact.all()
+    cfg, b, qr, s, _ = _standing(tmp_path, f"controller.stabilizer.liftoff_swing={liftoff}")
+    c = cfg.controller.stabilizer
     k = int(np.flatnonzero(qr._swing_nom >= 0)[0])  # the first nominal swing
     i = int(qr._swing_nom[k])
     s.t = k * cfg.dt

@@ -500,26 +500,26 @@ class FootholdStabilizer:
         falling) that has lost its contact since it landed is sent back down: marked as past its
         swing, so this step's target is a descent along the ground normal until it lands (and is
         latched there)."""
+        loads = self._plan_loads(k, self.cfg.reland_load)
+        if loads is not None:
+            self._swung |= loads & ~self.contact
+
+    def _plan_loads(self, k: int, load: float) -> np.ndarray | None:
+        """(2,) the feet the plan loads at sample k: in its double support, with a nominal load
+        above ``load`` (N) and not falling (not unloading for a lift-off), and landed since
+        their last swing (a late foot that has not touched down would be held at the foothold
+        it lifted from, or sent down a second time); None outside the plan's double support."""
         if self._swing_nom[k] != -1:
-            return
+            return None
         F0 = self.gait.sole_forces0[k].sum(axis=1)
         F0_prev = self.gait.sole_forces0[max(k - 1, 0)].sum(axis=1)
-        for i in (0, 1):
-            if (not self.contact[i] and not self._swung[i] and F0[i] > self.cfg.reland_load
-                    and F0[i] >= F0_prev[i]):
-                self._swung[i] = True
+        return (F0 > load) & (F0 >= F0_prev) & ~self._swung
 
     def _held(self, k: int) -> np.ndarray:
         """(2,) the feet whose legs take the held foot's target this step: those in contact,
-        and (``hold_load``) those the plan has in double support with a nominal load above it."""
-        c = self.cfg
-        if c.hold_load <= 0.0 or self._swing_nom[k] != -1:
-            return self.contact
-        F0 = self.gait.sole_forces0[k].sum(axis=1)
-        F0_prev = self.gait.sole_forces0[max(k - 1, 0)].sum(axis=1)
-        # loaded, not unloading, and landed since its last swing (a late foot that has not yet
-        # touched down would be held at the foothold it lifted from)
-        return self.contact | ((F0 > c.hold_load) & (F0 >= F0_prev) & ~self._swung)
+        and (``hold_load``) those the plan loads (:meth:`_plan_loads`)."""
+        loads = self._plan_loads(k, self.cfg.hold_load) if self.cfg.hold_load > 0.0 else None
+        return self.contact if loads is None else self.contact | loads
 
     def _step_compiled(self, state: State, ref: Reference, k: int, kk: int) -> Reference:
         """:meth:`_step_numpy` after the first step, in one compiled pass

@@ -3,38 +3,11 @@
 # (γ1 = 3°, γ2 = 2°) under the full hybrid controller from an all-zero rule base, one episode;
 # the learner ticks every 10 control steps through every step of the walk (learning_steps.csv:
 # one row per step; fig12_internal_reinforcement.png: R̂ through the walk with the touch-downs
-# marked). Learner settings as slope_learn (ticks of 10 ms, lr_actor 0.01).
+# marked). Everything else (the stabilizer and learner settings) is slope_learn's.
 defaults:
-  - override /gait: walk
-  - override /contact: footpad
-  - override /controller: hybrid
-  - override /terrain: slope
+  - slope_learn
+  - _self_
 name: slope_walk_learn
-duration: 0.0
+episodes: 1
 gait:
-  t_stand: 1.6
   n_steps: 20
-balance:
-  reinforcement: graded
-controller:
-  # the footholds q_ref keeps its own ankle CoP loop beside P2 (P2's ankle torques add to it as
-  # ankle-reference rates): from zero rules P2 gives nothing, and without the loop the walk
-  # falls in its first single support (measured: 10 of 10 episodes fell)
-  stabilizer:
-    cop_with_p2: true
-    # the trailing foot lifts off below 50 N once its nominal swing has begun: with zero rules it
-    # kept 30-50 N on its heel past its lift-off (above liftoff_force, 20 N), stayed held and
-    # never swung, and the walk fell at 4.04 s; with it the frozen zero rules walk the 10 steps
-    liftoff_swing: 50.0
-  compensator:
-    garic:
-      rule_base: zero
-      # ticks of 10 ms and a 5x smaller actor step (measured on slope_learn, 20 episodes, seed
-      # 0): the one setting tried that learns on the walk (0 falls, 36.5 -> 32.5 mm), where
-      # ticks of 1 ms (17 falls, 2.8x worse), 5 ms, lr_actor >= 0.02 or lambda 0.9 drift and
-      # fall; P2 acts on the ZMP through the ankle references ~50 ms later, beyond the reach
-      # of 1-ms ticks with gamma 0.9 (README, Learning on walks)
-      update_every: 10
-      lr_actor: 0.01
-      sigma_scale: 5.0
-      input_scale: 10.0
