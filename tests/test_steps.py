@@ -14,6 +14,7 @@ import pytest
 from bipedrl.recording.steps import (
     AIRBORNE_S,
     IMPACT_WINDOW_S,
+    LOAD_N,
     STEP_COLUMNS,
     TOUCH_N,
     impact_summary,
@@ -84,6 +85,27 @@ def test_a_dropout_is_not_a_landing_but_a_flight_is() -> None:
     assert [e.row for e in touchdowns(t, fz)] == [500, 600 + need]
     t, fz = _landing(td=0)  # on the ground from the first row: it did not land
     assert touchdowns(t, fz) == []
+
+
+def test_noisy_sensors_under_a_foot_in_the_air_are_not_landings() -> None:
+    # the readings of σ = 5 N on each of 4 sensors, clipped at 0 (contact.sensor_noise): the
+    # sum crosses TOUCH_N every few rows in the air; the foot strikes at row 500
+    rng = np.random.default_rng(0)
+    t, fz = _landing(profile=np.linspace(20.0, 400.0, 20).tolist() + [400.0] * 480)
+    air = np.maximum(0.0, rng.normal(0.0, 5.0, (500, 4))).sum(axis=1)
+    assert (air > TOUCH_N).sum() > 50 and air.max() < LOAD_N  # the premise
+    fz[:500, 1] = air
+    fz[488:500, 1] = 3.0
+    fz[490, 1] = 2.0 * TOUCH_N  # noise above TOUCH_N 10 ms before the strike is not the strike
+    fz[1:, 0] += np.maximum(0.0, rng.normal(0.0, 5.0, 999))
+    assert [(e.row, e.foot) for e in touchdowns(t, fz)] == [(500, 1)]
+
+
+def test_a_contact_that_never_carries_load_n_is_not_a_landing() -> None:
+    t, fz = _landing(profile=[0.8 * LOAD_N])
+    assert touchdowns(t, fz) == []
+    t, fz = _landing(profile=[0.8 * LOAD_N] * 30 + [LOAD_N])  # it does, later in the contact
+    assert [e.row for e in touchdowns(t, fz)] == [500]
 
 
 def test_z1_back_is_the_first_hold_inside() -> None:

@@ -3,7 +3,11 @@
 A **touch-down** is measured, not nominal: the first control step at which a foot's
 sole-normal force (F1+F2+F3+F4) exceeds :data:`TOUCH_N` after the foot has been below it for
 at least :data:`AIRBORNE_S` (so the pad's rebounds of a few ms are not landings; the first row
-of a record is never a touch-down: a foot already on the ground did not land).
+of a record is never a touch-down: a foot already on the ground did not land), in a contact
+that carries :data:`LOAD_N` before the foot is airborne again (so the readings of noisy
+sensors under a foot in the air, ``contact.sensor_noise``, are not landings); its time is
+where the force last rose through TOUCH_N before it first reached LOAD_N (noise above
+TOUCH_N just before the strike is not the strike).
 
 Per touch-down (one row of ``steps.csv``, in time order):
 
@@ -49,6 +53,11 @@ strike of the foot on the pad. Measured on ``flat_halfstep`` (seed 0): the strik
 after first contact (tracking 206 N, tracking_impact 176 N, hybrid ≈ 2.1 kN); after ≈ 30 ms the
 landing foot takes the weight the body drops onto it (tracking: a second rise to 470 N at
 +50 ms), which Fig. 13 shows but which is not the strike itself."""
+LOAD_N = 50.0
+"""Load a contact must reach, before the foot is next airborne, to count as a landing, N (the
+q_ref generators' touch-down threshold). With σ = 5 N of noise on each sensor the sum of a
+foot in the air reads 8 N on average (the readings are clipped at 0) and crosses TOUCH_N
+every few ms, up to ≈ 35 N: 89 "touch-downs" in a flat walk of 10 steps (measured, seed 0)."""
 Z1_HOLD_S = 0.02
 """How long the ZMP must stay inside Z1 to count as back, s."""
 
@@ -60,7 +69,8 @@ STEP_DOC: list[tuple[str, str, str]] = [
     ("foot", "-", "landing foot: left / right"),
     ("t_touchdown_nominal_s", "s", "nominal touch-down nearest to the measured one (empty: none)"),
     ("t_touchdown_s", "s", f"measured touch-down: sole-normal force above {TOUCH_N:g} N after "
-                           f"≥ {1e3 * AIRBORNE_S:g} ms below it"),
+                           f"≥ {1e3 * AIRBORNE_S:g} ms below it, in a contact that reaches "
+                           f"{LOAD_N:g} N"),
     ("step_length_m", "m", "x of the landing sole centre minus x of the other sole, at touch-down"),
     ("peak_fz", "N", f"peak sole-normal force of the landing foot within "
                      f"{1e3 * IMPACT_WINDOW_S:g} ms of touch-down (empty: the run ended inside)"),
@@ -93,14 +103,22 @@ def touchdowns(t: np.ndarray, fz: np.ndarray) -> list[Touchdown]:
         return out
     dt = float(np.median(np.diff(t)))
     need = max(1, int(round(AIRBORNE_S / dt)))
+    n = len(t)
     for foot in (0, 1):
-        on = fz[:, foot] > TOUCH_N  # nan (not recorded) counts as off
+        f = fz[:, foot]
+        on = f > TOUCH_N  # nan (not recorded) counts as off
         rises = np.flatnonzero(on[1:] & ~on[:-1]) + 1
-        last_on = np.maximum.accumulate(np.where(on, np.arange(len(on)), -1))
-        for i in rises:
-            off_run = i - 1 - last_on[i - 1]  # rows off just before i
-            if off_run >= need:
-                out.append(Touchdown(int(i), foot, float(t[i])))
+        last_on = np.maximum.accumulate(np.where(on, np.arange(n), -1))
+        landings = [int(i) for i in rises if i - 1 - last_on[i - 1] >= need]  # off just before
+        # the contact of a landing lasts until the foot is next airborne: the next landing's
+        # off run, or the end of the record
+        ends = [int(last_on[j - 1]) + 1 for j in landings[1:]] + [n]
+        for i, e in zip(landings, ends, strict=True):
+            loaded = np.flatnonzero(f[i:e] >= LOAD_N)
+            if len(loaded):  # the touch-down: where the force last rose through TOUCH_N
+                below = np.flatnonzero(~on[i:i + loaded[0]])  # before it first carried LOAD_N
+                r = i + (int(below[-1]) + 1 if len(below) else 0)
+                out.append(Touchdown(r, foot, float(t[r])))
     return sorted(out, key=lambda e: (e.row, e.foot))
 
 
