@@ -112,7 +112,7 @@ def touchdowns(t: np.ndarray, fz: np.ndarray) -> list[Touchdown]:
         landings = [int(i) for i in rises if i - 1 - last_on[i - 1] >= need]  # off just before
         # the contact of a landing lasts until the foot is next airborne: the next landing's
         # off run, or the end of the record
-        ends = [int(last_on[j - 1]) + 1 for j in landings[1:]] + [n]
+        ends = [int(last_on[j - 1]) + 1 for j in landings[1:]] + ([n] if landings else [])
         for i, e in zip(landings, ends, strict=True):
             loaded = np.flatnonzero(f[i:e] >= LOAD_N)
             if len(loaded):  # the touch-down: where the force last rose through TOUCH_N
