@@ -103,6 +103,10 @@ class ControllerConfig(PDConfig):
     """P1's model-error observer (:mod:`bipedrl.control.tracking`): the residual of the
     model's equation of motion over the last step, low-passed with this time constant (s),
     added to ĥ in eq. 3; 0 = off. Needs ``tracking=computed_torque``."""
+    observer_bound: float = 0.0
+    """Bound on each row of the observer's innovation r − d̂ per step (N on the base's force
+    rows, N·m on the others; 0 = none): the observer then follows a model error but not the
+    short forces of a push or an impact (:mod:`bipedrl.control.tracking`)."""
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
@@ -137,6 +141,9 @@ class ControllerConfig(PDConfig):
         if self.observer_tau < 0.0:
             raise ConfigError(f"controller.observer_tau={self.observer_tau}: a time constant, "
                               "s, >= 0 (0 = off)")
+        if not self.observer_bound >= 0.0:
+            raise ConfigError(f"controller.observer_bound={self.observer_bound}: N or N·m per "
+                              "row, >= 0 (0 = none)")
         if self.observer_tau > 0.0 and self.tracking != "computed_torque":
             raise ConfigError("controller.observer_tau > 0 needs "
                               "controller.tracking=computed_torque (it corrects eq. 3's model)")

@@ -102,6 +102,7 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
     "gait.t_settle": (0, 60, "[]", "s"),
     "gait.dt": (0, 0.01, "(]", "s"),
     "controller.observer_tau": (0, 10, "[]", "s"),
+    "controller.observer_bound": (0, 1e6, "[]", "N, N·m"),
     "controller.kp_leg": (0, 1e5, "[]", "N·m/rad"),
     "controller.kd_leg": (0, 1e3, "[]", "N·m·s/rad"),
     "controller.kd_ankle": (0, 12, "[]", "N·m·s/rad (2·I/dt of the foot at 1 ms)"),

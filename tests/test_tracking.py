@@ -266,6 +266,33 @@ def test_model_error_observer_finds_the_missing_generalized_force(tmp_path):
         ComputedTorque(truth, np.ones(18), np.ones(18), observer_tau=-1.0)
 
 
+def test_a_bounded_observer_follows_a_model_error_but_not_a_push():
+    """``observer_bound``: each row's innovation r − d̂ is clipped to ±bound before the
+    low-pass, so a residual that jumps (a push, an impact) moves d̂ by at most α·bound a step,
+    while a residual that stays (a model error) is still found; bound 0 = the plain low-pass."""
+    from bipedrl.control.tracking import _observe
+
+    n, alpha, dt = 24, 0.02, 1e-3
+    M, v = np.eye(n), np.zeros(n)  # no velocity change: r = rhs + S τ
+    tau = np.zeros(18)
+    rhs = np.zeros(n)
+    rhs[2], rhs[10] = 200.0, -5.0  # N on the base's vertical row, N·m on a joint
+    plain, bounded = np.zeros(n), np.zeros(n)
+    _observe(M, rhs, tau, v, v, dt, alpha, 0.0, plain)
+    _observe(M, rhs, tau, v, v, dt, alpha, 20.0, bounded)
+    assert plain[2] == pytest.approx(alpha * 200.0) and plain[10] == pytest.approx(alpha * -5.0)
+    assert bounded[2] == pytest.approx(alpha * 20.0)  # the jump is clipped...
+    assert bounded[10] == pytest.approx(alpha * -5.0)  # ...a small innovation is not
+    for _ in range(50 - 1):  # a 200 N push of 50 ms
+        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, bounded)
+    assert bounded[2] == pytest.approx(50 * alpha * 20.0)  # 20 N taken, not 200 · (1 − e^-1)
+    for _ in range(2000):  # the same residual for 2 s: a model error, found
+        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, bounded)
+    np.testing.assert_allclose(bounded[[2, 10]], [200.0, -5.0], rtol=1e-6)
+    with pytest.raises(ValueError):
+        ComputedTorque(RobotModel(RobotParams()), np.ones(18), np.ones(18), observer_bound=-1.0)
+
+
 def test_swing_leg_takes_its_own_poles_while_unloaded():
     """``swing_omega_n``: the leg whose sole carries < ``swing_force`` tracks with the swing
     poles (its q̈_cmd answers an error with k_p = ω², k_v = 2ζω), the loaded leg and the upper

@@ -42,8 +42,14 @@ transients up to 6 N on the base rows at the landings) and is the generalized fo
 is missing otherwise (a trunk 20 % heavy in the model: −86 N on the base's vertical row in
 its local frame, −1.1 N·m on the waist pitch).
 Low-passed with ``observer_tau`` into d̂, it is added to ĥ in eq. 3 (ĥ + d̂; a disturbance
-observer on the generalized forces). It reads the applied torques from :meth:`applied` (the
-saturated sum the plant received; P1's own torques when nobody calls it) and needs the
+observer on the generalized forces). With ``observer_bound`` > 0 each row's innovation r − d̂
+is clipped to ±bound before the low-pass, so d̂ moves by at most bound · dt / τ per step: it
+still finds a model error, which changes with the posture over the steps of a walk, but not
+the short generalized forces of a push or of an impact, which it would otherwise take into
+P1 (measured, README: unbounded, the flat walk pushed with 10 N·s sagittally late in a swing
+falls at phases 0.65–0.8 of the step; bounded by 20 it stands, but falls pushed at 0.5; off by
+default). It reads the applied torques from :meth:`applied` (the saturated sum the plant
+received; P1's own torques when nobody calls it) and needs the
 measured base and joint velocities (here the simulator's; a real robot would differentiate
 its IMU and encoders, noisier).
 """
@@ -70,7 +76,8 @@ class ComputedTorque:
 
     def __init__(self, model: RobotModel, kp: np.ndarray, kv: np.ndarray,
                  update_model: bool = True, observer_tau: float = 0.0, dt: float = 1e-3,
-                 swing: tuple[float, float] | None = None, swing_force: float = 20.0):
+                 swing: tuple[float, float] | None = None, swing_force: float = 20.0,
+                 observer_bound: float = 0.0):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (18,)).copy()
         self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (18,)).copy()
@@ -84,7 +91,10 @@ class ComputedTorque:
         if observer_tau < 0.0 or not dt > 0.0:
             raise ValueError(f"observer_tau must be >= 0 (0 = off) and dt > 0, got "
                              f"{observer_tau}, {dt}")
+        if not observer_bound >= 0.0:
+            raise ValueError(f"observer_bound must be >= 0 (0 = none), got {observer_bound}")
         self.observer_tau = float(observer_tau)
+        self.observer_bound = float(observer_bound)
         self.dt = float(dt)
         n = model.M.shape[0]
         self.d_hat = np.zeros(n)  # (24,) the observer's generalized force d̂, N / N·m
@@ -111,7 +121,8 @@ class ComputedTorque:
         if self.observer_tau > 0.0:
             if self._has_prev:
                 _observe(self._M_prev, self._rhs_prev, self._tau_applied, self._v_prev, m.v_pin,
-                         self.dt, min(1.0, self.dt / self.observer_tau), self.d_hat)
+                         self.dt, min(1.0, self.dt / self.observer_tau), self.observer_bound,
+                         self.d_hat)
             np.add(m.h, self.d_hat, out=self._h)
             h = self._h
         else:
@@ -215,8 +226,9 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf):  # pragm
 
 
 @kernel
-def _observe(M, rhs, tau, v_prev, v, dt, alpha, d):  # pragma: no cover - compiled
-    """d += alpha (r − d) in place, r = rhs + S τ − M (v − v_prev) / dt (module docstring)."""
+def _observe(M, rhs, tau, v_prev, v, dt, alpha, bound, d):  # pragma: no cover - compiled
+    """d += alpha (r − d) in place, r = rhs + S τ − M (v − v_prev) / dt (module docstring);
+    with ``bound`` > 0 the innovation r − d is clipped to ±bound on each row first."""
     n = M.shape[0]
     nb = n - tau.shape[0]
     dv = np.empty(n)
@@ -226,7 +238,10 @@ def _observe(M, rhs, tau, v_prev, v, dt, alpha, d):  # pragma: no cover - compil
         r = rhs[i] + (tau[i - nb] if i >= nb else 0.0)
         for j in range(n):
             r -= M[i, j] * dv[j] / dt
-        d[i] += alpha * (r - d[i])
+        e = r - d[i]
+        if bound > 0.0:
+            e = min(max(e, -bound), bound)
+        d[i] += alpha * e
 
 
 def saturate(tau: np.ndarray, limits: np.ndarray | float) -> tuple[np.ndarray, int]:
