@@ -222,6 +222,28 @@ def test_urdf_ankle_indices() -> None:
     assert [URDF_JOINTS[i] for i in ANKLE_ROLL] == ["left_ankle_roll", "right_ankle_roll"]
 
 
+def test_compiled_quaternion_rotation_is_pinocchio_s_bit_for_bit() -> None:
+    """The compiled pass's pelvis rotation from the measured quaternion (not normalised) is
+    Eigen's ``toRotationMatrix`` of it (the numpy step's), to the bit."""
+    from bipedrl.control.stabilizer import _quat_matrix, _quat_rot
+
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        q = rng.normal(0, 1, 4)
+        q *= (1.0 + rng.normal(0, 1e-6)) / np.linalg.norm(q)
+        assert np.array_equal(_quat_rot(q), _quat_matrix(q))
+
+
+def test_nominal_loads_per_sample_are_the_sums_of_each_step(tmp_path) -> None:
+    """The per-sample nominal load of each foot (``_F0_sum``, taken once) is what summing
+    that sample's sensors gives (the plan-loads rules compare consecutive samples)."""
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=hybrid")
+    b.plant.close()
+    qr = b.controller.qref
+    F0 = np.asarray(qr.gait.sole_forces0, float)
+    assert all(np.array_equal(qr._F0_sum[k], F0[k].sum(axis=1)) for k in range(len(F0)))
+
+
 def test_compiled_leg_kernel_matches_numpy(model: RobotModel) -> None:
     """The compiled leg IK of the 1 kHz loop against the readable :func:`leg_angles`."""
     from bipedrl.control.stabilizer import _leg_kernel
@@ -352,6 +374,10 @@ def test_foot_force_difference_control_loads_the_light_foot(tmp_path) -> None:
     # force difference control and the pelvis position measured for the swing leg
     ("experiment=slope_3deg", "duration=1.0", "controller.stabilizer.k_fdc=4e-5",
      "controller.stabilizer.swing_position_measured=true"),
+    # the half-step with the contact rules that are off in hybrid: a foot held by the plan's
+    # load, the lift-off below liftoff_swing, the ground re-estimated under the held feet
+    ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.hold_load=100",
+     "controller.stabilizer.liftoff_swing=50", "controller.stabilizer.ground_estimate=true"),
 ])
 def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -> None:
     """The footholds q_ref after its first step runs in one compiled pass

@@ -327,14 +327,17 @@ class FootholdStabilizer:
         # the nominal swing foot: 0 left, 1 right, -1 none, per sample
         sup = np.asarray(gait.support).astype(str)
         self._swing_nom = np.where(sup == "left", 1, np.where(sup == "right", 0, -1))
+        # the nominal load of each foot, per sample (N, 2), N (numpy's sum of each sole's four
+        # sensors: the same sums as gait.sole_forces0[k].sum(axis=1), taken once)
+        self._F0_sum = np.asarray(gait.sole_forces0, float).sum(axis=2)
         self.p2_weight = 1.0  # P2 is not faded by the phase here (GatedCompensator's interface)
         self.p2_on = False  # set by the controller when a P2 is in the mix
         self._phase = DebouncedContact(cfg.touchdown_force, cfg.liftoff_force, cfg.debounce)
         self.compiled = True
         """Every step after the first in one compiled pass (False: the numpy step)."""
         self._settings_of: StabilizerConfig | None = None  # the config the arrays below are of
-        self._settings = np.zeros(17)
-        self._flags = np.zeros(4, dtype=np.bool_)
+        self._settings = np.zeros(26)
+        self._flags = np.zeros(5, dtype=np.bool_)
         self._k_cop = np.zeros(2)
         self._no_gains = np.zeros(2)
         self.reset_episode()
@@ -369,7 +372,7 @@ class FootholdStabilizer:
         self._qd_mod = np.zeros(18)
         self._qd_mod_prev = np.zeros(18)
         self._qdd_mod = np.zeros(18)
-        self._swing_age = [0, 0]  # control steps each foot has been in the air
+        self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
 
     # --- sensing ------------------------------------------------------------------------
     def soles(self) -> tuple[np.ndarray, np.ndarray]:
@@ -447,8 +450,21 @@ class FootholdStabilizer:
         n = len(g.t)
         k = min(int(round(state.t / dt)), n - 1)
         kk = min(k, n - 2)
-        p_meas, R_meas = self.soles()
         first = self.hold_p is None
+        if not (first or not self.compiled or self._mod_prev is None
+                or (self.pelvis_err is None and c.swing_pelvis_tau > 0.0)):
+            # every step after a (re)start compiled: the soles and contacts below in one pass
+            # (:func:`_contacts_kernel`), the step and the swing feed-forward in another
+            if self._settings_of is not c:  # the settings as the kernels read them
+                self._kernel_settings(c)
+            _contacts_kernel(k, self.m.foot_pos, self.m.foot_rot, state.sole_forces,
+                             self._swing_nom, self._F0_sum, self._phase.contact,
+                             self._phase._count, self.sole_f, self.hold_p, self.hold_R,
+                             self.hold_delta, self._late_on, self._swung, self._settings)
+            if c.ground_estimate:
+                self._ground(state, first)
+            return self._step_compiled(state, ref, k, kk)
+        p_meas, R_meas = self.soles()
         if first:  # the contacts as the sensors say (the half-step starts in single support)
             self._phase.reset(state.foot_normal_force() > c.touchdown_force)
             self.hold_p = p_meas.copy()
@@ -511,8 +527,7 @@ class FootholdStabilizer:
         it lifted from, or sent down a second time); None outside the plan's double support."""
         if self._swing_nom[k] != -1:
             return None
-        F0 = self.gait.sole_forces0[k].sum(axis=1)
-        F0_prev = self.gait.sole_forces0[max(k - 1, 0)].sum(axis=1)
+        F0, F0_prev = self._F0_sum[k], self._F0_sum[max(k - 1, 0)]
         return (F0 > load) & (F0 >= F0_prev) & ~self._swung
 
     def _held(self, k: int) -> np.ndarray:
@@ -522,53 +537,57 @@ class FootholdStabilizer:
         return self.contact if loads is None else self.contact | loads
 
     def _step_compiled(self, state: State, ref: Reference, k: int, kk: int) -> Reference:
-        """:meth:`_step_numpy` after the first step, in one compiled pass
-        (:func:`_footholds_kernel`: the same arithmetic in the same order, the small matrix
-        products by the same BLAS as numpy's — bit for bit the numpy step, tested)."""
+        """:meth:`_step_numpy` after the first step and the swing feed-forward
+        (:meth:`_swing_feedforward`), in one compiled pass (:func:`_footholds_kernel`: the same
+        arithmetic in the same order, the small matrix products by the same BLAS as numpy's —
+        bit for bit the numpy step, tested). Called with the kernel settings of ``cfg``."""
         c = self.cfg
         assert self._start is not None and self.hold_p is not None
         if c.k_fdc > 0.0:
             self._force_difference(state, k)
-        if self._settings_of is not c:  # the settings as the kernel reads them (cfg may change)
-            self._kernel_settings(c)
         single = bool(self.contact[0]) != bool(self.contact[1])
         gains, k_dcm = self._cop_gains(single)
         a = math.exp(-state.t / c.tau_start)
         R_pel = self._R_base[k] @ pin.exp3(a * self._start[1])
-        R_base = _quat_matrix(state.base_quat)
-        pin.centerOfMass(self.m.model, self._data, self.m.q_pin, self.m.v_pin, False)
+        m = self.m
+        com = pin.centerOfMass(m.model, self._data, m.q_pin, m.v_pin, False)
         q0 = np.asarray(ref.q0, float)
-        q, qd = q0.copy(), np.empty(18)
+        q, qd, qdd = q0.copy(), np.empty(18), np.empty(18)
         self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
         assert self._mod_prev is not None
         pe = self.pelvis_err if self.pelvis_err is not None else np.zeros(3)
         g = self.gait
-        _footholds_kernel(k, kk, g.foot_pos, g.left_weight, g.base_pos, g.com, g.zmp_model,
-                          self._R_feet, self._swing_nom, g.sole_forces0, state.base_pos,
-                          R_base, R_pel,
-                          a, self._start[0], self._data.com[0], self._data.vcom[0],
-                          state.sole_forces, state.corner_points,
-                          self.contact, self._held(k), self.hold_p, self.hold_R,
-                          self.hold_delta, self.sole_f,
-                          self.offset, pe, self._late_on, self._late_p, self.descent,
-                          self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev,
-                          self._qd_mod, self.hips, self._settings, self._flags, gains,
-                          float(k_dcm), q0, np.asarray(ref.dq0, float), q, qd, self.xi_err,
-                          self.zmp0, self.p_d)
-        return Reference(q0=q, dq0=qd, ddq0=ref.ddq0, zmp0=self.zmp0,
+        ddq0 = np.asarray(ref.ddq0, float)
+        swing_ff = _footholds_kernel(
+            k, kk, g.foot_pos, g.left_weight, g.base_pos, g.com, g.zmp_model, self._R_feet,
+            self._swing_nom, g.sole_forces0, self._F0_sum, state.base_pos, state.base_quat,
+            R_pel, a, self._start[0], com, self._data.vcom[0], state.sole_forces,
+            state.corner_points, self.contact, self.hold_p, self.hold_R, self.hold_delta,
+            self.sole_f, self.offset, pe, self._late_on, self._late_p, self.descent,
+            self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev, self._qd_mod,
+            self._qd_mod_prev, self._qdd_mod, self._swing_age, self.hips, self._settings,
+            self._flags, gains, float(k_dcm), q0, np.asarray(ref.dq0, float), ddq0, q, qd, qdd,
+            self.xi_err, self.zmp0, self.p_d)
+        return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0, zmp0=self.zmp0,
                          sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
 
     def _kernel_settings(self, c: StabilizerConfig) -> None:
-        """The settings as :func:`_footholds_kernel` reads them, from ``c`` (the config may be
-        replaced between steps: rebuilt when it is)."""
+        """The settings as :func:`_contacts_kernel` and :func:`_footholds_kernel` read them,
+        from ``c`` (the config may be replaced between steps: rebuilt when it is; the contact
+        thresholds are the detector's, set at construction)."""
         self._settings_of = c
+        dt, ph = self.dt, self._phase
         self._settings = np.array([
-            self.dt, self.omega, c.tau_foothold, c.swing_pelvis_tau, c.pad_k, c.pad_thickness,
+            dt, self.omega, c.tau_foothold, c.swing_pelvis_tau, c.pad_k, c.pad_thickness,
             self.ankle_h, c.descent_speed, c.qd_filter, *self._L, c.cop_margin,
-            c.touchdown_force, c.tau_ankle, c.tau_ankle_swing, c.ankle_max], float)
+            c.touchdown_force, c.tau_ankle, c.tau_ankle_swing, c.ankle_max,
+            dt / c.tau_sole, ph.on, ph.off, ph.debounce, c.liftoff_swing, c.reland_load,
+            c.hold_load, dt / (c.swing_qdd_filter + dt), int(round(c.swing_qdd_settle / dt))],
+            float)
         self._flags = np.array([c.pad_feedforward, c.swing_from_measured,
-                                c.swing_position_measured, c.swing_pelvis_tau > 0.0])
+                                c.swing_position_measured, c.swing_pelvis_tau > 0.0,
+                                c.swing_qdd])
         self._k_cop = np.asarray(c.k_cop, float)
         self._no_gains = np.zeros(2)
 
@@ -666,7 +685,7 @@ class FootholdStabilizer:
         c = self.cfg
         fz = state.foot_normal_force()
         if self.contact.all() and fz.min() > c.liftoff_force:
-            F0 = self.gait.sole_forces0[k].sum(axis=1)
+            F0 = self._F0_sum[k]
             share = (F0[0] - F0[1]) / max(F0.sum(), 1.0)
             e = share * (fz[0] + fz[1]) - (fz[0] - fz[1])
             self.fdc += self.dt * (c.k_fdc * e - self.fdc / c.tau_fdc)
@@ -817,23 +836,94 @@ def _defl(F, k, t):  # pragma: no cover - compiled
 
 
 @kernel
+def _quat_rot(quat):  # pragma: no cover - compiled
+    """(3, 3) rotation of a quaternion (x, y, z, w): :func:`_quat_matrix` (Eigen's
+    ``toRotationMatrix``, its operations in its order; tested bit for bit)."""
+    x, y, z, w = quat[0], quat[1], quat[2], quat[3]
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - (tyy + tzz), txy - twz, txz + twy
+    R[1, 0], R[1, 1], R[1, 2] = txy + twz, 1.0 - (txx + tzz), tyz - twx
+    R[2, 0], R[2, 1], R[2, 2] = txz - twy, tyz + twx, 1.0 - (txx + tyy)
+    return R
+
+
+@kernel
+def _contacts_kernel(k, foot_pos, foot_rot, F, swing_nom, F0_sum, contact, count, sole_f,
+                     hold_p, hold_R, hold_delta, late_on, swung, st):  # pragma: no cover
+    """The sensing of :meth:`FootholdStabilizer.reference` before its step, in place: the
+    measured soles (:meth:`~FootholdStabilizer.soles`) and their low-passed ``sole_f``, the
+    debounced contacts (``contact``, ``count``: the detector's arrays) with the latch of a
+    foot that touched down (:meth:`~FootholdStabilizer._contacts`), ``reland_load``
+    (:meth:`~FootholdStabilizer._reland`). ``st``: the settings of :func:`_footholds_kernel`.
+    Each operation is the numpy form's, in its order (a sole's force sum left to right, as
+    numpy sums four numbers)."""
+    ankle_h, b_sole, on, off, debounce, lo, reland = st[6], st[17], st[18], st[19], st[20], \
+        st[21], st[22]
+    p = np.empty((2, 3))
+    for i in range(2):
+        for r in range(3):
+            p[i, r] = foot_pos[i, r] - ankle_h * foot_rot[i, r, 2]
+            sole_f[i, r] += b_sole * (p[i, r] - sole_f[i, r])
+    for i in range(2):  # foot by foot: a latch reads the other foot's contact as it is then
+        f = F[i, 0] + F[i, 1] + F[i, 2] + F[i, 3]
+        if lo > 0.0 and contact[i] and swing_nom[k] == i and f < lo:
+            f = 0.0  # in its nominal swing: it lifts off below liftoff_swing
+        change = (f < off) if contact[i] else (f > on)
+        count[i] = count[i] + 1 if change else 0
+        if count[i] < debounce:
+            continue
+        contact[i] = not contact[i]
+        count[i] = 0
+        if contact[i]:  # touched down: latched where it is (_latch)
+            o = 1 - i
+            for r in range(3):
+                hold_p[i, r] = p[i, r]
+                for c in range(3):
+                    hold_R[i, r, c] = hold_R[o, r, c] if contact[o] else foot_rot[i, r, c]
+            hold_delta[i] = _defl(F[i], st[4], st[5])
+            late_on[i] = False
+            swung[i] = False
+    if reland > 0.0 and swing_nom[k] == -1:  # _plan_loads: sent back down
+        kp = max(k - 1, 0)
+        for i in range(2):
+            if (F0_sum[k, i] > reland and F0_sum[k, i] >= F0_sum[kp, i] and not swung[i]
+                    and not contact[i]):
+                swung[i] = True
+
+
+@kernel
 def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_plan, R_feet,
-                      swing_nom, F0, base_pos, R_base, R_pel, a, start_p, com, vcom, F, P,
-                      contact, held,
-                      hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err, late_on, late_p,
-                      descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod, hips, st, flags,
-                      gains, k_dcm, q0, dq0, q, qd, xi_err, zmp0, p_d):  # pragma: no cover
-    """:meth:`FootholdStabilizer._step_numpy` (not the first step) in one pass: the state
-    arrays in place; ``com``, ``vcom`` (3,) the measured COM and its velocity; ``held`` (2,) the
-    feet that take the held target (:meth:`FootholdStabilizer._held`); q (18,) enters
-    as a copy of q0 and leaves as q_ref; qd (18,), xi_err, zmp0, p_d (2,) are written.
+                      swing_nom, F0, F0_sum, base_pos, base_quat, R_pel, a, start_p, com, vcom,
+                      F, P, contact, hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err,
+                      late_on, late_p, descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod,
+                      qd_mod_prev, qdd_mod, swing_age, hips, st, flags, gains, k_dcm, q0, dq0,
+                      ddq0, q, qd, qdd, xi_err, zmp0, p_d):  # pragma: no cover
+    """:meth:`FootholdStabilizer._step_numpy` (not the first step) and
+    :meth:`FootholdStabilizer._swing_feedforward` in one pass: the state arrays in place;
+    ``com``, ``vcom`` (3,) the measured COM and its velocity; q (18,) enters as a copy of q0
+    and leaves as q_ref; qd (18,), xi_err, zmp0, p_d (2,) are written, qdd (18,) too when the
+    swing feed-forward acts (returns whether it did: else q̈_ref = ddq0).
     ``st``: the settings (dt, ω, tau_foothold, swing_pelvis_tau, pad k, pad thickness, ankle
     height, descent speed, qd_filter, L1, L2, L3, cop_margin, touch-down force, tau_ankle,
-    tau_ankle_swing, ankle_max); ``flags``: pad_feedforward, swing_from_measured,
-    swing_position_measured, swing_pelvis_tau > 0. Each operation is
+    tau_ankle_swing, ankle_max, then those of :func:`_contacts_kernel`, hold_load, the
+    swing_qdd filter's β and settle steps); ``flags``: pad_feedforward, swing_from_measured,
+    swing_position_measured, swing_pelvis_tau > 0, swing_qdd. Each operation is
     the numpy step's, in its order; the matrix products are ``np.dot`` (the BLAS numpy uses)."""
     dt, omega, tau_fh, tau_pe, pk, pt = st[0], st[1], st[2], st[3], st[4], st[5]
     ankle_h, v_desc, qd_filter, L1, L2, L3 = st[6], st[7], st[8], st[9], st[10], st[11]
+    R_base = _quat_rot(base_quat)
+    # the feet that take the held target (FootholdStabilizer._held)
+    hold_load = st[23]
+    held = np.empty(2, np.bool_)
+    kp = max(k - 1, 0)
+    for i in range(2):
+        held[i] = contact[i] or (hold_load > 0.0 and swing_nom[k] == -1
+                                 and F0_sum[k, i] > hold_load
+                                 and F0_sum[k, i] >= F0_sum[kp, i] and not swung[i])
     fp = foot_pos[k]
     w = np.empty(2)
     if contact[0] and contact[1]:
@@ -927,6 +1017,21 @@ def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_pla
         qd_mod[r] += beta * ((mod - mod_prev[r]) / dt - qd_mod[r])
         mod_prev[r] = mod
         qd[r] = dq0[r] + qd_mod[r]
+    if not flags[4]:
+        return False
+    # FootholdStabilizer._swing_feedforward: the swing leg's q̈ of its modification
+    _qdd_kernel(qd_mod, qd_mod_prev, qdd_mod, st[24], dt, False)
+    acted = False
+    for i in range(2):
+        swing_age[i] = 0 if contact[i] else swing_age[i] + 1
+        if swing_age[i] > st[25] and not late_on[i] and swing_nom[k] == i:
+            if not acted:
+                acted = True
+                for r in range(18):
+                    qdd[r] = ddq0[r]
+            for r in range(6 * i, 6 * i + 6):
+                qdd[r] += qdd_mod[r]
+    return acted
 
 
 __all__ = ["FootholdStabilizer", "StabilizerConfig", "centre_of_pressure", "leg_angles", "tilt"]
