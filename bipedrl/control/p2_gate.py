@@ -73,9 +73,10 @@ class GatedCompensator:
         qref = self.qref
         keep = qref is not None and qref.cfg.p2_in_double
         double = state.support == "double"
-        fz = state.foot_normal_force()
-        f0, f1 = float(fz[0]), float(fz[1])
+        f0 = f1 = math.nan  # the feet's loads: read in double support only
         if double:
+            fz = state.foot_normal_force()
+            f0, f1 = float(fz[0]), float(fz[1])
             w = 1.0 if keep else _clip(1.0 - min(f0, f1) / (0.3 * (f0 + f1)), 0.0, 1.0)
         else:
             w = 1.0

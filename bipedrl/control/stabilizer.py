@@ -548,9 +548,12 @@ class FootholdStabilizer:
         single = bool(self.contact[0]) != bool(self.contact[1])
         gains, k_dcm = self._cop_gains(single)
         a = math.exp(-state.t / c.tau_start)
-        R_pel = self._R_base[k] @ pin.exp3(a * self._start[1])
+        E_start = pin.exp3(a * self._start[1])  # R_pel = the plan's pelvis times this
+        # the measured COM from the forward kinematics of (q, v) that this step's model update
+        # left in its data (the same numbers as centerOfMass(q, v) on our own data, without
+        # a second forward pass)
         m = self.m
-        com = pin.centerOfMass(m.model, self._data, m.q_pin, m.v_pin, False)
+        com = pin.centerOfMass(m.model, m.data, pin.KinematicLevel.VELOCITY, False)
         q0 = np.asarray(ref.q0, float)
         q, qd, qdd = q0.copy(), np.empty(18), np.empty(18)
         self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
@@ -561,7 +564,7 @@ class FootholdStabilizer:
         swing_ff = _footholds_kernel(
             k, kk, g.foot_pos, g.left_weight, g.base_pos, g.com, g.zmp_model, self._R_feet,
             self._swing_nom, g.sole_forces0, self._F0_sum, state.base_pos, state.base_quat,
-            R_pel, a, self._start[0], com, self._data.vcom[0], state.sole_forces,
+            self._R_base, E_start, a, self._start[0], com, m.data.vcom[0], state.sole_forces,
             state.corner_points, self.contact, self.hold_p, self.hold_R, self.hold_delta,
             self.sole_f, self.offset, pe, self._late_on, self._late_p, self.descent,
             self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev, self._qd_mod,
@@ -741,9 +744,12 @@ class FootholdStabilizer:
             return  # support is the own loop's (the gate holds P2's torque there: it would drift)
         d_pitch, d_roll = self.cfg.p2_damping
         dt, a = self.dt, self.ankle
-        for i in (0, 1):
-            a[i, 0] += dt * float(tau_p2[ANKLE_PITCH[i]]) / d_pitch
-            a[i, 1] += dt * float(tau_p2[ANKLE_ROLL[i]]) / d_roll
+        t = tau_p2.tolist()  # (python floats: the same products as numpy's, cheaper to read)
+        (p0, r0), (p1, r1) = a.tolist()
+        a[0, 0] = p0 + dt * t[ANKLE_PITCH[0]] / d_pitch
+        a[0, 1] = r0 + dt * t[ANKLE_ROLL[0]] / d_roll
+        a[1, 0] = p1 + dt * t[ANKLE_PITCH[1]] / d_pitch
+        a[1, 1] = r1 + dt * t[ANKLE_ROLL[1]] / d_roll
 
     def _cop_gains(self, single: bool) -> tuple[np.ndarray, float]:
         """(k_cop (2,), k_dcm) of this step: the own loop is off in single support while P2
@@ -897,14 +903,17 @@ def _contacts_kernel(k, foot_pos, foot_rot, F, swing_nom, F0_sum, contact, count
 
 @kernel
 def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_plan, R_feet,
-                      swing_nom, F0, F0_sum, base_pos, base_quat, R_pel, a, start_p, com, vcom,
+                      swing_nom, F0, F0_sum, base_pos, base_quat, R_base_plan, E_start, a,
+                      start_p, com, vcom,
                       F, P, contact, hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err,
                       late_on, late_p, descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod,
                       qd_mod_prev, qdd_mod, swing_age, hips, st, flags, gains, k_dcm, q0, dq0,
                       ddq0, q, qd, qdd, xi_err, zmp0, p_d):  # pragma: no cover
     """:meth:`FootholdStabilizer._step_numpy` (not the first step) and
     :meth:`FootholdStabilizer._swing_feedforward` in one pass: the state arrays in place;
-    ``com``, ``vcom`` (3,) the measured COM and its velocity; q (18,) enters as a copy of q0
+    ``R_base_plan`` (N, 3, 3) the plan's pelvis rotations, ``E_start`` (3, 3) the blended start
+    rotation (R_pel = R_base_plan[k] E_start); ``com``, ``vcom`` (3,) the measured COM and its
+    velocity; q (18,) enters as a copy of q0
     and leaves as q_ref; qd (18,), xi_err, zmp0, p_d (2,) are written, qdd (18,) too when the
     swing feed-forward acts (returns whether it did: else q̈_ref = ddq0).
     ``st``: the settings (dt, ω, tau_foothold, swing_pelvis_tau, pad k, pad thickness, ankle
@@ -916,6 +925,7 @@ def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_pla
     dt, omega, tau_fh, tau_pe, pk, pt = st[0], st[1], st[2], st[3], st[4], st[5]
     ankle_h, v_desc, qd_filter, L1, L2, L3 = st[6], st[7], st[8], st[9], st[10], st[11]
     R_base = _quat_rot(base_quat)
+    R_pel = np.dot(R_base_plan[k], E_start)
     # the feet that take the held target (FootholdStabilizer._held)
     hold_load = st[23]
     held = np.empty(2, np.bool_)

@@ -153,6 +153,8 @@ class RobotModel:
         One ``crba`` in the WORLD convention (which also fills the joint Jacobians and the
         forward kinematics) and one ``nonLinearEffects``; the glue (configuration, Rᵀ of the
         base twist, symmetrizing M) is compiled (:func:`_configure`, :func:`_symmetrize`).
+        :attr:`data` is left with the forward kinematics of (q, v) (``nonLinearEffects``'
+        pass: the footholds q_ref reads the measured COM from it).
         """
         model, data = self.model, self.data
         q, v = self.configuration(state)
