@@ -234,6 +234,19 @@ def test_compiled_quaternion_rotation_is_pinocchio_s_bit_for_bit() -> None:
         assert np.array_equal(_quat_rot(q), _quat_matrix(q))
 
 
+def test_compiled_exp3_is_pinocchio_s_bit_for_bit() -> None:
+    """The compiled pass's rotation of the blended start pose is ``pin.exp3`` (the numpy
+    step's), to the bit, through its Taylor branch (tiny angles, late in a walk) and beyond."""
+    from bipedrl.control.stabilizer import _exp3
+
+    rng = np.random.default_rng(0)
+    for scale in (1e-9, 1e-6, 1e-5, 1e-4, 3e-4, 1e-3, 1e-2, 0.1, 1.0):
+        for _ in range(500):
+            v = rng.normal(0, scale, 3)
+            assert np.array_equal(_exp3(v), pin.exp3(v))
+    assert np.array_equal(_exp3(np.zeros(3)), pin.exp3(np.zeros(3)))
+
+
 def test_nominal_loads_per_sample_are_the_sums_of_each_step(tmp_path) -> None:
     """The per-sample nominal load of each foot (``_F0_sum``, taken once) is what summing
     that sample's sensors gives (the plan-loads rules compare consecutive samples)."""

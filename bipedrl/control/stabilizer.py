@@ -548,7 +548,6 @@ class FootholdStabilizer:
         single = bool(self.contact[0]) != bool(self.contact[1])
         gains, k_dcm = self._cop_gains(single)
         a = math.exp(-state.t / c.tau_start)
-        E_start = pin.exp3(a * self._start[1])  # R_pel = the plan's pelvis times this
         # the measured COM from the forward kinematics of (q, v) that this step's model update
         # left in its data (the same numbers as centerOfMass(q, v) on our own data, without
         # a second forward pass)
@@ -564,7 +563,8 @@ class FootholdStabilizer:
         swing_ff = _footholds_kernel(
             k, kk, g.foot_pos, g.left_weight, g.base_pos, g.com, g.zmp_model, self._R_feet,
             self._swing_nom, g.sole_forces0, self._F0_sum, state.base_pos, state.base_quat,
-            self._R_base, E_start, a, self._start[0], com, m.data.vcom[0], state.sole_forces,
+            self._R_base, a, self._start[0], self._start[1], com, m.data.vcom[0],
+            state.sole_forces,
             state.corner_points, self.contact, self.hold_p, self.hold_R, self.hold_delta,
             self.sole_f, self.offset, pe, self._late_on, self._late_p, self.descent,
             self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev, self._qd_mod,
@@ -841,6 +841,39 @@ def _defl(F, k, t):  # pragma: no cover - compiled
     return d / F.shape[0]
 
 
+_TAYLOR_3 = float(np.finfo(float).eps ** 0.25)
+"""Pinocchio's ``TaylorSeriesExpansion<double>::precision<3>()``: below this angle its ``exp3``
+takes the Taylor forms."""
+
+
+@kernel
+def _exp3(v):  # pragma: no cover - compiled
+    """(3, 3) ``pin.exp3(v)`` of a rotation vector v (3,): Pinocchio's operations in its order
+    (t² = |v|² + ε², the Taylor forms below :data:`_TAYLOR_3`; tested bit for bit)."""
+    eps = 2.220446049250313e-16
+    t2 = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + eps * eps
+    t = math.sqrt(t2)
+    st, ct = math.sin(t), math.cos(t)
+    if t > _TAYLOR_3:
+        a_vxvx, a_vx = (1.0 - ct) / t2, st / t
+    else:
+        a_vxvx, a_vx = 0.5 - t2 / 24.0, 1.0 - t2 / 6.0
+        ct = 1.0 - t2 / 2.0
+    R = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            R[i, j] = (a_vxvx * v[i]) * v[j]
+    R[0, 1] -= a_vx * v[2]
+    R[1, 0] += a_vx * v[2]
+    R[0, 2] += a_vx * v[1]
+    R[2, 0] -= a_vx * v[1]
+    R[1, 2] -= a_vx * v[0]
+    R[2, 1] += a_vx * v[0]
+    for i in range(3):
+        R[i, i] += ct
+    return R
+
+
 @kernel
 def _quat_rot(quat):  # pragma: no cover - compiled
     """(3, 3) rotation of a quaternion (x, y, z, w): :func:`_quat_matrix` (Eigen's
@@ -903,16 +936,17 @@ def _contacts_kernel(k, foot_pos, foot_rot, F, swing_nom, F0_sum, contact, count
 
 @kernel
 def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_plan, R_feet,
-                      swing_nom, F0, F0_sum, base_pos, base_quat, R_base_plan, E_start, a,
-                      start_p, com, vcom,
+                      swing_nom, F0, F0_sum, base_pos, base_quat, R_base_plan, a, start_p,
+                      start_R, com, vcom,
                       F, P, contact, hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err,
                       late_on, late_p, descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod,
                       qd_mod_prev, qdd_mod, swing_age, hips, st, flags, gains, k_dcm, q0, dq0,
                       ddq0, q, qd, qdd, xi_err, zmp0, p_d):  # pragma: no cover
     """:meth:`FootholdStabilizer._step_numpy` (not the first step) and
     :meth:`FootholdStabilizer._swing_feedforward` in one pass: the state arrays in place;
-    ``R_base_plan`` (N, 3, 3) the plan's pelvis rotations, ``E_start`` (3, 3) the blended start
-    rotation (R_pel = R_base_plan[k] E_start); ``com``, ``vcom`` (3,) the measured COM and its
+    ``R_base_plan`` (N, 3, 3) the plan's pelvis rotations, ``a`` the weight of the start pose
+    (``start_p`` (3,), ``start_R`` (3,) its rotation's log) blended into the pelvis target;
+    ``com``, ``vcom`` (3,) the measured COM and its
     velocity; q (18,) enters as a copy of q0
     and leaves as q_ref; qd (18,), xi_err, zmp0, p_d (2,) are written, qdd (18,) too when the
     swing feed-forward acts (returns whether it did: else q̈_ref = ddq0).
@@ -925,7 +959,10 @@ def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_pla
     dt, omega, tau_fh, tau_pe, pk, pt = st[0], st[1], st[2], st[3], st[4], st[5]
     ankle_h, v_desc, qd_filter, L1, L2, L3 = st[6], st[7], st[8], st[9], st[10], st[11]
     R_base = _quat_rot(base_quat)
-    R_pel = np.dot(R_base_plan[k], E_start)
+    w_start = np.empty(3)
+    for r in range(3):
+        w_start[r] = a * start_R[r]
+    R_pel = np.dot(R_base_plan[k], _exp3(w_start))
     # the feet that take the held target (FootholdStabilizer._held)
     hold_load = st[23]
     held = np.empty(2, np.bool_)
