@@ -12,7 +12,7 @@ import pytest
 from bipedrl.balance.support import SupportDetector, classify
 from bipedrl.control.tracking import ComputedTorque
 from bipedrl.model.dynamics import RobotModel
-from bipedrl.recording.columns import N_METRICS, PHASES, SUPPORTS
+from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.robot.joints import paper_to_urdf
 from bipedrl.sim.biped import _corner_kernel, corner_kinematics_reference
@@ -93,21 +93,30 @@ def test_record_step_matches_fill_row() -> None:
     lim = np.full(18, 250.0)
     perm = paper_to_urdf("right")
     signals = (0.0, 0.1, -0.2, 0.3)
-    row = np.full(N_METRICS, np.nan)
-    tau_sat, finite = _record_step(row, s.t, 2, PHASES.index("ssp"), SUPPORTS.index(s.support),
-                                   s.base_pos, s.base_quat, s.sole_forces, signals, tau, lim,
-                                   s.q, s.dq, ref.q0, ref.dq0, perm, ref.zmp0, s.corner_points)
-    assert finite
-    assert np.array_equal(tau_sat, np.clip(tau, -lim, lim))
-    want = np.full(N_METRICS, np.nan)
-    fill_row(want, s, ref, tau_sat, int(np.count_nonzero(np.abs(tau) > lim)), 2, "ssp", perm,
-             signals[1:])
-    assert np.array_equal(np.isnan(row), np.isnan(want))
-    assert np.allclose(row, want, equal_nan=True, rtol=0, atol=1e-12)
+    ref0 = _reference()  # the nominal reference when ref is a q_ref (modified), else ref itself
+    s.corner_forces[1, :, 0] = -0.0  # a foot in the air: numpy's sum of −0.0 is +0.0
+    for modified in (False, True):
+        nominal = ref0 if modified else ref
+        row = np.full(N_METRICS, np.nan)
+        tau_sat, finite = _record_step(row, s.t, 2, PHASES.index("ssp"),
+                                       SUPPORTS.index(s.support), s.base_pos, s.base_quat,
+                                       s.sole_forces, signals, tau, lim, s.q, s.dq, ref.q0,
+                                       ref.dq0, perm, ref.zmp0, s.corner_points, s.corner_forces,
+                                       nominal.q0, modified)
+        assert finite
+        assert np.array_equal(tau_sat, np.clip(tau, -lim, lim))
+        want = np.full(N_METRICS, np.nan)
+        fill_row(want, s, ref, tau_sat, int(np.count_nonzero(np.abs(tau) > lim)), 2, "ssp", perm,
+                 signals[1:], ref0 if modified else None)
+        assert np.array_equal(np.isnan(row), np.isnan(want))
+        assert np.allclose(row, want, equal_nan=True, rtol=0, atol=1e-12)
+        fw = slice(COL["Fx_left"], COL["Fx_left"] + 6)  # the sums to the bit, signed zeros too
+        assert np.array_equal(row[fw], want[fw]) and np.array_equal(np.signbit(row[fw]),
+                                                                    np.signbit(want[fw]))
     tau[3] = np.nan
     assert not _record_step(row, s.t, 2, 1, 1, s.base_pos, s.base_quat, s.sole_forces, signals,
                             tau, lim, s.q, s.dq, ref.q0, ref.dq0, perm, ref.zmp0,
-                            s.corner_points)[1]
+                            s.corner_points, s.corner_forces, ref.q0, False)[1]
 
 
 def test_support_detector_hysteresis() -> None:

@@ -252,14 +252,13 @@ class BipedAgent:
             self.side = s.support  # the paper's numbering follows the support leg
         ref0 = self.ref
         ref = self.ctrl.ref or ref0  # q_ref where the controller made one
+        # dq_<i> = q − q_ref where the controller made one, the modification q_ref − q0 beside it
         tau_sat, finite = _record_step(
             self.rows[k], s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
             SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
             self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
-            self.perms[self.side], ref.zmp0, s.corner_points)
-        self.rows[k, _FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
-        if ref is not ref0:  # dq_<i> = q − q_ref; the modification q_ref − q0 beside it
-            self.rows[k, _QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[self.perms[self.side]]
+            self.perms[self.side], ref.zmp0, s.corner_points, s.corner_forces, ref0.q0,
+            ref is not ref0)
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)
@@ -302,10 +301,11 @@ _QMOD = COL["dqref_1"]  # q_ref − q0, paper numbering (Sect. 4.4)
 
 
 def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
-             phase: str, perm: np.ndarray, signals: tuple) -> None:
+             phase: str, perm: np.ndarray, signals: tuple, ref0: Reference | None = None) -> None:
     """Raw values of one step; the balance columns are derived per batch by the writer.
     The numpy form of :func:`_record_step` (which the loop calls; a test checks they agree).
-    ``signals`` = (R̂, v, σ)."""
+    ``signals`` = (R̂, v, σ); ``ref0``: the nominal reference when ``ref`` is a q_ref (its
+    modification q_ref − q0 is recorded)."""
     row[_BASE_T] = s.t
     row[COL["episode"]] = ep
     row[COL["phase"]] = PHASES.index(phase)
@@ -326,6 +326,9 @@ def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: i
     row[_Q + 1: _Q + 36: 2] = s.dq
     row[COL["zmp0_x"]: COL["zmp0_y"] + 1] = ref.zmp0
     row[_C0: _C0 + 16] = s.corner_points[:, :, :2].ravel()
+    row[_FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
+    if ref0 is not None:
+        row[_QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[perm]
 
 
 _EP, _PH, _SU, _FZL, _FZR = COL["episode"], COL["phase"], COL["support"], COL["fz_left"], \
@@ -336,9 +339,11 @@ assert COL["fz_right"] == _FZL + 1 and COL["sigma"] == _RH + 2 and COL["zmp0_y"]
 
 @kernel
 def _record_step(row, t, ep, phase, support, base_pos, base_quat, sole_forces, signals, tau,
-                 lim, q, dq, q0, dq0, perm, zmp0, corners):  # pragma: no cover - compiled
+                 lim, q, dq, q0, dq0, perm, zmp0, corners, corner_forces, q_nominal,
+                 modified):  # pragma: no cover - compiled
     """Saturate the torques to ±lim, fill ``row`` as :func:`fill_row` does (with the
-    saturated torques) and return (τ_sat (18,), every τ and q finite)."""
+    saturated torques; ``modified``: q0 is a q_ref, its modification q0 − ``q_nominal`` is
+    recorded) and return (τ_sat (18,), every τ and q finite)."""
     n = tau.shape[0]
     tau_sat = np.empty(n)
     nsat = 0
@@ -379,4 +384,14 @@ def _record_step(row, t, ep, phase, support, base_pos, base_quat, sole_forces, s
         row[_Q + 2 * i + 1] = dq[i]
     row[_Z0] = zmp0[0]
     row[_Z0 + 1] = zmp0[1]
+    for s in range(2):  # F of each foot: its corners summed in order from 0 (numpy's sum:
+        for a in range(3):  # the sum of four −0.0 is +0.0)
+            f = 0.0
+            for c in range(4):
+                f += corner_forces[s, c, a]
+            row[_FW + 3 * s + a] = f
+    if modified:
+        for i in range(n):
+            j = perm[i]
+            row[_QMOD + i] = q0[j] - q_nominal[j]
     return tau_sat, finite
