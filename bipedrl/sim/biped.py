@@ -274,8 +274,10 @@ class Biped:
         load; forces one step old made the computed-torque law fall, see issue 5). On rigid
         contact they are PyBullet's contact forces of the last step."""
         pb, c, r = self.pb, self.cid, self.robot
-        js = pb.getJointStates(r, self.joint_ids, physicsClientId=c)
-        qdq = np.array([s[:2] for s in js])  # (18, 2)
+        js = zip(*pb.getJointStates(r, self.joint_ids, physicsClientId=c), strict=True)
+        qdq = np.empty((len(self.joint_ids), 2))  # (18, 2): the angles, the velocities
+        qdq[:, 0] = next(js)
+        qdq[:, 1] = next(js)  # (filled from the two tuples: half the time of a nested list)
         lin, ang = pb.getBaseVelocity(r, physicsClientId=c)
         self._read_links()
         points, vel = self.corner_kinematics()
