@@ -336,7 +336,7 @@ class FootholdStabilizer:
         self.compiled = True
         """Every step after the first in one compiled pass (False: the numpy step)."""
         self._settings_of: StabilizerConfig | None = None  # the config the arrays below are of
-        self._settings = np.zeros(26)
+        self._settings = np.zeros(28)
         self._flags = np.zeros(5, dtype=np.bool_)
         self._k_cop = np.zeros(2)
         self._no_gains = np.zeros(2)
@@ -453,17 +453,22 @@ class FootholdStabilizer:
         first = self.hold_p is None
         if not (first or not self.compiled or self._mod_prev is None
                 or (self.pelvis_err is None and c.swing_pelvis_tau > 0.0)):
-            # every step after a (re)start compiled: the soles and contacts below in one pass
-            # (:func:`_contacts_kernel`), the step and the swing feed-forward in another
+            # every step after a (re)start compiled: the soles and contacts below
+            # (:func:`_contacts_kernel`), the step and the swing feed-forward in one pass; in
+            # two when the ground estimate or the force difference control runs between them
             if self._settings_of is not c:  # the settings as the kernels read them
                 self._kernel_settings(c)
-            _contacts_kernel(k, self.m.foot_pos, self.m.foot_rot, state.sole_forces,
-                             self._swing_nom, self._F0_sum, self._phase.contact,
-                             self._phase._count, self.sole_f, self.hold_p, self.hold_R,
-                             self.hold_delta, self._late_on, self._swung, self._settings)
-            if c.ground_estimate:
-                self._ground(state, first)
-            return self._step_compiled(state, ref, k, kk)
+            sense = not (c.ground_estimate or c.k_fdc > 0.0)
+            if not sense:
+                _contacts_kernel(k, self.m.foot_pos, self.m.foot_rot, state.sole_forces,
+                                 self._swing_nom, self._F0_sum, self._phase.contact,
+                                 self._phase._count, self.sole_f, self.hold_p, self.hold_R,
+                                 self.hold_delta, self._late_on, self._swung, self._settings)
+                if c.ground_estimate:
+                    self._ground(state, first)
+                if c.k_fdc > 0.0:
+                    self._force_difference(state, k)
+            return self._step_compiled(state, ref, k, kk, sense)
         p_meas, R_meas = self.soles()
         if first:  # the contacts as the sensors say (the half-step starts in single support)
             self._phase.reset(state.foot_normal_force() > c.touchdown_force)
@@ -478,11 +483,7 @@ class FootholdStabilizer:
             self._reland(k)
         if c.ground_estimate:
             self._ground(state, first)
-        if (first or not self.compiled or self._mod_prev is None
-                or (self.pelvis_err is None and c.swing_pelvis_tau > 0.0)):  # (re)starts
-            r = self._step_numpy(state, ref, k, kk, first)
-        else:
-            r = self._step_compiled(state, ref, k, kk)
+        r = self._step_numpy(state, ref, k, kk, first)  # (re)starts, or compiled = False
         if c.swing_qdd:
             self._swing_feedforward(r, first, int(self._swing_nom[k]))
         return r
@@ -536,17 +537,17 @@ class FootholdStabilizer:
         loads = self._plan_loads(k, self.cfg.hold_load) if self.cfg.hold_load > 0.0 else None
         return self.contact if loads is None else self.contact | loads
 
-    def _step_compiled(self, state: State, ref: Reference, k: int, kk: int) -> Reference:
+    def _step_compiled(self, state: State, ref: Reference, k: int, kk: int,
+                       sense: bool) -> Reference:
         """:meth:`_step_numpy` after the first step and the swing feed-forward
-        (:meth:`_swing_feedforward`), in one compiled pass (:func:`_footholds_kernel`: the same
+        (:meth:`_swing_feedforward`), with ``sense`` the soles and contacts before them
+        (:func:`_contacts_kernel`), in one compiled pass (:func:`_footholds_kernel`: the same
         arithmetic in the same order, the small matrix products by the same BLAS as numpy's —
         bit for bit the numpy step, tested). Called with the kernel settings of ``cfg``."""
         c = self.cfg
         assert self._start is not None and self.hold_p is not None
-        if c.k_fdc > 0.0:
-            self._force_difference(state, k)
-        single = bool(self.contact[0]) != bool(self.contact[1])
-        gains, k_dcm = self._cop_gains(single)
+        # the own CoP loop is off in single support while P2 is absorbed (:meth:`_cop_gains`)
+        own_off = self.p2_on and self.absorbs_p2 and not c.cop_with_p2
         a = math.exp(-state.t / c.tau_start)
         # the measured COM from the forward kinematics of (q, v) that this step's model update
         # left in its data (the same numbers as centerOfMass(q, v) on our own data, without
@@ -561,16 +562,16 @@ class FootholdStabilizer:
         g = self.gait
         ddq0 = np.asarray(ref.ddq0, float)
         swing_ff = _footholds_kernel(
-            k, kk, g.foot_pos, g.left_weight, g.base_pos, g.com, g.zmp_model, self._R_feet,
-            self._swing_nom, g.sole_forces0, self._F0_sum, state.base_pos, state.base_quat,
-            self._R_base, a, self._start[0], self._start[1], com, m.data.vcom[0],
-            state.sole_forces,
+            sense, m.foot_pos, m.foot_rot, self._phase._count, k, kk, g.foot_pos,
+            g.left_weight, g.base_pos, g.com, g.zmp_model, self._R_feet, self._swing_nom,
+            g.sole_forces0, self._F0_sum, state.base_pos, state.base_quat, self._R_base, a,
+            self._start[0], self._start[1], com, m.data.vcom[0], state.sole_forces,
             state.corner_points, self.contact, self.hold_p, self.hold_R, self.hold_delta,
             self.sole_f, self.offset, pe, self._late_on, self._late_p, self.descent,
             self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev, self._qd_mod,
             self._qd_mod_prev, self._qdd_mod, self._swing_age, self.hips, self._settings,
-            self._flags, gains, float(k_dcm), q0, np.asarray(ref.dq0, float), ddq0, q, qd, qdd,
-            self.xi_err, self.zmp0, self.p_d)
+            self._flags, own_off, self._k_cop, self._no_gains, q0, np.asarray(ref.dq0, float),
+            ddq0, q, qd, qdd, self.xi_err, self.zmp0, self.p_d)
         return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0, zmp0=self.zmp0,
                          sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
@@ -586,8 +587,8 @@ class FootholdStabilizer:
             self.ankle_h, c.descent_speed, c.qd_filter, *self._L, c.cop_margin,
             c.touchdown_force, c.tau_ankle, c.tau_ankle_swing, c.ankle_max,
             dt / c.tau_sole, ph.on, ph.off, ph.debounce, c.liftoff_swing, c.reland_load,
-            c.hold_load, dt / (c.swing_qdd_filter + dt), int(round(c.swing_qdd_settle / dt))],
-            float)
+            c.hold_load, dt / (c.swing_qdd_filter + dt), int(round(c.swing_qdd_settle / dt)),
+            c.k_dcm_single, c.k_dcm_double], float)
         self._flags = np.array([c.pad_feedforward, c.swing_from_measured,
                                 c.swing_position_measured, c.swing_pelvis_tau > 0.0,
                                 c.swing_qdd])
@@ -935,29 +936,39 @@ def _contacts_kernel(k, foot_pos, foot_rot, F, swing_nom, F0_sum, contact, count
 
 
 @kernel
-def _footholds_kernel(k, kk, foot_pos, left_weight, base_plan, com_plan, zmp_plan, R_feet,
-                      swing_nom, F0, F0_sum, base_pos, base_quat, R_base_plan, a, start_p,
-                      start_R, com, vcom,
-                      F, P, contact, hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err,
-                      late_on, late_p, descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod,
-                      qd_mod_prev, qdd_mod, swing_age, hips, st, flags, gains, k_dcm, q0, dq0,
-                      ddq0, q, qd, qdd, xi_err, zmp0, p_d):  # pragma: no cover
+def _footholds_kernel(sense, foot_pos_m, foot_rot_m, count, k, kk, foot_pos, left_weight,
+                      base_plan, com_plan, zmp_plan, R_feet, swing_nom, F0, F0_sum, base_pos,
+                      base_quat, R_base_plan, a, start_p, start_R, com, vcom, F, P, contact,
+                      hold_p, hold_R, hold_delta, sole_f, offset, pelvis_err, late_on, late_p,
+                      descent, swung, ankle, p3_dz, fdc, mod_prev, qd_mod, qd_mod_prev, qdd_mod,
+                      swing_age, hips, st, flags, own_off, k_cop, no_gains, q0, dq0, ddq0, q, qd,
+                      qdd, xi_err, zmp0, p_d):  # pragma: no cover
     """:meth:`FootholdStabilizer._step_numpy` (not the first step) and
-    :meth:`FootholdStabilizer._swing_feedforward` in one pass: the state arrays in place;
+    :meth:`FootholdStabilizer._swing_feedforward` in one pass, with ``sense`` the soles and
+    contacts before them (:func:`_contacts_kernel` of the model's feet ``foot_pos_m``,
+    ``foot_rot_m`` and the detector's ``count``): the state arrays in place; the CoP gains
+    ``k_cop`` (2,), or ``no_gains`` in single support with ``own_off``
+    (:meth:`FootholdStabilizer._cop_gains`);
     ``R_base_plan`` (N, 3, 3) the plan's pelvis rotations, ``a`` the weight of the start pose
     (``start_p`` (3,), ``start_R`` (3,) its rotation's log) blended into the pelvis target;
-    ``com``, ``vcom`` (3,) the measured COM and its
-    velocity; q (18,) enters as a copy of q0
+    ``com``, ``vcom`` (3,) the measured COM and its velocity; q (18,) enters as a copy of q0
     and leaves as q_ref; qd (18,), xi_err, zmp0, p_d (2,) are written, qdd (18,) too when the
     swing feed-forward acts (returns whether it did: else q̈_ref = ddq0).
     ``st``: the settings (dt, ω, tau_foothold, swing_pelvis_tau, pad k, pad thickness, ankle
     height, descent speed, qd_filter, L1, L2, L3, cop_margin, touch-down force, tau_ankle,
     tau_ankle_swing, ankle_max, then those of :func:`_contacts_kernel`, hold_load, the
-    swing_qdd filter's β and settle steps); ``flags``: pad_feedforward, swing_from_measured,
-    swing_position_measured, swing_pelvis_tau > 0, swing_qdd. Each operation is
+    swing_qdd filter's β and settle steps, k_dcm_single, k_dcm_double); ``flags``:
+    pad_feedforward, swing_from_measured, swing_position_measured, swing_pelvis_tau > 0,
+    swing_qdd. Each operation is
     the numpy step's, in its order; the matrix products are ``np.dot`` (the BLAS numpy uses)."""
     dt, omega, tau_fh, tau_pe, pk, pt = st[0], st[1], st[2], st[3], st[4], st[5]
     ankle_h, v_desc, qd_filter, L1, L2, L3 = st[6], st[7], st[8], st[9], st[10], st[11]
+    if sense:
+        _contacts_kernel(k, foot_pos_m, foot_rot_m, F, swing_nom, F0_sum, contact, count, sole_f,
+                         hold_p, hold_R, hold_delta, late_on, swung, st)
+    single = contact[0] != contact[1]
+    gains = no_gains if (own_off and single) else k_cop
+    k_dcm = st[26] if single else st[27]
     R_base = _quat_rot(base_quat)
     w_start = np.empty(3)
     for r in range(3):
