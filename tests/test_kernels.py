@@ -180,3 +180,25 @@ def test_garic_kernels_match_numpy(update_every: int) -> None:
         np.testing.assert_allclose(fast.state_dict()[name].numpy(),
                                    ref.state_dict()[name].numpy(), rtol=1e-9, atol=1e-12)
     assert np.abs(fast.state_dict()["anfis.consequents"].numpy()).max() > 0.0  # it learnt
+
+
+def test_impact_wrench_in_floats_is_numpy_s_bit_for_bit() -> None:
+    """P3's sole wrench and cross product in Python floats are numpy's (np.cross, the sums over
+    the corners), to the bit and to the sign of a zero (a foot in the air)."""
+    from bipedrl.control.impact import _cross, _wrench
+
+    for trial in range(500):
+        r, f = RNG.normal(size=(4, 3)), RNG.normal(0, 100, (4, 3))
+        if trial % 5 == 0:
+            f[:] = -0.0
+        w = _wrench(r, f)
+        want = np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])
+        assert np.array_equal(w, want) and np.array_equal(np.signbit(w), np.signbit(want))
+        c, want = np.array(_cross(r[0].tolist(), f[1].tolist())), np.cross(r[0], f[1])
+        assert np.array_equal(c, want) and np.array_equal(np.signbit(c), np.signbit(want))
+
+
+def test_one_foot_jacobian_is_that_of_both(model: RobotModel) -> None:
+    model.update(_random_state())
+    J = model.J_feet
+    assert all(np.array_equal(model.J_foot(i), J[i]) for i in (0, 1))

@@ -116,6 +116,25 @@ def impact_gains(omega_n: float, zeta: float, axes: list[str] | tuple[str, ...],
                        f_max=f_max, m_max=m_max, fade=fade)
 
 
+def _cross(a: tuple, b: tuple) -> tuple[float, float, float]:
+    """``np.cross`` of two 3-vectors in Python floats, its products and differences in its
+    order (the same bits; numpy's call is ≈ 17 µs, the impact step takes five)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _wrench(r: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(6,) [Σ f_c; Σ r_c × f_c] of forces f (n, 3) at points r (n, 3): numpy's
+    ``np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])``, the same operations in
+    the same order in Python floats (the sums start at +0.0, as numpy's)."""
+    out = [0.0] * 6
+    for rc, fc in zip(r.tolist(), f.tolist(), strict=True):
+        m = _cross(rc, fc)
+        for a in range(3):
+            out[a] += fc[a]
+            out[3 + a] += m[a]
+    return np.array(out)
+
+
 def clamp_wrench(F: np.ndarray, f_max: float, m_max: float) -> np.ndarray:
     """(6,) the wrench [f; m] with |f| ≤ f_max (N) and |m| ≤ m_max (N·m), each scaled down
     along its own direction."""
@@ -158,7 +177,7 @@ class ImpactController:
         s = m.foot_pos[foot] + m.foot_rot[foot] @ self.sole_offset
         f = state.corner_forces[foot]  # (4, 3)
         r = state.corner_points[foot] - s
-        return np.concatenate([f.sum(axis=0), np.cross(r, f).sum(axis=0)])
+        return _wrench(r, f)  # [Σ f; Σ r × f]
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         sup = state.support
@@ -189,8 +208,8 @@ class ImpactController:
         f, mo = self.F_c[:3], self.F_c[3:]
         m = self.model
         o_to_s = m.foot_rot[i] @ self.sole_offset  # sole origin − foot origin, world
-        at_foot = np.concatenate([f, mo + np.cross(o_to_s, f)])  # the same wrench about o
-        return -(m.J_feet[i][:, 6:].T @ at_foot)  # eq. 14: P̂3 = −Ĵ_jᵀ F_c
+        at_foot = np.concatenate([f, mo + _cross(o_to_s.tolist(), f.tolist())])  # about o
+        return -(m.J_foot(i)[:, 6:].T @ at_foot)  # eq. 14: P̂3 = −Ĵ_jᵀ F_c
 
 
 __all__ = ["AXES", "ImpactController", "ImpactGains", "impact_gains"]

@@ -172,6 +172,10 @@ class RobotModel:
         R = self.foot_rot[:, None]  # (2, 1, 3, 3)
         return (R @ self.J_feet_local.reshape(2, 2, 3, NV)).reshape(2, 6, NV)
 
+    def J_foot(self, i: int) -> np.ndarray:
+        """(6, 24) :attr:`J_feet` of foot i alone (the same products)."""
+        return (self.foot_rot[i] @ self.J_feet_local[i].reshape(2, 3, NV)).reshape(6, NV)
+
     @property
     def corner_pos(self) -> np.ndarray:
         """(2, 4, 3) world positions of the sole corners at the last update, m."""
