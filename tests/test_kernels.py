@@ -185,7 +185,7 @@ def test_garic_kernels_match_numpy(update_every: int) -> None:
 def test_impact_wrench_in_floats_is_numpy_s_bit_for_bit() -> None:
     """P3's sole wrench and cross product in Python floats are numpy's (np.cross, the sums over
     the corners), to the bit and to the sign of a zero (a foot in the air)."""
-    from bipedrl.control.impact import _cross, _wrench
+    from bipedrl.control.impact import _cross, _norm, _wrench
 
     for trial in range(500):
         r, f = RNG.normal(size=(4, 3)), RNG.normal(0, 100, (4, 3))
@@ -196,6 +196,8 @@ def test_impact_wrench_in_floats_is_numpy_s_bit_for_bit() -> None:
         assert np.array_equal(w, want) and np.array_equal(np.signbit(w), np.signbit(want))
         c, want = np.array(_cross(r[0].tolist(), f[1].tolist())), np.cross(r[0], f[1])
         assert np.array_equal(c, want) and np.array_equal(np.signbit(c), np.signbit(want))
+        assert _norm(f[:, 1]) == float(np.linalg.norm(f[:, 1]))  # (clamp_wrench's, strided too)
+        assert _norm(w[3:]) == float(np.linalg.norm(w[3:]))
 
 
 def test_one_foot_jacobian_is_that_of_both(model: RobotModel) -> None:

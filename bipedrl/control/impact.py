@@ -36,6 +36,7 @@ q_ref would resolve (not built).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -135,11 +136,17 @@ def _wrench(r: np.ndarray, f: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+def _norm(x: np.ndarray) -> float:
+    """``np.linalg.norm`` of a float vector as numpy computes it (√(x·x)), without its call."""
+    x = x.ravel(order="K")
+    return math.sqrt(x.dot(x))
+
+
 def clamp_wrench(F: np.ndarray, f_max: float, m_max: float) -> np.ndarray:
     """(6,) the wrench [f; m] with |f| ≤ f_max (N) and |m| ≤ m_max (N·m), each scaled down
     along its own direction."""
     f, mo = F[:3], F[3:]
-    nf, nm = float(np.linalg.norm(f)), float(np.linalg.norm(mo))
+    nf, nm = _norm(f), _norm(mo)
     if nf > f_max:
         f = f * (f_max / nf)
     if nm > m_max:
