@@ -153,6 +153,8 @@ class RobotModel:
         One ``crba`` in the WORLD convention (which also fills the joint Jacobians and the
         forward kinematics) and one ``nonLinearEffects``; the glue (configuration, Rᵀ of the
         base twist, symmetrizing M) is compiled (:func:`_configure`, :func:`_symmetrize`).
+        :attr:`data` is left with the forward kinematics of (q, v) (``nonLinearEffects``'
+        pass: the footholds q_ref reads the measured COM from it).
         """
         model, data = self.model, self.data
         q, v = self.configuration(state)
@@ -169,6 +171,10 @@ class RobotModel:
         """(2, 6, 24) foot-frame Jacobians [v_origin; ω] in world axes (LOCAL_WORLD_ALIGNED)."""
         R = self.foot_rot[:, None]  # (2, 1, 3, 3)
         return (R @ self.J_feet_local.reshape(2, 2, 3, NV)).reshape(2, 6, NV)
+
+    def J_foot(self, i: int) -> np.ndarray:
+        """(6, 24) :attr:`J_feet` of foot i alone (the same products)."""
+        return (self.foot_rot[i] @ self.J_feet_local[i].reshape(2, 3, NV)).reshape(6, NV)
 
     @property
     def corner_pos(self) -> np.ndarray:
