@@ -66,7 +66,7 @@ class EpisodeEnd:
     steps: int
     """Control steps run."""
     loop_us: float
-    """µs of wall time per control step, from the 2nd step (the 1st compiles kernels)."""
+    """µs of wall time per control step, after the first WARMUP steps (they load kernels)."""
 
 
 def interrupt_inside(e: BaseException) -> bool:
@@ -82,6 +82,14 @@ def interrupt_inside(e: BaseException) -> bool:
         seen.add(id(x))
         x = x.__cause__ or x.__context__
     return False
+
+
+WARMUP = 2
+"""Control steps before the loop clock starts: the first compiles or loads the loop's kernels
+(a cold cache), the second is the first of q_ref's compiled step (its first step is numpy;
+loading that kernel's cache took 25–30 ms, 8–10 µs a step of a 3 s hybrid run, measured in
+stop 22). GARIC's first learner tick (step 10) still loads its kernels inside the clock
+(≈ 6 ms)."""
 
 
 class Loop:
@@ -125,8 +133,8 @@ class Loop:
                 if fell:
                     end = EpisodeEnd("fell", s.t, k + 1, math.nan)
                     break
-                if k == 0:  # the loop clock starts after the first step, which compiles the
-                    t_loop = time.perf_counter()  # kernels on a cold cache (once)
+                if k == WARMUP - 1:  # the loop clock starts after the first steps, which
+                    t_loop = time.perf_counter()  # compile or load the kernels (once)
                 if (k + 1) % FLUSH == 0:
                     with deferred():  # a Ctrl-C here would send the batch twice (seen)
                         agent.flush(k + 1)
@@ -141,9 +149,9 @@ class Loop:
             agent.flush(k)
             raise KeyboardInterrupt from e
         finally:
-            # µs per step from the 2nd step on, also when the episode was cut (k steps done)
+            # µs per step after the WARMUP steps, also when the episode was cut (k steps done)
             steps = end.steps if end.status == "fell" or k == n - 1 else k
-            self.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(steps - 1, 1)
+            self.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(steps - WARMUP, 1)
         end.loop_us = self.loop_us
         agent.flush(end.steps)
         return end

@@ -116,7 +116,8 @@ SUMMARY_DOC: list[tuple[str, str, str]] = [
     ("wall_time_s", "s", "wall-clock time of the run"),
     ("real_time_factor", "-", "simulated time / wall time of the whole run (set-up included)"),
     ("loop_us_per_step", "µs",
-     "wall time per control step of the loop alone (from the 2nd step: the 1st compiles)"),
+     "wall time per control step of the loop alone (from the 3rd step: the first two load "
+     "kernels)"),
 ]
 SUMMARY_COLUMNS: list[str] = [c for c, _, _ in SUMMARY_DOC]
 LEARNING_DOC = [
