@@ -892,6 +892,14 @@ def _quat_rot(quat):  # pragma: no cover - compiled
 
 
 @kernel
+def _plan_loads_foot(k, i, F0_sum, swing_nom, swung, load):  # pragma: no cover - compiled
+    """:meth:`FootholdStabilizer._plan_loads` of foot i, with ``load`` > 0 (0 = the rule is
+    off: False)."""
+    return (load > 0.0 and swing_nom[k] == -1 and F0_sum[k, i] > load
+            and F0_sum[k, i] >= F0_sum[max(k - 1, 0), i] and not swung[i])
+
+
+@kernel
 def _contacts_kernel(k, foot_pos, foot_rot, F, swing_nom, F0_sum, contact, count, sole_f,
                      hold_p, hold_R, hold_delta, late_on, swung, st):  # pragma: no cover
     """The sensing of :meth:`FootholdStabilizer.reference` before its step, in place: the
@@ -927,12 +935,9 @@ def _contacts_kernel(k, foot_pos, foot_rot, F, swing_nom, F0_sum, contact, count
             hold_delta[i] = _defl(F[i], st[4], st[5])
             late_on[i] = False
             swung[i] = False
-    if reland > 0.0 and swing_nom[k] == -1:  # _plan_loads: sent back down
-        kp = max(k - 1, 0)
-        for i in range(2):
-            if (F0_sum[k, i] > reland and F0_sum[k, i] >= F0_sum[kp, i] and not swung[i]
-                    and not contact[i]):
-                swung[i] = True
+    for i in range(2):  # reland_load: sent back down
+        if not contact[i] and _plan_loads_foot(k, i, F0_sum, swing_nom, swung, reland):
+            swung[i] = True
 
 
 @kernel
@@ -975,13 +980,9 @@ def _footholds_kernel(sense, foot_pos_m, foot_rot_m, count, k, kk, foot_pos, lef
         w_start[r] = a * start_R[r]
     R_pel = np.dot(R_base_plan[k], _exp3(w_start))
     # the feet that take the held target (FootholdStabilizer._held)
-    hold_load = st[23]
     held = np.empty(2, np.bool_)
-    kp = max(k - 1, 0)
     for i in range(2):
-        held[i] = contact[i] or (hold_load > 0.0 and swing_nom[k] == -1
-                                 and F0_sum[k, i] > hold_load
-                                 and F0_sum[k, i] >= F0_sum[kp, i] and not swung[i])
+        held[i] = contact[i] or _plan_loads_foot(k, i, F0_sum, swing_nom, swung, st[23])
     fp = foot_pos[k]
     w = np.empty(2)
     if contact[0] and contact[1]:

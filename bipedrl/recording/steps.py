@@ -57,7 +57,7 @@ LOAD_N = 50.0
 """Load a contact must reach, before the foot is next airborne, to count as a landing, N (the
 q_ref generators' touch-down threshold). With σ = 5 N of noise on each sensor the sum of a
 foot in the air reads 8 N on average (the readings are clipped at 0) and crosses TOUCH_N
-every few ms, up to ≈ 35 N: 89 "touch-downs" in a flat walk of 10 steps (measured, seed 0)."""
+every few ms, up to ≈ 35 N: 293 "touch-downs" in a flat walk of 10 steps (measured, seed 0)."""
 Z1_HOLD_S = 0.02
 """How long the ZMP must stay inside Z1 to count as back, s."""
 
