@@ -107,6 +107,10 @@ class ControllerConfig(PDConfig):
     """Bound on each row of the observer's innovation r − d̂ per step (N on the base's force
     rows, N·m on the others; 0 = none): the observer then follows a model error but not the
     short forces of a push or an impact (:mod:`bipedrl.control.tracking`)."""
+    observer_rows: str = "all"
+    """What the observer observes: ``all`` the rows of the generalized force, or ``weight``
+    the base's vertical force only (a mass error's missing weight; a push on the trunk is
+    horizontal and does not show there)."""
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
@@ -144,6 +148,7 @@ class ControllerConfig(PDConfig):
         if not self.observer_bound >= 0.0:
             raise ConfigError(f"controller.observer_bound={self.observer_bound}: N or N·m per "
                               "row, >= 0 (0 = none)")
+        _choice("controller.observer_rows", self.observer_rows, ("all", "weight"))
         if self.observer_tau > 0.0 and self.tracking != "computed_torque":
             raise ConfigError("controller.observer_tau > 0 needs "
                               "controller.tracking=computed_torque (it corrects eq. 3's model)")

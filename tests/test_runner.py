@@ -34,6 +34,7 @@ def _cli(*args: str, cwd: Path, timeout: float = 120) -> subprocess.CompletedPro
     ("contact.kind=soft", "contact.kind"),
     ("controller.observer_tau=-1", "observer_tau"),
     ("controller.observer_tau=0.05", "observer_tau"),  # stand's P1 is the PD, not eq. 3
+    ("controller.observer_rows=base", "observer_rows"),
 ])
 def test_bad_overrides_stop_before_running(tmp_path: Path, override: str, needle: str) -> None:
     r = _cli("run", "experiment=stand", override, cwd=tmp_path)

@@ -173,12 +173,12 @@ class World:
 def run_stand(tmp_path, contact: str, T: float, mass_scale: float = 1.0,
               kp: float = 400.0, seed: int = 0, lag: bool = False,
               per_link: dict[str, float] | None = None,
-              observer_tau: float = 0.0) -> dict[str, np.ndarray]:
+              observer_tau: float = 0.0, observer_rows: str = "all") -> dict[str, np.ndarray]:
     """Hold ``standing_posture`` from an initial deviation for T s; return the history.
 
     ``lag=True`` gives the controller the corner forces of the previous step; ``per_link``
     scales the model's masses (and inertias) of the named links (a model error); P1's
-    model-error observer runs with ``observer_tau`` (0 = off).
+    model-error observer runs with ``observer_tau`` (0 = off) on ``observer_rows``.
     """
     params = RobotParams()
     q0 = standing_posture()
@@ -188,7 +188,7 @@ def run_stand(tmp_path, contact: str, T: float, mass_scale: float = 1.0,
     model = RobotModel(params.scaled(mass_scale, mass_scale, per_link or {}, per_link or {}))
     kp_, kv_ = gains(np.sqrt(kp), 1.0)
     p1 = ComputedTorque(model, np.full(18, kp_), np.full(18, kv_), observer_tau=observer_tau,
-                        dt=DT)
+                        dt=DT, observer_rows=observer_rows)
     ref = Reference(q0, np.zeros(18), np.zeros(18))
     err, z, tilt, nsat = [], [], [], 0
     previous = np.zeros((2, 4, 3))
@@ -278,19 +278,54 @@ def test_a_bounded_observer_follows_a_model_error_but_not_a_push():
     rhs = np.zeros(n)
     rhs[2], rhs[10] = 200.0, -5.0  # N on the base's vertical row, N·m on a joint
     plain, bounded = np.zeros(n), np.zeros(n)
-    _observe(M, rhs, tau, v, v, dt, alpha, 0.0, plain)
-    _observe(M, rhs, tau, v, v, dt, alpha, 20.0, bounded)
+    rows = np.ones(n, dtype=bool)
+    _observe(M, rhs, tau, v, v, dt, alpha, 0.0, rows, plain)
+    _observe(M, rhs, tau, v, v, dt, alpha, 20.0, rows, bounded)
     assert plain[2] == pytest.approx(alpha * 200.0) and plain[10] == pytest.approx(alpha * -5.0)
     assert bounded[2] == pytest.approx(alpha * 20.0)  # the jump is clipped...
     assert bounded[10] == pytest.approx(alpha * -5.0)  # ...a small innovation is not
     for _ in range(50 - 1):  # a 200 N push of 50 ms
-        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, bounded)
+        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, rows, bounded)
     assert bounded[2] == pytest.approx(50 * alpha * 20.0)  # 20 N taken, not 200 · (1 − e^-1)
     for _ in range(2000):  # the same residual for 2 s: a model error, found
-        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, bounded)
+        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, rows, bounded)
     np.testing.assert_allclose(bounded[[2, 10]], [200.0, -5.0], rtol=1e-6)
     with pytest.raises(ValueError):
         ComputedTorque(RobotModel(RobotParams()), np.ones(18), np.ones(18), observer_bound=-1.0)
+
+
+def test_the_weight_observer_takes_the_missing_weight_and_not_a_push(tmp_path):
+    """``observer_rows="weight"``: only the base's vertical row is observed. With the trunk
+    20 % heavy in the model it finds the same vertical force as the full observer (the extra
+    weight) and nothing elsewhere; a push on the trunk — a horizontal force and its moments,
+    the residual of a 200 N push — leaves it at 0, where the full observer takes it in."""
+    from bipedrl.control.tracking import BASE_VERTICAL, _observe
+
+    trunk = {"lower_trunk": 1.2, "upper_trunk": 1.2}
+    full = run_stand(tmp_path, "pad", T=1.5, per_link=trunk, observer_tau=0.05)
+    w = run_stand(tmp_path, "pad", T=1.5, per_link=trunk, observer_tau=0.05,
+                  observer_rows="weight")
+    np.testing.assert_allclose(w["d_hat"][BASE_VERTICAL], full["d_hat"][BASE_VERTICAL],
+                               rtol=0.02)
+    assert abs(w["d_hat"][BASE_VERTICAL]) > 50.0  # N, the trunk's extra weight
+    others = np.delete(w["d_hat"], BASE_VERTICAL)
+    assert np.all(others == 0.0)
+    off = run_stand(tmp_path, "pad", T=1.5, per_link=trunk)
+    # the steady joint error the wrong trunk leaves (14.6 mrad), taken (1.2; the full 1.0)
+    assert w["err"][-200:].max() < 0.15 * off["err"][-200:].max()
+    n, alpha, dt = 24, 0.05, 1e-3
+    M, v, tau = np.eye(n), np.zeros(n), np.zeros(18)
+    push = np.zeros(n)
+    push[[0, 4, 18]] = 200.0, 60.0, 60.0  # N along x; N·m about y on the base and the waist
+    rows = np.zeros(n, dtype=bool)
+    rows[BASE_VERTICAL] = True
+    d_w, d_all = np.zeros(n), np.zeros(n)
+    for _ in range(50):  # 50 ms
+        _observe(M, push, tau, v, v, dt, alpha, 0.0, rows, d_w)
+        _observe(M, push, tau, v, v, dt, alpha, 0.0, np.ones(n, dtype=bool), d_all)
+    assert np.all(d_w == 0.0) and d_all[0] > 150.0
+    with pytest.raises(ValueError, match="observer_rows"):
+        ComputedTorque(RobotModel(RobotParams()), np.ones(18), np.ones(18), observer_rows="z")
 
 
 def test_swing_leg_takes_its_own_poles_while_unloaded():

@@ -48,9 +48,14 @@ still finds a model error, which changes with the posture over the steps of a wa
 the short generalized forces of a push or of an impact, which it would otherwise take into
 P1 (measured, README: unbounded, the flat walk pushed with 10 N·s sagittally late in a swing
 falls at phases 0.65–0.8 of the step; bounded by 20 it stands, but falls pushed at 0.5; off by
-default). It reads the applied torques from :meth:`applied` (the saturated sum the plant
-received; P1's own torques when nobody calls it) and needs the
-measured base and joint velocities (here the simulator's; a real robot would differentiate
+default). With ``observer_rows="weight"`` only the base's vertical row is observed (d̂ = 0 on
+the others): a link's mass error is first of all a weight the model misses, which shows there
+(−86 N for the trunk 20 % heavy, against −1.1 N·m on the waist), while a push on the trunk is a
+horizontal force and moments, which that row does not see (measured, README: the pushed walks
+of ``hybrid`` stand with it, and the trunk 20 % heavy; the legs 20 % heavy fall with it and
+stand without). It reads the applied torques from :meth:`applied` (the saturated sum the plant
+received; P1's own torques when nobody calls it) and needs the measured base and joint
+velocities (here the simulator's; a real robot would differentiate
 its IMU and encoders, noisier).
 """
 
@@ -63,6 +68,12 @@ from bipedrl.model.dynamics import N_BASE, RobotModel
 from bipedrl.model.linalg import cholesky_solve
 from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
+
+OBSERVER_ROWS = ("all", "weight")
+"""What the model-error observer observes: every row of the generalized force, or the weight
+(the base's vertical row, :data:`BASE_VERTICAL`)."""
+BASE_VERTICAL = 2
+"""The base's vertical force row of the generalized force (the z of its linear part)."""
 
 
 class ComputedTorque:
@@ -77,7 +88,7 @@ class ComputedTorque:
     def __init__(self, model: RobotModel, kp: np.ndarray, kv: np.ndarray,
                  update_model: bool = True, observer_tau: float = 0.0, dt: float = 1e-3,
                  swing: tuple[float, float] | None = None, swing_force: float = 20.0,
-                 observer_bound: float = 0.0):
+                 observer_bound: float = 0.0, observer_rows: str = "all"):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (18,)).copy()
         self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (18,)).copy()
@@ -95,9 +106,17 @@ class ComputedTorque:
             raise ValueError(f"observer_bound must be >= 0 (0 = none), got {observer_bound}")
         self.observer_tau = float(observer_tau)
         self.observer_bound = float(observer_bound)
+        if observer_rows not in OBSERVER_ROWS:
+            raise ValueError(f"observer_rows must be one of {OBSERVER_ROWS}, got {observer_rows!r}")
         self.dt = float(dt)
         n = model.M.shape[0]
         self.d_hat = np.zeros(n)  # (24,) the observer's generalized force d̂, N / N·m
+        # the rows it observes: all, or the base's vertical force (its local z axis, the
+        # pelvis upright; Pinocchio's free-flyer velocity is [v; ω] in the base frame)
+        self._rows = np.ones(n, dtype=np.bool_)
+        if observer_rows == "weight":
+            self._rows[:] = False
+            self._rows[BASE_VERTICAL] = True
         self._h = np.zeros(n)  # ĥ + d̂ of this step
         self._Jtf = np.zeros(n)  # Ĵᵀ F of this step
         self._M_prev = np.zeros((n, n))
@@ -122,7 +141,7 @@ class ComputedTorque:
             if self._has_prev:
                 _observe(self._M_prev, self._rhs_prev, self._tau_applied, self._v_prev, m.v_pin,
                          self.dt, min(1.0, self.dt / self.observer_tau), self.observer_bound,
-                         self.d_hat)
+                         self._rows, self.d_hat)
             np.add(m.h, self.d_hat, out=self._h)
             h = self._h
         else:
@@ -226,8 +245,9 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf):  # pragm
 
 
 @kernel
-def _observe(M, rhs, tau, v_prev, v, dt, alpha, bound, d):  # pragma: no cover - compiled
-    """d += alpha (r − d) in place, r = rhs + S τ − M (v − v_prev) / dt (module docstring);
+def _observe(M, rhs, tau, v_prev, v, dt, alpha, bound, rows, d):  # pragma: no cover
+    """d += alpha (r − d) in place, r = rhs + S τ − M (v − v_prev) / dt (module docstring), on
+    the rows where ``rows`` (24,) is true (the others are left as they are: 0);
     with ``bound`` > 0 the innovation r − d is clipped to ±bound on each row first."""
     n = M.shape[0]
     nb = n - tau.shape[0]
@@ -235,6 +255,8 @@ def _observe(M, rhs, tau, v_prev, v, dt, alpha, bound, d):  # pragma: no cover -
     for j in range(n):
         dv[j] = v[j] - v_prev[j]
     for i in range(n):
+        if not rows[i]:
+            continue
         r = rhs[i] + (tau[i - nb] if i >= nb else 0.0)
         for j in range(n):
             r -= M[i, j] * dv[j] / dt

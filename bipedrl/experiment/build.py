@@ -219,7 +219,7 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         P1 = ComputedTorque(model, *joint_gains(c.gains), update_model=not c.qref,
                             observer_tau=c.observer_tau, dt=cfg.dt,
                             swing=swing_gains(c.gains), swing_force=c.gains.swing_force,
-                            observer_bound=c.observer_bound)
+                            observer_bound=c.observer_bound, observer_rows=c.observer_rows)
     P2: Any = None
     if c.compensator.kind != "none":
         P2 = Compensator(make_learner(cfg), c.compensator.distribution,

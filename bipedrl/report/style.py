@@ -15,11 +15,11 @@ DPI = 120
 CONTROLLER_COLOURS = {
     "tracking": "tab:blue", "tracking_pi": "tab:orange", "tracking_rl": "tab:green",
     "hybrid": "tab:red", "tracking_impact": "tab:purple", "stand_pd": "tab:brown",
-    "hybrid_observer": "tab:pink", "none": "black",
+    "hybrid_observer": "tab:pink", "hybrid_weight": "tab:cyan", "none": "black",
 }
 """Colour of each controller mix (conf/controller), fixed so that a controller has one colour
 in every figure of every report."""
-_SPARE = ["tab:olive", "tab:cyan", "tab:gray", "gold"]
+_SPARE = ["tab:olive", "tab:gray", "gold", "navy"]
 JOINT_STYLES = ("-", "--", ":")
 """Line styles of the joints of one panel when colour means the controller."""
 
