@@ -6,7 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bipedrl.balance.polygon import convex_hull, signed_distance, signed_distance_batch
+from bipedrl.balance.polygon import (
+    convex_hull,
+    signed_distance,
+    signed_distance_batch,
+    signed_distance_batch_numpy,
+)
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, N_METRICS
 from bipedrl.robot.params import RobotParams
@@ -51,6 +56,22 @@ def test_batch_equals_reference_on_random_cases() -> None:
     ok = np.isfinite(want)
     assert ok.sum() > 400 and (want[ok] < 0).sum() > 50 and (want[ok] > 0).sum() > 50
     assert np.allclose(got[ok], want[ok], atol=1e-12)
+
+
+def test_compiled_batch_equals_its_numpy_form_to_the_bit() -> None:
+    """The compiled rows (what the writer uses) against the numpy form they replace: the same
+    floats, sign of zero included (metrics.csv writes the margin at 9 digits)."""
+    rng = np.random.default_rng(7)
+    n = 3000
+    P = np.stack([_feet(rng) for _ in range(n)])
+    mask = rng.random((n, 8)) < 0.8
+    z = P[np.arange(n), rng.integers(0, 8, n)] + rng.normal(0, 0.1, (n, 2))
+    z[:50] = P[:50, 0]  # on a corner: the margin is 0
+    z[::41] = np.nan
+    got, want = signed_distance_batch(P, mask, z), signed_distance_batch_numpy(P, mask, z)
+    same = (got == want) & (np.signbit(got) == np.signbit(want))
+    assert np.all(same | (np.isnan(got) & np.isnan(want)))
+    assert np.isfinite(want).sum() > 2000
 
 
 def test_batch_hand_cases() -> None:

@@ -1,4 +1,5 @@
-"""Support polygon and the safety zones Z0 ⊂ Z1 ⊂ Z2 of Sect. 3.3 (Fig. 3b). Pure numpy.
+"""Support polygon and the safety zones Z0 ⊂ Z1 ⊂ Z2 of Sect. 3.3 (Fig. 3b). Numpy, and one
+compiled kernel for batches of metric rows.
 
 The support polygon is the convex hull, in world (x, y), of the sole corners in contact:
 the foot in SSP, the hull of both feet (with the common tangents) in DSP. The safety zones
@@ -11,6 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from bipedrl.jit import kernel
 
 CONTACT_MIN_N = 1.0
 """A foot with a sole-normal force below this (N) is not part of the support polygon."""
@@ -140,8 +143,61 @@ def signed_distance_batch(points: np.ndarray, mask: np.ndarray, z: np.ndarray) -
     h(u) = max_k u·p_k reached at a). Inside, the distance is min over edges (h(u) − u·z)
     (exact); outside it is minus the distance to the nearest edge segment (exact). Rows with
     fewer than 3 non-collinear contact points, or a nan z, give nan. Used on batches of metric
-    rows, off the control step.
+    rows, off the control step (the writer's and the summaries' Z1 columns): compiled,
+    :func:`_signed_distance_rows` (≈ 1 µs a row; :func:`signed_distance_batch_numpy`, the same
+    arithmetic in numpy, took ≈ 160 µs a row, as much as a control step — tested equal to the
+    bit).
     """
+    P = np.ascontiguousarray(points, dtype=float)  # (n, 8, 2)
+    M = np.ascontiguousarray(mask, dtype=np.bool_)  # (n, 8)
+    Z = np.ascontiguousarray(z, dtype=float)  # (n, 2)
+    out = np.empty(len(Z))
+    _signed_distance_rows(P, M, Z, out)
+    return out
+
+
+@kernel
+def _signed_distance_rows(P, M, z, out):  # pragma: no cover - compiled
+    """:func:`signed_distance_batch_numpy` row by row into ``out`` (n,), the same arithmetic
+    (each candidate edge's normal, support value, inner and outer distance)."""
+    n, m = P.shape[0], P.shape[1]
+    for r in range(n):
+        z0, z1 = z[r, 0], z[r, 1]
+        inside, dist, edges = np.inf, np.inf, 0
+        for i in range(m):
+            for j in range(i + 1, m):
+                if not (M[r, i] and M[r, j]):
+                    continue
+                a0, a1 = P[r, i, 0], P[r, i, 1]
+                e0, e1 = P[r, j, 0] - a0, P[r, j, 1] - a1
+                L = np.hypot(e0, e1)
+                if not L > 1e-9:
+                    continue
+                for s in (1.0, -1.0):  # both orientations of the line ab
+                    u0, u1 = e1 / L, -e0 / L
+                    if s < 0.0:
+                        u0, u1 = -u0, -u1
+                    h = -np.inf
+                    for k in range(m):
+                        if M[r, k]:
+                            h = max(h, u0 * P[r, k, 0] + u1 * P[r, k, 1])
+                    if not u0 * a0 + u1 * a1 >= h - 1e-9:
+                        continue  # a contact point lies outside the line: not an edge
+                    edges += 1
+                    inside = min(inside, h - (u0 * z0 + u1 * z1))
+                    L2 = e0 * e0 + e1 * e1
+                    t = ((z0 - a0) * e0 + (z1 - a1) * e1) / (L2 if L2 > 0 else 1.0)
+                    t = min(max(t, 0.0), 1.0)
+                    dist = min(dist, np.hypot(a0 + t * e0 - z0, a1 + t * e1 - z1))
+        if edges >= 3 and np.isfinite(z0) and np.isfinite(z1):
+            out[r] = inside if inside >= 0.0 else -dist
+        else:
+            out[r] = np.nan
+
+
+def signed_distance_batch_numpy(points: np.ndarray, mask: np.ndarray,
+                                z: np.ndarray) -> np.ndarray:
+    """:func:`signed_distance_batch` in numpy (the readable form; a test checks the two agree)."""
     P = np.asarray(points, float)  # (n, 8, 2)
     M = np.asarray(mask, bool)  # (n, 8)
     z = np.asarray(z, float)  # (n, 2)
