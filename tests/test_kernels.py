@@ -44,7 +44,13 @@ def _reference() -> Reference:
 @pytest.mark.parametrize("trial", range(5))
 def test_corner_kernel_matches_numpy(trial: int) -> None:
     kin, quat, corners = RNG.normal(size=(8, 3)), _unit_quats(2), RNG.normal(size=(4, 3))
-    p, v = _corner_kernel(kin, quat, corners)
+    # the feet's link states as PyBullet returns them: [0] COM, [4] frame origin, [5] the
+    # orientation, [6] COM velocity, [7] angular velocity ([1]-[3] are not read)
+    fl, fr = (tuple(tuple(x.tolist()) for x in (kin[2 + s], quat[s], kin[2 + s], quat[s],
+                                                kin[s], quat[s], kin[4 + s], kin[6 + s]))
+              for s in (0, 1))
+    p, v = np.empty((2, 4, 3)), np.empty((2, 4, 3))
+    _corner_kernel(fl, fr, corners, p, v)
     p_ref, v_ref = corner_kinematics_reference(kin, quat, corners)
     assert np.abs(p - p_ref).max() < 1e-12
     assert np.abs(v - v_ref).max() < 1e-12
@@ -98,11 +104,12 @@ def test_record_step_matches_fill_row() -> None:
     for modified in (False, True):
         nominal = ref0 if modified else ref
         row = np.full(N_METRICS, np.nan)
-        tau_sat, finite = _record_step(row, s.t, 2, PHASES.index("ssp"),
-                                       SUPPORTS.index(s.support), s.base_pos, s.base_quat,
-                                       s.sole_forces, signals, tau, lim, s.q, s.dq, ref.q0,
-                                       ref.dq0, perm, ref.zmp0, s.corner_points, s.corner_forces,
-                                       nominal.q0, modified)
+        tau_sat = np.empty(18)
+        finite = _record_step(row, tau_sat, s.t, 2, PHASES.index("ssp"),
+                              SUPPORTS.index(s.support), s.base_pos, s.base_quat,
+                              s.sole_forces, signals, tau, lim, s.q, s.dq, ref.q0, ref.dq0,
+                              perm, ref.zmp0, s.corner_points, s.corner_forces, nominal.q0,
+                              modified)
         assert finite
         assert np.array_equal(tau_sat, np.clip(tau, -lim, lim))
         want = np.full(N_METRICS, np.nan)
@@ -114,9 +121,9 @@ def test_record_step_matches_fill_row() -> None:
         assert np.array_equal(row[fw], want[fw]) and np.array_equal(np.signbit(row[fw]),
                                                                     np.signbit(want[fw]))
     tau[3] = np.nan
-    assert not _record_step(row, s.t, 2, 1, 1, s.base_pos, s.base_quat, s.sole_forces, signals,
-                            tau, lim, s.q, s.dq, ref.q0, ref.dq0, perm, ref.zmp0,
-                            s.corner_points, s.corner_forces, ref.q0, False)[1]
+    assert not _record_step(row, np.empty(18), s.t, 2, 1, 1, s.base_pos, s.base_quat,
+                            s.sole_forces, signals, tau, lim, s.q, s.dq, ref.q0, ref.dq0, perm,
+                            ref.zmp0, s.corner_points, s.corner_forces, ref.q0, False)
 
 
 def test_support_detector_hysteresis() -> None:
@@ -133,8 +140,9 @@ def test_compensator_inputs_match_numpy() -> None:
     from bipedrl.control.compensator.term import _inputs
 
     s, ref = _random_state(), _reference()
-    err, dM, track = _inputs(s.sole_forces, s.corner_points, ref.zmp0, s.q, ref.q0, s.dq,
-                             ref.dq0)
+    dM, track = np.empty(2), np.empty(2)
+    err = _inputs(s.sole_forces, s.corner_points, ref.zmp0, s.q, ref.q0, s.dq, ref.dq0, dM,
+                  track)
     assert err == pytest.approx(
         float(np.hypot(*(zmp_world(s.corner_points, s.sole_forces) - ref.zmp0))), rel=1e-12)
     assert np.allclose(dM, moment_deviation(s.sole_forces, s.corner_points, ref.zmp0),
@@ -143,7 +151,7 @@ def test_compensator_inputs_match_numpy() -> None:
     assert np.allclose(track, rms, rtol=1e-12)
     s.sole_forces[:] = 0.0
     assert np.isnan(_inputs(s.sole_forces, s.corner_points, ref.zmp0, s.q, ref.q0, s.dq,
-                            ref.dq0)[0])
+                            ref.dq0, dM, track))
 
 
 def _garic_pair(seed: int, **kw):

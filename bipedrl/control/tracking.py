@@ -129,9 +129,10 @@ class ComputedTorque:
             h = m.h
         if self.swing is not None:
             self._swing_gains(state)
-        tau, self.qdd_cmd, self.a_base = _p1_kernel(
-            m.M, h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q, state.dq,
-            ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv, self._Jtf)
+        tau = np.empty(18)  # new each step (the hybrid sum keeps it as P1's part)
+        _p1_kernel(m.M, h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q,
+                   state.dq, ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv, self._Jtf, tau,
+                   self.qdd_cmd, self.a_base)
         if self.observer_tau > 0.0:  # this step's model, for the residual of the next
             np.copyto(self._M_prev, m.M)
             np.subtract(self._Jtf, m.h, out=self._rhs_prev)
@@ -178,9 +179,11 @@ class ComputedTorque:
 
 
 @kernel
-def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf):  # pragma: no cover
-    """(P1 (18,), q̈_cmd (18,), a_b (6,)) of :meth:`ComputedTorque.torques_reference`; Ĵᵀ F
-    into ``Jtf`` (24,).
+def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf, tau, qdd,
+               a_b):  # pragma: no cover - compiled
+    """P1 (18,), q̈_cmd (18,), a_b (6,) of :meth:`ComputedTorque.torques_reference` into
+    ``tau``, ``qdd``, ``a_b``; Ĵᵀ F into ``Jtf`` (24,). (Written into, not returned: each
+    returned array costs ≈ 0.4 µs to box.)
 
     M (24, 24), h (24,) model; JL (2, 6, 24) foot Jacobians (LOCAL), Rf (2, 3, 3) foot
     rotations, W (6, 12) corner forces -> foot wrench; cf (2, 4, 3) measured corner forces,
@@ -188,7 +191,6 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf):  # pragm
     """
     nj = q.shape[0]
     nb = M.shape[0] - nj
-    qdd = np.empty(nj)
     for i in range(nj):
         qdd[i] = ddq0[i] - kv[i] * (dq[i] - dq0[i]) - kp[i] * (q[i] - q0[i])
     # Ĵᵀ F = Σ_feet J_footᵀ W Rᵀ f (the foot wrench from the corner forces in foot axes)
@@ -212,9 +214,8 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf):  # pragm
         for i in range(nj):
             acc -= M[r, nb + i] * qdd[i]
         rhs[r] = acc
-    a_b = cholesky_solve(M[:nb, :nb], rhs)  # M_bb symmetric (its upper triangle is read)
+    a_b[:] = cholesky_solve(M[:nb, :nb], rhs)  # M_bb symmetric (its upper triangle is read)
     # joint rows: P1 = M_jb a_b + M_jj q̈ + h_j − Jtf_j
-    tau = np.empty(nj)
     for r in range(nj):
         acc = h[nb + r] - Jtf[nb + r]
         for k in range(nb):
@@ -222,7 +223,6 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf):  # pragm
         for k in range(nj):
             acc += M[nb + r, nb + k] * qdd[k]
         tau[r] = acc
-    return tau, qdd, a_b
 
 
 @kernel

@@ -253,8 +253,9 @@ class BipedAgent:
         ref0 = self.ref
         ref = self.ctrl.ref or ref0  # q_ref where the controller made one
         # dq_<i> = q − q_ref where the controller made one, the modification q_ref − q0 beside it
-        tau_sat, finite = _record_step(
-            self.rows[k], s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
+        tau_sat = np.empty(18)
+        finite = _record_step(
+            self.rows[k], tau_sat, s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
             SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
             self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
             self.perms[self.side], ref.zmp0, s.corner_points, s.corner_forces, ref0.q0,
@@ -338,14 +339,14 @@ assert COL["fz_right"] == _FZL + 1 and COL["sigma"] == _RH + 2 and COL["zmp0_y"]
 
 
 @kernel
-def _record_step(row, t, ep, phase, support, base_pos, base_quat, sole_forces, signals, tau,
-                 lim, q, dq, q0, dq0, perm, zmp0, corners, corner_forces, q_nominal,
-                 modified):  # pragma: no cover - compiled
-    """Saturate the torques to ±lim, fill ``row`` as :func:`fill_row` does (with the
-    saturated torques; ``modified``: q0 is a q_ref, its modification q0 − ``q_nominal`` is
-    recorded) and return (τ_sat (18,), every τ and q finite)."""
+def _record_step(row, tau_sat, t, ep, phase, support, base_pos, base_quat, sole_forces,
+                 signals, tau, lim, q, dq, q0, dq0, perm, zmp0, corners, corner_forces,
+                 q_nominal, modified):  # pragma: no cover - compiled
+    """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as :func:`fill_row`
+    does (with the saturated torques; ``modified``: q0 is a q_ref, its modification
+    q0 − ``q_nominal`` is recorded) and return whether every τ and q is finite. (τ_sat is
+    written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
     n = tau.shape[0]
-    tau_sat = np.empty(n)
     nsat = 0
     finite = True
     for i in range(n):
@@ -394,4 +395,4 @@ def _record_step(row, t, ep, phase, support, base_pos, base_quat, sole_forces, s
         for i in range(n):
             j = perm[i]
             row[_QMOD + i] = q0[j] - q_nominal[j]
-    return tau_sat, finite
+    return finite

@@ -55,27 +55,30 @@ def corner_kinematics_reference(kin: np.ndarray, quat: np.ndarray, corners: np.n
 
 
 @kernel
-def _corner_kernel(kin, quat, corners):  # pragma: no cover - compiled
-    """:func:`corner_kinematics_reference` as loops (same arguments and result)."""
-    p = np.empty((2, 4, 3))
-    v = np.empty((2, 4, 3))
+def _corner_kernel(fl, fr, corners, p, v):  # pragma: no cover - compiled
+    """:func:`corner_kinematics_reference` as loops, into ``p`` and ``v`` (2, 4, 3).
+
+    fl, fr: PyBullet's link states of the left and right foot as it returns them (tuples:
+    [0] the COM, [4] the frame origin, [5] the orientation x, y, z, w, [6] the COM velocity,
+    [7] the angular velocity; the same floats as the rows of ``kin``, passed without the
+    (8, 3) array the numpy form takes, which cost 1.7 µs a step to build); corners (4, 3)."""
     for s in range(2):
-        x, y, z, w = quat[s, 0], quat[s, 1], quat[s, 2], quat[s, 3]
+        ls = fl if s == 0 else fr
+        (ox, oy, oz), (x, y, z, w), (cx, cy, cz) = ls[4], ls[5], ls[0]
+        (vx, vy, vz), (wx, wy, wz) = ls[6], ls[7]
         R00, R01, R02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
         R10, R11, R12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
         R20, R21, R22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
-        wx, wy, wz = kin[6 + s, 0], kin[6 + s, 1], kin[6 + s, 2]
         for c in range(4):
             rx, ry, rz = corners[c, 0], corners[c, 1], corners[c, 2]
-            px = kin[s, 0] + R00 * rx + R01 * ry + R02 * rz
-            py = kin[s, 1] + R10 * rx + R11 * ry + R12 * rz
-            pz = kin[s, 2] + R20 * rx + R21 * ry + R22 * rz
+            px = ox + R00 * rx + R01 * ry + R02 * rz
+            py = oy + R10 * rx + R11 * ry + R12 * rz
+            pz = oz + R20 * rx + R21 * ry + R22 * rz
             p[s, c, 0], p[s, c, 1], p[s, c, 2] = px, py, pz
-            dx, dy, dz = px - kin[2 + s, 0], py - kin[2 + s, 1], pz - kin[2 + s, 2]
-            v[s, c, 0] = kin[4 + s, 0] + wy * dz - wz * dy
-            v[s, c, 1] = kin[4 + s, 1] + wz * dx - wx * dz
-            v[s, c, 2] = kin[4 + s, 2] + wx * dy - wy * dx
-    return p, v
+            dx, dy, dz = px - cx, py - cy, pz - cz
+            v[s, c, 0] = vx + wy * dz - wz * dy
+            v[s, c, 1] = vy + wz * dx - wx * dz
+            v[s, c, 2] = vz + wx * dy - wy * dx
 
 
 class Biped:
@@ -302,10 +305,12 @@ class Biped:
         """World positions and velocities (2, 4, 3) of the sole corners, from the link states
         of the last :meth:`_read_links`: p = o + R r, v = v_com + ω × (p − p_com) (PyBullet's
         link velocity is that of the link's centre of mass). Compiled: :func:`_corner_kernel`
-        (the numpy form: :func:`corner_kinematics_reference`)."""
+        (the numpy form: :func:`corner_kinematics_reference`). Both arrays are new each call
+        (the positions go into the State)."""
         fl, fr = self._feet
-        kin = np.array([fl[4], fr[4], fl[0], fr[0], fl[6], fr[6], fl[7], fr[7]])  # (8, 3)
-        return _corner_kernel(kin, np.array([fl[5], fr[5]]), self.corners_foot)
+        p, v = np.empty((2, 4, 3)), np.empty((2, 4, 3))
+        _corner_kernel(fl, fr, self.corners_foot, p, v)
+        return p, v
 
     def apply(self, tau: np.ndarray) -> None:
         """Joint torques (18,) in URDF order, N·m, held for the next step."""

@@ -243,20 +243,22 @@ def pad_forces(
     in Python floats 16 µs, compiled 9 µs with the call and its arrays;
     ``tests/test_footpad.py`` checks the forms agree to 1e-12).
     """
-    lev = np.zeros(8) if level is None else np.ascontiguousarray(level, np.float64).reshape(8)
-    return pad_step(np.ascontiguousarray(p, dtype=np.float64),
-                    np.ascontiguousarray(v, dtype=np.float64),
+    lev = np.zeros((2, 4)) if level is None else np.ascontiguousarray(level, np.float64)
+    return pad_step(np.ascontiguousarray(p, dtype=np.float64).reshape(2, 4, 3),
+                    np.ascontiguousarray(v, dtype=np.float64).reshape(2, 4, 3),
                     np.ascontiguousarray(R_gw, dtype=np.float64), kernel_params(params, dt), st,
-                    lev)
+                    lev.reshape(2, 4))
 
 
 def pad_step(p: np.ndarray, v: np.ndarray, R_gw: np.ndarray, prm: tuple[float, ...],
              st: PadState, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`pad_forces` with the parameters already packed (:func:`kernel_params`) and the
-    arrays already contiguous float64, ``level`` (8,) (the plant's per-step call)."""
-    f, fn, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta = _pad_kernel(
-        p.reshape(8, 3), v.reshape(8, 3), R_gw, prm, st.e_m.reshape(8),
-        st.anchor.reshape(8, 2), st.in_contact.reshape(8), level)
+    arrays already contiguous float64 and shaped: p, v (2, 4, 3), ``level`` (2, 4) (the
+    plant's per-step call; a reshape is 0.2 µs). The pad state ``st`` is updated in place;
+    the forces are new arrays (they go into the State)."""
+    f, fn = np.empty((2, 4, 3)), np.empty((2, 4))
+    _pad_kernel(p, v, R_gw, prm, level, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta,
+                f, fn)
     return f, fn
 
 
@@ -266,50 +268,50 @@ def kernel_params(P: FootpadParams, dt: float) -> tuple[float, ...]:
 
 
 @kernel
-def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was, lev):  # pragma: no cover - compiled
+def _pad_kernel(p, v, R, prm, lev, e_m, anc, stuck, contact, delta, f, fn
+                ):  # pragma: no cover - compiled
     """The per-corner law of :func:`pad_forces_vectorised` as a loop (see there).
 
-    pl, vl (8, 3) world corner positions/velocities; R (3, 3) R_gw; prm = (t, k, λ, c0, k_m,
-    τ_m, k_t, d_t, μ, dt); e_old (8,), anc_old (8, 2), was (8,) the pad state; lev (8,) the
-    ground level of each corner, m (0.0 − x is exactly −x: on the plane the law is unchanged
-    to the last bit). Returns
-    f (2, 4, 3), f_n (2, 4) and the new state e_m, anchor, stuck, in_contact, delta (2, 4, ...).
+    p, v (2, 4, 3) world corner positions/velocities; R (3, 3) R_gw; prm = (t, k, λ, c0, k_m,
+    τ_m, k_t, d_t, μ, dt); lev (2, 4) the ground level of each corner, m (0.0 − x is exactly
+    −x: on the plane the law is unchanged to the last bit). The pad state e_m, anchor,
+    stuck, in_contact, delta (2, 4, ...) is updated in place (each corner reads its own
+    previous e_m, anchor and contact before writing them); f (2, 4, 3), f_n (2, 4) are
+    written whole. In place rather than returned: a kernel's returned array costs ≈ 0.4 µs
+    to box (seven of them were 2.7 µs a step against 0.7 µs written into).
     """
     t, kk, lam, c0, km, tau_m, kt, dt_, mu, dt = prm
     knee = _KNEE * t
     a = math.exp(-dt / tau_m)
     b = tau_m * (1.0 - a)
-    f = np.zeros((2, 4, 3))
-    fn = np.zeros((2, 4))
-    e_new = np.zeros((2, 4))
-    anc = np.zeros((2, 4, 2))
-    stuck = np.zeros((2, 4), dtype=np.bool_)
-    contact = np.zeros((2, 4), dtype=np.bool_)
-    delta = np.zeros((2, 4))
     for i in range(8):
         s, c = i // 4, i % 4
-        px, py, pz = pl[i, 0], pl[i, 1], pl[i, 2]
-        vx, vy, vz = vl[i, 0], vl[i, 1], vl[i, 2]
+        was, e_old = contact[s, c], e_m[s, c]
+        px, py, pz = p[s, c, 0], p[s, c, 1], p[s, c, 2]
+        vx, vy, vz = v[s, c, 0], v[s, c, 1], v[s, c, 2]
         x = px * R[0, 0] + py * R[1, 0] + pz * R[2, 0]  # ground-frame tangential position
         y = px * R[0, 1] + py * R[1, 1] + pz * R[2, 1]
-        pen = lev[i] - (px * R[0, 2] + py * R[1, 2] + pz * R[2, 2])  # δ = ℓ − n·p
+        pen = lev[s, c] - (px * R[0, 2] + py * R[1, 2] + pz * R[2, 2])  # δ = ℓ − n·p
         gx = vx * R[0, 0] + vy * R[1, 0] + vz * R[2, 0]
         gy = vx * R[0, 1] + vy * R[1, 1] + vz * R[2, 1]
         dd = -(vx * R[0, 2] + vy * R[1, 2] + vz * R[2, 2])  # δ̇
         if pen <= 0.0:
             anc[s, c, 0] = x  # out of contact: the anchor follows (touch-down anchors here)
             anc[s, c, 1] = y
+            e_m[s, c] = delta[s, c] = fn[s, c] = 0.0
+            stuck[s, c] = contact[s, c] = False
+            f[s, c, 0] = f[s, c, 1] = f[s, c, 2] = 0.0
             continue
         contact[s, c] = True
         delta[s, c] = pen
         fs = kk * pen / (1.0 - min(pen, knee) / t)
-        e = e_old[i] * a + b * dd
-        e_new[s, c] = e
+        e = e_old * a + b * dd
+        e_m[s, c] = e
         fs += (lam * pen + c0) * dd + km * e
         n_i = fs if fs > 0.0 else 0.0
         fn[s, c] = n_i
-        if was[i]:
-            ax, ay = anc_old[i, 0], anc_old[i, 1]
+        if was:
+            ax, ay = anc[s, c, 0], anc[s, c, 1]
         else:
             ax, ay = x, y
         ftx = kt * (ax - x) - dt_ * gx
@@ -320,6 +322,7 @@ def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was, lev):  # pragma: no cover -
             stuck[s, c] = True
             anc[s, c, 0], anc[s, c, 1] = ax, ay
         else:
+            stuck[s, c] = False
             scale = cap / (mag + 1e-12)
             ftx *= scale
             fty *= scale
@@ -327,7 +330,6 @@ def _pad_kernel(pl, vl, R, prm, e_old, anc_old, was, lev):  # pragma: no cover -
         f[s, c, 0] = ftx * R[0, 0] + fty * R[0, 1] + n_i * R[0, 2]
         f[s, c, 1] = ftx * R[1, 0] + fty * R[1, 1] + n_i * R[1, 2]
         f[s, c, 2] = ftx * R[2, 0] + fty * R[2, 1] + n_i * R[2, 2]
-    return f, fn, e_new, anc, stuck, contact, delta
 
 
 def pad_energy(p: np.ndarray, R_gw: np.ndarray, params: FootpadParams, st: PadState,
@@ -445,7 +447,7 @@ class Pad:
         assert R is not None, "Pad needs the ground rotation R_gw"
         if self.block is not None:
             self.level = corner_levels(self.block, self.level, p, R)
-        f, fn = pad_step(p, v, R, self._prm, self.state, self.level.reshape(8))  # = pad_forces
+        f, fn = pad_step(p, v, R, self._prm, self.state, self.level)  # = pad_forces
         self._delta = self.state.delta
         return f, fn
 

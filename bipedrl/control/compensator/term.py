@@ -21,10 +21,11 @@ from bipedrl.state import Reference, State
 
 
 @kernel
-def _inputs(f, corners, zmp0, q, q0, dq, dq0):  # pragma: no cover - compiled
-    """(|ZMP − 0_zmp| (nan without contact), ΔM (2,), [rms(q − q0), rms(q̇ − q̇0)] (2,)):
-    :func:`~bipedrl.balance.zmp.zmp_world`, :func:`~bipedrl.balance.zmp.moment_deviation`
-    and the tracking errors in one compiled pass."""
+def _inputs(f, corners, zmp0, q, q0, dq, dq0, dM, track):  # pragma: no cover - compiled
+    """|ZMP − 0_zmp| (nan without contact), returned; ΔM into ``dM`` (2,) and
+    [rms(q − q0), rms(q̇ − q̇0)] into ``track`` (2,): :func:`~bipedrl.balance.zmp.zmp_world`,
+    :func:`~bipedrl.balance.zmp.moment_deviation` and the tracking errors in one compiled
+    pass (the arrays written into, not returned: a returned array costs ≈ 0.4 µs to box)."""
     F = 0.0
     zx = zy = 0.0
     mx = my = 0.0
@@ -43,7 +44,9 @@ def _inputs(f, corners, zmp0, q, q0, dq, dq0):  # pragma: no cover - compiled
     for i in range(n):
         e2 += (q[i] - q0[i]) ** 2
         ed2 += (dq[i] - dq0[i]) ** 2
-    return err, np.array((mx, my)), np.array((math.sqrt(e2 / n), math.sqrt(ed2 / n)))
+    dM[0], dM[1] = mx, my
+    track[0], track[1] = math.sqrt(e2 / n), math.sqrt(ed2 / n)
+    return err
 
 
 class Compensator:
@@ -77,8 +80,9 @@ class Compensator:
             # landing itself is the impact controller's part (P3, eq. 11–14).
             self.R = math.nan
             return np.zeros(18)
-        err, dM, track = _inputs(state.sole_forces, state.corner_points, ref.zmp0, state.q,
-                                 ref.q0, state.dq, ref.dq0)
+        dM, track = np.empty(2), np.empty(2)  # new each step (the learner keeps them)
+        err = _inputs(state.sole_forces, state.corner_points, ref.zmp0, state.q, ref.q0,
+                      state.dq, ref.dq0, dM, track)
         self.R = reinforcement(err, self.limit, self.graded)
         self._e = track
         self.P_dr = self.learner.step(dM, track, self.R, self.learn)
