@@ -74,6 +74,22 @@ def test_model_update_glue(model: RobotModel) -> None:
     assert np.all(np.linalg.eigvalsh(model.M) > 0)
 
 
+def test_model_live_views(model: RobotModel) -> None:
+    """The feet's placements and the COM velocity read through the views kept at construction
+    are this update's, not the first one's."""
+    import pinocchio as pin
+
+    for _ in range(2):
+        model.update(_random_state())
+        for k, jid in enumerate(model.foot_joint_ids):
+            assert np.array_equal(model.foot_pos[k], model.data.oMi[jid].translation)
+            assert np.array_equal(model.foot_rot[k], model.data.oMi[jid].rotation)
+        com = pin.centerOfMass(model.model, model.data, pin.KinematicLevel.VELOCITY, False)
+        assert np.array_equal(com, model.data.com[0])
+        assert np.array_equal(model.vcom, model.data.vcom[0])
+        assert np.abs(model.vcom).max() > 0.0
+
+
 @pytest.mark.parametrize("trial", range(3))
 def test_p1_kernel_matches_numpy(model: RobotModel, trial: int) -> None:
     ct = ComputedTorque(model, RNG.uniform(100, 1600, 18), RNG.uniform(20, 80, 18))

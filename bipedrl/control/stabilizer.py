@@ -565,7 +565,7 @@ class FootholdStabilizer:
             sense, m.foot_pos, m.foot_rot, self._phase._count, k, kk, g.foot_pos,
             g.left_weight, g.base_pos, g.com, g.zmp_model, self._R_feet, self._swing_nom,
             g.sole_forces0, self._F0_sum, state.base_pos, state.base_quat, self._R_base, a,
-            self._start[0], self._start[1], com, m.data.vcom[0], state.sole_forces,
+            self._start[0], self._start[1], com, m.vcom, state.sole_forces,
             state.corner_points, self.contact, self.hold_p, self.hold_R, self.hold_delta,
             self.sole_f, self.offset, pe, self._late_on, self._late_p, self.descent,
             self._swung, self.ankle, self.p3_dz, self.fdc, self._mod_prev, self._qd_mod,

@@ -131,6 +131,12 @@ class RobotModel:
         self.J_feet_local = np.zeros((2, 6, NV))  # (2, 6, 24) foot Jacobians, foot frame
         self.foot_pos = np.zeros((2, 3))  # (2, 3) foot frame origins, world, m
         self.foot_rot = np.zeros((2, 3, 3))  # (2, 3, 3) foot orientations, world
+        # Live views into ``data`` (Pinocchio's vectors are sized once, at createData; each
+        # ``data.oMi[j]`` / ``data.vcom[0]`` builds its proxy anew, 0.2 µs a read):
+        self._foot_oMi = [self.data.oMi[j] for j in self.foot_joint_ids]  # foot placements
+        self.vcom = self.data.vcom[0]
+        """(3,) COM velocity of the last ``centerOfMass`` with velocities on :attr:`data`,
+        world, m/s (a view into ``data``)."""
         # W (6, 12): the 4 corner forces of one foot (foot axes, stacked c1x c1y c1z c2x ...)
         # -> the wrench [Σ f_c; Σ r_c × f_c] about the foot origin, foot axes (constant).
         self._W = np.zeros((6, 12))
@@ -160,9 +166,8 @@ class RobotModel:
         q, v = self.configuration(state)
         _symmetrize(self.M, pin.crba(model, data, q, pin.Convention.WORLD))
         self.h[:] = pin.nonLinearEffects(model, data, q, v)
-        for k, jid in enumerate(self.foot_joint_ids):
+        for k, (jid, oMi) in enumerate(zip(self.foot_joint_ids, self._foot_oMi, strict=True)):
             self.J_feet_local[k] = pin.getJointJacobian(model, data, jid, pin.LOCAL)
-            oMi = data.oMi[jid]
             self.foot_pos[k] = oMi.translation
             self.foot_rot[k] = oMi.rotation
 
