@@ -108,9 +108,11 @@ class ControllerConfig(PDConfig):
     rows, N·m on the others; 0 = none): the observer then follows a model error but not the
     short forces of a push or an impact (:mod:`bipedrl.control.tracking`)."""
     observer_rows: str = "all"
-    """What the observer observes: ``all`` the rows of the generalized force, or ``weight``
-    the base's vertical force only (a mass error's missing weight; a push on the trunk is
-    horizontal and does not show there)."""
+    """What the observer observes: ``all`` the rows of the generalized force; ``weight`` the
+    base's vertical force only (a mass error's missing weight; a push on the trunk is
+    horizontal and does not show there); ``masses`` a mass scale per link group fitted on the
+    rows a push does not enter and applied to all (``observer_tau`` is then the fit's memory,
+    0.5 s measured; :class:`bipedrl.control.tracking.LinkMassFit`)."""
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
@@ -148,7 +150,7 @@ class ControllerConfig(PDConfig):
         if not self.observer_bound >= 0.0:
             raise ConfigError(f"controller.observer_bound={self.observer_bound}: N or N·m per "
                               "row, >= 0 (0 = none)")
-        _choice("controller.observer_rows", self.observer_rows, ("all", "weight"))
+        _choice("controller.observer_rows", self.observer_rows, ("all", "weight", "masses"))
         if self.observer_tau > 0.0 and self.tracking != "computed_torque":
             raise ConfigError("controller.observer_tau > 0 needs "
                               "controller.tracking=computed_torque (it corrects eq. 3's model)")
