@@ -27,6 +27,7 @@ from bipedrl.control.impact import ImpactConfig
 from bipedrl.control.pd import PDConfig
 from bipedrl.control.qref import QRefConfig
 from bipedrl.control.stabilizer import StabilizerConfig
+from bipedrl.control.tracking import OBSERVER_ROWS
 from bipedrl.errors import ConfigError
 from bipedrl.gait.config import GaitConfig
 from bipedrl.sim.base import TerrainConfig
@@ -150,7 +151,7 @@ class ControllerConfig(PDConfig):
         if not self.observer_bound >= 0.0:
             raise ConfigError(f"controller.observer_bound={self.observer_bound}: N or N·m per "
                               "row, >= 0 (0 = none)")
-        _choice("controller.observer_rows", self.observer_rows, ("all", "weight", "masses"))
+        _choice("controller.observer_rows", self.observer_rows, OBSERVER_ROWS)
         if self.observer_tau > 0.0 and self.tracking != "computed_torque":
             raise ConfigError("controller.observer_tau > 0 needs "
                               "controller.tracking=computed_torque (it corrects eq. 3's model)")

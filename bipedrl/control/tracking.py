@@ -143,15 +143,13 @@ class ComputedTorque:
         m = self.model
         if self.update_model:
             m.update(state)
-        if self._masses is not None:
-            if self._has_prev:
-                self._masses.observe(self._M_prev, self._rhs_prev, self._tau_applied,
-                                     self._v_prev, m.v_pin)
-            self._masses.correction(m.q_pin, self.d_hat)
-            np.add(m.h, self.d_hat, out=self._h)
-            h = self._h
-        elif self.observer_tau > 0.0:
-            if self._has_prev:
+        if self.observer_tau > 0.0:
+            if self._masses is not None:  # d̂ from the fitted link masses
+                if self._has_prev:
+                    self._masses.observe(self._M_prev, self._rhs_prev, self._tau_applied,
+                                         self._v_prev, m.v_pin)
+                self._masses.correction(m.q_pin, self.d_hat)
+            elif self._has_prev:  # d̂ row by row
                 _observe(self._M_prev, self._rhs_prev, self._tau_applied, self._v_prev, m.v_pin,
                          self.dt, min(1.0, self.dt / self.observer_tau), self.observer_bound,
                          self._rows, self.d_hat)
@@ -315,10 +313,12 @@ class LinkMassFit:
             self.models.append(mg)
             self.datas.append(mg.createData())
         n, k = model.model.nv, len(self.models)
-        self.fit_rows = np.zeros(n, dtype=bool)
-        self.fit_rows[BASE_VERTICAL] = True
-        self.fit_rows[N_BASE:N_BASE + 12] = True  # the 12 leg joints
-        self.fit_rows[N_BASE + 14:] = True  # the 4 arm joints (not the 2 waist joints)
+        self.fit_rows = np.zeros(n, dtype=bool)  # the base's vertical row and every joint
+        self.fit_rows[BASE_VERTICAL] = True  # outside the trunk (the legs', the arms')
+        trunk = MASS_GROUPS["trunk"]
+        for j in range(1, model.model.njoints):
+            if not any(t in model.model.names[j] for t in trunk):
+                self.fit_rows[model.model.joints[j].idx_v] = True
         self.Y = np.zeros((n, k))  # (24, 3) the groups' regressors of the last step
         self.A = np.zeros((k, k))  # Σ forget^i YᵀY over the fit rows
         self.b = np.zeros(k)  # Σ forget^i Yᵀr
