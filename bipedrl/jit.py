@@ -26,4 +26,13 @@ def kernel(fn: F) -> F:
     return cast(F, numba.njit(cache=True, nogil=True)(fn))
 
 
-__all__ = ["kernel"]
+def inline_kernel(fn: F) -> F:
+    """A helper of kernels, inlined into its callers by Numba (``inline="always"``): a
+    call that passes arrays costs their reference counting, ≈ 25 ns, where the helper
+    itself takes a few (the recorder's number formatting, called 167 times a row)."""
+    import numba
+
+    return cast(F, numba.njit(cache=True, nogil=True, inline="always")(fn))
+
+
+__all__ = ["inline_kernel", "kernel"]

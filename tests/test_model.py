@@ -259,3 +259,28 @@ def test_com_matches_pybullet(model, pb):
         for i in range(p.getNumJoints(body, physicsClientId=cid))]
     com_pb = np.average(np.array(coms), axis=0, weights=masses)
     assert np.allclose(model.com(s), com_pb, atol=1e-12)
+
+
+def test_recorder_rows_kinematics_equal_one_configuration_at_a_time() -> None:
+    """BodyModel.com_rows and frames_rows (the recorder's COM and /tf, a batch of rows at a
+    time) give the bits of Pinocchio called on each row's configuration alone."""
+    from bipedrl.model.kinematics import BodyModel
+
+    kin = BodyModel(RobotParams())
+    names = [f.name for f in kin.model.frames if f.type == pin.FrameType.BODY]
+    fids = [kin.model.getFrameId(n, pin.FrameType.BODY) for n in names]
+    rng = np.random.default_rng(3)
+    n = 12
+    pos, quat = rng.standard_normal((n, 3)), rng.standard_normal((n, 4))
+    q = rng.uniform(-0.6, 0.6, (n, 18))
+    com = kin.com_rows(pos, quat, q)
+    P, Q = kin.frames_rows(names, pos, quat, q)
+    for k in range(n):
+        x = pin.neutral(kin.model)
+        x[:3], x[3:7], x[kin.iq] = pos[k], quat[k] / np.linalg.norm(quat[k]), q[k]
+        assert np.array_equal(com[k], pin.centerOfMass(kin.model, kin.data, x, False))
+        pin.framesForwardKinematics(kin.model, kin.data, x)
+        for i, fid in enumerate(fids):
+            M = kin.data.oMf[fid]
+            assert np.array_equal(P[k, i], M.translation)
+            assert np.array_equal(Q[k, i], pin.Quaternion(M.rotation).coeffs())

@@ -272,7 +272,7 @@ def test_recorded_com_and_tf_match_the_plant(tmp_path: Path) -> None:
     np.testing.assert_allclose(m[["com_x", "com_y", "com_z"]].iloc[0], com0, atol=1e-9)
     tf = read_topic(tmp_path / "r" / "log.mcap", "/tf").iloc[0]["transforms"]
     got = {f["child_frame_id"]: [f["translation"][c] for c in "xyz"] for f in tf}
-    for name, p in zip(names, P, strict=True):
+    for name, p in zip(names, P, strict=True):  # rtol 1e-7; /tf has 9 digits (%.9g)
         np.testing.assert_allclose(got[name], p, atol=1e-9, err_msg=name)
 
 

@@ -12,6 +12,7 @@ checks it); configurations are [base position (3), base quaternion x, y, z, w (4
 
 from __future__ import annotations
 
+import math
 import tempfile
 from pathlib import Path
 
@@ -73,11 +74,22 @@ class BodyModel:
 
     def com_rows(self, base_pos: np.ndarray, base_quat: np.ndarray, q: np.ndarray) -> np.ndarray:
         """(n, 3) centre of mass, world, m, for rows (n, 3), (n, 4) xyzw, (n, 18)."""
+        X = self._configs(base_pos, base_quat, q)
         out = np.empty((len(q), 3))
         for k in range(len(q)):
-            out[k] = pin.centerOfMass(self.model, self.data,
-                                      self._set(base_pos[k], base_quat[k], q[k]), False)
+            out[k] = pin.centerOfMass(self.model, self.data, X[k], False)
         return out
+
+    def _configs(self, base_pos: np.ndarray, base_quat: np.ndarray,
+                 q: np.ndarray) -> np.ndarray:
+        """(n, nq) configurations of rows, as :meth:`_set` makes them one at a time."""
+        X = np.tile(self._x, (len(q), 1))
+        X[:, 0:3] = base_pos
+        # np.linalg.norm of a vector is sqrt(x.dot(x)); along an axis it rounds differently
+        norm = np.array([math.sqrt(x.dot(x)) for x in base_quat]).reshape(-1, 1)
+        X[:, 3:7] = base_quat / norm
+        X[:, self.iq] = q
+        return X
 
     def frames_rows(self, names: list[str], base_pos: np.ndarray, base_quat: np.ndarray,
                     q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -86,11 +98,12 @@ class BodyModel:
         fids = [self.model.getFrameId(n, pin.FrameType.BODY) for n in names]
         n, L = len(q), len(fids)
         P, Q = np.empty((n, L, 3)), np.empty((n, L, 4))
+        X = self._configs(base_pos, base_quat, q)
+        oMf = self.data.oMf
         for k in range(n):
-            pin.framesForwardKinematics(self.model, self.data,
-                                        self._set(base_pos[k], base_quat[k], q[k]))
-            for i, fid in enumerate(fids):
-                M = self.data.oMf[fid]
-                P[k, i] = M.translation
-                Q[k, i] = pin.Quaternion(M.rotation).coeffs()
+            pin.framesForwardKinematics(self.model, self.data, X[k])
+            # one call a frame (translation, then quaternion xyzw: the bits of
+            # pin.Quaternion(M.rotation), a third of the time of reading them apart)
+            A = np.array([pin.SE3ToXYZQUAT(oMf[fid]) for fid in fids]).reshape(L, 7)
+            P[k], Q[k] = A[:, :3], A[:, 3:]
         return P, Q

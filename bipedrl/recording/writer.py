@@ -23,6 +23,14 @@ publish times are simulated time in ns; ``/tf`` is ``foxglove.FrameTransforms``
 (every link, parent ``world``); ``/scene`` is one ``foxglove.SceneUpdate`` with the
 ground and frame-locked link shapes, so the run replays in Foxglove; the
 resolved config is the metadata record ``config``.
+
+Cost (issue 13: on a 2-core machine a sweep's second job needs the core the recorder
+uses). A batch's CSV lines and JSON messages are rendered by compiled templates
+(:mod:`bipedrl.recording.text`, the bytes of ``%.9g`` / ``%.7g``), its messages go into
+the MCAP chunk a topic at a time (:mod:`bipedrl.recording.mcapfile`, the file the ``mcap``
+package writes, at zstd level 1), and the COM and /tf come from one Pinocchio call per row
+and per frame: ≈ 40 µs a row with the MCAP log, ≈ 14 µs without, against ≈ 143 and ≈ 55
+before (a 20-step walk's batches replayed, this machine).
 """
 
 from __future__ import annotations
@@ -49,10 +57,12 @@ from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, METRIC_COLUMNS, PHASES, SUMMARY_COLUMNS, SUPPORTS
 from bipedrl.recording.steps import STEP_COLUMNS, is_gait, steps_from_rows
 from bipedrl.recording.summary import summarize
+from bipedrl.recording.text import NSEC, NUMBER, SEC, WORD, RowFormat, Slot
 from bipedrl.robot.joints import URDF_JOINTS
 
 log = logging.getLogger("bipedrl")
 CHUNK_SIZE = 256 * 1024  # bytes
+ZSTD_LEVEL = 1  # 300 MB/s on the recorder's chunks, 1.5× level 3's speed, ratio 5.0 (4.8)
 
 _VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
 _QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
@@ -116,6 +126,13 @@ class Topic:
         parts.append("}")
         return "".join(parts), cols
 
+    def row_format(self) -> RowFormat:
+        """The message of one row, compiled (nan as JSON ``null``)."""
+        fmt, cols = self.template()
+        t = COL["t"]
+        return RowFormat(fmt, [Slot(SEC, t), Slot(NSEC, t)] + [Slot(NUMBER, c) for c in cols],
+                         nan_text="null")
+
 
 def _paper(prefix: str) -> list[str]:
     return [f"{prefix}_{i}" for i in range(1, 19)]
@@ -151,6 +168,11 @@ def _stamp(t: float) -> tuple[int, int, int]:
     return ns, ns // 1_000_000_000, ns % 1_000_000_000
 
 
+def _stamps(t: np.ndarray) -> np.ndarray:
+    """:func:`_stamp`'s ns of every time (np.rint rounds half to even, as round does)."""
+    return np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
+
+
 class _Sink:
     """The part that really writes (runs in the child process, or inline)."""
 
@@ -173,12 +195,17 @@ class _Sink:
         self.csv_path = self.out / "metrics.csv"
         self.mcap_path = self.out / "log.mcap"
         with _io(self.csv_path):
-            self.csv = open(self.csv_path, "w", buffering=1 << 20)
-            self.csv.write(",".join(METRIC_COLUMNS) + "\n")
+            self.csv = open(self.csv_path, "wb", buffering=1 << 20)
+            self.csv.write((",".join(METRIC_COLUMNS) + "\n").encode("ascii"))
         cells = ["%.9g"] * len(METRIC_COLUMNS)
-        cells[COL["phase"]] = cells[COL["support"]] = "%s"
-        self.csv_format = ",".join(cells)  # one C-level formatting call per row
+        slots = [Slot(NUMBER, c) for c in range(len(METRIC_COLUMNS))]
+        for name, words in (("phase", PHASES), ("support", SUPPORTS)):  # coded: as words
+            cells[COL[name]] = "%s"
+            slots[COL[name]] = Slot(WORD, COL[name], tuple(words))
+        # a value that does not apply (nan) is an empty cell; no word column holds "nan"
+        self.csv_format = RowFormat(",".join(cells) + "\n", slots, nan_text="")
         self.link_names = link_names
+        self._tf_format: tuple[int, RowFormat] | None = None
         self.mcap: Any = None
         self.nan_text = "nan"
         if write_mcap:
@@ -186,10 +213,10 @@ class _Sink:
                 self._open_mcap(config_yaml, scene)
 
     def _open_mcap(self, config_yaml: str, scene: dict[str, Any] | None) -> None:
-        from mcap.writer import CompressionType, Writer
+        from bipedrl.recording.mcapfile import McapWriter
 
         self.fh = open(self.mcap_path, "wb")
-        self.mcap = Writer(self.fh, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        self.mcap = McapWriter(self.fh, chunk_size=CHUNK_SIZE, level=ZSTD_LEVEL)
         self.mcap.start(profile="", library="bipedrl")
         self.mcap.add_metadata("config", {"yaml": config_yaml})
         self.channels: dict[str, int] = {}
@@ -197,7 +224,7 @@ class _Sink:
             sid = self.mcap.register_schema(t.schema, "jsonschema",
                                             json.dumps(_topic_schema(t)).encode())
             self.channels[t.name] = self.mcap.register_channel(t.name, "json", sid)
-        self.templates = {t.name: t.template() for t in TOPICS}
+        self.templates = {t.name: t.row_format() for t in TOPICS}
         for name, topic in (("foxglove.FrameTransforms", "/tf"),
                             ("foxglove.SceneUpdate", "/scene")):
             sid = self.mcap.register_schema(name, "jsonschema",
@@ -216,16 +243,9 @@ class _Sink:
         if ep != self.episode:
             self.episode, self.episode_rows = ep, []
         self.episode_rows.append(batch[batch[:, COL["episode"]] == ep])
-        ip, isu = COL["phase"], COL["support"]
-        fmt = self.csv_format
-        lines = []
-        for r in batch.tolist():
-            r[ip] = PHASES[int(r[ip])]  # coded columns are written as words
-            r[isu] = SUPPORTS[int(r[isu])]
-            lines.append(fmt % tuple(r))
+        text, _ = self.csv_format.render(batch)
         with _io(self.csv_path):
-            # a value that does not apply (nan) is an empty cell; no word column holds "nan"
-            self.csv.write(("\n".join(lines) + "\n").replace("nan", ""))
+            self.csv.write(text)
         if self.mcap is None:
             return
         with _io(self.mcap_path):
@@ -233,13 +253,10 @@ class _Sink:
 
     def _mcap_rows(self, batch: np.ndarray) -> None:
         assert self.mcap is not None
-        add = self.mcap.add_message
-        for name, (fmt, cols) in self.templates.items():
-            ch = self.channels[name]
-            sub = batch[:, cols].tolist()
-            for t, vals in zip(batch[:, COL["t"]].tolist(), sub, strict=True):
-                ns, sec, nsec = _stamp(t)
-                add(ch, ns, (fmt % (sec, nsec, *vals)).replace("nan", "null").encode(), ns)
+        stamps = _stamps(batch[:, COL["t"]])
+        for name, fmt in self.templates.items():
+            text, at = fmt.render(batch)
+            self.mcap.add_messages(self.channels[name], stamps, text, at)
 
     def _body(self, batch: np.ndarray) -> None:
         """COM columns of every row and /tf at every tf_every-th step (by the step index)."""
@@ -257,19 +274,31 @@ class _Sink:
                 self.tf(batch[sel, COL["t"]], P, Q)
 
     def tf(self, t: np.ndarray, P: np.ndarray, Q: np.ndarray) -> None:
-        if self.mcap is None:
+        """/tf messages at times ``t`` (n,): link positions P (n, L, 3) and quaternions xyzw
+        Q (n, L, 4), world, rendered by one compiled template (``%.9g``: 1 nm, 10⁻⁹)."""
+        if self.mcap is None or len(t) == 0:
             return
-        ch = self.channels["/tf"]
-        for k in range(len(t)):
-            ns, sec, nsec = _stamp(float(t[k]))
-            tr = [
-                {"timestamp": {"sec": sec, "nsec": nsec}, "parent_frame_id": "world",
-                 "child_frame_id": name,
-                 "translation": dict(zip("xyz", P[k, i].tolist(), strict=True)),
-                 "rotation": dict(zip("xyzw", Q[k, i].tolist(), strict=True))}
-                for i, name in enumerate(self.link_names)
-            ]
-            self.mcap.add_message(ch, ns, json.dumps({"transforms": tr}).encode(), ns)
+        n, L = P.shape[0], P.shape[1]
+        if self._tf_format is None or self._tf_format[0] != L:
+            self._tf_format = (L, self._tf_template(L))
+        rows = np.concatenate([np.asarray(t, dtype=float).reshape(n, 1), P.reshape(n, 3 * L),
+                               Q.reshape(n, 4 * L)], axis=1)
+        text, at = self._tf_format[1].render(rows)
+        self.mcap.add_messages(self.channels["/tf"], _stamps(rows[:, 0]), text, at)
+
+    def _tf_template(self, L: int) -> RowFormat:
+        """One foxglove.FrameTransforms of L links from a row [t, P (3 L), Q (4 L)]."""
+        parts, slots = [], []
+        for i in range(L):
+            name = json.dumps(self.link_names[i] if i < len(self.link_names) else f"link_{i}")
+            parts.append('{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world",'
+                         f'"child_frame_id":{name},'
+                         '"translation":{"x":%.9g,"y":%.9g,"z":%.9g},'
+                         '"rotation":{"x":%.9g,"y":%.9g,"z":%.9g,"w":%.9g}}')
+            slots += [Slot(SEC, 0), Slot(NSEC, 0)]
+            slots += [Slot(NUMBER, 1 + 3 * i + k) for k in range(3)]
+            slots += [Slot(NUMBER, 1 + 3 * L + 4 * i + k) for k in range(4)]
+        return RowFormat('{"transforms":[' + ",".join(parts) + "]}", slots, nan_text="null")
 
     def close(self, meta: dict[str, Any] | None = None) -> dict[str, Any] | None:
         """Finish both files (each is tried even when the other fails) and, with ``meta``,

@@ -129,7 +129,8 @@ def _ends_with_magic(path: Path) -> bool:
 
 
 def _check_mcap(run: RunInput) -> None:
-    """Decode every record of log.mcap; a file cut short (no footer) is fine, a corrupt one
+    """Decode every record of log.mcap, each chunk checked against its CRC (a zstd frame
+    with damaged data may still decode); a file cut short (no footer) is fine, a corrupt one
     is left out of the view."""
     path = run.folder / "log.mcap"
     if not path.is_file():
@@ -139,7 +140,7 @@ def _check_mcap(run: RunInput) -> None:
 
     try:
         with open(path, "rb") as f:
-            for _ in StreamReader(f, skip_magic=False).records:
+            for _ in StreamReader(f, skip_magic=False, validate_crcs=True).records:
                 pass
     except (McapError, EOFError) as e:
         if not _ends_with_magic(path):  # cut short: the reader keeps the complete chunks
