@@ -406,6 +406,28 @@ def test_report_of_a_corrupt_mcap_warns_and_draws_the_rest(tmp_path: Path,
     assert not list(run.glob(".report-staging-*"))
 
 
+def test_reading_a_damaged_mcap_warns(tmp_path: Path, stand_folder: Path, caplog) -> None:
+    """A finished log.mcap with a damaged chunk: read_topic gives the messages before the
+    damage and says so; a file cut short (no footer) gives its complete chunks silently."""
+    from bipedrl.recording.reader import read_topic
+
+    whole = read_topic(stand_folder / "log.mcap", "/zmp")
+    raw = bytearray((stand_folder / "log.mcap").read_bytes())
+    frame = raw.find(b"\x28\xb5\x2f\xfd", len(raw) // 3)
+    damaged = bytearray(raw)
+    damaged[frame + 64:frame + 1088] = bytes(1024)
+    (tmp_path / "damaged.mcap").write_bytes(bytes(damaged))
+    with caplog.at_level("WARNING", logger="bipedrl"):
+        part = read_topic(tmp_path / "damaged.mcap", "/zmp")
+    assert len(part) < len(whole)
+    assert any("damaged" in r.getMessage() for r in caplog.records)
+    caplog.clear()
+    (tmp_path / "cut.mcap").write_bytes(bytes(raw[:frame + 64]))
+    with caplog.at_level("WARNING", logger="bipedrl"):
+        cut = read_topic(tmp_path / "cut.mcap", "/zmp")
+    assert len(cut) < len(whole) and not caplog.records
+
+
 def test_report_that_fails_half_way_leaves_the_old_report(tmp_path: Path, stand_folder: Path,
                                                            monkeypatch) -> None:
     import bipedrl.report as rep

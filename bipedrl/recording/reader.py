@@ -3,22 +3,37 @@
 from __future__ import annotations
 
 import json
+import logging
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+MAGIC = b"\x89MCAP0\r\n"
+log = logging.getLogger("bipedrl")
+
+
+def is_finished(path: str | Path) -> bool:
+    """Whether the file ends with MCAP's closing magic (its writer finished it)."""
+    p = Path(path)
+    with open(p, "rb") as f:
+        f.seek(max(0, p.stat().st_size - 8))
+        return f.read() == MAGIC
+
 
 def _messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tuple[str, Any]]:
-    """(topic, decoded JSON) for every message; tolerates a file cut short by a hard kill."""
+    """(topic, decoded JSON) for every message, each chunk checked against its CRC; tolerates
+    a file cut short by a hard kill (everything before the cut). In a finished file a record
+    that does not decode is damage: a warning names it, and the messages after it are left
+    out."""
     from mcap.exceptions import McapError
     from mcap.records import Channel, Message
     from mcap.stream_reader import StreamReader
 
     channels: dict[int, str] = {}
     with open(path, "rb") as f:
-        reader = StreamReader(f, skip_magic=False)
+        reader = StreamReader(f, skip_magic=False, validate_crcs=True)
         try:
             for rec in reader.records:
                 if isinstance(rec, Channel):
@@ -27,7 +42,10 @@ def _messages(path: str | Path, topics: list[str] | None = None) -> Iterator[tup
                     topic = channels.get(rec.channel_id, "")
                     if topics is None or topic in topics:
                         yield topic, json.loads(rec.data)
-        except (McapError, EOFError, ValueError):
+        except (McapError, EOFError, ValueError) as e:
+            if is_finished(path):
+                log.warning("%s is damaged (%s): the messages after the damage are left out",
+                            path, str(e).splitlines()[0] if str(e) else type(e).__name__)
             return  # truncated: everything before the cut was yielded
 
 

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from bipedrl.recording.reader import is_finished
+
 FINISHED = ("completed",)
 """Statuses averaged in "Comparison over seeds"; every other run is listed on its own."""
 
@@ -122,12 +124,6 @@ def _check_metrics(run: RunInput) -> None:
                                 "run's numbers, the figures what was recorded")
 
 
-def _ends_with_magic(path: Path) -> bool:
-    with open(path, "rb") as f:
-        f.seek(max(0, path.stat().st_size - 8))
-        return f.read() == b"\x89MCAP0\r\n"
-
-
 def _check_mcap(run: RunInput) -> None:
     """Decode every record of log.mcap, each chunk checked against its CRC (a zstd frame
     with damaged data may still decode); a file cut short (no footer) is fine, a corrupt one
@@ -143,7 +139,7 @@ def _check_mcap(run: RunInput) -> None:
             for _ in StreamReader(f, skip_magic=False, validate_crcs=True).records:
                 pass
     except (McapError, EOFError) as e:
-        if not _ends_with_magic(path):  # cut short: the reader keeps the complete chunks
+        if not is_finished(path):  # cut short: the reader keeps the complete chunks
             run.warnings.append("`log.mcap` has no footer (the run was killed): figures from "
                                 "its complete chunks")
             return
