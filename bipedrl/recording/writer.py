@@ -394,10 +394,11 @@ def _serve(q: mp.Queue, report, parent: int, args: tuple) -> None:
     SIGTERM are the parent's to handle: it sends what it has and then ``close``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    # The lowest CPU priority: the recorder's batches (≈ 19 ms of CSV formatting and the COM
-    # for 250 rows, measured) overlap the loop only where a core is free. On the shared
-    # 2-core machine, with the other core busy, they took the loop's core in 4.4 ms slices
-    # after each batch (per-step clock of the bench's hybrid run); the files are the same.
+    # The lowest CPU priority: the recorder's batches (≈ 10 ms for 250 rows with the MCAP
+    # log since stop 24; ≈ 19 ms of CSV formatting and the COM alone before, measured) overlap
+    # the loop only where a core is free. On the shared 2-core machine, with the other core
+    # busy, they took the loop's core in 4.4 ms slices after each batch (per-step clock of the
+    # bench's hybrid run); the files are the same.
     with contextlib.suppress(OSError):
         os.nice(19)
     flags = {"waiting": False, "died": False}
