@@ -65,13 +65,6 @@ class BodyModel:
         return np.array([pin.centerOfMass(self.model, self.data, qk) for qk in qf])
 
     # --- recorded rows: base pose + joints (the recorder) ------------------------------------
-    def _set(self, base_pos: np.ndarray, base_quat: np.ndarray, q: np.ndarray) -> np.ndarray:
-        x = self._x
-        x[0:3] = base_pos
-        x[3:7] = base_quat / np.linalg.norm(base_quat)
-        x[self.iq] = q
-        return x
-
     def com_rows(self, base_pos: np.ndarray, base_quat: np.ndarray, q: np.ndarray) -> np.ndarray:
         """(n, 3) centre of mass, world, m, for rows (n, 3), (n, 4) xyzw, (n, 18)."""
         X = self._configs(base_pos, base_quat, q)
@@ -82,7 +75,7 @@ class BodyModel:
 
     def _configs(self, base_pos: np.ndarray, base_quat: np.ndarray,
                  q: np.ndarray) -> np.ndarray:
-        """(n, nq) configurations of rows, as :meth:`_set` makes them one at a time."""
+        """(n, nq) configurations of rows: base position, unit quaternion, joints."""
         X = np.tile(self._x, (len(q), 1))
         X[:, 0:3] = base_pos
         # np.linalg.norm of a vector is sqrt(x.dot(x)); along an axis it rounds differently

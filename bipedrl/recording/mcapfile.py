@@ -27,8 +27,8 @@ from typing import IO
 import numpy as np
 
 from bipedrl.jit import kernel
+from bipedrl.recording.reader import MAGIC
 
-MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])  # \x89MCAP0\r\n
 # Opcodes (MCAP spec)
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = 1, 2, 3, 4, 5, 6, 7, 8
 ATTACHMENT_INDEX, STATISTICS, METADATA, METADATA_INDEX, SUMMARY_OFFSET, DATA_END = (

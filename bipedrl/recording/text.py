@@ -17,8 +17,8 @@ printf-style template it is made from, ``fmt % values``:
   reach here) and laid out by the ``g`` rules: fixed for −4 ≤ exponent < P, else
   ``d.ddde±XX``, trailing zeros dropped; ``inf``, ``-inf``, ``0``, ``-0`` as Python
   writes them; nan as the format's ``nan_text`` (an empty CSV cell, JSON ``null``).
-* ``%d``: the seconds or nanoseconds of a time column, ``round(t · 10⁹)`` split as
-  :func:`bipedrl.recording.writer._stamp` splits it.
+* ``%d``: the seconds or nanoseconds of a time column: ``round(t · 10⁹)`` (the MCAP
+  log time, :func:`bipedrl.recording.writer._stamps`), floor-divided by 10⁹ and the rest.
 * ``%s``: a word column, the code's word from a table (``phase``, ``support``).
 
 Tested equal to the template byte for byte on random numbers of every exponent, the

@@ -163,13 +163,9 @@ def _topic_schema(t: Topic) -> dict[str, Any]:
     return _array_schema(t.schema, kinds)
 
 
-def _stamp(t: float) -> tuple[int, int, int]:
-    ns = int(round(t * 1e9))
-    return ns, ns // 1_000_000_000, ns % 1_000_000_000
-
-
 def _stamps(t: np.ndarray) -> np.ndarray:
-    """:func:`_stamp`'s ns of every time (np.rint rounds half to even, as round does)."""
+    """The MCAP log time (ns) of every time ``t`` (s): ``round(t · 10⁹)`` (np.rint rounds half
+    to even, as round does)."""
     return np.rint(np.asarray(t, dtype=float) * 1e9).astype(np.int64)
 
 
@@ -205,9 +201,7 @@ class _Sink:
         # a value that does not apply (nan) is an empty cell; no word column holds "nan"
         self.csv_format = RowFormat(",".join(cells) + "\n", slots, nan_text="")
         self.link_names = link_names
-        self._tf_format: tuple[int, RowFormat] | None = None
         self.mcap: Any = None
-        self.nan_text = "nan"
         if write_mcap:
             with _io(self.mcap_path):
                 self._open_mcap(config_yaml, scene)
@@ -225,6 +219,7 @@ class _Sink:
                                             json.dumps(_topic_schema(t)).encode())
             self.channels[t.name] = self.mcap.register_channel(t.name, "json", sid)
         self.templates = {t.name: t.row_format() for t in TOPICS}
+        self.tf_format = self._tf_template()
         for name, topic in (("foxglove.FrameTransforms", "/tf"),
                             ("foxglove.SceneUpdate", "/scene")):
             sid = self.mcap.register_schema(name, "jsonschema",
@@ -279,18 +274,19 @@ class _Sink:
         if self.mcap is None or len(t) == 0:
             return
         n, L = P.shape[0], P.shape[1]
-        if self._tf_format is None or self._tf_format[0] != L:
-            self._tf_format = (L, self._tf_template(L))
+        if L != len(self.link_names):
+            raise ValueError(f"/tf of {L} frames for {len(self.link_names)} link names")
         rows = np.concatenate([np.asarray(t, dtype=float).reshape(n, 1), P.reshape(n, 3 * L),
                                Q.reshape(n, 4 * L)], axis=1)
-        text, at = self._tf_format[1].render(rows)
+        text, at = self.tf_format.render(rows)
         self.mcap.add_messages(self.channels["/tf"], _stamps(rows[:, 0]), text, at)
 
-    def _tf_template(self, L: int) -> RowFormat:
-        """One foxglove.FrameTransforms of L links from a row [t, P (3 L), Q (4 L)]."""
+    def _tf_template(self) -> RowFormat:
+        """One foxglove.FrameTransforms of the L links from a row [t, P (3 L), Q (4 L)]."""
         parts, slots = [], []
+        L = len(self.link_names)
         for i in range(L):
-            name = json.dumps(self.link_names[i] if i < len(self.link_names) else f"link_{i}")
+            name = json.dumps(self.link_names[i])
             parts.append('{"timestamp":{"sec":%d,"nsec":%d},"parent_frame_id":"world",'
                          f'"child_frame_id":{name},'
                          '"translation":{"x":%.9g,"y":%.9g,"z":%.9g},'
