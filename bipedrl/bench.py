@@ -147,8 +147,6 @@ CASES = [
                                                        "controller.qref=false"]),
     ("loop/footpad/tracking + q_ref footholds (flat_halfstep)",
      ["experiment=flat_halfstep", "controller.qref=true"]),
-    ("loop/footpad/hybrid, virtual q_ref (flat_halfstep)",
-     ["experiment=flat_halfstep", "controller=hybrid", "controller.qref_method=virtual"]),
 ]
 RATIO_CASE = "loop/footpad/tracking (flat_halfstep)"
 """The full loop of the ratio line: footpad, sensing, model, P1 and recording (issue 5's

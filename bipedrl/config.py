@@ -21,12 +21,10 @@ from omegaconf import MISSING, OmegaConf
 
 from bipedrl.balance.reinforcement import BalanceConfig
 from bipedrl.control.compensator.settings import CompensatorConfig
-from bipedrl.control.double_support import ForceSplitConfig
 from bipedrl.control.gains import GainConfig
 from bipedrl.control.impact import ImpactConfig
 from bipedrl.control.pd import PDConfig
-from bipedrl.control.qref import QRefConfig
-from bipedrl.control.stabilizer import StabilizerConfig
+from bipedrl.control.qref.settings import QRefConfig
 from bipedrl.control.tracking import OBSERVER_ROWS
 from bipedrl.errors import ConfigError
 from bipedrl.gait.config import GaitConfig
@@ -104,16 +102,10 @@ class ControllerConfig(PDConfig):
     """P1's model-error observer (:mod:`bipedrl.control.tracking`): the residual of the
     model's equation of motion over the last step, low-passed with this time constant (s),
     added to ĥ in eq. 3; 0 = off. Needs ``tracking=computed_torque``."""
-    observer_bound: float = 0.0
-    """Bound on each row of the observer's innovation r − d̂ per step (N on the base's force
-    rows, N·m on the others; 0 = none): the observer then follows a model error but not the
-    short forces of a push or an impact (:mod:`bipedrl.control.tracking`)."""
     observer_rows: str = "all"
     """What the observer observes: ``all`` the rows of the generalized force; ``weight`` the
     base's vertical force only (a mass error's missing weight; a push on the trunk is
-    horizontal and does not show there); ``masses`` a mass scale per link group fitted on the
-    rows a push does not enter and applied to all (``observer_tau`` is then the fit's memory,
-    0.5 s measured; :class:`bipedrl.control.tracking.LinkMassFit`)."""
+    horizontal and does not show there)."""
     compensator: CompensatorConfig = field(default_factory=CompensatorConfig)
     """P2."""
     impact: bool = False
@@ -124,33 +116,18 @@ class ControllerConfig(PDConfig):
     qref: bool = False
     """Sect. 4.4: P1 tracks q_ref instead of q0; needs ``tracking=computed_torque`` and a
     gait."""
-    qref_method: str = "footholds"
-    """Which q_ref: ``footholds`` (:mod:`bipedrl.control.stabilizer`: analytic leg IK on the
-    held feet with ankle CoP control and DCM feedback — the one that walks) or ``virtual``
-    (:mod:`bipedrl.control.qref`: a virtual robot by weighted differential IK; measured not
-    to walk, kept for comparison)."""
-    stabilizer: StabilizerConfig = field(default_factory=StabilizerConfig)
-    """Settings of the ``footholds`` q_ref."""
-    balancing: QRefConfig = field(default_factory=QRefConfig)
-    """Settings of the ``virtual`` q_ref: its tasks, gains and phase logic."""
-    force_split: bool = False
-    """Double support at the force level (:mod:`bipedrl.control.double_support`): P2 pauses
-    while both feet carry load, a per-foot wrench PI (eq. 11–14 on both feet) acts instead."""
-    split: ForceSplitConfig = field(default_factory=ForceSplitConfig)
-    """The per-foot wrench PI of double support."""
+    stabilizer: QRefConfig = field(default_factory=QRefConfig)
+    """Settings of q_ref (:mod:`bipedrl.control.qref`: the footholds, the swing targets, the
+    ankle CoP/DCM loop)."""
 
     def validate(self) -> None:
         super().validate()
         _choice("controller.tracking", self.tracking, ("pd", "computed_torque"))
-        if (self.qref or self.force_split) and self.tracking != "computed_torque":
-            raise ConfigError("controller.qref / controller.force_split need "
-                              "controller.tracking=computed_torque")
+        if self.qref and self.tracking != "computed_torque":
+            raise ConfigError("controller.qref needs controller.tracking=computed_torque")
         if self.observer_tau < 0.0:
             raise ConfigError(f"controller.observer_tau={self.observer_tau}: a time constant, "
                               "s, >= 0 (0 = off)")
-        if not self.observer_bound >= 0.0:
-            raise ConfigError(f"controller.observer_bound={self.observer_bound}: N or N·m per "
-                              "row, >= 0 (0 = none)")
         _choice("controller.observer_rows", self.observer_rows, OBSERVER_ROWS)
         if self.observer_tau > 0.0 and self.tracking != "computed_torque":
             raise ConfigError("controller.observer_tau > 0 needs "

@@ -102,7 +102,6 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
     "gait.t_settle": (0, 60, "[]", "s"),
     "gait.dt": (0, 0.01, "(]", "s"),
     "controller.observer_tau": (0, 10, "[]", "s"),
-    "controller.observer_bound": (0, 1e6, "[]", "N, N·m"),
     "controller.kp_leg": (0, 1e5, "[]", "N·m/rad"),
     "controller.kd_leg": (0, 1e3, "[]", "N·m·s/rad"),
     "controller.kd_ankle": (0, 12, "[]", "N·m·s/rad (2·I/dt of the foot at 1 ms)"),
@@ -155,19 +154,11 @@ RANGES: dict[str, tuple[float, float, str, str]] = {
 """Valid range of each numeric key (for a list: of each item; ``disturbance.pushes.*``: of
 that field of every push)."""
 PREFIX_RANGES: dict[str, tuple[float, float, str, str]] = {
-    "controller.balancing.": (0, 1e6, "[]", "(gains, weights, times, forces: ≥ 0)"),
-    "controller.split.": (0, 1e6, "[]", "(≥ 0)"),
     "controller.stabilizer.": (0, 1e6, "[]", "(gains, times, forces: ≥ 0)"),
 }
 """The range of a key under these prefixes that has none of its own in RANGES (the q_ref
 generator's and the double-support PI's many settings, each documented in its dataclass)."""
 RANGES.update({
-    "controller.balancing.landing_offset": (-0.2, 0.2, "[]", "m"),
-    "controller.balancing.com_height": (0.5, 1.5, "[]", "m"),
-    "controller.balancing.solve_every": (1, 1000, "[]", "steps"),
-    "controller.balancing.debounce": (1, 1000, "[]", "steps"),
-    "controller.balancing.p2_off": (0, 10, "[]", "(fractions of the swing, each)"),
-    "controller.split.min_share": (0, 0.5, "[]", ""),
     "controller.stabilizer.com_height": (0.5, 1.5, "[]", "m"),
     "controller.stabilizer.ankle_max": (0, 0.5, "[]", "rad"),
     "controller.stabilizer.cop_margin": (0, 0.05, "[]", "m"),
@@ -179,8 +170,6 @@ INF_OK = {"controller.compensator.garic.p_max", "controller.compensator.garic.td
 CHOICES: dict[str, tuple[str, ...]] = {
     "robot.name": ("table1",),
     "toy.start": ("balance", "upright"),
-    "controller.split.share": ("zmp", "nominal"),
-    "controller.qref_method": ("footholds", "virtual"),
 }
 """String keys with a fixed set of values that no component checks at start-up."""
 

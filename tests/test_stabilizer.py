@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 import pytest
-
 from bipedrl.control.stabilizer import centre_of_pressure, leg_angles, tilt
+
 from bipedrl.gait.ik import hip_offsets
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.joints import URDF_JOINTS

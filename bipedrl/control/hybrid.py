@@ -1,4 +1,4 @@
-"""The hybrid controller of Fig. 4: P = P1 + P2 + K·P3.
+"""The hybrid controller of Fig. 4: P = P1 + P2 + K·P3, with q_ref in place of q0 (Sect. 4.4).
 
 * P1 — trajectory tracking: computed torque, eq. 3 (:mod:`bipedrl.control.tracking`), or the
   stand-in joint PD (:mod:`bipedrl.control.pd`);
@@ -6,67 +6,79 @@
   PI of ΔM recommends P_dr about the ZMP axes (joints 1′, 2′), displaced to powered joints by
   eq. 9 / 10 (:mod:`bipedrl.control.compensator`);
 * P3 — impact-force PI at the landing foot (eq. 11–14), switched by K
-  (:mod:`bipedrl.control.impact`).
+  (:mod:`bipedrl.control.impact`);
+* q_ref — the reference P1 tracks (:mod:`bipedrl.control.qref`).
 
-Each term is a small object with ``torques(state, ref) -> (18,)`` (N·m, URDF order); this
-module is only their sum.
+What each term does, by mix (conf/controller/):
+
+=================  ==========================================================================
+``tracking``       τ = P1(q0)
+``tracking_pi``,   τ = P1(q0) + P2: P2's torques added to P1's
+``tracking_rl``
+``tracking_impact`` τ = P1(q0) + K·P3: P3's torques added to P1's
+``hybrid`` (and    τ = P1(q_ref): P2 and P3 act *through q_ref* — P2's torques are absorbed
+``hybrid_*``)      into the ankle references (:meth:`~bipedrl.control.base.QRef.absorb_p2`),
+                   P3's wrench into the landing foot's target
+                   (:meth:`~bipedrl.control.base.QRef.absorb_p3`), both in the next step's
+                   q_ref; P2 is gated by the sensed phase (:mod:`bipedrl.control.p2_gate`)
+=================  ==========================================================================
+
+Added as torques beside P1(q_ref), P2 and P3 fought P1's tracking and threw the walk at the
+first landing (P2 alone fell at 4.7–4.9 s, P3 alone at 6.3 s).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bipedrl.control.base import Learner, QRef, Term, Tracking
 from bipedrl.state import Reference, State
 
-
-class Term(Protocol):
-    def torques(self, state: State, ref: Reference) -> np.ndarray: ...
+if TYPE_CHECKING:
+    from bipedrl.control.impact import ImpactController
 
 
 class HybridController:
-    """P = P1 + P2 + K·P3: one ``torques(state, ref)`` like each of its terms (P3 carries its
-    switch K itself: zero torque while K = 0).
+    """P = P1 + P2 + K·P3 (module docstring): one ``torques(state, ref)`` like each of its
+    terms (P3 carries its switch K itself: zero torque while K = 0).
 
-    With ``qref`` (Sect. 4.4, :mod:`bipedrl.control.qref`) every term gets q_ref, q̇_ref, q̈_ref
-    in place of q0, q̇0, q̈0 (the model is updated here once, before q_ref is solved, so P1
-    must be built with ``update_model=False``; P2 is then wrapped in
-    :class:`~bipedrl.control.p2_gate.GatedCompensator`). ``split``
-    (:mod:`bipedrl.control.double_support`) adds the per-foot wrench PI of double support."""
+    With ``qref`` every term gets q_ref, q̇_ref, q̈_ref in place of q0, q̇0, q̈0 (the model is
+    updated here once, before q_ref is solved, so P1 must be built with
+    ``update_model=False``; P2 is then wrapped in
+    :class:`~bipedrl.control.p2_gate.GatedCompensator`), and P2's and P3's outputs go into
+    q_ref instead of the sum."""
 
-    def __init__(self, P1: Term, P2=None, P3=None, qref=None, split=None):
+    def __init__(self, P1: Tracking, P2: Learner | None = None,
+                 P3: ImpactController | None = None, qref: QRef | None = None):
         self.P1 = P1
         self.P2 = P2
         self.P3 = P3
         self.qref = qref
-        self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
-        if qref is not None and P2 is not None:
-            qref.p2_on = True
+        if qref is not None:  # P2 takes q_ref's own ankle loop in single support
+            qref.p2_in_mix = P2 is not None
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
-        if self.qref is not None:  # Sect. 4.4: q_ref in place of q0
-            self.qref.m.update(state)
-            ref = self.qref.reference(state, ref)
+        qref = self.qref
+        if qref is not None:  # Sect. 4.4: q_ref in place of q0
+            qref.model.update(state)
+            ref = qref.reference(state, ref)
         self.ref = ref
         tau = self.tau_P1 = self.P1.torques(state, ref)  # also updates the shared model
         if self.P2 is not None:
             t2 = self.P2.torques(state, ref)
-            if self.qref is not None and getattr(self.qref, "absorbs_p2", False):
-                self.qref.absorb(t2)  # Sect. 4.4: q_ref takes P2's action (footholds q_ref)
+            if qref is not None:
+                qref.absorb_p2(t2)  # into the ankle references of the next q_ref
             else:
                 tau = tau + t2
-        if self.split is not None:  # zero unless both feet carry load
-            ref3 = ref if self.qref is None else dataclasses.replace(ref, zmp0=self.qref.p_d)
-            tau = tau + self.split.torques(state, ref3)
         if self.P3 is not None:
             t3 = self.P3.torques(state, ref)
-            if self.qref is not None and getattr(self.qref, "absorbs_p3", False):
-                self.qref.absorb_p3(self.P3.foot, self.P3.F_c)  # the landing foot's target
+            if qref is not None:
+                qref.absorb_p3(self.P3.foot, self.P3.F_c)  # into the landing foot's target
             else:
                 tau = tau + t3
         return tau
@@ -85,17 +97,16 @@ class HybridController:
     def applied(self, tau: np.ndarray) -> None:
         """The torques (18,) the plant received this step (saturated): P1's model-error
         observer reads them (:meth:`~bipedrl.control.tracking.ComputedTorque.applied`)."""
-        if hasattr(self.P1, "applied"):
-            self.P1.applied(tau)
+        self.P1.applied(tau)
 
     def reset_episode(self) -> None:
-        if hasattr(self.P1, "reset_episode"):
-            self.P1.reset_episode()
+        self.P1.reset_episode()
         if self.P2 is not None:
             self.P2.reset_episode()
         if self.P3 is not None:
             self.P3.reset_episode()
         if self.qref is not None:
             self.qref.reset_episode()
-        if self.split is not None:
-            self.split.reset_episode()
+
+
+__all__ = ["HybridController", "QRef", "Term"]

@@ -3,27 +3,26 @@ towards which ZMP.
 
 The compensator of :class:`~bipedrl.control.compensator.term.Compensator` pauses while the
 *nominal* phase is double support. With q_ref the phases come from the sensors, and P2 is
-handed over to the kinematic COM task of q_ref through the weight transfer:
+handed over to q_ref's own ankle loop through the weight transfer:
 
-* P2 regulates the ZMP to the COG–ZMP regulator's desired ZMP p_d (``zmp_to_p2``);
-* in measured double support it acts as in single support on the more loaded foot (its
-  double-support distribution to both legs rocked the landing foot off a light first contact),
-  its torque held at the value of the touch-down (fed the landing foot's force its ΔM jumps,
-  ≈ 45 N·m for 110 N at 0.4 m, and the PI saturated at 40 N·m within 5 ms, which threw the robot
-  off its support foot, 3 kN on flat ground), weighted by k = 1 − F_min/(0.3 ΣF) and by
-  q_ref's phase weight;
+* P2 regulates the ZMP to q_ref's desired ZMP p_d (``zmp_to_p2``);
+* in measured double support its torque is held at the value of the touch-down (fed the
+  landing foot's force its ΔM jumps, ≈ 45 N·m for 110 N at 0.4 m, and the PI saturated at
+  40 N·m within 5 ms, which threw the robot off its support foot, 3 kN on flat ground),
+  weighted by k = 1 − F_min/(0.3 ΣF);
 * k changes by at most dt/``fade`` per step (an abrupt pause dropped ≈ 100 N·m at once and the
   body fell onto the support pad, 1.6–2 kN).
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 
 import numpy as np
 
+from bipedrl.control.compensator.term import Compensator
+from bipedrl.control.qref import FootholdQRef
 from bipedrl.state import Reference, State
 
 # the gate builds P2's Reference field by field (faster than dataclasses.replace): every field
@@ -37,9 +36,11 @@ def _clip(x: float, lo: float, hi: float) -> float:
 
 
 class GatedCompensator:
-    """``torques(state, ref) -> (18,)`` of a compensator P2 gated by the sensed phase."""
+    """``torques(state, ref) -> (18,)`` of a compensator P2 gated by the sensed phase of
+    ``qref``."""
 
-    def __init__(self, P2, qref=None, dt: float = 1e-3, fade: float = 0.03):
+    def __init__(self, P2: Compensator, qref: FootholdQRef, dt: float = 1e-3,
+                 fade: float = 0.03):
         if fade <= 0.0:
             raise ValueError("GatedCompensator fade must be > 0 s")
         self.P2 = P2
@@ -71,34 +72,23 @@ class GatedCompensator:
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         qref = self.qref
-        keep = qref is not None and qref.cfg.p2_in_double
-        double = state.support == "double"
-        f0 = f1 = math.nan  # the feet's loads: read in double support only
-        if double:
+        if state.support == "double":  # held from the touch-down, fading
             fz = state.foot_normal_force()
             f0, f1 = float(fz[0]), float(fz[1])
-            w = 1.0 if keep else _clip(1.0 - min(f0, f1) / (0.3 * (f0 + f1)), 0.0, 1.0)
-        else:
-            w = 1.0
-        if qref is not None:
-            w *= qref.p2_weight
-        self.k += _clip(w - self.k, -self.step, self.step)
-        if double and not keep:  # held from the touch-down, fading
+            w = _clip(1.0 - min(f0, f1) / (0.3 * (f0 + f1)), 0.0, 1.0)
+            self.k += _clip(w - self.k, -self.step, self.step)
             self.P2.R = math.nan
             return self.k * self.tau
+        self.k += _clip(1.0 - self.k, -self.step, self.step)
         if self.k <= 0.0:
             self.P2.R = math.nan
             return np.zeros(18)
-        s2 = state
-        if double:  # (p2_in_double) the same State, on the more loaded foot
-            s2 = copy.copy(state)
-            s2.support = "left" if f0 >= f1 else "right"
         ref2 = ref
-        if qref is not None and qref.cfg.zmp_to_p2:  # the ZMP to p_d
+        if qref.cfg.zmp_to_p2:  # the ZMP to p_d
             ref2 = Reference(q0=ref.q0, dq0=ref.dq0, ddq0=ref.ddq0, zmp0=qref.p_d,
                              sole_forces0=ref.sole_forces0, support=ref.support,
                              F0_landing=ref.F0_landing)
-        self.tau = self.P2.torques(s2, ref2)
+        self.tau = self.P2.torques(state, ref2)
         return self.k * self.tau
 
 

@@ -94,3 +94,9 @@ class JointPD:
         if self.gravity:
             tau = tau + self.gravity_torques(state)
         return tau
+
+    def applied(self, tau: np.ndarray) -> None:
+        """The torques the plant received (the PD has no observer: nothing to do)."""
+
+    def reset_episode(self) -> None:
+        """A new episode (the PD keeps no state)."""

@@ -42,20 +42,12 @@ transients up to 6 N on the base rows at the landings) and is the generalized fo
 is missing otherwise (a trunk 20 % heavy in the model: −86 N on the base's vertical row in
 its local frame, −1.1 N·m on the waist pitch).
 Low-passed with ``observer_tau`` into d̂, it is added to ĥ in eq. 3 (ĥ + d̂; a disturbance
-observer on the generalized forces). With ``observer_bound`` > 0 each row's innovation r − d̂
-is clipped to ±bound before the low-pass, so d̂ moves by at most bound · dt / τ per step: it
-still finds a model error, which changes with the posture over the steps of a walk, but not
-the short generalized forces of a push or of an impact, which it would otherwise take into
-P1 (measured, README: unbounded, the flat walk pushed with 10 N·s sagittally late in a swing
-falls at phases 0.65–0.8 of the step; bounded by 20 it stands, but falls pushed at 0.5; off by
-default). With ``observer_rows="weight"`` only the base's vertical row is observed (d̂ = 0 on
-the others): a link's mass error is first of all a weight the model misses, which shows there
-(−86 N for the trunk 20 % heavy, against −1.1 N·m on the waist), while a push on the trunk is a
-horizontal force and moments, which that row does not see (measured, README: the pushed walks
-of ``hybrid`` stand with it, and the trunk 20 % heavy; the legs 20 % heavy fall with it and
-stand without). With ``observer_rows="masses"`` the residual is explained by a mass scale per
-link group instead, fitted on the rows a push on the trunk does not enter, and the correction
-is that of the fitted masses on every row (:class:`LinkMassFit`).
+observer on the generalized forces). With ``observer_rows="weight"`` only the base's vertical
+row is observed (d̂ = 0 on the others): a link's mass error is first of all a weight the model
+misses, which shows there (−86 N for the trunk 20 % heavy, against −1.1 N·m on the waist),
+while a push on the trunk is a horizontal force and moments, which that row does not see
+(measured, README: the pushed walks of ``hybrid`` stand with it, and the trunk 20 % heavy; the
+legs 20 % heavy fall with it and stand without).
 It reads the applied torques from :meth:`applied` (the saturated sum the plant received; P1's
 own torques when nobody calls it) and needs the measured base and joint velocities (here the
 simulator's; a real robot would differentiate its IMU and encoders, noisier).
@@ -64,7 +56,6 @@ simulator's; a real robot would differentiate its IMU and encoders, noisier).
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, RobotModel
@@ -72,10 +63,9 @@ from bipedrl.model.linalg import cholesky_solve
 from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
-OBSERVER_ROWS = ("all", "weight", "masses")
-"""What the model-error observer observes: every row of the generalized force, the weight
-(the base's vertical row, :data:`BASE_VERTICAL`), or the link groups' masses fitted on the
-rows a push does not enter (:class:`LinkMassFit`)."""
+OBSERVER_ROWS = ("all", "weight")
+"""What the model-error observer observes: every row of the generalized force, or the weight
+(the base's vertical row, :data:`BASE_VERTICAL`)."""
 BASE_VERTICAL = 2
 """The base's vertical force row of the generalized force (the z of its linear part)."""
 
@@ -92,7 +82,7 @@ class ComputedTorque:
     def __init__(self, model: RobotModel, kp: np.ndarray, kv: np.ndarray,
                  update_model: bool = True, observer_tau: float = 0.0, dt: float = 1e-3,
                  swing: tuple[float, float] | None = None, swing_force: float = 20.0,
-                 observer_bound: float = 0.0, observer_rows: str = "all"):
+                 observer_rows: str = "all"):
         self.model = model
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (18,)).copy()
         self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (18,)).copy()
@@ -106,10 +96,7 @@ class ComputedTorque:
         if observer_tau < 0.0 or not dt > 0.0:
             raise ValueError(f"observer_tau must be >= 0 (0 = off) and dt > 0, got "
                              f"{observer_tau}, {dt}")
-        if not observer_bound >= 0.0:
-            raise ValueError(f"observer_bound must be >= 0 (0 = none), got {observer_bound}")
         self.observer_tau = float(observer_tau)
-        self.observer_bound = float(observer_bound)
         if observer_rows not in OBSERVER_ROWS:
             raise ValueError(f"observer_rows must be one of {OBSERVER_ROWS}, got {observer_rows!r}")
         self.dt = float(dt)
@@ -121,8 +108,6 @@ class ComputedTorque:
         if observer_rows == "weight":
             self._rows[:] = False
             self._rows[BASE_VERTICAL] = True
-        self._masses = LinkMassFit(model, observer_tau, dt) if (
-            observer_rows == "masses" and observer_tau > 0.0) else None
         self._h = np.zeros(n)  # ĥ + d̂ of this step
         self._Jtf = np.zeros(n)  # Ĵᵀ F of this step
         self._M_prev = np.zeros((n, n))
@@ -144,15 +129,9 @@ class ComputedTorque:
         if self.update_model:
             m.update(state)
         if self.observer_tau > 0.0:
-            if self._masses is not None:  # d̂ from the fitted link masses
-                if self._has_prev:
-                    self._masses.observe(self._M_prev, self._rhs_prev, self._tau_applied,
-                                         self._v_prev, m.v_pin)
-                self._masses.correction(m.q_pin, self.d_hat)
-            elif self._has_prev:  # d̂ row by row
+            if self._has_prev:  # d̂ row by row
                 _observe(self._M_prev, self._rhs_prev, self._tau_applied, self._v_prev, m.v_pin,
-                         self.dt, min(1.0, self.dt / self.observer_tau), self.observer_bound,
-                         self._rows, self.d_hat)
+                         self.dt, min(1.0, self.dt / self.observer_tau), self._rows, self.d_hat)
             np.add(m.h, self.d_hat, out=self._h)
             h = self._h
         else:
@@ -192,8 +171,6 @@ class ComputedTorque:
         """A new episode: the observer starts from d̂ = 0."""
         self.d_hat[:] = 0.0
         self._has_prev = False
-        if self._masses is not None:
-            self._masses.reset()
 
     def torques_reference(self, state: State, ref: Reference) -> np.ndarray:
         """:meth:`torques` in numpy (the readable form; tests check the two agree)."""
@@ -258,10 +235,9 @@ def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf, tau, qdd,
 
 
 @kernel
-def _observe(M, rhs, tau, v_prev, v, dt, alpha, bound, rows, d):  # pragma: no cover
+def _observe(M, rhs, tau, v_prev, v, dt, alpha, rows, d):  # pragma: no cover
     """d += alpha (r − d) in place, r = rhs + S τ − M (v − v_prev) / dt (module docstring), on
-    the rows where ``rows`` (24,) is true (the others are left as they are: 0);
-    with ``bound`` > 0 the innovation r − d is clipped to ±bound on each row first."""
+    the rows where ``rows`` (24,) is true (the others are left as they are: 0)."""
     n = M.shape[0]
     nb = n - tau.shape[0]
     dv = np.empty(n)
@@ -273,92 +249,7 @@ def _observe(M, rhs, tau, v_prev, v, dt, alpha, bound, rows, d):  # pragma: no c
         r = rhs[i] + (tau[i - nb] if i >= nb else 0.0)
         for j in range(n):
             r -= M[i, j] * dv[j] / dt
-        e = r - d[i]
-        if bound > 0.0:
-            e = min(max(e, -bound), bound)
-        d[i] += alpha * e
-
-
-MASS_GROUPS = {"trunk": ("root_joint", "waist_pitch", "waist_roll"),
-               "legs": ("hip", "knee", "ankle"), "arms": ("shoulder", "elbow")}
-"""The link groups of :class:`LinkMassFit`, by the names of the Pinocchio joints that carry
-their bodies (the trunk: the pelvis on the free-flyer, the upper trunk and head on the waist;
-the names match the URDF's, :data:`bipedrl.robot.joints.URDF_JOINTS`)."""
-
-
-class LinkMassFit:
-    """``observer_rows="masses"``: the mass scale of each link group (:data:`MASS_GROUPS`)
-    fitted to the residual r of the model's equation of motion (module docstring), and the
-    generalized force it implies, on every row.
-
-    With group g's masses and inertias θ_g times the model's, r = Σ_g δ_g Y_g, δ_g = θ_g − 1,
-    Y_g = the RNEA of group g alone at the measured (q, v, v̇) of the step: linear in δ. δ̂ is
-    the least-squares fit with exponential forgetting over ``tau`` (s) on the rows a push on
-    the trunk does not enter: the base's vertical force and the joints of the legs and the arms
-    (their subtrees from the pelvis hold no trunk); the base's horizontal forces and moments and
-    the waist, where a push shows, are left out of the fit. d̂ = Σ_g δ̂_g g_g(q), the groups'
-    gravity scaled, corrects every row, so the model stays one robot (observing the base's
-    vertical row alone, ``weight``, corrects the base and not the legs: with the legs 20 %
-    heavy the walk fell). Costs 3 RNEA and 3 gravity passes of Pinocchio a step."""
-
-    def __init__(self, model: RobotModel, tau: float, dt: float):
-        self.forget = 1.0 - dt / tau  # the fit's memory: e^{-dt/τ} to first order
-        self.dt = dt
-        self.models, self.datas = [], []
-        for keys in MASS_GROUPS.values():
-            mg = pin.Model(model.model)
-            for j in range(1, mg.njoints):
-                if not any(k in mg.names[j] for k in keys):
-                    mg.inertias[j] = pin.Inertia.Zero()
-            self.models.append(mg)
-            self.datas.append(mg.createData())
-        n, k = model.model.nv, len(self.models)
-        self.fit_rows = np.zeros(n, dtype=bool)  # the base's vertical row and every joint
-        self.fit_rows[BASE_VERTICAL] = True  # outside the trunk (the legs', the arms')
-        trunk = MASS_GROUPS["trunk"]
-        for j in range(1, model.model.njoints):
-            if not any(t in model.model.names[j] for t in trunk):
-                self.fit_rows[model.model.joints[j].idx_v] = True
-        self.Y = np.zeros((n, k))  # (24, 3) the groups' regressors of the last step
-        self.A = np.zeros((k, k))  # Σ forget^i YᵀY over the fit rows
-        self.b = np.zeros(k)  # Σ forget^i Yᵀr
-        self.delta = np.zeros(k)  # δ̂ (3,): θ̂_g − 1 for trunk, legs, arms
-        self._q = model.q_pin.copy()  # the configuration of the step the residual is over
-        self._has_q = False
-
-    def reset(self) -> None:
-        self.A[:] = 0.0
-        self.b[:] = 0.0
-        self.delta[:] = 0.0
-        self._has_q = False
-
-    def observe(self, M: np.ndarray, rhs: np.ndarray, tau: np.ndarray, v_prev: np.ndarray,
-                v: np.ndarray) -> None:
-        """One step's residual (the arguments of :func:`_observe`) into the fit."""
-        if not self._has_q:
-            return
-        a = (v - v_prev) / self.dt
-        nb = M.shape[0] - tau.shape[0]
-        r = rhs - M @ a
-        r[nb:] += tau
-        for g, (mg, dg) in enumerate(zip(self.models, self.datas, strict=True)):
-            self.Y[:, g] = pin.rnea(mg, dg, self._q, v_prev, a)
-        Y, rr = self.Y[self.fit_rows], r[self.fit_rows]
-        self.A *= self.forget
-        self.A += Y.T @ Y
-        self.b *= self.forget
-        self.b += Y.T @ rr
-        reg = 1e-6 * np.trace(self.A) + 1e-9  # a group the motion does not excite stays at 0
-        self.delta = np.linalg.solve(self.A + reg * np.eye(len(self.b)), self.b)
-
-    def correction(self, q: np.ndarray, d_hat: np.ndarray) -> None:
-        """d̂ (24,) in place at the configuration q (25,) of this step."""
-        d_hat[:] = 0.0
-        for g, (mg, dg) in enumerate(zip(self.models, self.datas, strict=True)):
-            if self.delta[g] != 0.0:
-                d_hat += self.delta[g] * pin.computeGeneralizedGravity(mg, dg, q)
-        self._q[:] = q
-        self._has_q = True
+        d[i] += alpha * (r - d[i])
 
 
 def saturate(tau: np.ndarray, limits: np.ndarray | float) -> tuple[np.ndarray, int]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +24,9 @@ from bipedrl.robot.params import RobotParams
 from bipedrl.sim.biped import Biped
 from bipedrl.sim.ground import Block
 from bipedrl.state import InitialState
+
+if TYPE_CHECKING:
+    from bipedrl.control.base import Tracking
 
 
 def standing_posture(knee_bend: float) -> np.ndarray:
@@ -133,8 +136,9 @@ def build(cfg: Config, out_dir: Path) -> Built:
     pivot = _sole_world(plant, nominal, paper_side)
     target = None if isinstance(reference, StandReference) else reference.gait.sole_forces0[0]
     sink, tilt = plant.preload(init, pivot, target)
-    b = Built(cfg, plant, make_controller(cfg, model, getattr(reference, "gait", None)),
-              reference, init, sink, pivot, tilt, paper_side)
+    gait_ref = reference.gait if isinstance(reference, GaitReference) else None
+    b = Built(cfg, plant, make_controller(cfg, model, gait_ref), reference, init, sink, pivot,
+              tilt, paper_side)
     if isinstance(reference, StandReference):
         # Nominal ZMP of the standing posture: the ground projection of the model's COM with
         # the nominal q0 placed as the robot will be (on a slope: projection along gravity).
@@ -205,9 +209,10 @@ def _anchored(plant: Biped, nominal: InitialState, q: np.ndarray, side: str) -> 
 def make_controller(cfg: Config, model, gait=None) -> HybridController:
     """The mix of Fig. 4 named by ``cfg.controller`` (``gait``: the nominal gait, for q_ref)."""
     from bipedrl.control.compensator.term import Compensator
+    from bipedrl.control.p2_gate import GatedCompensator
 
     c = cfg.controller
-    P1: object
+    P1: Tracking
     if c.tracking == "pd":
         from bipedrl.control.pd import JointPD
 
@@ -219,8 +224,8 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         P1 = ComputedTorque(model, *joint_gains(c.gains), update_model=not c.qref,
                             observer_tau=c.observer_tau, dt=cfg.dt,
                             swing=swing_gains(c.gains), swing_force=c.gains.swing_force,
-                            observer_bound=c.observer_bound, observer_rows=c.observer_rows)
-    P2: Any = None
+                            observer_rows=c.observer_rows)
+    P2: Compensator | GatedCompensator | None = None
     if c.compensator.kind != "none":
         P2 = Compensator(make_learner(cfg), c.compensator.distribution,
                          cfg.balance.zmp_error_limit, cfg.balance.graded, c.compensator.learn)
@@ -230,29 +235,18 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         from bipedrl.robot.urdf import foot_sole_offset
 
         P3 = ImpactController(model, c.p3.gains(), cfg.dt, foot_sole_offset(model.params))
-    # Sect. 4.4: q_ref, and double support at the force level (issue 11)
-    qref: Any = None
-    split = None
+    # Sect. 4.4: q_ref; with it P2 and P3 act through q_ref (control/hybrid.py), P2 gated by
+    # the sensed phase
+    qref = None
     if c.qref:
-        from bipedrl.control.qref import Plan, QRefGenerator
+        from bipedrl.control.qref import FootholdQRef
 
         if gait is None:
             raise ValueError("controller.qref=true needs a gait (not gait=stand)")
-        if c.qref_method == "footholds":
-            from bipedrl.control.stabilizer import FootholdStabilizer
-
-            qref = FootholdStabilizer(model, gait, c.stabilizer, cfg.dt)
-        else:
-            qref = QRefGenerator(model, Plan.from_gait(gait), c.balancing, cfg.dt)
-    if c.force_split:
-        from bipedrl.control.double_support import ForceSplit
-
-        split = ForceSplit(model, c.split, cfg.dt)
-    if P2 is not None and (qref is not None or split is not None):
-        from bipedrl.control.p2_gate import GatedCompensator
-
-        P2 = GatedCompensator(P2, qref, cfg.dt, c.split.p2_fade if split is not None else 0.03)
-    return HybridController(P1, P2, P3, qref, split)  # type: ignore[arg-type]
+        qref = FootholdQRef(model, gait, c.stabilizer, cfg.dt)
+        if P2 is not None:
+            P2 = GatedCompensator(P2, qref, cfg.dt)
+    return HybridController(P1, P2, P3, qref)
 
 
 def make_learner(cfg: Config, **garic_extra):

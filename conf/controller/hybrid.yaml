@@ -5,4 +5,3 @@ defaults:
 name: hybrid
 impact: true
 qref: true
-force_split: false

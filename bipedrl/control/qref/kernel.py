@@ -1,0 +1,249 @@
+"""q_ref's compiled step: every control step after the first of an episode in one pass.
+
+The arguments are grouped into named records, read by field name:
+
+* ``st``: the settings (:data:`~bipedrl.control.qref.settings.SETTINGS`);
+* ``plan`` (:class:`Plan`): the nominal gait, sampled every control step;
+* ``sensed`` (:class:`Sensed`): this step's measurements and the model's feet;
+* ``mem`` (:class:`Memory`): q_ref's state, updated in place;
+* ``start`` (:class:`Start`): the start pose blended into the pelvis target;
+* ``nominal`` (:class:`Nominal`): q0, q̇0, q̈0 of this step;
+* ``out`` (:class:`Out`): q_ref, q̇_ref, q̈_ref and the DCM error, 0_zmp and p_d, written.
+
+The numpy form of the same step is
+:meth:`~bipedrl.control.qref.footholds.FootholdQRef._step_numpy` (the first step of an
+episode runs it); each operation here is the numpy step's, in its order, the matrix products
+``np.dot`` (the BLAS numpy uses): bit for bit the numpy step (tested).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from bipedrl.control.qref.contacts import sense_contacts
+from bipedrl.control.qref.cop import ankle_cop_loop
+from bipedrl.control.qref.targets import exp3, held_target, leg_kernel, quat_rot, swing_target
+from bipedrl.jit import kernel
+
+
+class Plan(NamedTuple):
+    """What q_ref reads of the nominal gait (N samples, flat ground, world axes)."""
+
+    foot_pos: np.ndarray  # (N, 2, 3) sole origins [left, right], m
+    left_weight: np.ndarray  # (N,) the left foot's nominal share of the load, 1
+    base_pos: np.ndarray  # (N, 3) pelvis, m
+    com: np.ndarray  # (N, 3) COM, m
+    zmp: np.ndarray  # (N, 2) the model's nominal ZMP 0_zmp, m
+    R_feet: np.ndarray  # (N, 2, 3, 3) sole orientations
+    R_base: np.ndarray  # (N, 3, 3) pelvis orientations
+    swing_nom: np.ndarray  # (N,) the nominal swing foot: 0 left, 1 right, -1 none
+    F0: np.ndarray  # (N, 2, 4) nominal sole sensor forces, N
+    F0_sum: np.ndarray  # (N, 2) nominal load of each foot, N
+    hips: np.ndarray  # (2, 3) hip offsets in the pelvis frame, m
+
+
+class Sensed(NamedTuple):
+    """This step's measurements (world frame) and the model's feet."""
+
+    foot_pos: np.ndarray  # (2, 3) the model's foot frames (ankle-roll axis), m
+    foot_rot: np.ndarray  # (2, 3, 3) their orientations
+    F: np.ndarray  # (2, 4) sole sensor forces, N
+    P: np.ndarray  # (2, 4, 3) sole sensor points, m
+    base_pos: np.ndarray  # (3,) pelvis, m
+    base_quat: np.ndarray  # (4,) pelvis orientation (x, y, z, w)
+    com: np.ndarray  # (3,) COM, m
+    vcom: np.ndarray  # (3,) COM velocity, m/s
+
+
+class Memory(NamedTuple):
+    """q_ref's state between steps (the arrays of
+    :class:`~bipedrl.control.qref.footholds.FootholdQRef`, updated in place)."""
+
+    contact: np.ndarray  # (2,) debounced contact
+    count: np.ndarray  # (2,) the debounce counters
+    hold_p: np.ndarray  # (2, 3) held soles, m
+    hold_R: np.ndarray  # (2, 3, 3) held sole orientations (the ground under each foot)
+    hold_delta: np.ndarray  # (2,) pad deflection at the latch, m
+    sole_f: np.ndarray  # (2, 3) low-passed measured soles, m
+    offset: np.ndarray  # (3,) foothold offset of the nominal motion, m
+    pelvis_err: np.ndarray  # (3,) low-passed pelvis position error, m
+    late_on: np.ndarray  # (2,) the foot is in a late descent
+    late_p: np.ndarray  # (2, 3) where its late descent started, m
+    descent: np.ndarray  # (2,) how far it descended, m
+    swung: np.ndarray  # (2,) it left the ground since it landed
+    ankle: np.ndarray  # (2, 2) [pitch, roll] corrections of each ankle, rad
+    p3_dz: np.ndarray  # (2,) P3's displacement of each held foot along its normal, m
+    mod_prev: np.ndarray  # (18,) q_ref − q0 of the previous step, rad
+    qd_mod: np.ndarray  # (18,) its low-passed rate, rad/s
+    qd_mod_prev: np.ndarray  # (18,) that of the previous step
+    qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
+    swing_age: np.ndarray  # (2,) control steps each foot is in the air
+
+
+class Start(NamedTuple):
+    """The start pose − the nominal, blended into the pelvis target with weight ``a``."""
+
+    a: float  # exp(−t / tau_start), 1
+    p: np.ndarray  # (3,) position offset, m
+    R: np.ndarray  # (3,) rotation offset (log), rad
+
+
+class Nominal(NamedTuple):
+    """The nominal reference of this step, URDF order."""
+
+    q0: np.ndarray  # (18,) rad
+    dq0: np.ndarray  # (18,) rad/s
+    ddq0: np.ndarray  # (18,) rad/s²
+
+
+class Out(NamedTuple):
+    """What the step writes."""
+
+    q: np.ndarray  # (18,) enters as a copy of q0, leaves as q_ref, rad
+    qd: np.ndarray  # (18,) q̇_ref, rad/s
+    qdd: np.ndarray  # (18,) q̈_ref when the swing feed-forward acts, rad/s²
+    xi_err: np.ndarray  # (2,) the measured DCM − ξ_0, m
+    zmp0: np.ndarray  # (2,) 0_zmp at the footholds, m
+    p_d: np.ndarray  # (2,) the desired ZMP, m
+
+
+@kernel
+def qdd_filter(qd_mod, qd_mod_prev, qdd_mod, beta, dt, first):  # pragma: no cover
+    """The swing feed-forward's filter on the arrays of :class:`Memory`: raw = d/dt of the
+    low-passed rate, the previous rate kept, the second derivative low-passed (``beta``)."""
+    for j in range(qd_mod.shape[0]):
+        raw = 0.0 if first else (qd_mod[j] - qd_mod_prev[j]) / dt
+        qd_mod_prev[j] = qd_mod[j]
+        qdd_mod[j] += beta * (raw - qdd_mod[j])
+
+
+@kernel
+def pelvis_target(k, st, plan, mem, start, target):  # pragma: no cover - compiled
+    """The foothold offset low-passed toward ``target`` (3,) and the pelvis target (p (3,),
+    R (3, 3)): the nominal at the footholds, the start pose blended in."""
+    b = st.dt / st.tau_foothold
+    offset = mem.offset
+    for r in range(3):
+        offset[r] += b * (target[r] - offset[r])
+    w_start = np.empty(3)
+    for r in range(3):
+        w_start[r] = start.a * start.R[r]
+    R_pel = np.dot(plan.R_base[k], exp3(w_start))
+    p_pel = np.empty(3)
+    for r in range(3):
+        p_pel[r] = (plan.base_pos[k, r] + offset[r]) + start.a * start.p[r]
+    return p_pel, R_pel
+
+
+@kernel
+def foothold_target(k, plan, mem):  # pragma: no cover - compiled
+    """(3,) the offset of the held feet from their planned places (by the nominal share of the
+    load in double support), its height the ground under the pelvis (each held foot's plane,
+    by the same share)."""
+    contact, hold_p, hold_R = mem.contact, mem.hold_p, mem.hold_R
+    w = np.empty(2)
+    if contact[0] and contact[1]:
+        w[0] = plan.left_weight[k]
+        w[1] = 1.0 - plan.left_weight[k]
+    elif contact[0]:
+        w[0], w[1] = 1.0, 0.0
+    else:
+        w[0], w[1] = 0.0, 1.0
+    target = np.dot(w, hold_p - plan.foot_pos[k])
+    x0 = plan.base_pos[k, 0] + target[0]
+    x1 = plan.base_pos[k, 1] + target[1]
+    z = 0.0
+    for i in range(2):
+        if w[i] > 0.0:
+            n = hold_R[i, :, 2]
+            p = hold_p[i]
+            z += w[i] * (p[2] - (n[0] * (x0 - p[0]) + n[1] * (x1 - p[1])) / n[2])
+    target[2] = z
+    return target
+
+
+@kernel
+def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out,
+                   own_off):  # pragma: no cover - compiled
+    """One step of q_ref after the first (module docstring): the contacts, the footholds, the
+    DCM error and p_d, the legs, the ankle CoP loop, q̇_ref and the swing leg's q̈
+    feed-forward. ``k`` the sample, ``kk`` = min(k, N − 2); ``own_off``: the own CoP loop is
+    off in single support (P2 takes it). Returns whether the feed-forward acted (else
+    q̈_ref = q̈0)."""
+    dt, omega = st.dt, st.omega
+    sense_contacts(k, plan, sensed, mem, st)
+    contact = mem.contact
+    single = contact[0] != contact[1]
+    gains = np.empty(2)
+    if own_off and single:
+        gains[0], gains[1] = 0.0, 0.0
+    else:
+        gains[0], gains[1] = st.k_cop_x, st.k_cop_y
+    k_dcm = st.k_dcm_single if single else st.k_dcm_double
+    R_base = quat_rot(sensed.base_quat)
+    target = foothold_target(k, plan, mem)
+    p_pel, R_pel = pelvis_target(k, st, plan, mem, start, target)
+    offset, xi_err, zmp0, p_d = mem.offset, out.xi_err, out.zmp0, out.p_d
+    dto = dt * omega
+    com = plan.com
+    for r in range(2):
+        xi0 = com[kk, r] + offset[r] + (com[kk + 1, r] - com[kk, r]) / dto
+        xi_err[r] = (sensed.com[r] + sensed.vcom[r] / omega) - xi0  # the measured DCM − ξ_0
+        zmp0[r] = plan.zmp[k, r] + offset[r]
+        p_d[r] = zmp0[r] + k_dcm * xi_err[r]
+    p_swing = p_pel
+    if st.pelvis_err_on:  # the swing leg hangs from the pelvis target + its low-passed error
+        pelvis_err = mem.pelvis_err
+        if not (mem.late_on[0] or mem.late_on[1]):
+            b = dt / st.swing_pelvis_tau
+            for r in range(3):
+                pelvis_err[r] += b * ((sensed.base_pos[r] - p_pel[r]) - pelvis_err[r])
+        p_swing = p_pel + pelvis_err
+    q = out.q
+    leg = np.empty(6)
+    for i in range(2):
+        if contact[i]:
+            p_t, R_t = held_target(i, k, plan, mem, st)
+            pp, Rp = p_pel, R_pel
+        else:  # hung from the measured pelvis orientation
+            p_t, R_t = swing_target(i, k, plan, sensed, mem, st)
+            pp, Rp = p_swing, R_base
+        ank = p_t + st.ankle_h * R_t[:, 2]
+        if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg):
+            for r in range(6):
+                q[6 * i + r] = leg[r]
+    ankle = mem.ankle
+    ankle_cop_loop(sensed.F, sensed.P, plan.F0[k], contact, xi_err, gains, k_dcm, st, ankle)
+    q[4] += ankle[0, 0]
+    q[10] += ankle[1, 0]
+    q[5] += ankle[0, 1]
+    q[11] += ankle[1, 1]
+    beta = dt / (st.qd_filter + dt)
+    q0, qd, qd_mod, mod_prev = nominal.q0, out.qd, mem.qd_mod, mem.mod_prev
+    for r in range(18):
+        mod = q[r] - q0[r]
+        qd_mod[r] += beta * ((mod - mod_prev[r]) / dt - qd_mod[r])
+        mod_prev[r] = mod
+        qd[r] = nominal.dq0[r] + qd_mod[r]
+    if not st.swing_qdd:
+        return False
+    # the swing leg's q̈ of its modification
+    qdd_filter(mem.qd_mod, mem.qd_mod_prev, mem.qdd_mod, st.qdd_beta, dt, False)
+    acted = False
+    qdd, swing_age = out.qdd, mem.swing_age
+    for i in range(2):
+        swing_age[i] = 0 if contact[i] else swing_age[i] + 1
+        if swing_age[i] > st.qdd_settle and not mem.late_on[i] and plan.swing_nom[k] == i:
+            if not acted:
+                acted = True
+                for r in range(18):
+                    qdd[r] = nominal.ddq0[r]
+            for r in range(6 * i, 6 * i + 6):
+                qdd[r] += mem.qdd_mod[r]
+    return acted
+
+
+__all__ = ["Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "footholds_step",
+           "qdd_filter"]
