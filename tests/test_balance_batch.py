@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import reference_kernels
 
 from bipedrl.balance.polygon import (
     convex_hull,
     signed_distance,
     signed_distance_batch,
-    signed_distance_batch_numpy,
 )
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, N_METRICS
@@ -68,7 +68,8 @@ def test_compiled_batch_equals_its_numpy_form_to_the_bit() -> None:
     z = P[np.arange(n), rng.integers(0, 8, n)] + rng.normal(0, 0.1, (n, 2))
     z[:50] = P[:50, 0]  # on a corner: the margin is 0
     z[::41] = np.nan
-    got, want = signed_distance_batch(P, mask, z), signed_distance_batch_numpy(P, mask, z)
+    got = signed_distance_batch(P, mask, z)
+    want = reference_kernels.signed_distance_batch(P, mask, z)
     same = (got == want) & (np.signbit(got) == np.signbit(want))
     assert np.all(same | (np.isnan(got) & np.isnan(want)))
     assert np.isfinite(want).sum() > 2000

@@ -6,8 +6,11 @@ corner kinematics, the computed-torque law P1, the model update's glue and the m
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
+import reference_kernels
 
 from bipedrl.balance.support import SupportDetector, classify
 from bipedrl.control.tracking import ComputedTorque
@@ -96,7 +99,7 @@ def test_p1_kernel_matches_numpy(model: RobotModel, trial: int) -> None:
     s, ref = _random_state(), _reference()
     tau = ct.torques(s, ref)
     qdd, a_b = ct.qdd_cmd.copy(), ct.a_base.copy()
-    tau_ref = ct.torques_reference(s, ref)
+    tau_ref = reference_kernels.p1_torques(ct, s, ref)
     scale = np.abs(tau_ref).max()
     assert np.abs(tau - tau_ref).max() < 1e-10 * scale
     assert np.abs(qdd - ct.qdd_cmd).max() < 1e-12 * np.abs(qdd).max()
@@ -108,7 +111,7 @@ def test_p1_kernel_matches_numpy(model: RobotModel, trial: int) -> None:
 
 
 def test_record_step_matches_fill_row() -> None:
-    from bipedrl.experiment.run import _record_step, fill_row
+    from bipedrl.experiment.run import Measured, Tracked, _record_step
 
     s, ref = _random_state(), _reference()
     tau = RNG.normal(0, 300, 18)
@@ -117,29 +120,29 @@ def test_record_step_matches_fill_row() -> None:
     signals = (0.0, 0.1, -0.2, 0.3)
     ref0 = _reference()  # the nominal reference when ref is a q_ref (modified), else ref itself
     s.corner_forces[1, :, 0] = -0.0  # a foot in the air: numpy's sum of −0.0 is +0.0
+    meas = Measured(s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces,
+                    s.q, s.dq)
     for modified in (False, True):
         nominal = ref0 if modified else ref
         row = np.full(N_METRICS, np.nan)
         tau_sat = np.empty(18)
         finite = _record_step(row, tau_sat, s.t, 2, PHASES.index("ssp"),
-                              SUPPORTS.index(s.support), s.base_pos, s.base_quat,
-                              s.sole_forces, signals, tau, lim, s.q, s.dq, ref.q0, ref.dq0,
-                              perm, ref.zmp0, s.corner_points, s.corner_forces, nominal.q0,
-                              modified)
+                              SUPPORTS.index(s.support), meas, signals, tau, lim,
+                              Tracked(ref.q0, ref.dq0, ref.zmp0, nominal.q0), perm, modified)
         assert finite
         assert np.array_equal(tau_sat, np.clip(tau, -lim, lim))
         want = np.full(N_METRICS, np.nan)
-        fill_row(want, s, ref, tau_sat, int(np.count_nonzero(np.abs(tau) > lim)), 2, "ssp", perm,
-                 signals[1:], ref0 if modified else None)
+        nsat = int(np.count_nonzero(np.abs(tau) > lim))
+        reference_kernels.fill_row(want, s, ref, tau_sat, nsat, 2, "ssp", perm, signals[1:],
+                                   ref0 if modified else None)
         assert np.array_equal(np.isnan(row), np.isnan(want))
         assert np.allclose(row, want, equal_nan=True, rtol=0, atol=1e-12)
         fw = slice(COL["Fx_left"], COL["Fx_left"] + 6)  # the sums to the bit, signed zeros too
         assert np.array_equal(row[fw], want[fw]) and np.array_equal(np.signbit(row[fw]),
                                                                     np.signbit(want[fw]))
     tau[3] = np.nan
-    assert not _record_step(row, np.empty(18), s.t, 2, 1, 1, s.base_pos, s.base_quat,
-                            s.sole_forces, signals, tau, lim, s.q, s.dq, ref.q0, ref.dq0, perm,
-                            ref.zmp0, s.corner_points, s.corner_forces, ref.q0, False)
+    assert not _record_step(row, np.empty(18), s.t, 2, 1, 1, meas, signals, tau, lim,
+                            Tracked(ref.q0, ref.dq0, ref.zmp0, ref.q0), perm, False)
 
 
 def test_support_detector_hysteresis() -> None:
@@ -177,8 +180,8 @@ def _garic_pair(seed: int, **kw):
     cfg = GaricConfig(update_every=1, rule_base="zero", lr_antecedent=0.01, p_max=30.0, **kw)
     fast = GaricCompensator(cfg, seed=seed)
     ref = GaricCompensator(cfg, seed=seed)
-    ref._learn = ref._learn_numpy  # type: ignore[method-assign]
-    ref._act = ref._act_numpy  # type: ignore[method-assign]
+    ref._learn = functools.partial(reference_kernels.garic_learn, ref)  # type: ignore[method-assign]
+    ref._act = functools.partial(reference_kernels.garic_act, ref)  # type: ignore[method-assign]
     return fast, ref
 
 

@@ -266,34 +266,6 @@ def test_model_error_observer_finds_the_missing_generalized_force(tmp_path):
         ComputedTorque(truth, np.ones(18), np.ones(18), observer_tau=-1.0)
 
 
-def test_a_bounded_observer_follows_a_model_error_but_not_a_push():
-    """``observer_bound``: each row's innovation r − d̂ is clipped to ±bound before the
-    low-pass, so a residual that jumps (a push, an impact) moves d̂ by at most α·bound a step,
-    while a residual that stays (a model error) is still found; bound 0 = the plain low-pass."""
-    from bipedrl.control.tracking import _observe
-
-    n, alpha, dt = 24, 0.02, 1e-3
-    M, v = np.eye(n), np.zeros(n)  # no velocity change: r = rhs + S τ
-    tau = np.zeros(18)
-    rhs = np.zeros(n)
-    rhs[2], rhs[10] = 200.0, -5.0  # N on the base's vertical row, N·m on a joint
-    plain, bounded = np.zeros(n), np.zeros(n)
-    rows = np.ones(n, dtype=bool)
-    _observe(M, rhs, tau, v, v, dt, alpha, 0.0, rows, plain)
-    _observe(M, rhs, tau, v, v, dt, alpha, 20.0, rows, bounded)
-    assert plain[2] == pytest.approx(alpha * 200.0) and plain[10] == pytest.approx(alpha * -5.0)
-    assert bounded[2] == pytest.approx(alpha * 20.0)  # the jump is clipped...
-    assert bounded[10] == pytest.approx(alpha * -5.0)  # ...a small innovation is not
-    for _ in range(50 - 1):  # a 200 N push of 50 ms
-        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, rows, bounded)
-    assert bounded[2] == pytest.approx(50 * alpha * 20.0)  # 20 N taken, not 200 · (1 − e^-1)
-    for _ in range(2000):  # the same residual for 2 s: a model error, found
-        _observe(M, rhs, tau, v, v, dt, alpha, 20.0, rows, bounded)
-    np.testing.assert_allclose(bounded[[2, 10]], [200.0, -5.0], rtol=1e-6)
-    with pytest.raises(ValueError):
-        ComputedTorque(RobotModel(RobotParams()), np.ones(18), np.ones(18), observer_bound=-1.0)
-
-
 def test_the_weight_observer_takes_the_missing_weight_and_not_a_push(tmp_path):
     """``observer_rows="weight"``: only the base's vertical row is observed. With the trunk
     20 % heavy in the model it finds the same vertical force as the full observer (the extra
@@ -326,54 +298,6 @@ def test_the_weight_observer_takes_the_missing_weight_and_not_a_push(tmp_path):
     assert np.all(d_w == 0.0) and d_all[0] > 150.0
     with pytest.raises(ValueError, match="observer_rows"):
         ComputedTorque(RobotModel(RobotParams()), np.ones(18), np.ones(18), observer_rows="z")
-
-
-def test_the_mass_fit_finds_each_groups_mass_and_ignores_a_push(tmp_path):
-    """``observer_rows="masses"``: standing with the trunk (or the legs) 20 % heavy in the
-    model, the fit finds the group's scale true/model − 1 = −1/6 and leaves the others at 0,
-    and its correction is the missing weight on the base's vertical row; a residual of known
-    mass scales plus a push (on the rows the fit leaves out: the base's horizontal force and
-    moments, the waist) gives back the scales, where the push would have moved them."""
-    from bipedrl.control.tracking import BASE_VERTICAL, MASS_GROUPS, LinkMassFit
-
-    groups = {"trunk": ("lower_trunk", "upper_trunk", "head"),
-              "legs": ("foot", "ankle", "shin", "thigh")}
-    for g, links in groups.items():
-        per = dict.fromkeys(links, 1.2)
-        h = run_stand(tmp_path, "pad", T=1.5, per_link=per, observer_tau=0.5,
-                      observer_rows="masses")
-        params = RobotParams()
-        truth, wrong = RobotModel(params), RobotModel(params.scaled(1.0, 1.0, per, per))
-        truth.update(h["state"])
-        wrong.update(h["state"])
-        dh = truth.h - wrong.h  # the weight the heavy model has too much, on the base
-        assert h["d_hat"][BASE_VERTICAL] == pytest.approx(dh[BASE_VERTICAL], rel=0.01), g
-        assert h["err"][-200:].max() < 2e-3, g  # rad (14.6 mrad without, for the trunk)
-    model = RobotModel(RobotParams())
-    model.update(h["state"])
-    v = np.zeros(24)
-    fits = []
-    for push in (False, True):
-        fit = LinkMassFit(model, tau=0.5, dt=1e-3)
-        fit.correction(model.q_pin, np.zeros(24))  # the configuration of the step
-        Y = np.stack([pin_gravity(mg, model.q_pin) for mg in fit.models], axis=1)  # (24, 3)
-        r = Y @ np.array([-0.1, 0.05, 0.0])  # standing: M v̇ = 0, the residual is gravity's
-        if push:
-            r[[0, 1, 3, 4, 18]] += [200.0, -80.0, 40.0, 60.0, 60.0]  # a push on the upper trunk
-        for _ in range(100):
-            fit.observe(np.zeros((24, 24)), r, np.zeros(18), v, v)
-        fits.append(fit.delta.copy())
-        rows = fit.fit_rows
-        np.testing.assert_allclose(Y[rows] @ fit.delta, r[rows], atol=1e-3 * np.abs(r).max())
-    np.testing.assert_array_equal(fits[0], fits[1])  # the push moved nothing
-    assert fits[0][1] == pytest.approx(0.05, rel=0.02)  # the legs, seen on their own joints
-    assert len(MASS_GROUPS) == 3
-
-
-def pin_gravity(model, q):
-    import pinocchio as pin
-
-    return pin.computeGeneralizedGravity(model, model.createData(), q)
 
 
 def test_swing_leg_takes_its_own_poles_while_unloaded():

@@ -144,7 +144,8 @@ def signed_distance_batch(points: np.ndarray, mask: np.ndarray, z: np.ndarray) -
     (exact); outside it is minus the distance to the nearest edge segment (exact). Rows with
     fewer than 3 non-collinear contact points, or a nan z, give nan. Used on batches of metric
     rows, off the control step (the writer's and the summaries' Z1 columns): compiled,
-    :func:`_signed_distance_rows` (≈ 1 µs a row; :func:`signed_distance_batch_numpy`, the same
+    :func:`_signed_distance_rows` (≈ 1 µs a row; its numpy form
+    ``tests/reference_kernels.signed_distance_batch``, the same
     arithmetic in numpy, took ≈ 160 µs a row, as much as a control step — tested equal to the
     bit).
     """
@@ -158,7 +159,8 @@ def signed_distance_batch(points: np.ndarray, mask: np.ndarray, z: np.ndarray) -
 
 @kernel
 def _signed_distance_rows(P, M, z, out):  # pragma: no cover - compiled
-    """:func:`signed_distance_batch_numpy` row by row into ``out`` (n,), the same arithmetic
+    """``tests/reference_kernels.signed_distance_batch`` row by row into ``out`` (n,), the
+    same arithmetic
     (each candidate edge's normal, support value, inner and outer distance)."""
     n, m = P.shape[0], P.shape[1]
     for r in range(n):
@@ -193,35 +195,3 @@ def _signed_distance_rows(P, M, z, out):  # pragma: no cover - compiled
             out[r] = inside if inside >= 0.0 else -dist
         else:
             out[r] = np.nan
-
-
-def signed_distance_batch_numpy(points: np.ndarray, mask: np.ndarray,
-                                z: np.ndarray) -> np.ndarray:
-    """:func:`signed_distance_batch` in numpy (the readable form; a test checks the two agree)."""
-    P = np.asarray(points, float)  # (n, 8, 2)
-    M = np.asarray(mask, bool)  # (n, 8)
-    z = np.asarray(z, float)  # (n, 2)
-    a, b = P[:, _PAIRS[:, 0]], P[:, _PAIRS[:, 1]]  # (n, 28, 2)
-    e = b - a
-    L = np.hypot(e[..., 0], e[..., 1])
-    valid = M[:, _PAIRS[:, 0]] & M[:, _PAIRS[:, 1]] & (L > 1e-9)  # (n, 28)
-    u = np.stack([e[..., 1], -e[..., 0]], axis=-1) / np.where(L > 1e-9, L, 1.0)[..., None]
-    u = np.concatenate([u, -u], axis=1)  # (n, 56, 2) both orientations
-    a2 = np.concatenate([a, a], axis=1)
-    b2 = np.concatenate([b, b], axis=1)
-    valid2 = np.concatenate([valid, valid], axis=1)
-    proj = np.einsum("nck,nmk->ncm", u, P)  # (n, 56, 8) u·p_k
-    proj = np.where(M[:, None, :], proj, -np.inf)
-    h = proj.max(axis=2)  # (n, 56) support value
-    ua = np.einsum("nck,nck->nc", u, a2)
-    edge = valid2 & (ua >= h - 1e-9)  # all points on the inner side of the line ab
-    inside = np.where(edge, h - np.einsum("nck,nk->nc", u, z), np.inf).min(axis=1)  # (n,)
-    ab = b2 - a2
-    L2 = np.einsum("nck,nck->nc", ab, ab)
-    t = np.clip(np.einsum("nck,nck->nc", z[:, None, :] - a2, ab) / np.where(L2 > 0, L2, 1.0),
-                0.0, 1.0)
-    d = a2 + t[..., None] * ab - z[:, None, :]
-    dist = np.where(edge, np.hypot(d[..., 0], d[..., 1]), np.inf).min(axis=1)
-    out = np.where(inside >= 0.0, inside, -dist)
-    has_area = edge.sum(axis=1) >= 3
-    return np.where(has_area & np.isfinite(z).all(axis=1), out, np.nan)

@@ -55,6 +55,8 @@ simulator's; a real robot would differentiate its IMU and encoders, noisier).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from bipedrl.jit import kernel
@@ -124,7 +126,7 @@ class ComputedTorque:
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
         """P1 (18,) N·m, URDF order (compiled: :func:`_p1_kernel`; the same law in numpy is
-        :meth:`torques_reference`)."""
+        ``tests/reference_kernels.p1_torques``)."""
         m = self.model
         if self.update_model:
             m.update(state)
@@ -140,8 +142,8 @@ class ComputedTorque:
             self._swing_gains(state)
         tau = np.empty(18)  # new each step (the hybrid sum keeps it as P1's part)
         _p1_kernel(m.M, h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q,
-                   state.dq, ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv, self._Jtf, tau,
-                   self.qdd_cmd, self.a_base)
+                   state.dq, ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv,
+                   P1Out(self._Jtf, tau, self.qdd_cmd, self.a_base))
         if self.observer_tau > 0.0:  # this step's model, for the residual of the next
             np.copyto(self._M_prev, m.M)
             np.subtract(self._Jtf, m.h, out=self._rhs_prev)
@@ -172,32 +174,28 @@ class ComputedTorque:
         self.d_hat[:] = 0.0
         self._has_prev = False
 
-    def torques_reference(self, state: State, ref: Reference) -> np.ndarray:
-        """:meth:`torques` in numpy (the readable form; tests check the two agree)."""
-        m = self.model
-        if self.update_model:
-            m.update(state)
-        # eq. 3, stable sign (see module docstring): ë + Kv ė + Kp e = 0
-        qdd = ref.ddq0 - self.kv * (state.dq - ref.dq0) - self.kp * (state.q - ref.q0)
-        Jtf = m.contact_generalized_force(state.corner_forces)  # (24,) Ĵᵀ F, measured now
-        b = N_BASE
-        rhs = Jtf[:b] - self._h_b - self._M_bj @ qdd  # (6,) N, N·m
-        a_b = np.linalg.solve(self._M_bb, rhs)  # (6,) base acceleration, local coordinates
-        self.qdd_cmd, self.a_base = qdd, a_b
-        return self._M_jb @ a_b + self._M_jj @ qdd + self._h_j - Jtf[b:]
+
+class P1Out(NamedTuple):
+    """What :func:`_p1_kernel` writes."""
+
+    Jtf: np.ndarray  # (24,) Ĵᵀ F, N / N·m
+    tau: np.ndarray  # (18,) P1, N·m
+    qdd: np.ndarray  # (18,) q̈_cmd, rad/s²
+    a_b: np.ndarray  # (6,) the base's acceleration (local)
 
 
 @kernel
-def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv, Jtf, tau, qdd,
-               a_b):  # pragma: no cover - compiled
-    """P1 (18,), q̈_cmd (18,), a_b (6,) of :meth:`ComputedTorque.torques_reference` into
-    ``tau``, ``qdd``, ``a_b``; Ĵᵀ F into ``Jtf`` (24,). (Written into, not returned: each
-    returned array costs ≈ 0.4 µs to box.)
+def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv,
+               out):  # pragma: no cover - compiled
+    """P1 (18,), q̈_cmd (18,), a_b (6,) of eq. 3 (the numpy form:
+    ``tests/reference_kernels.p1_torques``) into ``out`` (a :class:`P1Out`), with Ĵᵀ F.
+    (Written into, not returned: each returned array costs ≈ 0.4 µs to box.)
 
     M (24, 24), h (24,) model; JL (2, 6, 24) foot Jacobians (LOCAL), Rf (2, 3, 3) foot
     rotations, W (6, 12) corner forces -> foot wrench; cf (2, 4, 3) measured corner forces,
     world. M_bb a_b = rhs is solved by Cholesky (M_bb is symmetric positive definite).
     """
+    Jtf, tau, qdd, a_b = out.Jtf, out.tau, out.qdd, out.a_b
     nj = q.shape[0]
     nb = M.shape[0] - nj
     for i in range(nj):

@@ -19,6 +19,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -43,7 +44,7 @@ from bipedrl.recording.summary import (
 from bipedrl.recording.writer import RunWriter, WriterError
 from bipedrl.robot.frames import matrix_to_quat
 from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
-from bipedrl.state import Reference, State
+from bipedrl.state import State
 
 log = logging.getLogger("bipedrl")
 FALL_CHECK = 10  # steps between (costlier) ground-contact fall checks
@@ -256,10 +257,11 @@ class BipedAgent:
         tau_sat = np.empty(18)
         finite = _record_step(
             self.rows[k], tau_sat, s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
-            SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
-            self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
-            self.perms[self.side], ref.zmp0, s.corner_points, s.corner_forces, ref0.q0,
-            ref is not ref0)
+            SUPPORTS.index(s.support),
+            Measured(s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces,
+                     s.q, s.dq),
+            self.ctrl.signals(), tau, self.lim, Tracked(ref.q0, ref.dq0, ref.zmp0, ref0.q0),
+            self.perms[self.side], ref is not ref0)
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)
@@ -301,51 +303,44 @@ _FW = COL["Fx_left"]  # Fx, Fy, Fz of the left, then the right foot (world), N
 _QMOD = COL["dqref_1"]  # q_ref − q0, paper numbering (Sect. 4.4)
 
 
-def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
-             phase: str, perm: np.ndarray, signals: tuple, ref0: Reference | None = None) -> None:
-    """Raw values of one step; the balance columns are derived per batch by the writer.
-    The numpy form of :func:`_record_step` (which the loop calls; a test checks they agree).
-    ``signals`` = (R̂, v, σ); ``ref0``: the nominal reference when ``ref`` is a q_ref (its
-    modification q_ref − q0 is recorded)."""
-    row[_BASE_T] = s.t
-    row[COL["episode"]] = ep
-    row[COL["phase"]] = PHASES.index(phase)
-    row[COL["support"]] = SUPPORTS.index(s.support)
-    row[_B: _B + 3] = s.base_pos  # the writer derives the COM and /tf from pose + joints
-    row[_B + 3: _B + 7] = s.base_quat
-    fz = s.sole_forces.sum(axis=1)
-    row[COL["fz_left"]] = fz[0]
-    row[COL["fz_right"]] = fz[1]
-    row[_F0: _F0 + 8] = s.sole_forces.ravel()
-    row[COL["n_saturated"]] = nsat
-    row[COL["R_hat"]: COL["sigma"] + 1] = signals
-    e, ed = s.q - ref.q0, s.dq - ref.dq0
-    row[_DQ: _DQ + 54: 3] = e[perm]
-    row[_DQ + 1: _DQ + 54: 3] = ed[perm]
-    row[_DQ + 2: _DQ + 54: 3] = tau[perm]
-    row[_Q: _Q + 36: 2] = s.q
-    row[_Q + 1: _Q + 36: 2] = s.dq
-    row[COL["zmp0_x"]: COL["zmp0_y"] + 1] = ref.zmp0
-    row[_C0: _C0 + 16] = s.corner_points[:, :, :2].ravel()
-    row[_FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
-    if ref0 is not None:
-        row[_QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[perm]
-
-
 _EP, _PH, _SU, _FZL, _FZR = COL["episode"], COL["phase"], COL["support"], COL["fz_left"], \
     COL["fz_right"]
 _NSAT, _RH, _Z0 = COL["n_saturated"], COL["R_hat"], COL["zmp0_x"]
 assert COL["fz_right"] == _FZL + 1 and COL["sigma"] == _RH + 2 and COL["zmp0_y"] == _Z0 + 1
 
 
+class Measured(NamedTuple):
+    """What a metrics row records of the :class:`~bipedrl.state.State` (world frame)."""
+
+    base_pos: np.ndarray  # (3,) m
+    base_quat: np.ndarray  # (4,) x, y, z, w
+    sole_forces: np.ndarray  # (2, 4) N
+    corners: np.ndarray  # (2, 4, 3) sole sensor points, m
+    corner_forces: np.ndarray  # (2, 4, 3) N
+    q: np.ndarray  # (18,) rad
+    dq: np.ndarray  # (18,) rad/s
+
+
+class Tracked(NamedTuple):
+    """What a metrics row records of the reference P1 tracked."""
+
+    q0: np.ndarray  # (18,) q0, or q_ref, rad
+    dq0: np.ndarray  # (18,) rad/s
+    zmp0: np.ndarray  # (2,) m
+    q_nominal: np.ndarray  # (18,) the nominal q0 (q_ref's modification is q0 − this), rad
+
+
 @kernel
-def _record_step(row, tau_sat, t, ep, phase, support, base_pos, base_quat, sole_forces,
-                 signals, tau, lim, q, dq, q0, dq0, perm, zmp0, corners, corner_forces,
-                 q_nominal, modified):  # pragma: no cover - compiled
-    """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as :func:`fill_row`
-    does (with the saturated torques; ``modified``: q0 is a q_ref, its modification
-    q0 − ``q_nominal`` is recorded) and return whether every τ and q is finite. (τ_sat is
-    written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
+def _record_step(row, tau_sat, t, ep, phase, support, meas, signals, tau, lim, ref, perm,
+                 modified):  # pragma: no cover - compiled
+    """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as
+    ``tests/reference_kernels.fill_row`` does (with the saturated torques; ``meas`` a
+    :class:`Measured`, ``ref`` a :class:`Tracked`; ``modified``: q0 is a q_ref, its
+    modification q0 − q_nominal is recorded) and return whether every τ and q is finite.
+    (τ_sat is written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
+    base_pos, base_quat, sole_forces = meas.base_pos, meas.base_quat, meas.sole_forces
+    corners, corner_forces, q, dq = meas.corners, meas.corner_forces, meas.q, meas.dq
+    q0, dq0, zmp0, q_nominal = ref.q0, ref.dq0, ref.zmp0, ref.q_nominal
     n = tau.shape[0]
     nsat = 0
     finite = True

@@ -67,9 +67,6 @@ from bipedrl.control.compensator.anfis import (
     N_MF,
     N_OUT,
     Anfis,
-    eval_rules,
-    project_centres,
-    rule_grads,
 )
 from bipedrl.control.compensator.settings import GaricConfig
 
@@ -236,54 +233,19 @@ class GaricCompensator(nn.Module):
 
     def _learn(self, R_bar: float, x: np.ndarray | None, v_terminal: float | None) -> None:
         """TD update of the interval that ends now (eq. 4–7) for critic and actor, compiled
-        (:func:`~.kernels.td_update`; :meth:`_learn_numpy` is its numpy form).
+        (:func:`~.kernels.td_update`; its numpy form is ``tests/reference_kernels.garic_learn``).
 
         Next state x (its value bootstraps the target), or ``x=None`` with the terminal value
         ``v_terminal`` (a fall ends the TD chain)."""
         cfg, w, r = self.config, self._w, self._r
         p_lim = cfg.p_max / w.s_out if math.isfinite(cfg.p_max) else math.inf
+        net = kernels.Net(w.A, w.B, w.C, w.z_A, w.z_B, w.z_C, w.z_p, w.z_c, w.g_p, w.g_c,
+                          w.noise, w.p, w.c)
+        rates = kernels.Rates(cfg.gamma, cfg.lam, cfg.td_clip, cfg.lr_critic, cfg.lr_actor,
+                              cfg.lr_antecedent, p_lim, MIN_GAP)
         r.R_hat, r.v = kernels.td_update(
             w.x_prev, w.x_prev if x is None else x, x is not None, float(v_terminal or 0.0),
-            float(R_bar), w.A, w.B, w.C, w.z_A, w.z_B, w.z_C, w.z_p, w.z_c, w.g_p, w.g_c,
-            w.noise, bool(r.explored), int(r.n_g), w.p, w.c, cfg.gamma, cfg.lam, cfg.td_clip,
-            cfg.lr_critic, cfg.lr_actor, cfg.lr_antecedent, p_lim, MIN_GAP)
-
-    def _learn_numpy(self, R_bar: float, x: np.ndarray | None, v_terminal: float | None) -> None:
-        """The numpy form of :meth:`_learn` (the reference a test compares the kernel with)."""
-        cfg, w, r = self.config, self._w, self._r
-        A, B, C = w.A, w.B, w.C
-        v_old, gA, gB, gC = aen_value_grad(w.x_prev, A, B, C)
-        v_next = aen_value(x, A, B, C) if x is not None else float(v_terminal or 0.0)
-        R_hat = R_bar + cfg.gamma * v_next - v_old  # eq. 4
-        gl = cfg.gamma * cfg.lam
-        trace_update(w.z_A, gA, cfg.gamma, cfg.lam)  # eq. 5–6
-        trace_update(w.z_B, gB, cfg.gamma, cfg.lam)
-        trace_update(w.z_C, gC, cfg.gamma, cfg.lam)
-        R_step = min(max(R_hat, -cfg.td_clip), cfg.td_clip)  # fall guard (td_clip)
-        step = cfg.lr_critic * R_step  # eq. 7: weights move by β R̂ e
-        A += step * w.z_A
-        B += step * w.z_B
-        C += step * w.z_C
-        # actor (SRV unit): z_θ ← γλ z_θ + n ⊙ ∂μ̄/∂θ ; θ ← θ − α R̂ z_θ
-        zp, zc = w.z_p, w.z_c
-        zp *= gl
-        zc *= gl
-        if r.explored and r.n_g:
-            inv = 1.0 / r.n_g
-            n0, n1 = w.noise
-            zp[0] += (n0 * inv) * w.g_p
-            zp[1] += (n1 * inv) * w.g_p
-            zc += (n0 * inv) * w.g_c[0] + (n1 * inv) * w.g_c[1]
-        p, c = w.p, w.c
-        p -= (cfg.lr_actor * R_step) * zp
-        if math.isfinite(cfg.p_max):  # consequents within the actuator limit
-            lim = cfg.p_max / w.s_out
-            np.clip(p, -lim, lim, out=p)
-        if cfg.lr_antecedent:
-            c -= (cfg.lr_antecedent * R_step) * zc
-            project_centres(c)
-        r.R_hat = R_hat
-        r.v = aen_value(x, A, B, C) if x is not None else v_next
+            float(R_bar), net, bool(r.explored), int(r.n_g), rates)
 
     def _tick(self, e: np.ndarray, learn: bool) -> None:
         cfg, w, r = self.config, self._w, self._r
@@ -359,18 +321,9 @@ class GaricCompensator(nn.Module):
 
     def _act(self, ux: float, uy: float, accumulate: bool) -> tuple[float, float]:
         """Normalised ASN output for the scaled ΔM, accumulating ∂μ while exploring: compiled
-        (:func:`~.kernels.act`; :meth:`_act_numpy` is its numpy form)."""
+        (:func:`~.kernels.act`; its numpy form is ``tests/reference_kernels.garic_act``)."""
         w = self._w
         return kernels.act(ux, uy, w.c, w.p, w.g_p, w.g_c, accumulate)
-
-    def _act_numpy(self, ux: float, uy: float, accumulate: bool) -> tuple[float, float]:
-        """The numpy form of :meth:`_act` (:func:`~.anfis.eval_rules`,
-        :func:`~.anfis.rule_grads`)."""
-        w = self._w
-        y, cache = eval_rules(ux, uy, w.c[0].tolist(), w.c[1].tolist(), w.p)
-        if accumulate:
-            rule_grads(cache, w.g_p, w.g_c)
-        return y[0], y[1]
 
     def recommended(self, dM: np.ndarray) -> np.ndarray:
         """The ASN's recommended P_dr (2,) N·m for ΔM (2,) N·m, without side effects."""

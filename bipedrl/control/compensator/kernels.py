@@ -8,16 +8,18 @@ arithmetic in loops:
   normalised output y (2,) (:func:`~.anfis.eval_rules`) and, while the SAM explores, the
   accumulation of ∂y/∂p, ∂y/∂c (:func:`~.anfis.rule_grads`);
 * :func:`td_update` — the TD(λ) step of critic and actor at the end of a learner interval
-  (eq. 4–7; :meth:`~.garic.GaricCompensator._learn_numpy` is its numpy form);
+  (eq. 4–7; its numpy form is ``tests/reference_kernels.garic_learn``);
 * :func:`aen_value` — the critic's v(x).
 
-``tests/test_kernels.py`` checks each against its numpy form (to 1e-12: the sums are taken in
+``tests/test_kernels.py`` checks each against its numpy form (``tests/reference_kernels.py``;
+to 1e-12: the sums are taken in
 another order and ``exp`` is libm's rather than numpy's, so the last bit may differ).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -107,16 +109,52 @@ def aen_value(x, A, B, C):  # pragma: no cover - compiled
     return _forward(x, A, B, C, np.empty(A.shape[0]))
 
 
+class Net(NamedTuple):
+    """The learner's arrays :func:`td_update` reads and updates in place."""
+
+    A: np.ndarray  # (n_h, n_x) AEN input → hidden weights
+    B: np.ndarray  # (n_x,) AEN input → output weights
+    C: np.ndarray  # (n_h,) AEN hidden → output weights
+    zA: np.ndarray  # eligibility traces of A, B, C (eq. 5–6)
+    zB: np.ndarray
+    zC: np.ndarray
+    zp: np.ndarray  # (2, 5, 5) actor traces of the consequents
+    zc: np.ndarray  # (2, 5) actor traces of the centres
+    g_p: np.ndarray  # (5, 5) accumulated ∂μ̄/∂p of the interval
+    g_c: np.ndarray  # (2, 2, 5) accumulated ∂μ̄/∂c
+    noise: np.ndarray  # (2,) the SAM's exploration noise of the interval
+    p: np.ndarray  # (2, 5, 5) rule consequents
+    c: np.ndarray  # (2, 5) MF centres
+
+
+class Rates(NamedTuple):
+    """The settings :func:`td_update` reads."""
+
+    gamma: float  # γ, discount
+    lam: float  # λ, trace decay
+    td_clip: float  # bound on R̂ in the weight steps
+    lr_critic: float  # β
+    lr_actor: float  # α of the consequents
+    lr_antecedent: float  # α of the centres
+    p_lim: float  # bound on each consequent (inf: none)
+    gap: float  # least gap between neighbouring centres
+
+
 @kernel
-def td_update(x_prev, x, has_next, v_terminal, R_bar, A, B, C, zA, zB, zC, zp, zc, g_p, g_c,
-              noise, explored, n_g, p, c, gamma, lam, td_clip, lr_critic, lr_actor,
-              lr_antecedent, p_lim, gap):  # pragma: no cover - compiled
-    """TD(λ) update of the interval that ends now (eq. 4–7), in place; returns (R̂, v).
+def td_update(x_prev, x, has_next, v_terminal, R_bar, net, explored, n_g,
+              rates):  # pragma: no cover - compiled
+    """TD(λ) update of the interval that ends now (eq. 4–7), in place on ``net`` (a
+    :class:`Net`, settings ``rates`` a :class:`Rates`); returns (R̂, v).
 
     Critic: R̂ = R̄ + γ v(x) − v(x_prev) (v(x) → ``v_terminal`` without a next state: a fall),
     traces z ← γλ z + ∂v/∂w, weights w += β·clip(R̂)·z. Actor (a stochastic real-valued unit):
     z_θ ← γλ z_θ + n ⊙ ∂μ̄/∂θ, θ −= α·clip(R̂)·z_θ; consequents clamped to ±p_lim (inf: none),
     centres kept ordered with ``gap``."""
+    A, B, C, zA, zB, zC = net.A, net.B, net.C, net.zA, net.zB, net.zC
+    zp, zc, g_p, g_c, noise, p, c = net.zp, net.zc, net.g_p, net.g_c, net.noise, net.p, net.c
+    gamma, lam, td_clip, lr_critic = rates.gamma, rates.lam, rates.td_clip, rates.lr_critic
+    lr_actor, lr_antecedent, p_lim, gap = rates.lr_actor, rates.lr_antecedent, rates.p_lim, \
+        rates.gap
     n_h, n_x = A.shape
     gl = gamma * lam
     y = np.empty(n_h)
