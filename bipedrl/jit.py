@@ -5,8 +5,10 @@ row) is dozens of numpy calls of about 1 µs each, most of it call overhead. The
 marked with :func:`kernel` compile those loops to machine code once (cached on disk next to
 the module, so later processes load them in milliseconds).
 
-Every kernel has a plain numpy reference beside it that documents the same law, and a test
-that the two agree (``tests/test_kernels.py`` and the module tests). ``NUMBA_DISABLE_JIT=1``
+The kernel is the code. Where a kernel replaced numpy code that documents the same law more
+readably, that numpy form lives with the tests (``tests/reference_kernels.py``), which check
+that the two agree (``tests/test_kernels.py`` and the module tests); a kernel's docstring
+names its reference. ``NUMBA_DISABLE_JIT=1``
 runs the kernels as the Python they are written in (for debugging; about 20× slower).
 Results are IEEE double: no ``fastmath``, so a seed still fixes every number.
 """
