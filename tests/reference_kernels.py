@@ -7,7 +7,8 @@ law each kernel implements, which only the tests call (they check the kernel aga
 * :func:`signed_distance_batch` — the ZMP's signed distance to the support polygon
   (``bipedrl.balance.polygon.signed_distance_batch``);
 * :func:`fill_row` — one metrics row (``bipedrl.experiment.run._record_step``);
-* :func:`cop_control` — q_ref's ankle CoP loop (``bipedrl.control.qref.cop.ankle_cop_loop``).
+* :func:`cop_control` — q_ref's ankle CoP loop (``bipedrl.control.qref.cop.ankle_cop_loop``);
+* :class:`NumpyFootholdQRef` — q_ref's step (``bipedrl.control.qref.kernel.footholds_step``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from bipedrl.balance.polygon import _PAIRS
 from bipedrl.control.compensator.anfis import eval_rules, project_centres, rule_grads
@@ -25,11 +27,13 @@ from bipedrl.control.compensator.garic import (
     trace_update,
 )
 from bipedrl.control.qref import FootholdQRef
-from bipedrl.control.qref.cop import centre_of_pressure
+from bipedrl.control.qref.cop import ankle_cop_loop, centre_of_pressure
+from bipedrl.control.qref.targets import ANKLE_PITCH, ANKLE_ROLL, leg_kernel, quat_matrix
 from bipedrl.control.tracking import ComputedTorque
 from bipedrl.experiment.run import _B, _BASE_T, _C0, _DQ, _F0, _FW, _Q, _QMOD
 from bipedrl.model.dynamics import N_BASE
 from bipedrl.recording.columns import COL, PHASES, SUPPORTS
+from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
 
@@ -161,11 +165,28 @@ def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: i
         row[_QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[perm]
 
 
+def cop_gains(qr: FootholdQRef, single: bool) -> tuple[np.ndarray, float]:
+    """(k_cop (2,), k_dcm) of this step: the own loop is off in single support while P2 takes
+    it (as ``footholds_step`` chooses them)."""
+    c = qr.cfg
+    off = qr._own_off() and single
+    return (np.zeros(2) if off else np.asarray(c.k_cop, float),
+            c.k_dcm_single if single else c.k_dcm_double)
+
+
+def ankle_loop(qr: FootholdQRef, state: State, k: int, single: bool) -> None:
+    """One step of the compiled ankle CoP loop (:func:`~bipedrl.control.qref.cop.ankle_cop_loop`)
+    on ``qr.ankle`` with this step's gains."""
+    gains, k_dcm = cop_gains(qr, single)
+    ankle_cop_loop(state.sole_forces, state.corner_points, qr.gait.sole_forces0[k], qr.contact,
+                   qr.xi_err, gains, k_dcm, qr._kernel_record(), qr.ankle)
+
+
 def cop_control(qr: FootholdQRef, state: State, k: int, single: bool) -> None:
     """:meth:`FootholdQRef._cop_control` (:func:`bipedrl.control.qref.cop.ankle_cop_loop`) in
     numpy, on ``qr.ankle``."""
     c, dt = qr.cfg, qr.dt
-    gains, k_dcm = qr.cop_gains(single)
+    gains, k_dcm = cop_gains(qr, single)
     for i in (0, 1):
         F = state.sole_forces[i]
         if qr.contact[i] and F.sum() > c.touchdown_force:
@@ -181,3 +202,226 @@ def cop_control(qr: FootholdQRef, state: State, k: int, single: bool) -> None:
         else:
             qr.ankle[i] -= dt * qr.ankle[i] / c.tau_ankle_swing
     np.clip(qr.ankle, -c.ankle_max, c.ankle_max, out=qr.ankle)
+
+
+class NumpyFootholdQRef(FootholdQRef):
+    """:class:`~bipedrl.control.qref.FootholdQRef` with its step in numpy: the readable form of
+    ``bipedrl.control.qref.kernel.footholds_step``, which runs it to the bit (tested)."""
+
+    def reset_episode(self) -> None:
+        super().reset_episode()
+        self.hold_p = None  # type: ignore[assignment]
+        self.pelvis_err = None  # type: ignore[assignment]
+        self._mod_prev = None  # type: ignore[assignment]
+
+    def _deflection(self, forces: np.ndarray) -> float:
+        """Mean static deflection of a sole's four pads, m (:func:`.contacts.pad_sink` in
+        Python floats)."""
+        k, t = self.cfg.pad_k, self.cfg.pad_thickness
+        d = 0.0
+        for f in forces:
+            f = max(float(f), 0.0)
+            d += f / (k + f / t)
+        return d / len(forces)
+
+    def _contacts(self, state: State, k: int, p: np.ndarray, R: np.ndarray) -> None:
+        """Debounced touch-down / lift-off from the sole forces; a foot is latched where it
+        touched down."""
+        fz = state.foot_normal_force()
+        lo = self.cfg.liftoff_swing
+        for i in (0, 1):  # foot by foot: a latch reads the other foot's contact as it is then
+            f = fz[i]
+            if lo > 0.0 and self.contact[i] and self._swing_nom[k] == i and f < lo:
+                f = 0.0  # in its nominal swing: it lifts off below liftoff_swing
+            if self._phase.update_foot(i, f) and self.contact[i]:
+                self._latch(i, state, p, R)
+                self._late_on[i] = False
+                self._swung[i] = False
+
+    def _latch(self, i: int, state: State, p: np.ndarray, R: np.ndarray) -> None:
+        assert self.hold_p is not None
+        self.hold_p[i] = p[i]
+        # the ground's orientation: the other foot's, where it stands (a foot is not yet flat
+        # when it is latched, 3 ms after first contact), else the measured
+        self.hold_R[i] = self.hold_R[1 - i] if self.contact[1 - i] else R[i]
+        self.hold_delta[i] = self._deflection(state.sole_forces[i])
+
+    def _reland(self, k: int) -> None:
+        """``reland_load``: a foot the plan loads in double support (nominal load above it, not
+        falling) that has lost its contact since it landed is sent back down: marked as past
+        its swing, so this step's target is a descent along the ground normal until it lands
+        (and is latched there)."""
+        if self._swing_nom[k] != -1:
+            return
+        F0, F0_prev = self._F0_sum[k], self._F0_sum[max(k - 1, 0)]
+        loads = (F0 > self.cfg.reland_load) & (F0 >= F0_prev) & ~self._swung
+        self._swung |= loads & ~self.contact
+
+    def _ground_z(self, i: int, xy: np.ndarray) -> float:
+        """Height at ``xy`` of the plane of held foot i (through its held sole, normal the held
+        sole's z), m (the plan's ground is z = 0)."""
+        assert self.hold_p is not None
+        p, n = self.hold_p[i], self.hold_R[i][:, 2]
+        return float(p[2] - (n[0] * (xy[0] - p[0]) + n[1] * (xy[1] - p[1])) / n[2])
+
+    def _measured_dcm(self) -> np.ndarray:
+        m = self.model
+        pin.centerOfMass(m.model, self._data, m.q_pin, m.v_pin, False)
+        return self._data.com[0][:2] + self._data.vcom[0][:2] / self.omega
+
+    # --- the step -----------------------------------------------------------------------
+    def reference(self, state: State, ref: Reference) -> Reference:
+        """q_ref, q̇_ref, q̈_ref (a :class:`~bipedrl.state.Reference` with 0_zmp at the
+        footholds) in place of q0, q̇0, q̈0 of ``ref`` at this step."""
+        c, g, dt = self.cfg, self.gait, self.dt
+        n = len(g.t)
+        k = min(int(round(state.t / dt)), n - 1)
+        kk = min(k, n - 2)
+        first = self.hold_p is None
+        p_meas, R_meas = self.soles()
+        if first:  # the contacts as the sensors say (the half-step starts in single support)
+            self._phase.reset(state.foot_normal_force() > c.touchdown_force)
+            self.hold_p = p_meas.copy()
+            self.hold_R = R_meas.copy()
+            self.hold_delta = np.array([self._deflection(state.sole_forces[i]) for i in (0, 1)])
+            self.sole_f = p_meas.copy()
+        assert self.hold_p is not None
+        self.sole_f += (dt / c.tau_sole) * (p_meas - self.sole_f)
+        self._contacts(state, k, p_meas, R_meas)
+        if c.reland_load > 0.0:
+            self._reland(k)
+        r = self._step_numpy(state, ref, k, kk, first)
+        if c.swing_qdd:
+            self._swing_feedforward(r, first, int(self._swing_nom[k]))
+        return r
+
+    def _swing_feedforward(self, r: Reference, first: bool, swing_nom: int) -> None:
+        """``swing_qdd``: the swing leg's q̈_ref gets d/dt of the low-passed d/dt (q_ref − q0):
+        the leg whose foot is in the air *and* in its nominal swing (``swing_nom``: 0 left,
+        1 right, -1 none; a foot that lost its contact while standing on a 3° lateral slope
+        took the feed-forward and struck at 1.7 kN)."""
+        c, dt = self.cfg, self.dt
+        beta = dt / (c.swing_qdd_filter + dt)
+        raw = np.zeros(18) if first else (self._qd_mod - self._qd_mod_prev) / dt
+        self._qd_mod_prev[:] = self._qd_mod
+        self._qdd_mod += beta * (raw - self._qdd_mod)
+        settle = int(round(c.swing_qdd_settle / dt))
+        qdd = None
+        for i in (0, 1):
+            self._swing_age[i] = 0 if self.contact[i] else self._swing_age[i] + 1
+            if self._swing_age[i] > settle and not self._late_on[i] and swing_nom == i:
+                if qdd is None:
+                    qdd = np.array(r.ddq0, float)
+                qdd[LEG_SLICES[i]] += self._qdd_mod[LEG_SLICES[i]]
+        if qdd is not None:
+            r.ddq0 = qdd
+
+    def _step_numpy(self, state: State, ref: Reference, k: int, kk: int,
+                    first: bool) -> Reference:
+        """The step after the contacts in numpy: the readable form (and the first step, which
+        also takes the start pose); :meth:`_step_compiled` is the same step compiled."""
+        c, g, dt = self.cfg, self.gait, self.dt
+        assert self.hold_p is not None
+        fp = g.foot_pos[k]  # (2, 3) nominal soles (flat ground)
+        # the nominal motion follows the held feet (by the nominal share of the load)
+        if self.contact.all():
+            wl = float(g.left_weight[k])
+            w = np.array([wl, 1.0 - wl])
+        else:
+            w = np.array([1.0, 0.0]) if self.contact[0] else np.array([0.0, 1.0])
+        target = w @ (self.hold_p - fp)
+        # height: the ground under the pelvis (each held foot's plane, by the same share), so
+        # that on a slope the body rises with the ground under it, not in double support only
+        # (the share moved it 22 mm in 0.15 s there and the robot left the ground)
+        xy = g.base_pos[k, :2] + target[:2]
+        target[2] = sum(w[i] * self._ground_z(i, xy) for i in (0, 1) if w[i] > 0.0)
+        if first:
+            self.offset = target.copy()
+        self.offset += (dt / c.tau_foothold) * (target - self.offset)
+        off = self.offset
+        # DCM error against the plan at the footholds (gravity-consistent: the plan's COM over
+        # its ZMP, moved with the feet)
+        xi0 = g.com[kk, :2] + off[:2] + (g.com[kk + 1, :2] - g.com[kk, :2]) / (dt * self.omega)
+        self.xi_err = self._measured_dcm() - xi0
+        self.zmp0 = np.asarray(g.zmp_model[k], float) + off[:2]
+        single = int(self.contact.sum()) == 1
+        k_dcm = c.k_dcm_single if single else c.k_dcm_double
+        self.p_d = self.zmp0 + k_dcm * self.xi_err
+        # pelvis target: the nominal at the footholds, upright, the start pose blended in
+        p_pel = g.base_pos[k] + off
+        R_pel = self._R_base[k]
+        if first:
+            R0 = quat_matrix(state.base_quat)
+            self._start = (state.base_pos - p_pel, pin.log3(R_pel.T @ R0))
+        if self._start is not None:
+            a = math.exp(-state.t / c.tau_start)
+            p_pel = p_pel + a * self._start[0]
+            R_pel = R_pel @ pin.exp3(a * self._start[1])
+        R_base = quat_matrix(state.base_quat)
+        q = np.array(ref.q0, float)
+        p_swing = p_pel
+        if c.swing_pelvis_tau > 0.0:
+            e = state.base_pos - p_pel
+            if self.pelvis_err is None:
+                self.pelvis_err = e.copy()
+            if not (self._late_on[0] or self._late_on[1]):  # frozen in a late descent
+                self.pelvis_err += (dt / c.swing_pelvis_tau) * (e - self.pelvis_err)
+            p_swing = p_pel + self.pelvis_err
+        for i in (0, 1):
+            if self.contact[i]:
+                p_t, R_t = self.hold_p[i].copy(), self.hold_R[i]
+                n_i = R_t[:, 2]
+                # lowered by the pad's sink under the nominal load
+                p_t -= (self._deflection(g.sole_forces0[k, i]) - self.hold_delta[i]) * n_i
+                p_t += self.p3_dz[i] * n_i  # P3 (eq. 11–14) as a displacement
+                p_pelvis, R_pelvis = p_pel, R_pel
+            else:  # hung from the measured pelvis orientation
+                p_t, R_t = self._swing_target(i, k, state)
+                p_pelvis, R_pelvis = p_swing, R_base
+            ankle = p_t + self.ankle_h * R_t[:, 2]
+            if leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
+                          self._L[0], self._L[1], self._L[2], self._leg):
+                q[LEG_SLICES[i]] = self._leg
+            # (unreachable: the leg stays on its nominal angles this step)
+        self._cop_control(state, k, single)
+        q[list(ANKLE_PITCH)] += self.ankle[:, 0]
+        q[list(ANKLE_ROLL)] += self.ankle[:, 1]
+        # q̇_ref = q̇0 + d/dt (q_ref − q0), low-passed with qd_filter (2 ms: with 10 ms the lag
+        # let the plan's joint rates through at the end of a swing); q̈_ref = q̈0
+        mod = q - ref.q0
+        qd = np.array(ref.dq0, float)
+        if self._mod_prev is not None:
+            beta = dt / (c.qd_filter + dt)
+            self._qd_mod += beta * ((mod - self._mod_prev) / dt - self._qd_mod)
+        self._mod_prev = mod
+        qd += self._qd_mod
+        qdd = ref.ddq0
+        return Reference(q0=q, dq0=qd, ddq0=qdd, zmp0=self.zmp0,
+                         sole_forces0=ref.sole_forces0, support=ref.support,
+                         F0_landing=ref.F0_landing)
+
+    def _swing_target(self, i: int, k: int, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """The swing sole's pose (:func:`.targets.swing_target` in numpy)."""
+        g, c = self.gait, self.cfg
+        j = 1 - i
+        Rg = self.hold_R[j]  # the support sole lies on the ground
+        fp = g.foot_pos[k]
+        Rj = self._R_feet[k, j]
+        rel = Rj.T @ (fp[i] - fp[j])  # in the nominal support sole's frame
+        R_rel = Rj.T @ self._R_feet[k, i]
+        ground = self.sole_f[j] + self._deflection(state.sole_forces[j]) * Rg[:, 2]
+        p = ground + Rg @ rel
+        R = Rg @ R_rel
+        if self._swing_nom[k] == i:
+            self._swung[i] = True
+        elif self._swung[i]:  # its nominal swing is over: descend until it lands
+            if not self._late_on[i]:
+                self._late_on[i] = True
+                self._late_p[i] = p
+                self.descent[i] = 0.0
+            self.descent[i] += c.descent_speed * self.dt
+            p = self._late_p[i] - self.descent[i] * Rg[:, 2]
+        return p, R
+
+    def _cop_control(self, state: State, k: int, single: bool) -> None:
+        ankle_loop(self, state, k, single)

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 import pytest
-from reference_kernels import cop_control
+from reference_kernels import NumpyFootholdQRef, ankle_loop, cop_control
 
 from bipedrl.control.qref.cop import centre_of_pressure
 from bipedrl.control.qref.targets import leg_angles, tilt
@@ -130,7 +130,7 @@ def test_dcm_feedback_and_the_ankle_loop_push_the_right_way(tmp_path) -> None:
     s.sole_forces = np.array(s.sole_forces, float)
     s.sole_forces[0] = F
     qr.xi_err = np.zeros(2)
-    qr._cop_control(s, 0, single=False)
+    ankle_loop(qr, s, 0, single=False)
     e = want - centre_of_pressure(F, P)
     assert abs(e[0]) > 0.005 and abs(e[1]) > 0.005
     assert np.sign(qr.ankle[0, 0]) == np.sign(e[0])  # CoP behind its target: toe down (+)
@@ -295,7 +295,7 @@ def test_compiled_cop_loop_matches_numpy(tmp_path, single: bool) -> None:
         qr.contact[:] = [True, not single]
         start = rng.normal(0, 0.01, (2, 2))
         qr.ankle = start.copy()
-        qr._cop_control(s, k, single)
+        ankle_loop(qr, s, k, single)  # the compiled loop
         fast = qr.ankle.copy()
         qr.ankle = start.copy()
         cop_control(qr, s, k, single)
@@ -351,9 +351,9 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
             r = qr.reference(s, ref)
         return np.asarray(r.q0)[LEGS[1]]
 
-    measured = swing_leg(swing_position_measured=True)
-    qr.pelvis_err = None
-    filtered = swing_leg(swing_position_measured=False, swing_pelvis_tau=0.05)
+    measured = swing_leg(swing_pelvis_tau=cfg.dt)  # dt / τ = 1: the error itself
+    qr.pelvis_err[:] = 0.0
+    filtered = swing_leg(swing_pelvis_tau=0.05)
     target = swing_leg(swing_pelvis_tau=0.0)
     assert np.abs(filtered - measured).max() < 2e-4
     assert np.abs(target - measured).max() > 2e-3  # 3 mm at a 0.8 m leg
@@ -371,13 +371,15 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
      "controller.stabilizer.cop_with_p2=true"),
 ])
 def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -> None:
-    """The footholds q_ref after its first step runs in one compiled pass
-    (``footholds_step``); the numpy step (``compiled = False``) is its readable form. Through
-    a landing both give the same q_ref, q̇_ref, ZMP targets and so the same run, to the bit."""
+    """The footholds q_ref runs each step, the first included, in one compiled pass
+    (``footholds_step``); the numpy step (``tests/reference_kernels.NumpyFootholdQRef``) is its
+    readable form. Through a landing both give the same q_ref, q̇_ref, ZMP targets and so the
+    same run, to the bit."""
     refs: dict[bool, list[np.ndarray]] = {}
     for compiled in (False, True):
         cfg, b = _built(tmp_path / str(compiled), "controller=hybrid", *over)
-        b.controller.qref.compiled = compiled
+        if not compiled:
+            b.controller.qref.__class__ = NumpyFootholdQRef
         rows: list[np.ndarray] = []
 
         def each(k, s, ctrl, rows=rows):

@@ -1,4 +1,4 @@
-"""q_ref's compiled step: every control step after the first of an episode in one pass.
+"""q_ref's compiled step: every control step in one pass.
 
 The arguments are grouped into named records, read by field name:
 
@@ -10,10 +10,9 @@ The arguments are grouped into named records, read by field name:
 * ``nominal`` (:class:`Nominal`): q0, q̇0, q̈0 of this step;
 * ``out`` (:class:`Out`): q_ref, q̇_ref, q̈_ref and the DCM error, 0_zmp and p_d, written.
 
-The numpy form of the same step is
-:meth:`~bipedrl.control.qref.footholds.FootholdQRef._step_numpy` (the first step of an
-episode runs it); each operation here is the numpy step's, in its order, the matrix products
-``np.dot`` (the BLAS numpy uses): bit for bit the numpy step (tested).
+The numpy form of the same step is ``tests/reference_kernels.NumpyFootholdQRef``; each
+operation here is the numpy step's, in its order, the matrix products ``np.dot`` (the BLAS
+numpy uses): bit for bit the numpy step (tested).
 """
 
 from __future__ import annotations
@@ -165,15 +164,17 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
 
 
 @kernel
-def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out,
-                   own_off):  # pragma: no cover - compiled
-    """One step of q_ref after the first (module docstring): the contacts, the footholds, the
-    DCM error and p_d, the legs, the ankle CoP loop, q̇_ref and the swing leg's q̈
-    feed-forward. ``k`` the sample, ``kk`` = min(k, N − 2); ``own_off``: the own CoP loop is
-    off in single support (P2 takes it). Returns whether the feed-forward acted (else
-    q̈_ref = q̈0)."""
+def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
+                   first):  # pragma: no cover - compiled
+    """One step of q_ref (module docstring): the contacts, the footholds, the DCM error and
+    p_d, the legs, the ankle CoP loop, q̇_ref and the swing leg's q̈ feed-forward. ``k`` the
+    sample, ``kk`` = min(k, N − 2); ``own_off``: the own CoP loop is off in single support
+    (P2 takes it); ``first``: the first step of an episode (the caller latched the feet and
+    sensed the contacts; the foothold offset and the pelvis error start at their targets, the
+    rates at the nominal). Returns whether the feed-forward acted (else q̈_ref = q̈0)."""
     dt, omega = st.dt, st.omega
-    sense_contacts(k, plan, sensed, mem, st)
+    if not first:
+        sense_contacts(k, plan, sensed, mem, st)
     contact = mem.contact
     single = contact[0] != contact[1]
     gains = np.empty(2)
@@ -184,6 +185,9 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out,
     k_dcm = st.k_dcm_single if single else st.k_dcm_double
     R_base = quat_rot(sensed.base_quat)
     target = foothold_target(k, plan, mem)
+    if first:
+        for r in range(3):
+            mem.offset[r] = target[r]
     p_pel, R_pel = pelvis_target(k, st, plan, mem, start, target)
     offset, xi_err, zmp0, p_d = mem.offset, out.xi_err, out.zmp0, out.p_d
     dto = dt * omega
@@ -196,6 +200,9 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out,
     p_swing = p_pel
     if st.pelvis_err_on:  # the swing leg hangs from the pelvis target + its low-passed error
         pelvis_err = mem.pelvis_err
+        if first:
+            for r in range(3):
+                pelvis_err[r] = sensed.base_pos[r] - p_pel[r]
         if not (mem.late_on[0] or mem.late_on[1]):
             b = dt / st.swing_pelvis_tau
             for r in range(3):
@@ -224,13 +231,14 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out,
     q0, qd, qd_mod, mod_prev = nominal.q0, out.qd, mem.qd_mod, mem.mod_prev
     for r in range(18):
         mod = q[r] - q0[r]
-        qd_mod[r] += beta * ((mod - mod_prev[r]) / dt - qd_mod[r])
+        if not first:
+            qd_mod[r] += beta * ((mod - mod_prev[r]) / dt - qd_mod[r])
         mod_prev[r] = mod
         qd[r] = nominal.dq0[r] + qd_mod[r]
     if not st.swing_qdd:
         return False
     # the swing leg's q̈ of its modification
-    qdd_filter(mem.qd_mod, mem.qd_mod_prev, mem.qdd_mod, st.qdd_beta, dt, False)
+    qdd_filter(mem.qd_mod, mem.qd_mod_prev, mem.qdd_mod, st.qdd_beta, dt, first)
     acted = False
     qdd, swing_age = out.qdd, mem.swing_age
     for i in range(2):
