@@ -3,11 +3,14 @@ law each kernel implements, which only the tests call (they check the kernel aga
 
 * :func:`p1_torques` — P1 of eq. 3 (``bipedrl.control.tracking._p1_kernel``);
 * :func:`garic_learn`, :func:`garic_act` — the GARIC learner's TD(λ) step and ASN
-  (``bipedrl.control.compensator.kernels.td_update``, ``act``);
+  (``bipedrl.control.compensator.kernels.td_update``, ``act``), with :func:`trace_update`,
+  :func:`aen_value_grad`, :func:`aen_value`, :func:`rule_grads`, :func:`project_centres`;
 * :func:`signed_distance_batch` — the ZMP's signed distance to the support polygon
   (``bipedrl.balance.polygon.signed_distance_batch``);
 * :func:`fill_row` — one metrics row (``bipedrl.experiment.run._record_step``);
 * :func:`cop_control` — q_ref's ankle CoP loop (``bipedrl.control.qref.cop.ankle_cop_loop``);
+* :func:`leg_angles` (with :func:`tilt`) — q_ref's leg IK
+  (``bipedrl.control.qref.targets.leg_kernel``); :func:`centre_of_pressure`;
 * :class:`NumpyFootholdQRef` — q_ref's step (``bipedrl.control.qref.kernel.footholds_step``).
 """
 
@@ -19,18 +22,14 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.balance.polygon import _PAIRS
-from bipedrl.control.compensator.anfis import eval_rules, project_centres, rule_grads
-from bipedrl.control.compensator.garic import (
-    GaricCompensator,
-    aen_value,
-    aen_value_grad,
-    trace_update,
-)
+from bipedrl.control.compensator.anfis import MIN_GAP, N_OUT, eval_rules
+from bipedrl.control.compensator.garic import GaricCompensator
 from bipedrl.control.qref import FootholdQRef
-from bipedrl.control.qref.cop import ankle_cop_loop, centre_of_pressure
+from bipedrl.control.qref.cop import ankle_cop_loop
 from bipedrl.control.qref.targets import ANKLE_PITCH, ANKLE_ROLL, leg_kernel, quat_matrix
 from bipedrl.control.tracking import ComputedTorque
 from bipedrl.experiment.run import _B, _BASE_T, _C0, _DQ, _F0, _FW, _Q, _QMOD
+from bipedrl.gait.ik import leg_ik
 from bipedrl.model.dynamics import N_BASE
 from bipedrl.recording.columns import COL, PHASES, SUPPORTS
 from bipedrl.robot.joints import LEG_SLICES
@@ -51,6 +50,57 @@ def p1_torques(self: ComputedTorque, state: State, ref: Reference) -> np.ndarray
     a_b = np.linalg.solve(self._M_bb, rhs)  # (6,) base acceleration, local coordinates
     self.qdd_cmd, self.a_base = qdd, a_b
     return self._M_jb @ a_b + self._M_jj @ qdd + self._h_j - Jtf[b:]
+
+
+def trace_update(z: np.ndarray, grad: np.ndarray, gamma: float, lam: float) -> np.ndarray:
+    """Accumulating eligibility (eq. 5–6 for one-hot grad), in place: z ← γλ z + grad."""
+    z *= gamma * lam
+    z += grad
+    return z
+
+
+def aen_value_grad(
+    x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """v and ∂v/∂A (5, n), ∂v/∂B (n,), ∂v/∂C (5,) for one input x (n,) (numpy, hand-derived)."""
+    y = 1.0 / (1.0 + np.exp(-(A @ x)))  # (5,)
+    v = float(B @ x + C @ y)
+    gA = np.outer(C * y * (1.0 - y), x)  # (5, n)
+    return v, gA, x, y
+
+
+def aen_value(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> float:
+    """v of one input x (n,) (numpy forward only)."""
+    return float(B @ x + C @ (1.0 / (1.0 + np.exp(-(A @ x)))))
+
+
+def rule_grads(cache: tuple, g_p: np.ndarray, g_c: np.ndarray, scale: float = 1.0) -> None:
+    """Add ``scale`` × the gradients of the normalised outputs to the accumulators, in place.
+
+    g_p (5, 5): ∂y_o/∂p[o, i, j] = w_ij, the same for both outputs o.
+    g_c (2, 2, 5): [o, input, k] ∂y_o/∂c_input,k. On segment k with q_a = Σ_b μy_b p[o, a, b]:
+    ∂y/∂c_k = (1 − t)(q_k − q_{k+1})/h, ∂y/∂c_{k+1} = t (q_k − q_{k+1})/h (0 on a shoulder).
+    """
+    kx, tx, ihx, ky, ty, ihy, mx0, mx1, my0, my1, qx, qy = cache
+    g_p[kx, ky] += scale * mx0 * my0
+    g_p[kx, ky + 1] += scale * mx0 * my1
+    g_p[kx + 1, ky] += scale * mx1 * my0
+    g_p[kx + 1, ky + 1] += scale * mx1 * my1
+    for o in range(N_OUT):
+        if ihx:
+            dq = (qx[o][0] - qx[o][1]) * ihx * scale
+            g_c[o, 0, kx] += (1.0 - tx) * dq
+            g_c[o, 0, kx + 1] += tx * dq
+        if ihy:
+            dr = (qy[o][0] - qy[o][1]) * ihy * scale
+            g_c[o, 1, ky] += (1.0 - ty) * dr
+            g_c[o, 1, ky + 1] += ty * dr
+
+
+def project_centres(c: np.ndarray, gap: float = MIN_GAP) -> None:
+    """Keep each row of centres (n, 5) ordered: c_{k+1} ≥ c_k + gap, in place (left to right)."""
+    for k in range(1, c.shape[-1]):
+        np.maximum(c[..., k], c[..., k - 1] + gap, out=c[..., k])
 
 
 def garic_learn(self: GaricCompensator, R_bar: float, x: np.ndarray | None,
@@ -163,6 +213,42 @@ def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: i
     row[_FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
     if ref0 is not None:
         row[_QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[perm]
+
+
+def centre_of_pressure(F: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """(2,) centre of pressure of corner forces F (4,) N at corner points P (4, ≥2), m."""
+    return (F[:, None] * P[:, :2]).sum(axis=0) / F.sum()
+
+
+def tilt(R: np.ndarray) -> tuple[float, float]:
+    """(roll about x, pitch about y) of a rotation matrix (Z-Y-X angles), rad."""
+    return math.atan2(R[2, 1], R[2, 2]), -math.asin(max(-1.0, min(1.0, R[2, 0])))
+
+
+def leg_angles(params, hip: np.ndarray, R_pelvis: np.ndarray, p_pelvis: np.ndarray,
+               ankle: np.ndarray, R_foot: np.ndarray) -> np.ndarray:
+    """(6,) leg joint angles placing the foot frame (ankle-roll axis) at ``ankle`` with the
+    orientation ``R_foot`` (world) under a pelvis at (``p_pelvis``, ``R_pelvis``): the analytic
+    IK of the foot parallel to the pelvis, then the foot's tilt relative to the pelvis added at
+    the ankle pitch and roll (the position exact, the orientation first order in the tilt and
+    the hip roll: tested against the forward kinematics)."""
+    foot = R_pelvis.T @ (ankle - p_pelvis)
+    roll, pitch = tilt(R_pelvis.T @ R_foot)
+    # the ankle pitch axis sits L3 above the foot frame (the ankle link): turning it by
+    # ``pitch`` swings the foot frame by (R_y(pitch) − I) [0, 0, −L3] in the hip-roll frame,
+    # so the parallel-foot IK is aimed that much the other way (two passes: hip roll moves)
+    link = np.array([0.0, 0.0, -params.links["ankle"].length])
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    swing = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]]) @ link - link
+    target = foot
+    for _ in range(2):
+        q = leg_ik(params, hip[None], target[None])[0]
+        c, s = math.cos(q[0]), math.sin(q[0])
+        target = foot - np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]) @ swing
+    q = leg_ik(params, hip[None], target[None])[0]
+    q[4] += pitch
+    q[5] += roll
+    return q
 
 
 def cop_gains(qr: FootholdQRef, single: bool) -> tuple[np.ndarray, float]:

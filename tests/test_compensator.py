@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 import torch
+from reference_kernels import aen_value_grad, project_centres, rule_grads, trace_update
 
 from bipedrl.control.compensator.anfis import (
     GRADES,
@@ -15,8 +16,6 @@ from bipedrl.control.compensator.anfis import (
     eval_rules,
     partition,
     partition_torch,
-    project_centres,
-    rule_grads,
 )
 from bipedrl.control.compensator.distribute import (
     distribute,
@@ -26,10 +25,8 @@ from bipedrl.control.compensator.distribute import (
 from bipedrl.control.compensator.garic import (
     Aen,
     GaricCompensator,
-    aen_value_grad,
     bench_step,
     sam_sigma,
-    trace_update,
 )
 from bipedrl.control.compensator.pi import PICompensator
 from bipedrl.control.compensator.settings import GaricConfig, PIConfig

@@ -10,10 +10,15 @@ import numpy as np
 import pandas as pd
 import pinocchio as pin
 import pytest
-from reference_kernels import NumpyFootholdQRef, ankle_loop, cop_control
+from reference_kernels import (
+    NumpyFootholdQRef,
+    ankle_loop,
+    centre_of_pressure,
+    cop_control,
+    leg_angles,
+    tilt,
+)
 
-from bipedrl.control.qref.cop import centre_of_pressure
-from bipedrl.control.qref.targets import leg_angles, tilt
 from bipedrl.gait.ik import hip_offsets
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.joints import URDF_JOINTS

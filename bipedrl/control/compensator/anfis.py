@@ -14,7 +14,7 @@ Layers (the paper's five):
    (o = 0: P_dr about x, o = 1: P_dr about y), dimensionless, in units of ``torque_scale``;
 5. output: P_dr[o] = torque_scale · Σ_ij w_ij p[o, i, j]   (N·m).
 
-Learnable: the MF centres (antecedents, kept ordered by :func:`project_centres`) and the
+Learnable: the MF centres (antecedents, kept ordered) and the
 consequents. The torch module holds them (so a ``state_dict`` saves them); the learner in
 :mod:`.garic` computes forward and hand-derived gradients in numpy on views of the same memory
 (:func:`fuzzify`, :func:`eval_rules`), which the tests check against autograd and finite
@@ -100,7 +100,8 @@ def fuzzify(u: float, c: list[float]) -> tuple[int, float, float]:
 def eval_rules(
     ux: float, uy: float, cx: list[float], cy: list[float], p: np.ndarray
 ) -> tuple[list[float], tuple]:
-    """Normalised ANFIS output y (2,) = Σ_ij w_ij p[:, i, j] and a cache for :func:`rule_grads`.
+    """Normalised ANFIS output y (2,) = Σ_ij w_ij p[:, i, j] and a cache for the gradients
+    (``tests/reference_kernels.rule_grads``).
 
     ``p`` is the (2, 5, 5) consequent array; only the 4 rules around (ux, uy) fire.
     """
@@ -122,35 +123,6 @@ def eval_rules(
         qx.append((q0, q1))
         qy.append((r0, r1))
     return y, (kx, tx, ihx, ky, ty, ihy, mx0, mx1, my0, my1, qx, qy)
-
-
-def rule_grads(cache: tuple, g_p: np.ndarray, g_c: np.ndarray, scale: float = 1.0) -> None:
-    """Add ``scale`` × the gradients of the normalised outputs to the accumulators, in place.
-
-    g_p (5, 5): ∂y_o/∂p[o, i, j] = w_ij, the same for both outputs o.
-    g_c (2, 2, 5): [o, input, k] ∂y_o/∂c_input,k. On segment k with q_a = Σ_b μy_b p[o, a, b]:
-    ∂y/∂c_k = (1 − t)(q_k − q_{k+1})/h, ∂y/∂c_{k+1} = t (q_k − q_{k+1})/h (0 on a shoulder).
-    """
-    kx, tx, ihx, ky, ty, ihy, mx0, mx1, my0, my1, qx, qy = cache
-    g_p[kx, ky] += scale * mx0 * my0
-    g_p[kx, ky + 1] += scale * mx0 * my1
-    g_p[kx + 1, ky] += scale * mx1 * my0
-    g_p[kx + 1, ky + 1] += scale * mx1 * my1
-    for o in range(N_OUT):
-        if ihx:
-            dq = (qx[o][0] - qx[o][1]) * ihx * scale
-            g_c[o, 0, kx] += (1.0 - tx) * dq
-            g_c[o, 0, kx + 1] += tx * dq
-        if ihy:
-            dr = (qy[o][0] - qy[o][1]) * ihy * scale
-            g_c[o, 1, ky] += (1.0 - ty) * dr
-            g_c[o, 1, ky + 1] += ty * dr
-
-
-def project_centres(c: np.ndarray, gap: float = MIN_GAP) -> None:
-    """Keep each row of centres (n, 5) ordered: c_{k+1} ≥ c_k + gap, in place (left to right)."""
-    for k in range(1, c.shape[-1]):
-        np.maximum(c[..., k], c[..., k - 1] + gap, out=c[..., k])
 
 
 def initial_consequents(rule_base: str) -> np.ndarray:

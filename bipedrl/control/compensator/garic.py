@@ -79,13 +79,6 @@ def sam_sigma(R_hat: float, sigma_scale: float) -> float:
     return sigma_scale * abs(1.0 - math.exp(-abs(R_hat)))
 
 
-def trace_update(z: np.ndarray, grad: np.ndarray, gamma: float, lam: float) -> np.ndarray:
-    """Accumulating eligibility (eq. 5–6 for one-hot grad), in place: z ← γλ z + grad."""
-    z *= gamma * lam
-    z += grad
-    return z
-
-
 class Aen(nn.Module):
     """AEN critic: n_in inputs + bias → 5 sigmoid units; v = B·x + C·y (A, B, C as in GARIC)."""
 
@@ -101,21 +94,6 @@ class Aen(nn.Module):
         """v (…,) of inputs x (…, n_in + 1) whose last entry is the bias 1."""
         y = torch.sigmoid(x @ self.A.T)
         return x @ self.B + y @ self.C
-
-
-def aen_value_grad(
-    x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray
-) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-    """v and ∂v/∂A (5, n), ∂v/∂B (n,), ∂v/∂C (5,) for one input x (n,) (numpy, hand-derived)."""
-    y = 1.0 / (1.0 + np.exp(-(A @ x)))  # (5,)
-    v = float(B @ x + C @ y)
-    gA = np.outer(C * y * (1.0 - y), x)  # (5, n)
-    return v, gA, x, y
-
-
-def aen_value(x: np.ndarray, A: np.ndarray, B: np.ndarray, C: np.ndarray) -> float:
-    """v of one input x (n,) (numpy forward only)."""
-    return float(B @ x + C @ (1.0 / (1.0 + np.exp(-(A @ x)))))
 
 
 class GaricCompensator(nn.Module):

@@ -6,7 +6,7 @@ arithmetic in loops:
 
 * :func:`act` — the ASN: fuzzify ΔM on the two 5-MF partitions, the 4 rules that fire, the
   normalised output y (2,) (:func:`~.anfis.eval_rules`) and, while the SAM explores, the
-  accumulation of ∂y/∂p, ∂y/∂c (:func:`~.anfis.rule_grads`);
+  accumulation of ∂y/∂p, ∂y/∂c (``tests/reference_kernels.rule_grads``);
 * :func:`td_update` — the TD(λ) step of critic and actor at the end of a learner interval
   (eq. 4–7; its numpy form is ``tests/reference_kernels.garic_learn``);
 * :func:`aen_value` — the critic's v(x).
@@ -105,7 +105,7 @@ def _forward(x, A, B, C, y):  # pragma: no cover - compiled
 
 @kernel
 def aen_value(x, A, B, C):  # pragma: no cover - compiled
-    """v = B·x + C·σ(A x) (the AEN, :func:`~.garic.aen_value`)."""
+    """v = B·x + C·σ(A x) (the AEN; numpy: ``tests/reference_kernels.aen_value``)."""
     return _forward(x, A, B, C, np.empty(A.shape[0]))
 
 

@@ -2,9 +2,9 @@
 its sole forces, the latch of a foot where it touched down, the pad's static deflection, and
 ``reland_load`` (a foot the plan loads that lost its contact is sent back down).
 
-The readable form of the same logic is :class:`~bipedrl.control.qref.footholds.FootholdQRef`'s
-``_contacts`` / ``_latch`` / ``_reland`` (the first step of an episode runs it); the records
-read here (``plan``, ``sensed``, ``mem``, ``st``) are those of :mod:`.kernel`."""
+Its numpy form is ``tests/reference_kernels.NumpyFootholdQRef``'s ``_contacts`` / ``_latch`` /
+``_reland``; the records read here (``plan``, ``sensed``, ``mem``, ``st``) are those of
+:mod:`.kernel`."""
 
 from __future__ import annotations
 

@@ -15,14 +15,7 @@ sideways. An unloaded foot's correction leaks with ``tau_ankle_swing``.
 
 from __future__ import annotations
 
-import numpy as np
-
 from bipedrl.jit import kernel
-
-
-def centre_of_pressure(F: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """(2,) centre of pressure of corner forces F (4,) N at corner points P (4, ≥2), m."""
-    return (F[:, None] * P[:, :2]).sum(axis=0) / F.sum()
 
 
 @kernel
@@ -57,4 +50,4 @@ def ankle_cop_loop(F, P, F0, contact, xi, gains, k_dcm, st, ankle):  # pragma: n
             ankle[i, a] = min(max(ankle[i, a], -ankle_max), ankle_max)
 
 
-__all__ = ["ankle_cop_loop", "centre_of_pressure"]
+__all__ = ["ankle_cop_loop"]

@@ -11,7 +11,7 @@
   still in the air at the end of its nominal swing descends along the ground normal at
   ``descent_speed``; one that lands early stops (it is held);
 * the leg angles by the analytic leg IK (:func:`~bipedrl.gait.ik.leg_ik`) of a pelvis pose and
-  a foot pose (:func:`leg_angles`, compiled :func:`leg_kernel`).
+  a foot pose (:func:`leg_kernel`; its numpy form ``tests/reference_kernels.leg_angles``).
 
 The small rotations the compiled step needs (:func:`exp3`, :func:`quat_rot`) are Pinocchio's
 and Eigen's operations in their order (tested bit for bit)."""
@@ -24,44 +24,12 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.control.qref.contacts import pad_sink
-from bipedrl.gait.ik import leg_ik
 from bipedrl.jit import kernel
 
 ANKLE_PITCH = (4, 10)
 """URDF indices of the left and right ankle pitch joints."""
 ANKLE_ROLL = (5, 11)
 """URDF indices of the left and right ankle roll joints."""
-
-
-def tilt(R: np.ndarray) -> tuple[float, float]:
-    """(roll about x, pitch about y) of a rotation matrix (Z-Y-X angles), rad."""
-    return math.atan2(R[2, 1], R[2, 2]), -math.asin(max(-1.0, min(1.0, R[2, 0])))
-
-
-def leg_angles(params, hip: np.ndarray, R_pelvis: np.ndarray, p_pelvis: np.ndarray,
-               ankle: np.ndarray, R_foot: np.ndarray) -> np.ndarray:
-    """(6,) leg joint angles placing the foot frame (ankle-roll axis) at ``ankle`` with the
-    orientation ``R_foot`` (world) under a pelvis at (``p_pelvis``, ``R_pelvis``): the analytic
-    IK of the foot parallel to the pelvis, then the foot's tilt relative to the pelvis added at
-    the ankle pitch and roll (the position exact, the orientation first order in the tilt and
-    the hip roll: tested against the forward kinematics)."""
-    foot = R_pelvis.T @ (ankle - p_pelvis)
-    roll, pitch = tilt(R_pelvis.T @ R_foot)
-    # the ankle pitch axis sits L3 above the foot frame (the ankle link): turning it by
-    # ``pitch`` swings the foot frame by (R_y(pitch) − I) [0, 0, −L3] in the hip-roll frame,
-    # so the parallel-foot IK is aimed that much the other way (two passes: hip roll moves)
-    link = np.array([0.0, 0.0, -params.links["ankle"].length])
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    swing = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]]) @ link - link
-    target = foot
-    for _ in range(2):
-        q = leg_ik(params, hip[None], target[None])[0]
-        c, s = math.cos(q[0]), math.sin(q[0])
-        target = foot - np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]) @ swing
-    q = leg_ik(params, hip[None], target[None])[0]
-    q[4] += pitch
-    q[5] += roll
-    return q
 
 
 @kernel
@@ -83,7 +51,11 @@ def ik_kernel(hx, hy, hz, fx, fy, fz, L1, L2, L3, out):  # pragma: no cover - co
 
 @kernel
 def leg_kernel(hip, R_p, p_p, ankle, R_f, L1, L2, L3, out):  # pragma: no cover - compiled
-    """:func:`leg_angles` into ``out`` (6,) in one compiled pass; False if unreachable."""
+    """(6,) leg joint angles into ``out`` placing the foot frame (ankle-roll axis) at ``ankle``
+    with the orientation ``R_f`` (world) under a pelvis at (``p_p``, ``R_p``): the analytic IK
+    of the foot parallel to the pelvis, then the foot's tilt relative to the pelvis added at
+    the ankle pitch and roll (the position exact, the orientation first order in the tilt and
+    the hip roll: tested against the forward kinematics); False if unreachable."""
     foot = np.empty(3)
     for r in range(3):
         foot[r] = R_p[0, r] * (ankle[0] - p_p[0]) + R_p[1, r] * (ankle[1] - p_p[1]) \
@@ -202,5 +174,5 @@ def swing_target(i, k, plan, sensed, mem, st):  # pragma: no cover - compiled
     return p_t, R_t
 
 
-__all__ = ["ANKLE_PITCH", "ANKLE_ROLL", "exp3", "held_target", "ik_kernel", "leg_angles",
-           "leg_kernel", "quat_matrix", "quat_rot", "swing_target", "tilt"]
+__all__ = ["ANKLE_PITCH", "ANKLE_ROLL", "exp3", "held_target", "ik_kernel", "leg_kernel",
+           "quat_matrix", "quat_rot", "swing_target"]
