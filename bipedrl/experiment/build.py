@@ -26,7 +26,7 @@ from bipedrl.sim.ground import Block
 from bipedrl.state import InitialState
 
 if TYPE_CHECKING:
-    from bipedrl.control.base import Tracking
+    from bipedrl.control.base import Learner, Tracking
 
 
 def standing_posture(knee_bend: float) -> np.ndarray:
@@ -225,10 +225,11 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
                             observer_tau=c.observer_tau, dt=cfg.dt,
                             swing=swing_gains(c.gains), swing_force=c.gains.swing_force,
                             observer_rows=c.observer_rows)
-    P2: Compensator | GatedCompensator | None = None
+    comp = None
     if c.compensator.kind != "none":
-        P2 = Compensator(make_learner(cfg), c.compensator.distribution,
-                         cfg.balance.zmp_error_limit, cfg.balance.graded, c.compensator.learn)
+        comp = Compensator(make_learner(cfg), c.compensator.distribution,
+                           cfg.balance.zmp_error_limit, cfg.balance.graded, c.compensator.learn)
+    P2: Learner | None = comp
     P3 = None
     if c.impact:
         from bipedrl.control.impact import ImpactController
@@ -244,8 +245,8 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         if gait is None:
             raise ValueError("controller.qref=true needs a gait (not gait=stand)")
         qref = FootholdQRef(model, gait, c.stabilizer, cfg.dt)
-        if P2 is not None:
-            P2 = GatedCompensator(P2, qref, cfg.dt)
+        if comp is not None:
+            P2 = GatedCompensator(comp, qref, cfg.dt)
     return HybridController(P1, P2, P3, qref)
 
 

@@ -37,14 +37,14 @@ def plan_loads_foot(k, i, plan, swung, load):  # pragma: no cover - compiled
 @kernel
 def sense_contacts(k, plan, sensed, mem, st):  # pragma: no cover - compiled
     """The sensing before q_ref's step, in place: the measured soles and their low-passed
-    ``mem.sole_f``, the debounced contacts (``mem.contact``, ``mem.count``: the detector's
+    ``mem.sole_f``, the debounced contacts (``mem.contact``, ``mem.counts``: the detector's
     arrays) with the latch of a foot that touched down, and ``reland_load``. Each operation is
     the numpy form's, in its order (a sole's force sum left to right, as numpy sums four
     numbers)."""
     ankle_h, b_sole, on, off = st.ankle_h, st.b_sole, st.on, st.off
     debounce, lo, reland = st.debounce, st.liftoff_swing, st.reland_load
     foot_pos, foot_rot, F = sensed.foot_pos, sensed.foot_rot, sensed.F
-    contact, count, sole_f = mem.contact, mem.count, mem.sole_f
+    contact, count, sole_f = mem.contact, mem.counts, mem.sole_f
     hold_p, hold_R, swung = mem.hold_p, mem.hold_R, mem.swung
     swing_nom = plan.swing_nom
     p = np.empty((2, 3))

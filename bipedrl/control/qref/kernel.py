@@ -61,7 +61,7 @@ class Memory(NamedTuple):
     :class:`~bipedrl.control.qref.footholds.FootholdQRef`, updated in place)."""
 
     contact: np.ndarray  # (2,) debounced contact
-    count: np.ndarray  # (2,) the debounce counters
+    counts: np.ndarray  # (2,) the debounce counters
     hold_p: np.ndarray  # (2, 3) held soles, m
     hold_R: np.ndarray  # (2, 3, 3) held sole orientations (the ground under each foot)
     hold_delta: np.ndarray  # (2,) pad deflection at the latch, m
