@@ -293,8 +293,8 @@ def test_the_weight_observer_takes_the_missing_weight_and_not_a_push(tmp_path):
     rows[BASE_VERTICAL] = True
     d_w, d_all = np.zeros(n), np.zeros(n)
     for _ in range(50):  # 50 ms
-        _observe(M, push, tau, v, v, dt, alpha, 0.0, rows, d_w)
-        _observe(M, push, tau, v, v, dt, alpha, 0.0, np.ones(n, dtype=bool), d_all)
+        _observe(M, push, tau, v, v, dt, alpha, rows, d_w)
+        _observe(M, push, tau, v, v, dt, alpha, np.ones(n, dtype=bool), d_all)
     assert np.all(d_w == 0.0) and d_all[0] > 150.0
     with pytest.raises(ValueError, match="observer_rows"):
         ComputedTorque(RobotModel(RobotParams()), np.ones(18), np.ones(18), observer_rows="z")

@@ -196,7 +196,7 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
         xi0 = com[kk, r] + offset[r] + (com[kk + 1, r] - com[kk, r]) / dto
         xi_err[r] = (sensed.com[r] + sensed.vcom[r] / omega) - xi0  # the measured DCM − ξ_0
         zmp0[r] = plan.zmp[k, r] + offset[r]
-        p_d[r] = zmp0[r] + k_dcm * xi_err[r]
+        p_d[r] = zmp0[r] + k_dcm * xi_err[r]  # the desired ZMP q_ref asks of the ground
     p_swing = p_pel
     if st.pelvis_err_on:  # the swing leg hangs from the pelvis target + its low-passed error
         pelvis_err = mem.pelvis_err
@@ -221,7 +221,7 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
         if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg):
             for r in range(6):
                 q[6 * i + r] = leg[r]
-    ankle = mem.ankle
+    ankle = mem.ankle  # the ankle references' corrections [foot, pitch / roll], rad
     ankle_cop_loop(sensed.F, sensed.P, plan.F0[k], contact, xi_err, gains, k_dcm, st, ankle)
     q[4] += ankle[0, 0]
     q[10] += ankle[1, 0]
