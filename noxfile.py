@@ -1,4 +1,4 @@
-"""nox sessions: tests, lint, regression.
+"""nox sessions: tests, lint, regression, paper (docs/results.md), ray.
 
 Each session installs a CPU build of torch first (an unpinned torch pulls a CUDA build
 of several GB), then the project.
@@ -41,6 +41,17 @@ def regression(session: nox.Session) -> None:
     tests/regression/baseline.csv (tolerances in tests/regression/compare.py)."""
     _install(session)
     session.run("python", "tests/regression/compare.py", *session.posargs)
+
+
+@nox.session
+def paper(session: nox.Session) -> None:
+    """Run the experiments behind docs/results.md and the README's figures and table (the
+    slope half-step under tracking and hybrid, the walks under three controllers, GARIC
+    learning from zero rules, the 105-walk robust_slopes sweep under hybrid), report them and
+    write docs/results.md, docs/figures/*.png and the README's table (`bipedrl paper`; about
+    30 min on 2 cores; `nox -s paper -- --sweep DIR` reuses a finished robust_slopes sweep)."""
+    _install(session)
+    session.run("bipedrl", "paper", *session.posargs)
 
 
 @nox.session

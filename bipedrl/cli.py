@@ -1,8 +1,8 @@
-"""``bipedrl run | report | bench`` — the command line.
+"""``bipedrl run | report | bench | paper`` — the command line.
 
 Hydra has no subcommands, so ``main`` dispatches on ``argv[1]``: ``run`` hands the
 rest of the arguments to a Hydra app (``-m`` for sweeps, ``--help``, ``--cfg job``
-work as usual); ``report`` and ``bench`` are plain argparse commands.
+work as usual); ``report``, ``bench`` and ``paper`` are plain argparse commands.
 
 Before Hydra runs, every ``key=value`` override is checked against the typed schema
 and the config groups (:func:`check_overrides`), so a typo, a wrong type or an
@@ -27,6 +27,7 @@ commands:
                                   bipedrl run -m experiment=stand seed=0,1
   report  RUN_DIR [...]      figures/*.png + report.md from run folders (or a multirun folder)
   bench   [--seconds S]      speed of each part of the control loop, printed and saved
+  paper   [--sweep DIR]      run the experiments behind docs/results.md and write it
 """
 
 GROUPS = ("robot", "contact", "terrain", "gait", "controller", "experiment")
@@ -249,15 +250,21 @@ def _bench(argv: list[str]) -> int:
     return 0
 
 
+def _paper(argv: list[str]) -> int:
+    from bipedrl.paper import main as paper_main
+
+    return paper_main(argv)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(USAGE)
         return 0 if argv else 2
     cmd, rest = argv[0], argv[1:]
-    commands = {"run": _run, "report": _report, "bench": _bench}
+    commands = {"run": _run, "report": _report, "bench": _bench, "paper": _paper}
     if cmd not in commands:
-        print(f"bipedrl: unknown command '{cmd}'; choose one of: run, report, bench",
+        print(f"bipedrl: unknown command '{cmd}'; choose one of: {', '.join(commands)}",
               file=sys.stderr)
         return 2
     from bipedrl.interrupts import StopOnce

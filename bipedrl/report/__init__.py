@@ -22,11 +22,14 @@ Figures per kind of folder (in ``<folder>/figures/``):
   (:mod:`bipedrl.report.animation`);
 * learning runs: the figures of :mod:`bipedrl.report.learning`, or Fig. 12 from R̂ where a
   learner ran (R̂ is empty without one);
-* a sweep folder (no ``summary.csv``, subfolders with one): Fig. 8 / 9 / 13 / 14 overlays,
+* a sweep folder (no ``summary.csv``, subfolders with one) of up to
+  :data:`~bipedrl.report.aggregate.AGGREGATE_OVER` runs: Fig. 8 / 9 / 13 / 14 overlays,
   one colour per controller (:mod:`bipedrl.report.style`, the same in every report), labelled
   by controller and what else varies; ``report.md`` adds mean ± std over seeds, and the
   robustness tables of :mod:`bipedrl.report.robustness` where the sweep varies slopes, pushes
-  or model error and sensor noise.
+  or model error and sensor noise; a larger sweep: ``sweep_aggregate.png`` (mean ± 95 %
+  interval per group, the outliers named; :mod:`bipedrl.report.aggregate`), its outliers
+  listed in report.md, the same tables.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import os
 import shutil
 from pathlib import Path
 
-from bipedrl.report import robustness
+from bipedrl.report import aggregate, robustness
 from bipedrl.report.figures import run_figures, sweep_figures
 from bipedrl.report.load import (
     FINISHED,
@@ -69,7 +72,8 @@ def make_report(folder: str | Path) -> list[Path]:
         jobs = _jobs(folder)
         if not jobs:
             raise FileNotFoundError(f"{folder}: neither a run folder (summary.csv) nor a sweep")
-        runs = [inspect_run(j, require_summary=False) for j in jobs]
+        large = len(jobs) > aggregate.AGGREGATE_OVER  # aggregates: summaries only
+        runs = [inspect_run(j, require_summary=False, quick=large) for j in jobs]
     else:
         runs = [inspect_run(folder, require_summary=True)]
     staging = folder / f"{STAGING_PREFIX}{os.getpid()}"
@@ -96,9 +100,12 @@ def _draw(runs: list[RunInput], staging: Path, sweep: bool) -> list[Path]:
         view = stage(runs[0], staging)
         return run_figures(view) if runs[0].metrics_ok else []
     staging.mkdir(parents=True)
-    views = [stage(r, staging / r.folder.name) for r in runs
-             if r.summary is not None and r.metrics_ok]
-    figs = sweep_figures(staging, views) if views else []
+    drawn = [r for r in runs if r.summary is not None and r.metrics_ok]
+    if len(runs) > aggregate.AGGREGATE_OVER:  # aggregates, not an overlay of every run
+        figs = [aggregate.figure([r.folder for r in drawn], staging / "figures")] if drawn else []
+    else:
+        views = [stage(r, staging / r.folder.name) for r in drawn]
+        figs = sweep_figures(staging, views) if views else []
     slopes = robustness.slope_table([r.folder for r in runs])
     if robustness.is_slope_sweep(slopes):  # issue 13: survival and ZMP error over γ1 × γ2
         (staging / "figures").mkdir(exist_ok=True)
@@ -144,6 +151,12 @@ def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
                   "sensor. Falls are outcomes here; the ZMP error RMS of a run that fell is "
                   "over the time until its fall. Mean ± 95 % CI (Student t) over seeds where "
                   "a cell has several.", "", robustness.model_markdown(models), ""]
+    if len(runs) > aggregate.AGGREGATE_OVER:
+        counted = [r.folder for r in runs if r.summary is not None and r.metrics_ok]
+        lines += ["## Outliers", "", f"More than {aggregate.AGGREGATE_OVER} runs: the figure "
+                  "draws aggregates per group (`sweep_aggregate.png`); the runs that stand out, "
+                  "by name:", "", aggregate.outliers_markdown(counted) if counted else "(none)",
+                  ""]
     finished = [r.folder for r in runs if r.status in FINISHED]
     compare = comparison_table(finished) if len(finished) > 1 else ""
     if compare:

@@ -152,8 +152,42 @@ def _check_mcap(run: RunInput) -> None:
                             "figure from /tf)")
 
 
-def inspect_run(folder: Path, require_summary: bool) -> RunInput:
-    """Check the inputs of one run folder (see the module docstring)."""
+def _check_metrics_end(run: RunInput) -> None:
+    """:func:`_check_metrics` from the file's header and last row alone (a large sweep's
+    aggregates read only summary.csv; parsing every job's metrics.csv would cost ≈ 0.3 s a
+    job): missing, empty, cut mid-row and ending early are told apart the same way."""
+    path = run.folder / "metrics.csv"
+    if not path.is_file() or path.stat().st_size == 0:
+        run.warnings.append(f"`metrics.csv` is missing (status {run.status}): no figures")
+        return
+    with open(path, "rb") as f:
+        header = f.readline().decode(errors="replace").rstrip("\n").split(",")
+        size = f.seek(0, os.SEEK_END)
+        f.seek(max(0, size - 65536))
+        tail = f.read()
+    if not tail.endswith(b"\n"):
+        run.warnings.append("`metrics.csv` ends mid-row (the run was cut while writing)")
+        tail = tail[:tail.rfind(b"\n") + 1]
+    rows = tail.splitlines()
+    last = rows[-1].decode(errors="replace").split(",") if rows else []
+    if header[:2] != ["t", "episode"] or len(last) != len(header) or last == header:
+        run.warnings.append(f"`metrics.csv` has no whole row (status {run.status})")
+        return
+    run.metrics_ok = True
+    try:
+        recorded = float(last[0]) + _dt(run.folder)
+        claimed = float(run.summary.get("duration_s"))  # type: ignore[union-attr, arg-type]
+    except (TypeError, ValueError):
+        return
+    if abs(recorded - claimed) > 1.5 * _dt(run.folder):
+        run.warnings.append(f"`metrics.csv` ends at t = {recorded:.3f} s but summary.csv "
+                            f"says duration_s = {claimed:.3f} s")
+
+
+def inspect_run(folder: Path, require_summary: bool, quick: bool = False) -> RunInput:
+    """Check the inputs of one run folder (see the module docstring). ``quick`` (a large
+    sweep's aggregates, which read no time series and no log): metrics.csv's first and last
+    rows only, log.mcap not decoded."""
     run = RunInput(folder)
     try:
         run.summary = read_summary(folder)
@@ -161,6 +195,9 @@ def inspect_run(folder: Path, require_summary: bool) -> RunInput:
         if require_summary:
             raise
         run.problem = str(e).split(": ", 1)[1]
+        return run
+    if quick:
+        _check_metrics_end(run)
         return run
     _check_metrics(run)
     _check_mcap(run)

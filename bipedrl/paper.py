@@ -1,0 +1,309 @@
+"""``bipedrl paper``: the runs behind ``docs/results.md`` and the README's figures, made by one
+command (``nox -s paper`` calls it).
+
+It runs every experiment the results need (each through ``bipedrl run``, in a child process,
+into ``<runs>/<part>``), reports them with :func:`bipedrl.report.make_report`, copies the
+figures the README shows to ``docs/figures/``, writes ``docs/results.md`` (every number read
+from the run folders it just made, stamped with the git commit and the command) and the
+README's results table between its ``<!-- paper:table -->`` markers. Nothing in those files is
+typed by hand. ``docs/removed.md`` (one line per alternative removed from the code), where it
+exists, is spliced in under "Tried and removed".
+
+The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a finished
+``robust_slopes`` sweep under ``hybrid`` instead of running its 105 walks):
+
+* ``headline`` — the slope half-step (``slope_3deg``) under ``tracking`` and ``hybrid``: Fig. 8 / 9;
+* ``walks`` — ``flat_walk`` and ``slope_walk`` under ``tracking``, ``tracking_pi`` and ``hybrid``:
+  the comparison table, and the slope walk's stick figure;
+* ``learn`` — ``slope_ssp_learn`` (GARIC from zero rules, 40 episodes): the learning curve;
+* ``slopes`` — ``robust_slopes`` under ``hybrid`` (γ1 × γ2 × 3 seeds): the survival map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+
+@dataclass(frozen=True)
+class Part:
+    """One run or sweep of the results: ``name`` is its folder under the runs folder."""
+
+    name: str
+    overrides: tuple[str, ...]
+    sweep: bool
+
+
+PARTS = (
+    Part("headline", ("experiment=slope_3deg", "controller=tracking,hybrid"), True),
+    Part("walks", ("experiment=flat_walk,slope_walk", "controller=tracking,tracking_pi,hybrid",
+                   "hydra/launcher=joblib"), True),
+    Part("learn", ("experiment=slope_ssp_learn",), False),
+    Part("slopes", ("experiment=robust_slopes", "controller=hybrid", "hydra/launcher=joblib"),
+         True),
+)
+FIGURES = (  # (part, job whose figure it is or "" for the part's folder, figure, name in docs)
+    ("headline", "", "fig08_zmp_err_x.png", "fig08_slope_3deg.png"),
+    ("headline", "", "fig09_zmp_err_y.png", "fig09_slope_3deg.png"),
+    ("walks", "slope_walk/hybrid", "stick_real.png", "slope_walk_stick.png"),
+    ("slopes", "", "robust_slopes_survival.png", "robust_slopes_survival.png"),
+    ("learn", "", "learning_curve.png", "learning_curve.png"),
+)
+TABLE_BEGIN, TABLE_END = "<!-- paper:table -->", "<!-- /paper:table -->"
+
+
+class PaperError(RuntimeError):
+    pass
+
+
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(["git", *args], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).resolve().parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+
+
+def commit_stamp() -> str:
+    """The checkout's commit (short hash), ``+dirty`` when tracked files differ from it."""
+    head = _git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = _git("status", "--porcelain", "--untracked-files=no")
+    return head + ("+dirty" if dirty else "")
+
+
+def run_part(part: Part, runs: Path) -> Path:
+    """``bipedrl run`` of ``part`` into ``runs/<name>`` (replacing an earlier one)."""
+    out = runs / part.name
+    key = "hydra.sweep.dir" if part.sweep else "hydra.run.dir"
+    cmd = [sys.executable, "-m", "bipedrl.cli", "run", *(["-m"] if part.sweep else []),
+           *part.overrides, f"{key}={out}", "--overwrite"]
+    print(f"bipedrl paper: {shlex.join(cmd[3:])}", flush=True)
+    code = subprocess.run(cmd).returncode
+    if code != 0:
+        raise PaperError(f"{part.name}: `{shlex.join(cmd[3:])}` ended with exit status {code}")
+    return out
+
+
+def _jobs(sweep: Path) -> list[Path]:
+    return sorted(p for p in sweep.iterdir() if (p / "summary.csv").is_file())
+
+
+def _summary(job: Path) -> pd.Series:
+    return pd.read_csv(job / "summary.csv").iloc[0]
+
+
+def find_job(sweep: Path, experiment: str, controller: str) -> Path:
+    for job in _jobs(sweep):
+        s = _summary(job)
+        if s["experiment"] == experiment and s["controller"] == controller:
+            return job
+    raise PaperError(f"{sweep}: no job of {experiment} under {controller}")
+
+
+def _mm(x: float) -> str:
+    return "" if not math.isfinite(x) else f"{1e3 * x:.1f}"
+
+
+def _status(s: pd.Series) -> str:
+    if s["status"] == "fell":
+        return f"fell at {float(s['fall_time_s']):.2f} s"
+    return str(s["status"])
+
+
+def _touchdowns(job: Path) -> str:
+    """Measured minus nominal touch-down over the steps of ``steps.csv``, ms (min … max)."""
+    path = job / "steps.csv"
+    if not path.is_file():
+        return ""
+    st = pd.read_csv(path).dropna(subset=["t_touchdown_nominal_s"])
+    if st.empty:
+        return ""
+    d = 1e3 * (st["t_touchdown_s"] - st["t_touchdown_nominal_s"])
+    lo, hi = float(d.min()), float(d.max())
+    return f"{lo:+.0f} ms" if round(lo) == round(hi) else f"{lo:+.0f} … {hi:+.0f} ms"
+
+
+def run_row(job: Path, name: str) -> str:
+    s = _summary(job)
+    peak = float(s["impact_peak_fz"]) if pd.notna(s["impact_peak_fz"]) else math.nan
+    return (f"| {name} | {_status(s)} | {_mm(float(s['zmp_err_rms_x']))} / "
+            f"{_mm(float(s['zmp_err_rms_y']))} | {100 * float(s['safety_zone_fraction']):.1f} % | "
+            f"{_touchdowns(job)} | {'' if not math.isfinite(peak) else f'{peak:.0f} N'} |")
+
+
+RUN_HEADER = ("| run | result | ZMP error RMS x / y [mm] | ZMP in Z1 | touch-down − nominal | "
+              "landing peak (30 ms) |\n| --- | --- | --- | --- | --- | --- |")
+
+
+def headline_table(sweep: Path) -> str:
+    rows = [run_row(find_job(sweep, "slope_3deg", c), f"`slope_3deg`, `{c}`")
+            for c in ("tracking", "hybrid")]
+    return "\n".join([RUN_HEADER, *rows])
+
+
+def walks_table(sweep: Path) -> str:
+    rows = []
+    for e in ("flat_walk", "slope_walk"):
+        for c in ("tracking", "tracking_pi", "hybrid"):
+            rows.append(run_row(find_job(sweep, e, c), f"`{e}`, `{c}`"))
+    return "\n".join([RUN_HEADER, *rows])
+
+
+def learning_table(run: Path) -> str:
+    L = pd.read_csv(run / "learning.csv")
+    e = 1e3 * L["zmp_err_rms"].to_numpy()
+    last = e[-10:].mean()
+    falls = int((L["status"] == "fell").sum())
+    return "\n".join([
+        "| episodes | falls | ZMP error RMS, first episode | mean of the last 10 | ratio | "
+        "σ, first → last episode [N·m] |", "| --- | --- | --- | --- | --- | --- |",
+        f"| {len(L)} | {falls} | {e[0]:.1f} mm | {last:.2f} mm | {last / e[0]:.3f} | "
+        f"{float(L['sigma_mean'].iloc[0]):.3f} → {float(L['sigma_mean'].iloc[-1]):.3f} |"])
+
+
+def slopes_table(sweep: Path) -> str:
+    from bipedrl.report import robustness
+
+    return robustness.markdown(robustness.slope_table(_jobs(sweep)))
+
+
+def copy_figures(runs: dict[str, Path], figures: Path) -> list[Path]:
+    figures.mkdir(parents=True, exist_ok=True)
+    out = []
+    for part, job, name, dest in FIGURES:
+        if part not in runs:
+            continue
+        folder = runs[part]
+        if job:
+            folder = find_job(folder, *job.split("/"))
+        src = folder / "figures" / name
+        if not src.is_file():
+            raise PaperError(f"{src}: not drawn by the report")
+        shutil.copyfile(src, figures / dest)
+        out.append(figures / dest)
+    return out
+
+
+def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: str,
+                     wall_s: float) -> str:
+    lines = ["# Results", "",
+             f"Written by `{command}` at commit `{stamp}` on "
+             f"{time.strftime('%Y-%m-%d %H:%M %Z')} ({wall_s / 60:.1f} min); every number and "
+             "figure below comes from the run folders that command made (seed 0 unless said; "
+             "units SI, lengths in mm where said). Do not edit by hand: run it again.", ""]
+    if "headline" in runs:
+        lines += ["## The slope half-step (Fig. 8, 9)", "",
+                  "`slope_3deg`: one half-step of 0.40 m in 0.75 s on ground inclined γ1 = 3°, "
+                  "γ2 = 2° (unknown to the nominal gait), from the paper's initial deviation Δq. "
+                  "`tracking` is P1 alone (eq. 3); `hybrid` is the controller of Fig. 4 "
+                  "(P1 on q_ref + GARIC P2 + impact P3).", "",
+                  headline_table(runs["headline"]), "",
+                  "![Fig. 8](figures/fig08_slope_3deg.png)", "",
+                  "![Fig. 9](figures/fig09_slope_3deg.png)", ""]
+    if "walks" in runs:
+        lines += ["## Walks: the controllers compared", "",
+                  "10-step walks (`gait=walk`: 0.40 m steps of 0.75 s) on flat ground and on "
+                  "the 3° / 2° slope. The touch-downs are those of `steps.csv` (a sole's force "
+                  "above 10 N after ≥ 5 ms below it), the landing peak the largest strike of "
+                  "the walk.", "", walks_table(runs["walks"]), "",
+                  "![slope walk](figures/slope_walk_stick.png)", ""]
+    if "slopes" in runs:
+        n = len(_jobs(runs["slopes"]))
+        lines += ["## Robustness over slopes", "",
+                  f"`robust_slopes` under `hybrid`: the 10-step walk on γ1 ∈ {{−5, −3, −1, 0, 1, "
+                  f"3, 5}}° × γ2 ∈ {{−3, −2, 0, 2, 3}}° × seeds 0–2 ({n} walks).", "",
+                  slopes_table(runs["slopes"]), "",
+                  "![survival map](figures/robust_slopes_survival.png)", ""]
+    if "learn" in runs:
+        lines += ["## Learning (GARIC, Sect. 4.2)", "",
+                  "`slope_ssp_learn`: the single support of the slope half-step (0.55 s) "
+                  "repeated as episodes, GARIC (eq. 4–10) learning from an all-zero rule base "
+                  "(graded reinforcement, learner ticks of 1 ms).", "",
+                  learning_table(runs["learn"]), "",
+                  "![learning curve](figures/learning_curve.png)", ""]
+    if removed.strip():
+        lines += ["## Tried and removed", "",
+                  "Alternatives measured worse and removed from the code (from "
+                  "`docs/removed.md`: what it was, what was measured, the commit where the code "
+                  "lived).", "", removed.strip(), ""]
+    return "\n".join(lines)
+
+
+def readme_table(runs: dict[str, Path], stamp: str) -> str:
+    """The README's one results table (the walks), with where it came from."""
+    return "\n".join([
+        TABLE_BEGIN,
+        f"(Written by `nox -s paper` at commit `{stamp}`; more in "
+        "[docs/results.md](docs/results.md).)", "", walks_table(runs["walks"]), TABLE_END])
+
+
+def splice_readme(readme: Path, table: str) -> None:
+    text = readme.read_text()
+    a, b = text.find(TABLE_BEGIN), text.find(TABLE_END)
+    if a < 0 or b < a:
+        raise PaperError(f"{readme}: no {TABLE_BEGIN} … {TABLE_END} block to write the table into")
+    readme.write_text(text[:a] + table + text[b + len(TABLE_END):])
+
+
+def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: Path | None,
+          command: str) -> Path:
+    """Run, report and write; returns the path of results.md."""
+    from bipedrl.report import make_report
+
+    t0 = time.perf_counter()
+    stamp = commit_stamp()
+    made: dict[str, Path] = {}
+    for part in PARTS:
+        if only and part.name not in only:
+            continue
+        if part.name == "slopes" and sweep is not None:
+            made[part.name] = sweep
+        else:
+            made[part.name] = run_part(part, runs)
+        print(f"bipedrl paper: report {made[part.name]}", flush=True)
+        make_report(made[part.name])
+    if "walks" in made:  # the stick figure of one walk
+        make_report(find_job(made["walks"], "slope_walk", "hybrid"))
+    copy_figures(made, docs / "figures")
+    removed = docs / "removed.md"
+    text = removed.read_text() if removed.is_file() else ""
+    results = docs / "results.md"
+    results.write_text(results_markdown(made, stamp, command, text, time.perf_counter() - t0))
+    if readme is not None and "walks" in made:
+        splice_readme(readme, readme_table(made, stamp))
+    return results
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(
+        prog="bipedrl paper",
+        description="Run the experiments behind docs/results.md, report them, copy the README's "
+                    "figures to docs/figures/ and write docs/results.md.")
+    p.add_argument("--runs", type=Path, default=Path("runs/paper"),
+                   help="folder for the run folders (each part replaces its own)")
+    p.add_argument("--docs", type=Path, default=Path("docs"), help="where results.md goes")
+    p.add_argument("--readme", type=Path, default=Path("README.md"),
+                   help="README whose results table is rewritten ('' for none)")
+    p.add_argument("--only", nargs="*", default=[], choices=[q.name for q in PARTS],
+                   help="only these parts (results.md then has only their sections)")
+    p.add_argument("--sweep", type=Path, default=None,
+                   help="a finished robust_slopes sweep under hybrid to reuse instead of running")
+    a = p.parse_args(argv)
+    command = shlex.join(["bipedrl", "paper", *argv])
+    try:
+        path = paper(a.runs, a.docs, a.readme if str(a.readme) else None, a.only, a.sweep,
+                     command)
+    except PaperError as e:
+        print(f"bipedrl paper: error: {e}", file=sys.stderr)
+        return 1
+    print(path)
+    return 0
