@@ -54,12 +54,16 @@ def _schema_keys(path: list[str]) -> list[str]:
     return [f.name for f in dataclasses.fields(cls)]
 
 
-def check_overrides(args: list[str]) -> list[str]:
+def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
     """Raise :class:`OverrideError` (one line) for a bad override in ``args``; return the
-    task overrides with the first value of each sweep."""
+    task overrides with the first value of each sweep. ``resolved``: a dict that receives the
+    first combination's config with its ``hydra`` node (key ``"cfg"``; composed with the
+    ``hydra…`` arguments), so that the output folder is resolved from this one composition
+    (:func:`bipedrl.rundir.claim_output`) instead of another (issue 26: start-up)."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
 
     from bipedrl.config import ConfigError, conf_dir, group_options, register, to_typed
 
@@ -93,11 +97,20 @@ def check_overrides(args: list[str]) -> list[str]:
             c = list(base)
             c[i] = f"{key}={v}"
             combos.append(c)
+    hydra_args = [a for a in args if "=" in a and not a.startswith("-")
+                  and a.split("=", 1)[0].lstrip("+~").startswith(("hydra.", "hydra/"))]
     GlobalHydra.instance().clear()
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-        for combo in combos:
+        for i, combo in enumerate(combos):
             try:
-                to_typed(compose(config_name="config", overrides=combo))
+                if i == 0 and resolved is not None:  # with the hydra node: the run folder
+                    full = compose(config_name="config", overrides=[*combo, *hydra_args],
+                                   return_hydra_config=True)
+                    resolved["cfg"] = full
+                    cfg = OmegaConf.masked_copy(full, [k for k in full if k != "hydra"])
+                else:
+                    cfg = compose(config_name="config", overrides=combo)
+                to_typed(cfg)
             except ConfigError as e:
                 raise OverrideError(str(e)) from None
             except Exception as e:
@@ -148,12 +161,15 @@ def _run(argv: list[str]) -> int:
     if not any(a in ("--help", "-h", "--hydra-help", "--info") or a.startswith("--cfg")
                or a == "-c" for a in argv):
         try:
-            base = check_overrides(argv)
-            argv, folder = rundir.claim_output(argv, base, multirun, overwrite, conf_dir())
+            resolved: dict = {}
+            base = check_overrides(argv, resolved)
+            argv, folder = rundir.claim_output(argv, base, multirun, overwrite, conf_dir(),
+                                               resolved.get("cfg"))
         except (OverrideError, rundir.RunDirError) as e:
             print(f"bipedrl run: error: {e}", file=sys.stderr)
             return 2
     register()
+    _known_mode(argv)
 
     @hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")
     def app(cfg: DictConfig) -> None:
@@ -200,6 +216,20 @@ def _run(argv: list[str]) -> int:
     elif failed and not (folder / "summary.csv").is_file():
         print(f"bipedrl run: error: {folder}: no summary.csv written", file=sys.stderr)
     return 1 if failed else 0
+
+
+def _known_mode(argv: list[str]) -> None:
+    """Skip the composition Hydra makes only to read ``hydra.mode`` (``Hydra.get_mode``): the
+    config never sets it, so it is None and the ``-m`` flag decides, as here (issue 26:
+    start-up; one composition ≈ 0.1–0.3 s). Not when the command line sets ``hydra.mode``."""
+    if any(a.lstrip("+~").startswith("hydra.mode=") for a in argv):
+        return
+    from hydra._internal.hydra import Hydra
+
+    def get_mode(self, config_name, overrides):  # noqa: ANN001, ARG001 - Hydra's signature
+        return None  # what Hydra's own finds when no config sets hydra.mode
+
+    Hydra.get_mode = get_mode  # type: ignore[method-assign]  # _run_app: -m decides, as before
 
 
 def _log_failure(out: Path, e: BaseException) -> None:

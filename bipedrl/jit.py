@@ -13,17 +13,75 @@ Results are IEEE double: no ``fastmath``, so a seed still fixes every number.
 
 from __future__ import annotations
 
+import logging
+import time
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+_KERNELS: list[Any] = []
+"""Every dispatcher :func:`kernel` made, in the order their modules were imported."""
+COMPILING = ("compiling kernels, once (about 30 s on a fresh clone; cached on disk "
+             "for the next runs)…")
+"""What the console says when the first kernel of a process is compiled, not loaded."""
+
+
+class _FirstCompile:
+    """Numba's ``numba:compile`` event fires only when a kernel is compiled (a cache miss), not
+    when it is loaded from disk: the first one says so on the console (issue 26: a first run
+    sat silent for 30 s); the total is logged at the end of the run (:func:`compile_seconds`)."""
+
+    def __init__(self) -> None:
+        self.said = False
+        self.seconds = 0.0
+        self.count = 0
+        self._t0 = 0.0
+        self._depth = 0
+
+    def on_start(self, event: Any) -> None:  # noqa: ARG002 - numba's listener interface
+        if not self.said:
+            self.said = True
+            logging.getLogger("bipedrl").info(COMPILING)
+        if self._depth == 0:
+            self._t0 = time.perf_counter()
+        self._depth += 1
+
+    def on_end(self, event: Any) -> None:  # noqa: ARG002
+        self._depth -= 1
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._t0
+            self.count += 1
+
+
+_FIRST: _FirstCompile | None = None
+
+
+def _listen() -> None:
+    global _FIRST
+    if _FIRST is None:
+        from numba.core import event
+
+        _FIRST = _FirstCompile()
+        listener = type("Listener", (event.Listener,), {
+            "on_start": lambda self, ev: _FIRST.on_start(ev),  # type: ignore[union-attr]
+            "on_end": lambda self, ev: _FIRST.on_end(ev)})()  # type: ignore[union-attr]
+        event.register("numba:compile", listener)
+
+
+def compile_seconds() -> tuple[int, float]:
+    """(kernels compiled, wall seconds spent compiling them) in this process so far."""
+    return (0, 0.0) if _FIRST is None else (_FIRST.count, _FIRST.seconds)
 
 
 def kernel(fn: F) -> F:
     """``numba.njit(cache=True)``: compiled on first call, cached on disk."""
     import numba
 
-    return cast(F, numba.njit(cache=True, nogil=True)(fn))
+    _listen()
+    d = numba.njit(cache=True, nogil=True)(fn)
+    _KERNELS.append(d)
+    return cast(F, d)
 
 
 def inline_kernel(fn: F) -> F:
@@ -32,7 +90,34 @@ def inline_kernel(fn: F) -> F:
     itself takes a few (the recorder's number formatting, called 167 times a row)."""
     import numba
 
+    _listen()
     return cast(F, numba.njit(cache=True, nogil=True, inline="always")(fn))
 
 
-__all__ = ["inline_kernel", "kernel"]
+def preload(skip: tuple[str, ...] = ()) -> int:
+    """Load from the disk cache every overload a kernel of an imported module has there
+    (modules named by a prefix in ``skip`` excepted), so that the loop's clock does not time
+    the loads of kernels first called mid-run (P3's at the first touch-down, GARIC's at its
+    first tick; ≈ 25 ms each on this machine). A kernel without a cache entry is left to
+    compile on its first call, as before; nothing is compiled here. Returns the overloads
+    loaded. Uses Numba's cache index (``_cache``); where that is missing (another Numba), it
+    loads nothing."""
+    n = 0
+    for d in _KERNELS:
+        if d.py_func.__module__.startswith(skip):
+            continue
+        try:
+            cache = d._cache
+            codegen = d.targetctx.codegen()
+            keys = list(cache._cache_file._load_index())
+        except Exception:  # noqa: BLE001 - Numba's internals changed: load on first call
+            return n
+        for key in keys:
+            sig = key[0]
+            if key == cache._index_key(sig, codegen) and tuple(sig) not in d.overloads:
+                d.compile(sig)
+                n += 1
+    return n
+
+
+__all__ = ["compile_seconds", "inline_kernel", "kernel", "preload"]

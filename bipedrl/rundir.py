@@ -24,6 +24,7 @@ from __future__ import annotations
 import os
 import shutil
 from pathlib import Path
+from typing import Any
 
 MARKERS = (".hydra", "summary.csv", "multirun.yaml", "bipedrl.log")
 """Entries that make a folder a bipedrl output folder (one --overwrite may delete)."""
@@ -116,10 +117,11 @@ def claim_named(key: str, folder: Path, sweep: bool = False, overwrite: bool = F
 
 
 def claim_output(argv: list[str], base: list[str], multirun: bool, overwrite: bool,
-                 config_dir: Path) -> tuple[list[str], Path]:
+                 config_dir: Path, composed: Any = None) -> tuple[list[str], Path]:
     """Resolve and claim the output folder of ``bipedrl run argv`` (``base``: the task
     overrides, first value of each sweep); returns the arguments for Hydra, with the claimed
-    folder as an explicit ``hydra.run.dir`` / ``hydra.sweep.dir``, and the folder."""
+    folder as an explicit ``hydra.run.dir`` / ``hydra.sweep.dir``, and the folder.
+    ``composed``: that config, already composed with its ``hydra`` node (not composed again)."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
@@ -133,10 +135,13 @@ def claim_output(argv: list[str], base: list[str], multirun: bool, overwrite: bo
                   and key_of(a).startswith(("hydra.", "hydra/"))]  # need (hydra/launcher=…)
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=[*base, *hydra_args],
-                          return_hydra_config=True)
-            folder = Path(str(OmegaConf.select(cfg, key)))
+        if composed is not None:
+            folder = Path(str(OmegaConf.select(composed, key)))
+        else:
+            with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+                cfg = compose(config_name="config", overrides=[*base, *hydra_args],
+                              return_hydra_config=True)
+                folder = Path(str(OmegaConf.select(cfg, key)))
     except Exception as e:
         raise RunDirError(f"{key}: cannot resolve the output folder: "
                           f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None

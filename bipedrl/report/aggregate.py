@@ -152,7 +152,8 @@ def outliers_markdown(runs: list[Path]) -> str:
     for g, d in df.groupby("group"):
         fell = d[d["status"] == "fell"].sort_values("fall_time_s")
         stood = d[d["status"] == "completed"]
-        e = 1e3 * np.hypot(stood["zmp_err_rms_x"], stood["zmp_err_rms_y"])
+        e = pd.Series(1e3 * np.hypot(stood["zmp_err_rms_x"].to_numpy(float),
+                                     stood["zmp_err_rms_y"].to_numpy(float)), index=stood.index)
         m, h = ci95(e.to_numpy())
         ci = "" if not math.isfinite(m) else (f"{m:.1f} mm" if not math.isfinite(h)
                                               else f"{m:.1f} ± {h:.1f} mm")
