@@ -107,7 +107,7 @@ def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
                     full = compose(config_name="config", overrides=[*combo, *hydra_args],
                                    return_hydra_config=True)
                     resolved["cfg"] = full
-                    cfg = OmegaConf.masked_copy(full, [k for k in full if k != "hydra"])
+                    cfg = OmegaConf.masked_copy(full, [str(k) for k in full if k != "hydra"])
                 else:
                     cfg = compose(config_name="config", overrides=combo)
                 to_typed(cfg)

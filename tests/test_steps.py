@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from written import at_digits
 
 from bipedrl.recording.steps import (
     AIRBORNE_S,
@@ -155,7 +156,7 @@ def test_impact_definition_against_a_hand_computed_landing(landing_run: Path) ->
     from bipedrl.report.impact import RunCurves, _events
 
     (event, bold), = _events(RunCurves("x", "tracking", m), single=False)
-    assert bold and event["peak_fz"] == pytest.approx(s["impact_peak_fz"], rel=1e-9)
+    assert bold and event["peak_fz"] == at_digits(s["impact_peak_fz"])  # metrics.csv: %.9g
     # cut the record inside the window: the value is empty, not the force reached so far
     cut = m[m["t"] < m["t"].iloc[i] + 0.01]
     assert math.isnan(impact_summary(steps_from_frame(cut))[0])

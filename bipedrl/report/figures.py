@@ -169,8 +169,10 @@ def topview_figure(m: pd.DataFrame, path: Path, z1_margin: float, title: str,
 def _config(folder: Path) -> dict:
     from omegaconf import OmegaConf
 
+    from bipedrl.report import saved
+
     p = folder / ".hydra" / "config.yaml"
-    return OmegaConf.to_container(OmegaConf.load(p)) if p.is_file() else {}  # type: ignore
+    return OmegaConf.to_container(saved.config(folder)) if p.is_file() else {}  # type: ignore
 
 
 def _z1(cfg: dict) -> float:

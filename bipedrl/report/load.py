@@ -81,9 +81,10 @@ def read_summary(folder: Path) -> pd.Series:
 def _dt(folder: Path) -> float:
     from omegaconf import OmegaConf
 
+    from bipedrl.report import saved
+
     with contextlib.suppress(Exception):
-        return float(OmegaConf.select(OmegaConf.load(folder / ".hydra" / "config.yaml"), "dt",
-                                      default=0.001))
+        return float(OmegaConf.select(saved.config(folder), "dt", default=0.001))
     return 0.001
 
 

@@ -40,6 +40,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from bipedrl.report import saved  # noqa: E402
 from bipedrl.report.style import DPI  # noqa: E402
 from bipedrl.report.tables import variant  # noqa: E402
 
@@ -97,13 +98,11 @@ def slope_table(jobs: list[Path]) -> pd.DataFrame:
 def _saved(job: Path) -> tuple[pd.Series | None, Any]:
     """(summary row or None, saved config or None) of a job folder; unreadable = None (the
     load module warns about it)."""
-    from omegaconf import OmegaConf
-
     summary = cfg = None
     with contextlib.suppress(Exception):
         summary = pd.read_csv(job / "summary.csv").iloc[0]
     with contextlib.suppress(Exception):
-        cfg = OmegaConf.load(job / ".hydra" / "config.yaml")
+        cfg = saved.config(job)
     return summary, cfg
 
 

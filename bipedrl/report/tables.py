@@ -32,10 +32,10 @@ def variant_items(job: Path, cell_keys: tuple[str, ...] = ()) -> list[str]:
     """The job's command-line overrides (``.hydra/overrides.yaml``) other than its seed, its
     experiment, its controller and the keys of its cell (``cell_keys`` and everything under
     them), sorted; none when there is no overrides file."""
-    from omegaconf import OmegaConf
+    from bipedrl.report import saved
 
     try:
-        items = [str(o) for o in OmegaConf.load(job / ".hydra" / "overrides.yaml")]
+        items = [str(o) for o in saved.overrides(job)]
     except Exception:  # noqa: BLE001 - no overrides saved: no variant
         return []
     kept = []
