@@ -194,7 +194,7 @@ def copy_figures(runs: dict[str, Path], figures: Path) -> list[Path]:
 
 
 def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: str,
-                     wall_s: float) -> str:
+                     wall_s: float, reused: Path | None = None) -> str:
     lines = ["# Results", "",
              f"Written by `{command}` at commit `{stamp}` on "
              f"{time.strftime('%Y-%m-%d %H:%M %Z')} ({wall_s / 60:.1f} min); every number and "
@@ -220,7 +220,9 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
         n = len(_jobs(runs["slopes"]))
         lines += ["## Robustness over slopes", "",
                   f"`robust_slopes` under `hybrid`: the 10-step walk on γ1 ∈ {{−5, −3, −1, 0, 1, "
-                  f"3, 5}}° × γ2 ∈ {{−3, −2, 0, 2, 3}}° × seeds 0–2 ({n} walks).", "",
+                  f"3, 5}}° × γ2 ∈ {{−3, −2, 0, 2, 3}}° × seeds 0–2 ({n} walks)"
+                  + (f"; this sweep was reused from `{reused}` (`--sweep`), not run by the "
+                     "command above" if reused is not None else "") + ".", "",
                   slopes_table(runs["slopes"]), "",
                   "![survival map](figures/robust_slopes_survival.png)", ""]
     if "learn" in runs:
@@ -277,7 +279,8 @@ def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: P
     removed = docs / "removed.md"
     text = removed.read_text() if removed.is_file() else ""
     results = docs / "results.md"
-    results.write_text(results_markdown(made, stamp, command, text, time.perf_counter() - t0))
+    results.write_text(results_markdown(made, stamp, command, text, time.perf_counter() - t0,
+                                        sweep if "slopes" in made else None))
     if readme is not None and "walks" in made:
         splice_readme(readme, readme_table(made, stamp))
     return results

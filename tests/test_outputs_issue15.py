@@ -181,14 +181,14 @@ def test_foxglove_layout_uses_recorded_topics() -> None:
     for path in paths:
         topic, field = path.split(".", 1)
         assert field.split("[")[0] in fields[topic], path
-    assert "foxglove/bipedrl_layout.json" in (ROOT / "README.md").read_text()
+    assert "foxglove/bipedrl_layout.json" in (ROOT / "docs" / "outputs.md").read_text()
 
 
-def test_readme_steps_table_is_current() -> None:
+def test_outputs_steps_table_is_current() -> None:
     from bipedrl.recording.columns import markdown_table
     from bipedrl.recording.steps import STEP_DOC
 
-    assert markdown_table(STEP_DOC) in (ROOT / "README.md").read_text()
+    assert markdown_table(STEP_DOC) in (ROOT / "docs" / "outputs.md").read_text()
 
 
 def test_z1_bounds_of_a_hand_made_foot() -> None:

@@ -276,10 +276,10 @@ def test_recorded_com_and_tf_match_the_plant(tmp_path: Path) -> None:
         np.testing.assert_allclose(got[name], p, atol=1e-9, err_msg=name)
 
 
-def test_readme_column_tables_are_current() -> None:
-    """The README's output-contract tables are the ones columns.py generates."""
+def test_outputs_column_tables_are_current() -> None:
+    """docs/outputs.md's column tables are the ones columns.py generates."""
     from bipedrl.recording.columns import METRIC_DOC, SUMMARY_DOC, markdown_table
 
-    readme = (ROOT / "README.md").read_text()
-    assert markdown_table(METRIC_DOC) in readme
-    assert markdown_table(SUMMARY_DOC) in readme
+    doc = (ROOT / "docs" / "outputs.md").read_text()
+    assert markdown_table(METRIC_DOC) in doc
+    assert markdown_table(SUMMARY_DOC) in doc

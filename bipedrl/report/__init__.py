@@ -122,7 +122,7 @@ def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
         lines += [f"- `{r.folder.name}`: {w}" for r, w in warnings]
         lines += [""]
     lines += ["## Summary", "",
-              "Units: lengths m, angles rad (slopes deg), times s; see the README column table.",
+              "Units: lengths m, angles rad (slopes deg), times s; columns: docs/outputs.md.",
               ""]
     lines += [markdown_summary(tabled) if tabled else "(no run has a summary.csv)", ""]
     left_out = [r for r in runs if r.status not in FINISHED]
