@@ -272,9 +272,17 @@ def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: P
         else:
             made[part.name] = run_part(part, runs)
         print(f"bipedrl paper: report {made[part.name]}", flush=True)
-        make_report(made[part.name])
-    if "walks" in made:  # the stick figure of one walk
-        make_report(find_job(made["walks"], "slope_walk", "hybrid"))
+        if part.sweep:
+            make_report(made[part.name])
+        else:  # only its learning figures: a 40-episode run's full report (the animation of
+            from bipedrl.report.learning import learning_figures  # every episode) takes minutes
+
+            learning_figures(made[part.name])
+    if "walks" in made:  # the stick figure of one walk (its full report animates 12 s)
+        from bipedrl.report.figures import real_stick_figure
+
+        job = find_job(made["walks"], "slope_walk", "hybrid")
+        real_stick_figure(job, "slope_walk, hybrid (seed 0)")
     copy_figures(made, docs / "figures")
     removed = docs / "removed.md"
     text = removed.read_text() if removed.is_file() else ""
