@@ -120,14 +120,17 @@ def _status(s: pd.Series) -> str:
 
 
 def _touchdowns(job: Path) -> str:
-    """Measured minus nominal touch-down over the steps of ``steps.csv``, ms (min … max)."""
+    """Measured minus nominal touch-down, ms (min … max over the nominal touch-downs, each with
+    the measured one of ``steps.csv`` nearest to it: a foot that lands again later, or a hop,
+    is not a step of the plan)."""
     path = job / "steps.csv"
     if not path.is_file():
         return ""
     st = pd.read_csv(path).dropna(subset=["t_touchdown_nominal_s"])
     if st.empty:
         return ""
-    d = 1e3 * (st["t_touchdown_s"] - st["t_touchdown_nominal_s"])
+    st = st.assign(d=1e3 * (st["t_touchdown_s"] - st["t_touchdown_nominal_s"]))
+    d = st.loc[st["d"].abs().groupby(st["t_touchdown_nominal_s"]).idxmin(), "d"]
     lo, hi = float(d.min()), float(d.max())
     return f"{lo:+.0f} ms" if round(lo) == round(hi) else f"{lo:+.0f} … {hi:+.0f} ms"
 
