@@ -54,7 +54,32 @@ class _FirstCompile:
             self.count += 1
 
 
+class _InLock:
+    """Wall seconds spent inside Numba's compiler lock: every compile and every load of a
+    cached kernel takes it (a call of a loaded kernel does not). The loop's clock leaves this
+    time out (:func:`kernel_seconds`), so ``loop_us_per_step`` is the loop's own cost, not the
+    ≈ 25 ms a kernel first called mid-run (P3's at the first touch-down, GARIC's at its first
+    tick) takes to load from disk, nor a first run's compiles (issue 26: a single run reported
+    970–1300 µs a step where the bench says ≈ 170)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._t0 = 0.0
+        self._depth = 0
+
+    def on_start(self, event: Any) -> None:  # noqa: ARG002 - numba's listener interface
+        if self._depth == 0:
+            self._t0 = time.perf_counter()
+        self._depth += 1
+
+    def on_end(self, event: Any) -> None:  # noqa: ARG002
+        self._depth -= 1
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._t0
+
+
 _FIRST: _FirstCompile | None = None
+_LOCK = _InLock()
 
 
 def _listen() -> None:
@@ -63,10 +88,17 @@ def _listen() -> None:
         from numba.core import event
 
         _FIRST = _FirstCompile()
-        listener = type("Listener", (event.Listener,), {
-            "on_start": lambda self, ev: _FIRST.on_start(ev),  # type: ignore[union-attr]
-            "on_end": lambda self, ev: _FIRST.on_end(ev)})()  # type: ignore[union-attr]
-        event.register("numba:compile", listener)
+        for kind, obj in (("numba:compile", _FIRST), ("numba:compiler_lock", _LOCK)):
+            listener = type("Listener", (event.Listener,), {
+                "on_start": lambda self, ev, o=obj: o.on_start(ev),
+                "on_end": lambda self, ev, o=obj: o.on_end(ev)})()
+            event.register(kind, listener)
+
+
+def kernel_seconds() -> float:
+    """Wall seconds this process has spent compiling kernels or loading them from the disk
+    cache so far (:class:`_InLock`)."""
+    return _LOCK.seconds
 
 
 def compile_seconds() -> tuple[int, float]:
@@ -94,30 +126,4 @@ def inline_kernel(fn: F) -> F:
     return cast(F, numba.njit(cache=True, nogil=True, inline="always")(fn))
 
 
-def preload(skip: tuple[str, ...] = ()) -> int:
-    """Load from the disk cache every overload a kernel of an imported module has there
-    (modules named by a prefix in ``skip`` excepted), so that the loop's clock does not time
-    the loads of kernels first called mid-run (P3's at the first touch-down, GARIC's at its
-    first tick; ≈ 25 ms each on this machine). A kernel without a cache entry is left to
-    compile on its first call, as before; nothing is compiled here. Returns the overloads
-    loaded. Uses Numba's cache index (``_cache``); where that is missing (another Numba), it
-    loads nothing."""
-    n = 0
-    for d in _KERNELS:
-        if d.py_func.__module__.startswith(skip):
-            continue
-        try:
-            cache = d._cache
-            codegen = d.targetctx.codegen()
-            keys = list(cache._cache_file._load_index())
-        except Exception:  # noqa: BLE001 - Numba's internals changed: load on first call
-            return n
-        for key in keys:
-            sig = key[0]
-            if key == cache._index_key(sig, codegen) and tuple(sig) not in d.overloads:
-                d.compile(sig)
-                n += 1
-    return n
-
-
-__all__ = ["compile_seconds", "inline_kernel", "kernel", "preload"]
+__all__ = ["compile_seconds", "inline_kernel", "kernel", "kernel_seconds"]

@@ -30,6 +30,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from bipedrl.interrupts import deferred
+from bipedrl.jit import kernel_seconds
 from bipedrl.sim.base import Plant
 
 FLUSH = 250
@@ -66,7 +67,8 @@ class EpisodeEnd:
     steps: int
     """Control steps run."""
     loop_us: float
-    """µs of wall time per control step, after the first WARMUP steps (they load kernels)."""
+    """µs of wall time per control step, after the first WARMUP steps (they load kernels),
+    without the time spent loading or compiling kernels."""
 
 
 def interrupt_inside(e: BaseException) -> bool:
@@ -88,8 +90,9 @@ WARMUP = 2
 """Control steps before the loop clock starts: the first compiles or loads the loop's kernels
 (a cold cache), the second is the first of q_ref's compiled step (its first step is numpy;
 loading that kernel's cache took 25–30 ms, 8–10 µs a step of a 3 s hybrid run, measured in
-stop 22). GARIC's first learner tick (step 10) still loads its kernels inside the clock
-(≈ 6 ms)."""
+stop 22). Kernels first called later (GARIC's first tick, P3's first touch-down) load inside
+the loop, but the clock leaves out the time spent loading or compiling them
+(:func:`bipedrl.jit.kernel_seconds`)."""
 
 
 class Loop:
@@ -110,6 +113,7 @@ class Loop:
         end = EpisodeEnd("completed", math.nan, n, math.nan)
         k = 0
         t_loop = time.perf_counter()
+        jit0 = kernel_seconds()  # the clock leaves out kernel compiles and cache loads
         try:
             for k in range(n):
                 if clock is not None:
@@ -135,6 +139,7 @@ class Loop:
                     break
                 if k == WARMUP - 1:  # the loop clock starts after the first steps, which
                     t_loop = time.perf_counter()  # compile or load the kernels (once)
+                    jit0 = kernel_seconds()
                 if (k + 1) % FLUSH == 0:
                     with deferred():  # a Ctrl-C here would send the batch twice (seen)
                         agent.flush(k + 1)
@@ -151,7 +156,8 @@ class Loop:
         finally:
             # µs per step after the WARMUP steps, also when the episode was cut (k steps done)
             steps = end.steps if end.status == "fell" or k == n - 1 else k
-            self.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(steps - WARMUP, 1)
+            wall = time.perf_counter() - t_loop - (kernel_seconds() - jit0)
+            self.loop_us = 1e6 * wall / max(steps - WARMUP, 1)
         end.loop_us = self.loop_us
         agent.flush(end.steps)
         return end

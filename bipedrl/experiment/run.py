@@ -29,7 +29,7 @@ from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
 from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
 from bipedrl.interrupts import StopOnce
-from bipedrl.jit import compile_seconds, kernel, preload
+from bipedrl.jit import compile_seconds, kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
@@ -93,7 +93,6 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             log.error("run failed: %s", e)
             return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
         raise
-    preload(skip=("bipedrl.recording",))  # cache loads before the loop's clock (issue 26)
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
     agent = BipedAgent(built, writer)
     loop = Loop(plant, agent, clock)

@@ -116,8 +116,8 @@ SUMMARY_DOC: list[tuple[str, str, str]] = [
     ("wall_time_s", "s", "wall-clock time of the run"),
     ("real_time_factor", "-", "simulated time / wall time of the whole run (set-up included)"),
     ("loop_us_per_step", "µs",
-     "wall time per control step of the loop alone (from the 3rd step: the first two load "
-     "kernels)"),
+     "wall time per control step of the loop alone (from the 3rd step; the time spent "
+     "loading or compiling kernels left out)"),
 ]
 SUMMARY_COLUMNS: list[str] = [c for c, _, _ in SUMMARY_DOC]
 LEARNING_DOC = [
