@@ -102,7 +102,8 @@ def kernel_seconds() -> float:
 
 
 def compile_seconds() -> tuple[int, float]:
-    """(kernels compiled, wall seconds spent compiling them) in this process so far."""
+    """(kernels compiled, wall seconds spent compiling them) in this process so far (a kernel
+    compiled inside another's compile, e.g. an inlined helper, counts with it)."""
     return (0, 0.0) if _FIRST is None else (_FIRST.count, _FIRST.seconds)
 
 

@@ -66,6 +66,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
+    compiled0 = compile_seconds()
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
     stop = StopOnce().install()  # a 2nd Ctrl-C / SIGTERM waits for summary.csv (issue 14)
     try:
@@ -143,7 +144,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                 log.error("run failed: %s", writer.error)
             log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
                      meta["wall_time_s"], end.loop_us)
-            compiled, seconds = compile_seconds()
+            compiled, seconds = (a - b for a, b in zip(compile_seconds(), compiled0,
+                                                       strict=True))
             if compiled:
                 log.info("compiled %d kernels in %.1f s (cached on disk for the next runs)",
                          compiled, seconds)
