@@ -15,17 +15,108 @@ Results are IEEE double: no ``fastmath``, so a seed still fixes every number.
 
 from __future__ import annotations
 
+import logging
+import time
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+_KERNELS: list[Any] = []
+"""Every dispatcher :func:`kernel` made, in the order their modules were imported."""
+COMPILING = ("compiling kernels, once (about 30 s on a fresh clone; cached on disk "
+             "for the next runs)…")
+"""What the console says when the first kernel of a process is compiled, not loaded."""
+
+
+class _FirstCompile:
+    """Numba's ``numba:compile`` event fires only when a kernel is compiled (a cache miss), not
+    when it is loaded from disk: the first one says so on the console (issue 26: a first run
+    sat silent for 30 s); the total is logged at the end of the run (:func:`compile_seconds`)."""
+
+    def __init__(self) -> None:
+        self.said = False
+        self.seconds = 0.0
+        self.count = 0
+        self._t0 = 0.0
+        self._depth = 0
+
+    def on_start(self, event: Any) -> None:  # noqa: ARG002 - numba's listener interface
+        if not self.said:
+            self.said = True
+            logging.getLogger("bipedrl").info(COMPILING)
+        if self._depth == 0:
+            self._t0 = time.perf_counter()
+        self._depth += 1
+
+    def on_end(self, event: Any) -> None:  # noqa: ARG002
+        self._depth -= 1
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._t0
+            self.count += 1
+
+
+class _InLock:
+    """Wall seconds spent inside Numba's compiler lock: every compile and every load of a
+    cached kernel takes it (a call of a loaded kernel does not). The loop's clock leaves this
+    time out (:func:`kernel_seconds`), so ``loop_us_per_step`` is the loop's own cost, not the
+    ≈ 25 ms a kernel first called mid-run (P3's at the first touch-down, GARIC's at its first
+    tick) takes to load from disk, nor a first run's compiles (issue 26: a single run reported
+    970–1300 µs a step where the bench says ≈ 170)."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self._t0 = 0.0
+        self._depth = 0
+
+    def on_start(self, event: Any) -> None:  # noqa: ARG002 - numba's listener interface
+        if self._depth == 0:
+            self._t0 = time.perf_counter()
+        self._depth += 1
+
+    def on_end(self, event: Any) -> None:  # noqa: ARG002
+        self._depth -= 1
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._t0
+
+
+_FIRST: _FirstCompile | None = None
+_LOCK = _InLock()
+
+
+def _listen() -> None:
+    global _FIRST
+    if _FIRST is None:
+        from numba.core import event
+
+        _FIRST = _FirstCompile()
+        for kind, obj in (("numba:compile", _FIRST), ("numba:compiler_lock", _LOCK)):
+            listener = type("Listener", (event.Listener,), {
+                "on_start": lambda self, ev, o=obj: o.on_start(ev),
+                "on_end": lambda self, ev, o=obj: o.on_end(ev)})()
+            event.register(kind, listener)
+
+
+def kernel_seconds() -> float:
+    """Wall seconds this process has spent compiling kernels or loading them from the disk
+    cache so far (:class:`_InLock`)."""
+    return _LOCK.seconds
+
+
+def compile_seconds() -> tuple[int, float]:
+    """(kernels compiled, wall seconds spent compiling them) in this process so far (a kernel
+    compiled inside another's compile, e.g. an inlined helper, counts with it)."""
+    return (0, 0.0) if _FIRST is None else (_FIRST.count, _FIRST.seconds)
 
 
 def kernel(fn: F) -> F:
     """``numba.njit(cache=True)``: compiled on first call, cached on disk."""
     import numba
 
-    return cast(F, numba.njit(cache=True, nogil=True)(fn))
+    _listen()
+    d = numba.njit(cache=True, nogil=True)(fn)
+    _KERNELS.append(d)
+    return cast(F, d)
 
 
 def inline_kernel(fn: F) -> F:
@@ -34,7 +125,8 @@ def inline_kernel(fn: F) -> F:
     itself takes a few (the recorder's number formatting, called 167 times a row)."""
     import numba
 
+    _listen()
     return cast(F, numba.njit(cache=True, nogil=True, inline="always")(fn))
 
 
-__all__ = ["inline_kernel", "kernel"]
+__all__ = ["compile_seconds", "inline_kernel", "kernel", "kernel_seconds"]

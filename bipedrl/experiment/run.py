@@ -30,7 +30,7 @@ from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
 from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
 from bipedrl.interrupts import StopOnce
-from bipedrl.jit import kernel
+from bipedrl.jit import compile_seconds, kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
@@ -67,6 +67,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
+    compiled0 = compile_seconds()
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
     stop = StopOnce().install()  # a 2nd Ctrl-C / SIGTERM waits for summary.csv (issue 14)
     try:
@@ -144,6 +145,11 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                 log.error("run failed: %s", writer.error)
             log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
                      meta["wall_time_s"], end.loop_us)
+            compiled, seconds = (a - b for a, b in zip(compile_seconds(), compiled0,
+                                                       strict=True))
+            if compiled:
+                log.info("compiled %d kernels in %.1f s (cached on disk for the next runs)",
+                         compiled, seconds)
         finally:
             stop.restore()
     return writer.result()
