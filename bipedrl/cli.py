@@ -17,7 +17,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-USAGE = """usage: bipedrl <command> [args]
+USAGE = """usage: bipedrl <command> [args]   (bipedrl --version: the installed version)
 
 commands:
   run     [overrides] [-m] [--overwrite]
@@ -27,6 +27,16 @@ commands:
                                   bipedrl run -m experiment=stand seed=0,1
   report  RUN_DIR [...]      figures/*.png + report.md from run folders (or a multirun folder)
   bench   [--seconds S]      speed of each part of the control loop, printed and saved
+"""
+
+RUN_HELP = """bipedrl run [overrides] [-m] [--overwrite] [--config-dir DIR]
+
+  --overwrite       replace a named, non-empty run folder (hydra.run.dir / hydra.sweep.dir);
+                    only a bipedrl output folder is deleted
+  --config-dir DIR  add your own options: DIR/experiment/NAME.yaml (starting with
+                    '# @package _global_') runs as experiment=NAME; a name of a built-in
+                    option is refused
+Hydra's help follows.
 """
 
 GROUPS = ("robot", "contact", "terrain", "gait", "controller", "experiment")
@@ -53,9 +63,156 @@ def _schema_keys(path: list[str]) -> list[str]:
     return [f.name for f in dataclasses.fields(cls)]
 
 
+_VALUE_FLAGS = ("--config-dir", "-cd", "--config-path", "-cp", "--config-name", "-cn",
+                "--cfg", "-c", "--package", "-p", "--experimental-rerun")
+"""Hydra's flags that take the next argument as their value."""
+
+
+def _flag_values(args: list[str], *names: str) -> list[str]:
+    out = []
+    for i, a in enumerate(args):
+        for n in names:
+            if a == n and i + 1 < len(args):
+                out.append(args[i + 1])
+            elif a.startswith(n + "="):
+                out.append(a.split("=", 1)[1])
+    return out
+
+
+def _plain_overrides(args: list[str]) -> list[str]:
+    """The ``key=value`` arguments of ``args`` (not a flag, nor the value of one)."""
+    skip = {i + 1 for i, a in enumerate(args) if a in _VALUE_FLAGS}
+    return [a for i, a in enumerate(args) if "=" in a and not a.startswith("-")
+            and i not in skip]
+
+
+def user_config_dirs(args: list[str]) -> tuple[list[Path], list[str]]:
+    """(the user's config folders: ``--config-dir`` / ``-cd`` and the ``file://`` entries of
+    ``hydra.searchpath=[...]``; the override that adds the ``--config-dir`` ones to Hydra's
+    search path when composing here)."""
+    cdirs = [Path(d).expanduser().absolute() for d in _flag_values(args, "--config-dir", "-cd")]
+    dirs = list(cdirs)
+    for a in _plain_overrides(args):
+        if a.split("=", 1)[0].lstrip("+~") == "hydra.searchpath":
+            for item in a.split("=", 1)[1].strip("[]").split(","):
+                item = item.strip().strip("'\"")
+                if item.startswith("file://"):
+                    dirs.append(Path(item[len("file://"):]).expanduser().absolute())
+                elif item and "://" not in item:
+                    dirs.append(Path(item).expanduser().absolute())
+    extra = [f"hydra.searchpath=[{','.join(f'file://{d}' for d in cdirs)}]"] if cdirs else []
+    return dirs, extra
+
+
+def _package_header(path: Path) -> str | None:
+    """The ``# @package`` value at the head of a YAML file (Hydra reads it from the comments
+    before the first key), or None."""
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        text = line.strip()
+        if not text:
+            continue
+        if not text.startswith("#"):
+            return None
+        body = text.lstrip("#").strip()
+        if body.startswith("@package"):
+            return body[len("@package"):].strip()
+    return None
+
+
+def _defaults_of(data: object) -> list[tuple[str, str]]:
+    """(group, option) of the ``defaults`` list of a parsed YAML file (``override /g: x``,
+    ``/g: x`` and ``g: x`` entries)."""
+    out = []
+    items = data.get("defaults", []) if isinstance(data, dict) else []
+    for item in items if isinstance(items, list) else []:
+        if isinstance(item, dict):
+            for k, v in item.items():
+                g = str(k).removeprefix("override").strip().lstrip("/")
+                if isinstance(v, str):
+                    out.append((g, v))
+    return out
+
+
+def check_user_configs(dirs: list[Path], selected: list[tuple[str, str]]) -> None:
+    """One line (:class:`OverrideError`) naming the file for: a user config folder that is
+    not a folder or holds a file with the name of a built-in option or config (Hydra would
+    silently use the built-in one), and, for the user's files that ``selected`` (group, option)
+    picks (and their own defaults pick): a YAML syntax error, or a ``# @package`` header that
+    puts an experiment's keys anywhere but the root (or any file's keys outside the schema)."""
+    import yaml
+
+    from bipedrl.config import conf_dir, group_options
+
+    root_keys = set(_schema_keys([]))
+    for d in dirs:
+        if not d.is_dir():
+            raise OverrideError(f"--config-dir {d}: not a folder")
+        if d.resolve() == conf_dir().resolve():
+            continue
+        if (d / "config.yaml").is_file():
+            raise OverrideError(f"{d / 'config.yaml'}: has the name of bipedrl's primary config "
+                                f"({conf_dir() / 'config.yaml'}), which is used instead; "
+                                "rename it (a folder holds options: experiment/NAME.yaml, ...)")
+        for group in GROUPS:
+            for f in sorted((d / group).glob("*.yaml")):
+                if f.stem in group_options(group):
+                    raise OverrideError(
+                        f"{f}: has the name of the built-in {group} '{f.stem}' "
+                        f"({conf_dir() / group / f.name}), which Hydra would use instead; "
+                        "rename your file")
+    todo, seen = list(selected), set()
+    while todo:
+        group, option = todo.pop()
+        files = [d / group / f"{option}.yaml" for d in dirs if d.resolve() != conf_dir().resolve()]
+        for f in files:
+            if (group, option) in seen or not f.is_file():
+                continue
+            seen.add((group, option))
+            try:
+                data = yaml.safe_load(f.read_text(encoding="utf-8"))
+            except yaml.YAMLError as e:
+                mark = getattr(e, "problem_mark", None)
+                where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+                what = getattr(e, "problem", None) or str(e).splitlines()[0]
+                raise OverrideError(f"{f}: YAML syntax error{where}: {what}") from None
+            except (OSError, UnicodeDecodeError) as e:
+                raise OverrideError(f"{f}: cannot be read: {e}") from None
+            pkg = _package_header(f)
+            target = group if pkg in (None, "_group_", "_here_") else (
+                "" if pkg == "_global_" else pkg.replace("_group_", group))
+            if group == "experiment" and target != "":
+                raise OverrideError(f"{f}: an experiment file must start with "
+                                    f"'# @package _global_' (it has "
+                                    f"{repr('# @package ' + pkg) if pkg else 'no header'})")
+            head = target.split(".")[0]
+            if pkg is not None and head and head not in root_keys and head not in GROUPS:
+                raise OverrideError(f"{f}: '# @package {pkg}' puts its keys under '{target}', "
+                                    f"which is not a config key; valid: _global_, _group_ "
+                                    f"or one of {', '.join(sorted(root_keys))}")
+            todo += _defaults_of(data)
+
+
+def _parse_error(text: str, e: BaseException) -> str:
+    """Hydra's override syntax error for ``text`` in one line, every hint kept (the caret line
+    becomes the character it points at)."""
+    lines = [ln for ln in str(e).splitlines() if ln.strip()]
+    head = lines[0] if lines else type(e).__name__
+    parts = [head]
+    for ln in lines[1:]:
+        if set(ln.strip()) == {"^"}:
+            col = ln.index("^") - (len(head) - len(text))
+            if 0 <= col < len(text):
+                parts.append(f"at character {col + 1} ({text[col]!r}): quote a value that "
+                             "holds such characters (key='value')")
+        else:
+            parts.append(ln.strip())
+    return "; ".join(parts)
+
+
 def check_overrides(args: list[str]) -> list[str]:
-    """Raise :class:`OverrideError` (one line) for a bad override in ``args``; return the
-    task overrides with the first value of each sweep."""
+    """Raise :class:`OverrideError` (one line) for a bad override in ``args`` (or a bad file in
+    the user's config folders, :func:`check_user_configs`); return the task overrides with the
+    first value of each sweep."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -63,13 +220,21 @@ def check_overrides(args: list[str]) -> list[str]:
     from bipedrl.config import ConfigError, conf_dir, group_options, register, to_typed
 
     register()
-    plain = [a for a in args if "=" in a and not a.startswith("-")]
-    # drop the values of --cfg/--package/-c style flags
+    plain = _plain_overrides(args)  # not the values of --cfg/--package/--config-dir flags
+    dirs, search = user_config_dirs(args)
     parser = OverridesParser.create()
-    try:
-        parsed = parser.parse_overrides(plain)
-    except Exception as e:  # syntax error
-        raise OverrideError(f"cannot parse overrides: {str(e).splitlines()[0]}") from None
+    parsed = []
+    for text in plain:
+        try:
+            parsed += parser.parse_overrides([text])
+        except Exception as e:  # syntax error
+            raise OverrideError(f"cannot parse overrides: {_parse_error(text, e)}") from None
+    if dirs:
+        picked = [(ov.key_or_group, v) for ov, text in zip(parsed, plain, strict=True)
+                  if ov.key_or_group in GROUPS
+                  for v in (list(ov.sweep_string_iterator()) if ov.is_sweep_override()
+                            else [text.split("=", 1)[1]])]
+        check_user_configs(dirs, picked)
     base: list[str] = []
     variants: list[tuple[str, list[str]]] = []
     for ov, text in zip(parsed, plain, strict=True):
@@ -79,7 +244,8 @@ def check_overrides(args: list[str]) -> list[str]:
         values = list(ov.sweep_string_iterator()) if ov.is_sweep_override() else [
             text.split("=", 1)[1]]
         if key in GROUPS:
-            valid = group_options(key)
+            valid = sorted({*group_options(key),
+                            *(p.stem for d in dirs for p in (d / key).glob("*.yaml"))})
             for v in values:
                 if v not in valid:
                     raise OverrideError(f"{key}={v}: no such option; choose one of: "
@@ -96,7 +262,7 @@ def check_overrides(args: list[str]) -> list[str]:
     with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
         for combo in combos:
             try:
-                to_typed(compose(config_name="config", overrides=combo))
+                to_typed(compose(config_name="config", overrides=[*combo, *search]))
             except ConfigError as e:
                 raise OverrideError(str(e)) from None
             except Exception as e:
@@ -129,8 +295,8 @@ def _one_line(e: BaseException, combo: list[str]) -> str:
                     f"{', '.join(keys)}" if keys else ""
             return f"{ov}: unknown key '{parts[-1]}'{valid}"
         return f"{ov}: {msg}"
-    first = str(e).splitlines()[0]
-    return first if first else msg
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    return "; ".join(lines) if lines else msg  # one line, every part of it kept
 
 
 def _run(argv: list[str]) -> int:
@@ -144,11 +310,18 @@ def _run(argv: list[str]) -> int:
     argv = [a for a in argv if a != "--overwrite"]
     multirun = any(a in ("-m", "--multirun") for a in argv)
     folder: Path | None = None
-    if not any(a in ("--help", "-h", "--hydra-help", "--info") or a.startswith("--cfg")
-               or a == "-c" for a in argv):
+    helping = any(a in ("--help", "-h", "--hydra-help") for a in argv)
+    if helping:  # Hydra's help knows nothing of bipedrl's own flag
+        print(RUN_HELP)
+    # --cfg / --info print the config instead of running: checked, but no folder is claimed
+    printing = any(a in ("--info", "-c") or a.startswith("--cfg") for a in argv)
+    if not helping:
         try:
             base = check_overrides(argv)
-            argv, folder = rundir.claim_output(argv, base, multirun, overwrite, conf_dir())
+            if not printing:
+                _, search = user_config_dirs(argv)
+                argv, folder = rundir.claim_output(argv, [*base, *search], multirun,
+                                                   overwrite, conf_dir())
         except (OverrideError, rundir.RunDirError) as e:
             print(f"bipedrl run: error: {e}", file=sys.stderr)
             return 2
@@ -249,8 +422,20 @@ def _bench(argv: list[str]) -> int:
     return 0
 
 
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("bipedrl")
+    except metadata.PackageNotFoundError:  # run from a checkout that is not installed
+        return "unknown (not installed)"
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in ("--version", "-V"):
+        print(f"bipedrl {_version()}")
+        return 0
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(USAGE)
         return 0 if argv else 2

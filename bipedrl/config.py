@@ -326,6 +326,9 @@ class Config:
         if self.duration < 0 or (self.duration == 0 and self.gait.kind == "stand"):
             raise ConfigError(f"duration must be > 0 s (or 0 with a gait: its length), "
                               f"got {self.duration}")
+        if self.duration > 0 and round(self.duration / self.dt) < 1:  # issue 30 item 7
+            raise ConfigError(f"duration must be at least one control period (dt = {self.dt} "
+                              f"s), got {self.duration}: no step would be simulated")
         if self.episodes < 1:
             raise ConfigError(f"episodes must be >= 1, got {self.episodes}")
         _choice("plant", self.plant, ("biped", "toy", "none"))

@@ -1,43 +1,198 @@
-"""Plans are deterministic and take ~2 s: keep them on disk, keyed by what determines them.
+"""Plans are deterministic and take seconds to minutes: keep them on disk, keyed by what
+determines them.
 
-The key hashes the robot parameters, the gait config and the source of the code that plans
-(the gait package, the kinematic model and the URDF generator), so a change of either
-replans. ``BIPEDRL_CACHE=0`` disables the cache; ``BIPEDRL_CACHE_DIR`` moves it (default
-``~/.cache/bipedrl``).
+Where: ``$BIPEDRL_CACHE_DIR/gait/<key>.npz`` (``BIPEDRL_CACHE_DIR`` unset or empty:
+``~/.cache/bipedrl``); ``BIPEDRL_CACHE=0`` disables the cache (docs/cache.md).
+
+The key hashes the robot parameters, the gait config, the source of every bipedrl module the
+planner imports (found by following the imports of :mod:`bipedrl.gait.nominal`, not a hand
+list), the version of every other package those modules import (numpy, pinocchio, ...) and
+Python's, so a change of any of them replans.
+
+An entry holds its key and a SHA-256 of its arrays: a file that does not load, lacks a field,
+fails the checksum or holds another key (damaged by a kill or a full disk, or copied in) is
+named in one warning, replanned and replaced. A cache folder that cannot be read or written
+gives one warning and the run goes on without the cache.
 """
 
 from __future__ import annotations
 
+import ast
+import dataclasses
+import functools
 import hashlib
+import logging
 import os
+import sys
 from pathlib import Path
+
+import numpy as np
 
 from bipedrl.gait.config import GaitConfig
 from bipedrl.gait.nominal import NominalGait, plan
 from bipedrl.recording.gaitfile import load_gait, save_gait
 from bipedrl.robot.params import RobotParams
 
+log = logging.getLogger("bipedrl")
 _PKG = Path(__file__).resolve().parent.parent
-_SOURCES = (*sorted((_PKG / "gait").glob("*.py")), _PKG / "model" / "kinematics.py",
-            _PKG / "robot" / "urdf.py")
+PLANNER = "bipedrl.gait.nominal"
+FORMAT = "1"
+"""The entry's layout (key + checksum fields); part of the key."""
 
 
-def _key(params: RobotParams, cfg: GaitConfig) -> str:
+def _module_file(name: str) -> Path | None:
+    rel = Path(*name.split(".")[1:])
+    for p in (_PKG / rel / "__init__.py", (_PKG / rel).with_suffix(".py")):
+        if p.is_file():
+            return p
+    return None
+
+
+def _imports(path: Path, name: str) -> set[str]:
+    """Absolute names of the modules ``path`` (module ``name``) imports, at any depth of its
+    code (a function-level import counts: the planner may run it)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")
+                parts = parts[:len(parts) - node.level + 1]
+                base = ".".join([*parts, base] if base else parts)
+            out.add(base)
+            out.update(f"{base}.{a.name}" for a in node.names)  # a submodule imported by name
+    return out
+
+
+@functools.cache
+def planner_sources() -> tuple[tuple[Path, ...], tuple[str, ...]]:
+    """(the bipedrl source files the planner depends on, the other top-level packages they
+    import), following imports from :data:`PLANNER` and through each package's ``__init__``."""
+    files: dict[str, Path] = {}
+    external: set[str] = set()
+    todo = [PLANNER]
+    while todo:
+        name = todo.pop()
+        if name in files:
+            continue
+        top = name.split(".")[0]
+        if top != "bipedrl":
+            if top not in sys.stdlib_module_names and top != "__future__":
+                external.add(top)
+            continue
+        path = _module_file(name)
+        if path is None:  # a name imported from a module, not a module
+            continue
+        files[name] = path
+        parent = name.rpartition(".")[0]
+        if parent:
+            todo.append(parent)  # importing a.b runs a/__init__.py first
+        todo += sorted(_imports(path, name))
+    return tuple(sorted(files.values())), tuple(sorted(external))
+
+
+def _version(top: str) -> str:
+    from importlib import metadata
+
+    dists = metadata.packages_distributions().get(top, [])
+    versions = []
+    for d in sorted(set(dists)):
+        try:
+            versions.append(f"{d}=={metadata.version(d)}")
+        except metadata.PackageNotFoundError:
+            pass
+    if not versions:
+        mod = sys.modules.get(top)
+        versions.append(f"{top}=={getattr(mod, '__version__', '?')}")
+    return ",".join(versions)
+
+
+@functools.cache
+def _code_digest() -> bytes:
+    files, external = planner_sources()
+    h = hashlib.sha256(f"format {FORMAT}; python {sys.version_info[:3]}\n".encode())
+    for src in files:
+        h.update(str(src.relative_to(_PKG)).encode() + b"\0" + src.read_bytes())
+    for top in external:
+        h.update(_version(top).encode() + b"\n")
+    return h.digest()
+
+
+def cache_key(params: RobotParams, cfg: GaitConfig) -> str:
     h = hashlib.sha256(repr(params).encode() + repr(cfg).encode())
-    for src in _SOURCES:
-        h.update(src.read_bytes())
+    h.update(_code_digest())
     return h.hexdigest()[:20]
+
+
+def cache_dir() -> Path | None:
+    """The gait cache folder, or None when ``BIPEDRL_CACHE=0``."""
+    if os.environ.get("BIPEDRL_CACHE", "1") == "0":
+        return None
+    root = os.environ.get("BIPEDRL_CACHE_DIR") or str(Path.home() / ".cache" / "bipedrl")
+    return Path(root).expanduser() / "gait"
+
+
+def gait_digest(gait: NominalGait) -> str:
+    """SHA-256 of every field of ``gait`` (name, dtype, shape and bytes, in field order)."""
+    h = hashlib.sha256()
+    for f in dataclasses.fields(NominalGait):
+        a = np.ascontiguousarray(np.asarray(getattr(gait, f.name)))
+        h.update(f"{f.name}:{a.dtype.str}:{a.shape}\0".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+class DamagedEntry(Exception):
+    pass
+
+
+def load_entry(path: Path, key: str) -> NominalGait:
+    """The gait of the cache entry ``path``; :class:`DamagedEntry` (the reason) when it does
+    not load, lacks a field, holds another key or fails its checksum."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            names = set(z.files)
+            stored_key = str(z["cache_key"]) if "cache_key" in names else None
+            stored_sum = str(z["sha256"]) if "sha256" in names else None
+        gait = load_gait(path)
+    except Exception as e:  # BadZipFile, a pickled array (ValueError), a missing field, ...
+        raise DamagedEntry(f"does not load: {type(e).__name__}: {e}") from None
+    if stored_key != key or stored_sum is None:
+        raise DamagedEntry("not an entry of this key (a foreign or old file)")
+    if gait_digest(gait) != stored_sum:
+        raise DamagedEntry("checksum mismatch")
+    return gait
 
 
 def plan_cached(params: RobotParams, cfg: GaitConfig) -> NominalGait:
     """:func:`~bipedrl.gait.nominal.plan`, from the disk cache when the same plan was made."""
-    if os.environ.get("BIPEDRL_CACHE", "1") == "0":
+    folder = cache_dir()
+    if folder is None:
         return plan(params, cfg)
-    root = Path(os.environ.get("BIPEDRL_CACHE_DIR", Path.home() / ".cache" / "bipedrl"))
-    path = root / "gait" / f"{_key(params, cfg)}.npz"
-    if path.is_file():
-        return load_gait(path)
+    key = cache_key(params, cfg)
+    path = folder / f"{key}.npz"
+    try:
+        present = path.is_file()
+    except OSError as e:
+        log.warning("gait cache: %s cannot be read (%s); running without the cache", folder,
+                    e.strerror or e)
+        return plan(params, cfg)
+    if present:
+        try:
+            return load_entry(path, key)
+        except DamagedEntry as e:
+            log.warning("gait cache: %s is damaged (%s); replanning and replacing it", path,
+                        str(e).splitlines()[0] if str(e) else "")
     gait = plan(params, cfg)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    save_gait(gait, path, compress=False)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        save_gait(gait, path, compress=False, extra={"cache_key": key,
+                                                     "sha256": gait_digest(gait)})
+    except OSError as e:
+        log.warning("gait cache: %s cannot be written (%s); running without the cache",
+                    folder, e.strerror or e)
     return gait

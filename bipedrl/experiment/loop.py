@@ -66,7 +66,8 @@ class EpisodeEnd:
     steps: int
     """Control steps run."""
     loop_us: float
-    """µs of wall time per control step, after the first WARMUP steps (they load kernels)."""
+    """µs of wall time per control step, after the first WARMUP steps (they load kernels); nan
+    when no step ran after them."""
 
 
 def interrupt_inside(e: BaseException) -> bool:
@@ -150,8 +151,10 @@ class Loop:
             raise KeyboardInterrupt from e
         finally:
             # µs per step after the WARMUP steps, also when the episode was cut (k steps done)
+            # (empty when no step ran after them: a time per step would be invented)
             steps = end.steps if end.status == "fell" or k == n - 1 else k
-            self.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(steps - WARMUP, 1)
+            self.loop_us = (1e6 * (time.perf_counter() - t_loop) / (steps - WARMUP)
+                            if steps > WARMUP else math.nan)
         end.loop_us = self.loop_us
         agent.flush(end.steps)
         return end

@@ -27,7 +27,7 @@ from omegaconf import OmegaConf
 from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
-from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
+from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop, interrupt_inside
 from bipedrl.interrupts import StopOnce
 from bipedrl.jit import kernel
 from bipedrl.recording.balance import derive_balance
@@ -80,7 +80,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                            z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
                            zmp_error_limit=cfg.balance.zmp_error_limit,
                            body_urdf=plant.urdf_path,
-                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
+                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))),
+                           keep_steps=cfg.gait.kind != "stand")
     except BaseException as e:  # interrupted (or failed) while setting up: still a summary
         status = "interrupted" if interrupt_inside(e) else "error"
         try:
@@ -94,9 +95,9 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
         raise
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
-    agent = BipedAgent(built, writer)
-    loop = Loop(plant, agent, clock)
     learner = built.controller.P2.learner if built.controller.P2 is not None else None
+    agent = BipedAgent(built, writer, keep_episode=learner is not None)
+    loop = Loop(plant, agent, clock)
     learning: list[dict] = []
     per_step: list[dict] = []  # learning_steps.csv (walks)
     try:
@@ -128,6 +129,10 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         try:
             if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
                 end.loop_us = loop.loop_us
+            if end.status == "completed" and end.steps == 0:  # nothing ran: not a result
+                end.status = "error"
+                log.error("run failed: no control step was simulated (duration %g s, dt %g s)",
+                          cfg.duration, cfg.dt)
             if learner is not None:  # the learner's state and its curve, whatever ended it
                 try:
                     _save_learning(out, learner, learning, per_step)
@@ -213,8 +218,12 @@ class BipedAgent:
     """The biped's side of the loop: support detection, the controller, the metrics row with
     torque saturation, pushes, and the fall check."""
 
-    def __init__(self, b: Built, writer: RunWriter):
+    def __init__(self, b: Built, writer: RunWriter, keep_episode: bool = True):
+        """``keep_episode``: keep the episode's rows (:attr:`rows`, a learner's curve needs
+        them); otherwise only the FLUSH rows not yet handed to the writer are held, so the
+        memory does not grow with the run (issue 30)."""
         cfg = b.cfg
+        self.keep_episode = keep_episode
         self.b, self.writer = b, writer
         self.plant, self.ctrl, self.ref_src = b.plant, b.controller, b.reference
         self.lim = torque_limits(cfg)
@@ -237,7 +246,8 @@ class BipedAgent:
 
     def begin(self, ep: int, n: int) -> None:
         self.ep = ep
-        self.rows = np.full((n, N_METRICS), np.nan)
+        self.rows = np.full((n if self.keep_episode else min(n, FLUSH), N_METRICS), np.nan)
+        self.base = 0  # the step of rows[0]
         self.flushed = 0
         self.side = self.b.paper_side
         self.support = SupportDetector()
@@ -255,7 +265,7 @@ class BipedAgent:
         # dq_<i> = q − q_ref where the controller made one, the modification q_ref − q0 beside it
         tau_sat = np.empty(18)
         finite = _record_step(
-            self.rows[k], tau_sat, s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
+            self.rows[k - self.base], tau_sat, s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
             SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
             self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
             self.perms[self.side], ref.zmp0, s.corner_points, s.corner_forces, ref0.q0,
@@ -279,9 +289,13 @@ class BipedAgent:
         return bool(k % FALL_CHECK == 0 and self.contacts and plant.non_foot_contact())
 
     def flush(self, upto: int) -> None:
+        b = self.base
         if upto > self.flushed:  # COM and /tf: the writer derives them
-            self.writer.rows(self.rows[self.flushed:upto])
+            self.writer.rows(self.rows[self.flushed - b:upto - b])
         self.flushed = max(self.flushed, upto)
+        if not self.keep_episode and self.flushed == b + len(self.rows):  # all handed over:
+            self.base = self.flushed  # the buffer holds the next FLUSH steps, unwritten (nan)
+            self.rows.fill(np.nan)
 
 
 def _progress(cfg: Config, n: int, multirun: bool):

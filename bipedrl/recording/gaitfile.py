@@ -7,6 +7,7 @@ same way. No pickles: the file loads with ``allow_pickle=False``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 from pathlib import Path
@@ -17,15 +18,23 @@ import numpy as np
 from bipedrl.gait.nominal import NominalGait
 
 
-def save_gait(gait: NominalGait, path: str | Path, compress: bool = True) -> Path:
-    """Every field of ``gait`` into ``path`` (npz), written atomically (a temporary file
-    renamed into place: parallel sweep jobs never read half a file)."""
+def save_gait(gait: NominalGait, path: str | Path, compress: bool = True,
+              extra: dict[str, str] | None = None) -> Path:
+    """Every field of ``gait`` (and the strings ``extra``) into ``path`` (npz), written
+    atomically (a temporary file renamed into place: parallel sweep jobs never read half a
+    file; a failed write leaves no temporary file)."""
     path = Path(path)
     arrays: dict[str, Any] = {f.name: np.asarray(getattr(gait, f.name))
                               for f in dataclasses.fields(NominalGait)}
+    arrays.update({k: np.asarray(v) for k, v in (extra or {}).items()})
     tmp = path.with_name(path.stem + f".tmp{os.getpid()}.npz")
-    (np.savez_compressed if compress else np.savez)(tmp, **arrays)
-    os.replace(tmp, path)
+    try:
+        (np.savez_compressed if compress else np.savez)(tmp, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
     return path
 
 

@@ -217,6 +217,15 @@ def steps_from_rows(rows: np.ndarray) -> list[dict]:
                          lambda s: rows[:, COL["support"]] == SUPPORTS.index(s))
 
 
+def steps_from_columns(cols: dict[str, np.ndarray]) -> list[dict]:
+    """:func:`step_table` of the metric columns ``cols`` (name -> (n,) array: every column of
+    :data:`bipedrl.recording.summary.STEP_INPUTS`, phase and support as codes)."""
+    from bipedrl.recording.columns import PHASES, SUPPORTS
+
+    return _from_columns(lambda c: cols[c], lambda p: cols["phase"] == PHASES.index(p),
+                         lambda s: cols["support"] == SUPPORTS.index(s))
+
+
 def steps_from_frame(m) -> list[dict]:
     """:func:`step_table` of a ``metrics.csv`` DataFrame (phase and support as words)."""
     return _from_columns(lambda c: m[c].to_numpy(), lambda p: (m["phase"] == p).to_numpy(),

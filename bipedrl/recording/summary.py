@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from bipedrl.recording.columns import COL, N_METRICS, SUMMARY_COLUMNS
-from bipedrl.recording.steps import impact_summary, is_gait, steps_from_rows
+from bipedrl.recording.steps import impact_summary, is_gait
 
 META_KEYS = ("experiment", "controller", "contact", "seed", "status", "robot_mass_kg",
              "slope_x_deg", "slope_y_deg", "episodes", "fall_time_s", "wall_time_s",
@@ -19,43 +19,120 @@ META_KEYS = ("experiment", "controller", "contact", "seed", "status", "robot_mas
 
 def summarize(rows: np.ndarray, meta: dict[str, Any], dt: float) -> dict[str, Any]:
     """The summary row. ``rows`` (n, N_METRICS) with the balance columns filled; ``meta`` holds
-    :data:`META_KEYS`. A value that does not apply is nan (an empty CSV cell), never invented."""
-    nan = math.nan
-    out: dict[str, Any] = {c: nan for c in SUMMARY_COLUMNS}
-    out.update({k: meta.get(k, nan) for k in META_KEYS})
-    out["fell"] = meta.get("status") == "fell"
-    if not out["fell"]:
-        out["fall_time_s"] = nan
-    if len(rows) == 0:
-        out["duration_s"] = 0.0
+    :data:`META_KEYS`. A value that does not apply is nan (an empty CSV cell), never invented.
+    (:class:`SummaryAccumulator` of one batch: the writer hands it the rows batch by batch.)"""
+    acc = SummaryAccumulator()
+    acc.add(rows)
+    return acc.result(meta, dt)
+
+
+STEP_INPUTS = ("t", "fz_left", "fz_right",
+               *(f"corner_x_{s}_{k}" for s in ("left", "right") for k in range(1, 5)),
+               "zmp_err_x", "zmp_err_y", "in_safety_zone", "phase", "support")
+"""The metric columns :func:`~bipedrl.recording.steps.steps_from_columns` reads."""
+
+
+class SummaryAccumulator:
+    """:func:`summarize` of rows handed over batch by batch (issue 30: the writer kept every
+    row of the episode, ≈ 1.3 kB a step, to summarise it at the end).
+
+    Kept per row: the squared ZMP errors x and y of the rows that have one (16 bytes; their
+    mean is numpy's pairwise sum over the whole array, which only the whole array gives bit for
+    bit) and, with ``keep_steps`` (a gait), the :data:`STEP_INPUTS` columns of steps.csv
+    (120 bytes). Everything else is a count, an extremum, the last row or the last second
+    (fz_mean_last_s). The result is the same row, bit for bit, as :func:`summarize` of all
+    the rows."""
+
+    def __init__(self, keep_steps: bool = True):
+        self.keep_steps = keep_steps
+        self.n = 0
+        self.ex2: list[np.ndarray] = []
+        self.ey2: list[np.ndarray] = []
+        self.err_max: list[float] = []  # per batch
+        self.margin_min: list[float] = []  # per batch, where one is finite
+        self.in_z1 = 0
+        self.saturated = 0
+        self.last: np.ndarray | None = None
+        self.tail: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # (t, fz_l, fz_r)
+        self.gait = False
+        self.cols: dict[str, list[np.ndarray]] = {c: [] for c in STEP_INPUTS}
+        self._steps: list[dict] | None = None
+
+    def add(self, rows: np.ndarray) -> None:
+        """Take the rows (m, N_METRICS), balance columns filled, in time order."""
+        if len(rows) == 0:
+            return
+        C = COL
+        ex, ey = rows[:, C["zmp_err_x"]], rows[:, C["zmp_err_y"]]
+        ok = np.isfinite(ex) & np.isfinite(ey)
+        if ok.any():
+            self.ex2.append(ex[ok] ** 2)
+            self.ey2.append(ey[ok] ** 2)
+            self.err_max.append(float(np.max(np.hypot(ex[ok], ey[ok]))))
+        self.in_z1 += int(np.count_nonzero(rows[:, C["in_safety_zone"]] > 0.5))
+        margins = rows[:, C["zmp_margin"]]
+        if np.isfinite(margins).any():
+            self.margin_min.append(float(np.nanmin(margins)))
+        self.saturated += int(np.count_nonzero(rows[:, C["n_saturated"]] > 0))
+        self.last = rows[-1].copy()
+        t = rows[:, C["t"]].copy()
+        self.tail.append((t, rows[:, C["fz_left"]].copy(), rows[:, C["fz_right"]].copy()))
+        while self.tail[0][0][-1] < t[-1] - 1.0:  # older than the last second of any end
+            self.tail.pop(0)
+        self.gait = self.gait or is_gait(rows[:, C["phase"]])
+        if self.keep_steps:
+            for c, kept in self.cols.items():
+                kept.append(rows[:, C[c]].copy())
+        self.n += len(rows)
+        self._steps = None
+
+    def steps(self) -> list[dict] | None:
+        """The rows of steps.csv (a gait with ``keep_steps``), else None."""
+        if not (self.gait and self.keep_steps and self.n):
+            return None
+        if self._steps is None:
+            from bipedrl.recording.steps import steps_from_columns
+
+            self._steps = steps_from_columns({c: np.concatenate(v)
+                                              for c, v in self.cols.items()})
+        return self._steps
+
+    def result(self, meta: dict[str, Any], dt: float) -> dict[str, Any]:
+        """The summary row of the rows taken (see :func:`summarize`)."""
+        nan = math.nan
+        out: dict[str, Any] = {c: nan for c in SUMMARY_COLUMNS}
+        out.update({k: meta.get(k, nan) for k in META_KEYS})
+        out["fell"] = meta.get("status") == "fell"
+        if not out["fell"]:
+            out["fall_time_s"] = nan
+        if self.n == 0 or self.last is None:
+            out["duration_s"] = 0.0
+            return out
+        C = COL
+        last = self.last
+        out["duration_s"] = float(last[C["t"]] + dt)
+        if self.ex2:
+            out["zmp_err_rms_x"] = float(np.sqrt(np.mean(np.concatenate(self.ex2))))
+            out["zmp_err_rms_y"] = float(np.sqrt(np.mean(np.concatenate(self.ey2))))
+            out["zmp_err_max"] = max(self.err_max)
+        out["safety_zone_fraction"] = self.in_z1 / self.n
+        if self.margin_min:
+            out["min_zmp_margin"] = min(self.margin_min)
+        b = C["dq_1"]
+        out["dq_rms_final"] = float(np.sqrt(np.mean(last[b: b + 54: 3] ** 2)))
+        out["dqd_rms_final"] = float(np.sqrt(np.mean(last[b + 1: b + 54: 3] ** 2)))
+        out["saturated_fraction"] = self.saturated / self.n
+        t = np.concatenate([x[0] for x in self.tail])
+        last_s = t >= t[-1] - 1.0 + 1e-9
+        fz_l = np.concatenate([x[1] for x in self.tail])
+        fz_r = np.concatenate([x[2] for x in self.tail])
+        out["fz_mean_last_s"] = float(np.mean(fz_l[last_s] + fz_r[last_s]))
+        steps = self.steps()
+        if steps is not None:  # one definition with steps.csv and the figures
+            out["impact_peak_fz"], out["impact_zmp_recovery_s"] = impact_summary(steps)
+        wall = meta.get("wall_time_s", nan)
+        out["real_time_factor"] = out["duration_s"] / wall if wall and wall > 0 else nan
         return out
-    C = COL
-    t = rows[:, C["t"]]
-    out["duration_s"] = float(t[-1] + dt)
-    ex, ey = rows[:, C["zmp_err_x"]], rows[:, C["zmp_err_y"]]
-    ok = np.isfinite(ex) & np.isfinite(ey)
-    if ok.any():
-        out["zmp_err_rms_x"] = float(np.sqrt(np.mean(ex[ok] ** 2)))
-        out["zmp_err_rms_y"] = float(np.sqrt(np.mean(ey[ok] ** 2)))
-        out["zmp_err_max"] = float(np.max(np.hypot(ex[ok], ey[ok])))
-    out["safety_zone_fraction"] = float(np.mean(rows[:, C["in_safety_zone"]] > 0.5))
-    margins = rows[:, C["zmp_margin"]]
-    if np.isfinite(margins).any():
-        out["min_zmp_margin"] = float(np.nanmin(margins))
-    last = rows[-1]
-    b = C["dq_1"]
-    out["dq_rms_final"] = float(np.sqrt(np.mean(last[b: b + 54: 3] ** 2)))
-    out["dqd_rms_final"] = float(np.sqrt(np.mean(last[b + 1: b + 54: 3] ** 2)))
-    out["saturated_fraction"] = float(np.mean(rows[:, C["n_saturated"]] > 0))
-    last_s = t >= t[-1] - 1.0 + 1e-9
-    out["fz_mean_last_s"] = float(np.mean(rows[last_s, C["fz_left"]]
-                                          + rows[last_s, C["fz_right"]]))
-    if is_gait(rows[:, C["phase"]]):  # one definition with steps.csv and the figures
-        peak, back = impact_summary(steps_from_rows(rows))
-        out["impact_peak_fz"], out["impact_zmp_recovery_s"] = peak, back
-    wall = meta.get("wall_time_s", nan)
-    out["real_time_factor"] = out["duration_s"] / wall if wall and wall > 0 else nan
-    return out
 
 
 def learning_row(ep: int, status: str, rows: np.ndarray,

@@ -55,8 +55,8 @@ import pandas as pd
 
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, METRIC_COLUMNS, PHASES, SUMMARY_COLUMNS, SUPPORTS
-from bipedrl.recording.steps import STEP_COLUMNS, is_gait, steps_from_rows
-from bipedrl.recording.summary import summarize
+from bipedrl.recording.steps import STEP_COLUMNS
+from bipedrl.recording.summary import SummaryAccumulator, summarize
 from bipedrl.recording.text import NSEC, NUMBER, SEC, WORD, RowFormat, Slot
 from bipedrl.robot.joints import URDF_JOINTS
 
@@ -174,13 +174,15 @@ class _Sink:
 
     def __init__(self, out_dir: str, config_yaml: str, scene: dict[str, Any] | None,
                  link_names: list[str], write_mcap: bool, z1_margin: float, dt: float,
-                 zmp_error_limit: float, body_urdf: str | None = None, tf_every: int = 10):
+                 zmp_error_limit: float, body_urdf: str | None = None, tf_every: int = 10,
+                 keep_steps: bool = True):
         self.out = Path(out_dir)
         self.z1_margin = z1_margin
         self.zmp_error_limit = zmp_error_limit
         self.dt = dt
         self.episode = -1
-        self.episode_rows: list[np.ndarray] = []  # batches of the current episode (summary)
+        self.keep_steps = keep_steps
+        self.episode_summary = SummaryAccumulator(keep_steps)  # the current episode's
         self.kin = None
         self.tf_every = tf_every
         if body_urdf is not None:  # COM and /tf from the recorded base pose and joints
@@ -236,8 +238,8 @@ class _Sink:
             self._body(batch)
         ep = int(batch[-1, COL["episode"]])
         if ep != self.episode:
-            self.episode, self.episode_rows = ep, []
-        self.episode_rows.append(batch[batch[:, COL["episode"]] == ep])
+            self.episode, self.episode_summary = ep, SummaryAccumulator(self.keep_steps)
+        self.episode_summary.add(batch[batch[:, COL["episode"]] == ep])
         text, _ = self.csv_format.render(batch)
         with _io(self.csv_path):
             self.csv.write(text)
@@ -312,16 +314,19 @@ class _Sink:
             raise first
         if meta is None:
             return None
-        rows = (np.concatenate(self.episode_rows) if self.episode_rows
-                else np.zeros((0, len(METRIC_COLUMNS))))
-        row = summarize(rows, meta, self.dt)
+        acc = self.episode_summary
+        row = acc.result(meta, self.dt)
         with _io(self.out / "summary.csv"):
             pd.DataFrame([row], columns=SUMMARY_COLUMNS).to_csv(self.out / "summary.csv",
                                                                 index=False)
-        if len(rows) and is_gait(rows[:, COL["phase"]]):  # one row per touch-down
+        steps = acc.steps()
+        if steps is not None:  # a gait: one row per touch-down
             with _io(self.out / "steps.csv"):
-                pd.DataFrame(steps_from_rows(rows), columns=STEP_COLUMNS).to_csv(
-                    self.out / "steps.csv", index=False)
+                pd.DataFrame(steps, columns=STEP_COLUMNS).to_csv(self.out / "steps.csv",
+                                                                 index=False)
+        elif acc.gait:
+            log.warning("%s: not written (the writer was told the run has no gait)",
+                        self.out / "steps.csv")
         return row
 
     def _close_csv(self) -> None:
@@ -446,11 +451,14 @@ class RunWriter:
                  scene: dict[str, Any] | None = None, write_mcap: bool = True,
                  in_process: bool = False, z1_margin: float = 0.025, dt: float = 0.001,
                  zmp_error_limit: float = 0.02, body_urdf: str | Path | None = None,
-                 tf_every: int = 10):
+                 tf_every: int = 10, keep_steps: bool = True):
         """``body_urdf``: the plant's URDF; the writer then fills the COM columns and writes
-        /tf itself from the rows' base pose and joint angles (``tf_every`` steps apart)."""
+        /tf itself from the rows' base pose and joint angles (``tf_every`` steps apart).
+        ``keep_steps``: the run may have a gait (steps.csv); False keeps the writer's memory
+        at 16 bytes a step (:class:`~bipedrl.recording.summary.SummaryAccumulator`)."""
         args = (str(out_dir), config_yaml, scene, link_names, write_mcap, z1_margin, dt,
-                zmp_error_limit, None if body_urdf is None else str(body_urdf), tf_every)
+                zmp_error_limit, None if body_urdf is None else str(body_urdf), tf_every,
+                keep_steps)
         self.out = Path(out_dir)
         self.dt = dt
         self.error: str | None = None
