@@ -168,11 +168,24 @@ def load_entry(path: Path, key: str) -> NominalGait:
     return gait
 
 
+def _plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
+    """:func:`plan` with its full-body passes as a progress bar on a terminal (a 100-step walk
+    plans for more than a minute)."""
+    if not sys.stderr.isatty():
+        return plan(params, cfg)
+    from tqdm import tqdm
+
+    steps = f"{cfg.n_steps}-step walk" if cfg.kind == "walk" else cfg.kind
+    with tqdm(total=cfg.refine_iterations + 1, desc=f"planning the gait ({steps})",
+              unit="pass", leave=False) as bar:
+        return plan(params, cfg, progress=lambda done, total: bar.update(done - bar.n))
+
+
 def plan_cached(params: RobotParams, cfg: GaitConfig) -> NominalGait:
     """:func:`~bipedrl.gait.nominal.plan`, from the disk cache when the same plan was made."""
     folder = cache_dir()
     if folder is None:
-        return plan(params, cfg)
+        return _plan(params, cfg)
     key = cache_key(params, cfg)
     path = folder / f"{key}.npz"
     try:
@@ -180,14 +193,14 @@ def plan_cached(params: RobotParams, cfg: GaitConfig) -> NominalGait:
     except OSError as e:
         log.warning("gait cache: %s cannot be read (%s); running without the cache", folder,
                     e.strerror or e)
-        return plan(params, cfg)
+        return _plan(params, cfg)
     if present:
         try:
             return load_entry(path, key)
         except DamagedEntry as e:
             log.warning("gait cache: %s is damaged (%s); replanning and replacing it", path,
                         str(e).splitlines()[0] if str(e) else "")
-    gait = plan(params, cfg)
+    gait = _plan(params, cfg)
     try:
         folder.mkdir(parents=True, exist_ok=True)
         save_gait(gait, path, compress=False, extra={"cache_key": key,

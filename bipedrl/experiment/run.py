@@ -100,9 +100,18 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     loop = Loop(plant, agent, clock)
     learning: list[dict] = []
     per_step: list[dict] = []  # learning_steps.csv (walks)
+    episodes = None
+    if cfg.episodes > 1 and _show_progress(cfg, multirun, cfg.episodes * (
+            cfg.duration or built.reference.duration)):
+        from tqdm import tqdm
+
+        episodes = tqdm(total=cfg.episodes, desc=f"{cfg.name} episodes", unit="episode",
+                        leave=False, position=0)
     try:
         for ep in range(cfg.episodes):
             end = _episode(built, agent, loop, ep, multirun)
+            if episodes is not None:
+                episodes.update(1)
             if learner is not None:
                 row, steps = _learning(cfg, agent, ep, end)
                 learning.append(row)
@@ -126,6 +135,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             raise
         end.status = "interrupted"
     finally:
+        if episodes is not None:
+            episodes.close()
         try:
             if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
                 end.loop_us = loop.loop_us
@@ -185,7 +196,7 @@ def _episode(b: Built, agent: BipedAgent, loop: Loop, ep: int, multirun: bool) -
     b.reset()
     b.controller.reset_episode()
     agent.begin(ep, n)
-    bar = _progress(cfg, n, multirun)
+    bar = _progress(cfg, n, multirun, position=1 if cfg.episodes > 1 else 0)
     loop.progress = bar.update if bar is not None else None
     try:
         end = loop.episode(n)
@@ -298,15 +309,41 @@ class BipedAgent:
             self.rows.fill(np.nan)
 
 
-def _progress(cfg: Config, n: int, multirun: bool):
+def _show_progress(cfg: Config, multirun: bool, seconds: float) -> bool:
+    """recording.progress: ``on``, ``off``, or ``auto``: on a terminal, not in a sweep, for
+    work of at least 2 s simulated (a few seconds of wall time)."""
     mode = cfg.recording.progress
-    show = mode == "on" or (mode == "auto" and not multirun and sys.stderr.isatty()
-                            and n * cfg.dt >= 2.0)
-    if not show:
-        return None
-    from tqdm import tqdm
+    return mode == "on" or (mode == "auto" and not multirun and sys.stderr.isatty()
+                            and seconds >= 2.0)
 
-    return tqdm(total=n, unit="step", desc=cfg.name, leave=False)
+
+class SimBar:
+    """The progress of an episode in simulated seconds, with the real-time factor (tqdm);
+    ``update`` takes control steps, as the loop counts them."""
+
+    def __init__(self, n: int, dt: float, desc: str, position: int = 0):
+        from tqdm import tqdm
+
+        self.dt = dt
+        self.t0 = time.perf_counter()
+        self.bar = tqdm(total=round(n * dt, 3), unit="s", desc=desc, leave=False,
+                        position=position, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+                        "{n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}{postfix}]")
+
+    def update(self, steps: int) -> None:
+        self.bar.update(steps * self.dt)
+        wall = time.perf_counter() - self.t0
+        if wall > 0:
+            self.bar.set_postfix_str(f"{self.bar.n / wall:.2f}× real time", refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _progress(cfg: Config, n: int, multirun: bool, position: int = 0) -> SimBar | None:
+    if not _show_progress(cfg, multirun, n * cfg.dt):
+        return None
+    return SimBar(n, cfg.dt, cfg.name, position)
 
 
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]

@@ -20,6 +20,7 @@ boundaries, where the swing foot may touch down with a velocity jump).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -164,8 +165,11 @@ def _standing(params: RobotParams, cfg: GaitConfig, body: BodyModel) -> tuple[fl
     return z, off, rho
 
 
-def plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
-    """The nominal gait for ``cfg`` (a half-step window of a steady walk, or a walk)."""
+def plan(params: RobotParams, cfg: GaitConfig,
+         progress: Callable[[int, int], None] | None = None) -> NominalGait:
+    """The nominal gait for ``cfg`` (a half-step window of a steady walk, or a walk).
+    ``progress(done, total)`` is called after each full-body pass (there are
+    ``cfg.refine_iterations + 1``)."""
     if cfg.kind == "stand":
         raise ValueError("gait.kind='stand' has no planned motion; use a posture instead")
     if cfg.kind == "walk":
@@ -195,6 +199,8 @@ def plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
                           body.v_full(mot["base_acc"], mot["ddq"]))
         zmp = zmp_from_wrench(W)
         rms.append(np.sqrt(np.mean((zmp - pref) ** 2, axis=0)))
+        if progress is not None:
+            progress(it + 1, cfg.refine_iterations + 1)
         if it == cfg.refine_iterations:
             break
         e_p = zmp[::ratio] - pref_p  # (n_p + 1, 2)

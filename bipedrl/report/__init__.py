@@ -44,7 +44,9 @@ from bipedrl.report.load import (
     RunInput,
     inspect_run,
     publish,
+    remove_stale_staging,
     stage,
+    unfinished_run,
 )
 from bipedrl.report.tables import comparison_table, markdown_summary
 
@@ -64,10 +66,14 @@ def make_report(folder: str | Path) -> list[Path]:
     :class:`ReportError` (one line) for one that cannot be reported; then figures/ and
     report.md are as they were (see :mod:`bipedrl.report.load`)."""
     folder = Path(folder)
+    remove_stale_staging(folder)
     sweep = not (folder / "summary.csv").exists()
     if sweep:
         jobs = _jobs(folder)
         if not jobs:
+            why = unfinished_run(folder)
+            if why is not None:
+                raise ReportError(why)
             raise FileNotFoundError(f"{folder}: neither a run folder (summary.csv) nor a sweep")
         runs = [inspect_run(j, require_summary=False) for j in jobs]
     else:
@@ -81,6 +87,8 @@ def make_report(folder: str | Path) -> list[Path]:
     except ReportError:
         raise
     except Exception as e:
+        if _interrupted(e):  # Ctrl-C inside matplotlib's writer, which then failed itself
+            raise KeyboardInterrupt from e
         text = str(e).strip().splitlines()
         cause = f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
         raise ReportError(f"{folder}: the report could not be drawn ({cause}); figures/ and "
@@ -88,6 +96,18 @@ def make_report(folder: str | Path) -> list[Path]:
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return [*(folder / "figures" / f.name for f in figs), folder / "report.md"]
+
+
+def _interrupted(e: BaseException) -> bool:
+    """Whether ``e`` was raised while handling (or because of) a KeyboardInterrupt."""
+    seen: set[int] = set()
+    x: BaseException | None = e
+    while x is not None and id(x) not in seen:
+        if isinstance(x, KeyboardInterrupt):
+            return True
+        seen.add(id(x))
+        x = x.__cause__ or x.__context__
+    return False
 
 
 def _draw(runs: list[RunInput], staging: Path, sweep: bool) -> list[Path]:

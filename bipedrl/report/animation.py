@@ -1,8 +1,8 @@
 """A run you can watch: the stick figure from the recorded pose (``/tf`` of ``log.mcap``) with
 the ZMP, the support polygon, the safety zone Z1 and the ground, as in Fig. 6.
 
-``bipedrl report`` writes ``figures/animation.gif`` (matplotlib's PillowWriter, real time at
-:data:`FPS` frames per second) and, at every measured touch-down of
+``bipedrl report`` writes ``figures/animation.gif`` (blitted frames saved by Pillow, real time
+at :data:`FPS` frames per second) and, at every measured touch-down of
 :mod:`bipedrl.recording.steps`, the frame of the first /tf sample at or after it (/tf is
 recorded every ``recording.tf_period``, 10 ms) as ``figures/anim_touchdown_<k>.png``.
 Three views: side (x–z), front (y–z), top (x–y). Left limbs blue, right red; the ZMP a black
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -33,6 +34,10 @@ FPS = 20
 """Frames per second of the GIF (played in real time: one frame per 1/FPS s of the run)."""
 MAX_FRAMES = 400
 """At most this many GIF frames (longer runs are played faster, said in the title)."""
+GIF_DPI = 70
+"""Resolution of the GIF: 13 × 5.6 in at 70 dpi, 910 × 392 pixels."""
+TOUCHDOWN_DPI = 90
+"""Resolution of the touch-down frames (PNG)."""
 
 
 def ground_normal(slope_x_deg: float, slope_y_deg: float) -> np.ndarray:
@@ -122,6 +127,12 @@ class StickScene:
         self.text = fig.suptitle(title)
         fig.subplots_adjust(top=0.84, bottom=0.14, left=0.05, right=0.98, wspace=0.25)
 
+    def moving(self) -> list:
+        """Every artist :meth:`draw` changes (blitted over a fixed background)."""
+        return [*(ln for ln, *_ in self.lines), self.ground_f, self.poly_s, self.poly_f,
+                self.zmp_s, self.zmp_f, self.poly_t, self.z1_t, *self.feet_t, self.trail_t,
+                self.zmp_t, self.zmp0_t, self.text]
+
     def draw(self, k: int) -> None:
         """Move every artist to /tf sample ``k``."""
         for ln, a, b, axes in self.lines:
@@ -169,8 +180,6 @@ class StickScene:
 def run_animation(folder: Path, m: pd.DataFrame, cfg: dict, label: str) -> list[Path]:
     """Write the GIF and the touch-down frames of a run folder; returns their paths (none when
     the folder has no /tf)."""
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
     from bipedrl.recording.steps import steps_from_frame
     from bipedrl.report.gait_figures import tf_links, with_extras
     from bipedrl.robot.params import RobotParams
@@ -196,16 +205,79 @@ def run_animation(folder: Path, m: pd.DataFrame, cfg: dict, label: str) -> list[
     scene = StickScene(links, t, m, normal, z1, title)
     figs = folder / "figures"
     figs.mkdir(parents=True, exist_ok=True)
-    out = []
-    for s in steps_from_frame(m):  # the frame at each measured touch-down
-        # the first /tf sample at or after the touch-down: the frame shows the foot in contact
-        k = int(min(np.searchsorted(t, s["t_touchdown_s"] - 1e-9), len(t) - 1))
-        scene.draw(k)
-        path = figs / f"anim_touchdown_{s['step']:02d}.png"
-        scene.fig.savefig(path, dpi=90)
-        out.append(path)
-    anim = FuncAnimation(scene.fig, scene.draw, frames=range(0, len(t), step), blit=False)
+    tds = steps_from_frame(m)
+    # the frame at each measured touch-down: the first /tf sample at or after it (the frame
+    # shows the foot in contact)
+    at = [int(min(np.searchsorted(t, s["t_touchdown_s"] - 1e-9), len(t) - 1)) for s in tds]
+    out = [figs / f"anim_touchdown_{s['step']:02d}.png" for s in tds]
     gif = figs / "animation.gif"
-    anim.save(gif, writer=PillowWriter(fps=FPS), dpi=70)
-    plt.close(scene.fig)
+    try:
+        for path, image in zip(out, blitted(scene, at, TOUCHDOWN_DPI), strict=True):
+            image.save(path, format="PNG")
+        write_gif(scene, range(0, len(t), step), gif)
+    finally:
+        plt.close(scene.fig)
     return [gif, *out]
+
+
+def blitted(scene: StickScene, frames, dpi: float):
+    """RGB images (PIL) of ``scene`` at the /tf samples ``frames``, at ``dpi``. Blitting: the
+    axes, ticks and labels are drawn once; each frame redraws only the moving artists over
+    that background (≈ 40× faster than a full draw per frame)."""
+    from PIL import Image
+
+    fig = scene.fig
+    fig.set_dpi(dpi)
+    moving = scene.moving()
+    for art in moving:
+        art.set_animated(True)
+    try:
+        fig.canvas.draw()  # the background: everything but the moving artists
+        canvas: Any = fig.canvas
+        background = canvas.copy_from_bbox(fig.bbox)
+        for k in frames:
+            canvas.restore_region(background)
+            scene.draw(k)
+            for art in moving:
+                fig.draw_artist(art)
+            yield Image.frombuffer("RGBA", canvas.get_width_height(),
+                                   bytes(canvas.buffer_rgba()), "raw", "RGBA", 0,
+                                   1).convert("RGB")
+    finally:
+        for art in moving:
+            art.set_animated(False)
+
+
+def write_gif(scene: StickScene, frames: range, path: Path) -> None:
+    """The GIF of ``scene`` at the /tf samples ``frames`` (:func:`blitted`, at
+    :data:`GIF_DPI`), played at :data:`FPS`: a 10-step walk's 265 frames in seconds, not
+    minutes. Frames share one palette (the first frame's, 64 colours). Written to a temporary
+    file renamed into place; progress through tqdm on a terminal."""
+    import os
+    import sys
+
+    from PIL import Image
+    from tqdm import tqdm
+
+    images: list = []
+    palette = None
+    bar = tqdm(total=len(frames), desc="animation.gif", unit="frame", leave=False,
+               disable=not sys.stderr.isatty())
+    try:
+        for rgb in blitted(scene, frames, GIF_DPI):
+            if palette is None:
+                palette = rgb.quantize(colors=64, method=Image.Quantize.MEDIANCUT)
+                images.append(palette)
+            else:
+                images.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
+            bar.update(1)
+    finally:
+        bar.close()
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=int(round(1000 / FPS)), loop=0, optimize=False)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()

@@ -236,11 +236,31 @@ def run_figures(folder: Path) -> list[Path]:
     cfg = _config(folder)
     figs = folder / "figures"
     label = _label(folder)
+    bar = _progress(label)
+    try:
+        return _run_figures(folder, m, s, cfg, figs, label, bar)
+    finally:
+        bar.close()
+
+
+def _progress(label: str):
+    """A count of the figures drawn, on a terminal (tqdm; the GIF has its own bar)."""
+    import sys
+
+    from tqdm import tqdm
+
+    return tqdm(desc=f"report {label}", unit="figure", leave=False,
+                disable=not sys.stderr.isatty())
+
+
+def _run_figures(folder: Path, m: pd.DataFrame, s: pd.Series, cfg: dict, figs: Path,
+                 label: str, bar) -> list[Path]:
     out = [
         joints_figure(m, figs / "joints.png", label),
         sole_forces_figure(m, figs / "sole_forces.png", float(s["robot_mass_kg"]), label),
         zmp_figure(m, figs / "zmp.png", label),
     ]
+    bar.update(len(out))
     if (folder / "nominal.npz").is_file():
         return out + nominal_figures(folder, m, cfg)
     if (m["phase"] != "stand").any():
@@ -264,8 +284,11 @@ def run_figures(folder: Path) -> list[Path]:
         stick = real_stick_figure(folder, label)
         if stick is not None:
             out.append(stick)
+        bar.update(len(out) - bar.n)
     out += _learning(folder, m)
+    bar.update(len(out) - bar.n)
     out += _animation(folder, m, cfg, label)
+    bar.update(len(out) - bar.n)
     return out
 
 

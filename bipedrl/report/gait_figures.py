@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import matplotlib
@@ -174,7 +175,22 @@ def fig07_nominal(t: np.ndarray, q_paper: np.ndarray, dq_paper: np.ndarray,
 def tf_links(mcap_path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray],
                                                dict[str, np.ndarray]]:
     """Times (N,) s, positions name -> (N, 3) m and quaternions name -> (N, 4) x, y, z, w of
-    every ``/tf`` frame of a run's ``log.mcap`` (world frame)."""
+    every ``/tf`` frame of a run's ``log.mcap`` (world frame). The last file's frames are
+    kept (the report's stick figure and its animation read the same file: decoded once)."""
+    st = os.stat(mcap_path)
+    key = (str(Path(mcap_path).resolve()), st.st_mtime_ns, st.st_size)
+    if _TF_CACHE.get("key") != key:
+        _TF_CACHE.clear()
+        _TF_CACHE.update(key=key, value=_read_tf(mcap_path))
+    t, P, Q = _TF_CACHE["value"]
+    return t.copy(), {n: v.copy() for n, v in P.items()}, {n: v.copy() for n, v in Q.items()}
+
+
+_TF_CACHE: dict = {}
+
+
+def _read_tf(mcap_path: str | Path) -> tuple[np.ndarray, dict[str, np.ndarray],
+                                             dict[str, np.ndarray]]:
     from bipedrl.recording.reader import read_topic
 
     df = read_topic(mcap_path, "/tf")

@@ -21,6 +21,7 @@ figures and report.md as they were, never half a folder.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import shutil
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ import pandas as pd
 
 from bipedrl.recording.reader import is_finished
 
+log = logging.getLogger("bipedrl")
 FINISHED = ("completed",)
 """Statuses averaged in "Comparison over seeds"; every other run is listed on its own."""
 
@@ -162,9 +164,55 @@ def inspect_run(folder: Path, require_summary: bool) -> RunInput:
             raise
         run.problem = str(e).split(": ", 1)[1]
         return run
+    from bipedrl.recording.columns import SUMMARY_COLUMNS
+
+    missing = [c for c in SUMMARY_COLUMNS if c not in run.summary.index]
+    if missing:  # an older or edited summary.csv: its tables have blanks there
+        text = (f"`summary.csv` lacks the column(s) {', '.join(missing)}: blank in the "
+                "tables")
+        run.warnings.append(text)
+        log.warning("%s: %s", folder / "summary.csv", text.replace("`", ""))
     _check_metrics(run)
     _check_mcap(run)
     return run
+
+
+def unfinished_run(folder: Path) -> str | None:
+    """Why ``folder`` is a run folder without summary.csv (a run still going, or one killed
+    before its end), or None when it does not look like a run folder."""
+    import time
+
+    if (folder / "multirun.yaml").exists() or not any(
+            (folder / n).exists() for n in (".hydra", "metrics.csv", "bipedrl.log")):
+        return None
+    stamps = [p.stat().st_mtime for p in (folder / "metrics.csv", folder / "log.mcap",
+                                          folder / "bipedrl.log") if p.exists()]
+    age = time.time() - max(stamps) if stamps else None
+    if age is not None and age < 60:
+        return (f"{folder}: the run is still running (no summary.csv yet; its files were "
+                f"written {age:.0f} s ago); report it when it has ended")
+    return (f"{folder}: a run folder without summary.csv: still running, or stopped before "
+            "its end (killed)")
+
+
+def remove_stale_staging(folder: Path) -> list[Path]:
+    """Delete the staging folders of reports whose process is gone (a SIGKILLed report
+    leaves ``.report-staging-<pid>/``); returns them."""
+    gone = []
+    for p in folder.glob(f"{STAGING_PREFIX}*"):
+        pid_text = p.name[len(STAGING_PREFIX):]
+        if not pid_text.isdigit() or int(pid_text) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+            continue  # that report is still drawing
+        except ProcessLookupError:
+            pass
+        except PermissionError:  # another user's live process
+            continue
+        shutil.rmtree(p, ignore_errors=True)
+        gone.append(p)
+    return gone
 
 
 def stage(run: RunInput, into: Path) -> Path:
