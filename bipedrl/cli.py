@@ -86,22 +86,28 @@ def _plain_overrides(args: list[str]) -> list[str]:
             and i not in skip]
 
 
-def user_config_dirs(args: list[str]) -> tuple[list[Path], list[str]]:
+def user_config_dirs(args: list[str], given: bool = True) -> tuple[list[Path], list[str]]:
     """(the user's config folders: ``--config-dir`` / ``-cd`` and the ``file://`` entries of
-    ``hydra.searchpath=[...]``; the override that adds the ``--config-dir`` ones to Hydra's
-    search path when composing here)."""
+    ``hydra.searchpath=[...]``; the override that puts them on Hydra's search path when
+    composing here: all of them, or with ``given=False`` only the ``--config-dir`` ones and
+    only when no ``hydra.searchpath`` was given, which the caller passes on itself)."""
     cdirs = [Path(d).expanduser().absolute() for d in _flag_values(args, "--config-dir", "-cd")]
     dirs = list(cdirs)
+    entries: list[str] = []
     for a in _plain_overrides(args):
         if a.split("=", 1)[0].lstrip("+~") == "hydra.searchpath":
             for item in a.split("=", 1)[1].strip("[]").split(","):
                 item = item.strip().strip("'\"")
+                entries.append(item)
                 if item.startswith("file://"):
                     dirs.append(Path(item[len("file://"):]).expanduser().absolute())
                 elif item and "://" not in item:
                     dirs.append(Path(item).expanduser().absolute())
-    extra = [f"hydra.searchpath=[{','.join(f'file://{d}' for d in cdirs)}]"] if cdirs else []
-    return dirs, extra
+    if not given:
+        entries = [] if entries else [f"file://{d}" for d in cdirs]
+    else:
+        entries += [f"file://{d}" for d in cdirs]
+    return dirs, [f"hydra.searchpath=[{','.join(entries)}]"] if entries else []
 
 
 def _package_header(path: Path) -> str | None:
@@ -319,7 +325,7 @@ def _run(argv: list[str]) -> int:
         try:
             base = check_overrides(argv)
             if not printing:
-                _, search = user_config_dirs(argv)
+                _, search = user_config_dirs(argv, given=False)
                 argv, folder = rundir.claim_output(argv, [*base, *search], multirun,
                                                    overwrite, conf_dir())
         except (OverrideError, rundir.RunDirError) as e:
