@@ -171,14 +171,14 @@ def load_entry(path: Path, key: str) -> NominalGait:
 def _plan(params: RobotParams, cfg: GaitConfig) -> NominalGait:
     """:func:`plan` with its full-body passes as a progress bar on a terminal (a 100-step walk
     plans for more than a minute)."""
-    if not sys.stderr.isatty():
-        return plan(params, cfg)
-    from tqdm import tqdm
+    from bipedrl.progress import bar, on_terminal
 
+    if not on_terminal():
+        return plan(params, cfg)
     steps = f"{cfg.n_steps}-step walk" if cfg.kind == "walk" else cfg.kind
-    with tqdm(total=cfg.refine_iterations + 1, desc=f"planning the gait ({steps})",
-              unit="pass", leave=False) as bar:
-        return plan(params, cfg, progress=lambda done, total: bar.update(done - bar.n))
+    with bar(total=cfg.refine_iterations + 1, desc=f"planning the gait ({steps})",
+             unit="pass") as b:
+        return plan(params, cfg, progress=lambda done, total: b.update(done - b.n))
 
 
 def plan_cached(params: RobotParams, cfg: GaitConfig) -> NominalGait:

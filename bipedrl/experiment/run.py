@@ -103,10 +103,10 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     episodes = None
     if cfg.episodes > 1 and _show_progress(cfg, multirun, cfg.episodes * (
             cfg.duration or built.reference.duration)):
-        from tqdm import tqdm
+        from bipedrl.progress import bar
 
-        episodes = tqdm(total=cfg.episodes, desc=f"{cfg.name} episodes", unit="episode",
-                        leave=False, position=0)
+        episodes = bar(total=cfg.episodes, desc=f"{cfg.name} episodes", unit="episode",
+                       disable=False, position=0)
     try:
         for ep in range(cfg.episodes):
             end = _episode(built, agent, loop, ep, multirun)
@@ -322,12 +322,12 @@ class SimBar:
     ``update`` takes control steps, as the loop counts them."""
 
     def __init__(self, n: int, dt: float, desc: str, position: int = 0):
-        from tqdm import tqdm
+        from bipedrl.progress import bar
 
         self.dt = dt
         self.t0 = time.perf_counter()
-        self.bar = tqdm(total=round(n * dt, 3), unit="s", desc=desc, leave=False,
-                        position=position, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+        self.bar = bar(total=round(n * dt, 3), unit="s", desc=desc, disable=False,
+                       position=position, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
                         "{n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}{postfix}]")
 
     def update(self, steps: int) -> None:

@@ -254,15 +254,14 @@ def write_gif(scene: StickScene, frames: range, path: Path) -> None:
     minutes. Frames share one palette (the first frame's, 64 colours). Written to a temporary
     file renamed into place; progress through tqdm on a terminal."""
     import os
-    import sys
 
     from PIL import Image
-    from tqdm import tqdm
+
+    from bipedrl.progress import bar as progress_bar
 
     images: list = []
     palette = None
-    bar = tqdm(total=len(frames), desc="animation.gif", unit="frame", leave=False,
-               disable=not sys.stderr.isatty())
+    bar = progress_bar(total=len(frames), desc="animation.gif", unit="frame")
     try:
         for rgb in blitted(scene, frames, GIF_DPI):
             if palette is None:

@@ -245,12 +245,9 @@ def run_figures(folder: Path) -> list[Path]:
 
 def _progress(label: str):
     """A count of the figures drawn, on a terminal (tqdm; the GIF has its own bar)."""
-    import sys
+    from bipedrl.progress import bar
 
-    from tqdm import tqdm
-
-    return tqdm(desc=f"report {label}", unit="figure", leave=False,
-                disable=not sys.stderr.isatty())
+    return bar(desc=f"report {label}", unit="figure")
 
 
 def _run_figures(folder: Path, m: pd.DataFrame, s: pd.Series, cfg: dict, figs: Path,
