@@ -82,23 +82,40 @@ def z1_error_bounds(m: pd.DataFrame, margin: float, axis: str, every: int = 5) -
     zone Z1 (the support polygon of the feet with more than CONTACT_MIN_N, shrunk by
     ``margin`` m), on the line through the nominal ZMP 0_zmp; m. Computed every ``every``
     rows and held in between; nan where Z1 is empty or the line misses it."""
+    k = 0 if axis == "x" else 1
+    z0 = m[["zmp0_x", "zmp0_y"]].to_numpy()
+    out = np.full((len(m), 2), np.nan)
+    for r, z1 in _z1_polygons(m, margin, every):
+        lo, hi = _chord(z1, z0[r], k)
+        out[r:r + every] = (lo - z0[r, k], hi - z0[r, k])
+    return out
+
+
+_Z1_CACHE: dict = {}
+
+
+def _z1_polygons(m: pd.DataFrame, margin: float, every: int) -> list[tuple[int, np.ndarray]]:
+    """(row, Z1 polygon) every ``every`` rows of ``m`` where Z1 is not empty; the last frame's
+    are kept (Fig. 8, 9, 14 and their axes ask for the same polygons: computed once)."""
+    key = (len(m), margin, every)
+    if _Z1_CACHE.get("m") is m and _Z1_CACHE.get("key") == key:
+        return _Z1_CACHE["polygons"]
     from bipedrl.report.gait_figures import inset_polygon
 
-    k = 0 if axis == "x" else 1
     n = len(m)
     cx = np.stack([m[f"corner_x_{s}_{i}"].to_numpy() for s in ("left", "right")
                    for i in range(1, 5)], axis=1).reshape(n, 2, 4)
     cy = np.stack([m[f"corner_y_{s}_{i}"].to_numpy() for s in ("left", "right")
                    for i in range(1, 5)], axis=1).reshape(n, 2, 4)
     on = m[["fz_left", "fz_right"]].to_numpy() > CONTACT_MIN_N
-    z0 = m[["zmp0_x", "zmp0_y"]].to_numpy()
-    out = np.full((n, 2), np.nan)
+    polygons = []
     for r in range(0, n, every):
         if not on[r].any() or not np.isfinite(cx[r][on[r]]).all():
             continue
         pts = np.stack([cx[r][on[r]].ravel(), cy[r][on[r]].ravel()], axis=1)
         z1 = inset_polygon(convex_hull(pts), margin)
         if len(z1):
-            lo, hi = _chord(z1, z0[r], k)
-            out[r:r + every] = (lo - z0[r, k], hi - z0[r, k])
-    return out
+            polygons.append((r, z1))
+    _Z1_CACHE.clear()
+    _Z1_CACHE.update(m=m, key=key, polygons=polygons)
+    return polygons
