@@ -68,7 +68,7 @@ class EpisodeEnd:
     """Control steps run."""
     loop_us: float
     """µs of wall time per control step, after the first WARMUP steps (they load kernels),
-    without the time spent loading or compiling kernels."""
+    without the time spent loading or compiling kernels; nan when no step ran after them."""
 
 
 def interrupt_inside(e: BaseException) -> bool:
@@ -155,9 +155,10 @@ class Loop:
             raise KeyboardInterrupt from e
         finally:
             # µs per step after the WARMUP steps, also when the episode was cut (k steps done)
+            # (empty when no step ran after them: a time per step would be invented)
             steps = end.steps if end.status == "fell" or k == n - 1 else k
             wall = time.perf_counter() - t_loop - (kernel_seconds() - jit0)
-            self.loop_us = 1e6 * wall / max(steps - WARMUP, 1)
+            self.loop_us = 1e6 * wall / (steps - WARMUP) if steps > WARMUP else math.nan
         end.loop_us = self.loop_us
         agent.flush(end.steps)
         return end

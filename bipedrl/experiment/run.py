@@ -28,7 +28,7 @@ from omegaconf import OmegaConf
 from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
-from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
+from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop, interrupt_inside
 from bipedrl.interrupts import StopOnce
 from bipedrl.jit import compile_seconds, kernel
 from bipedrl.recording.balance import derive_balance
@@ -82,7 +82,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                            z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
                            zmp_error_limit=cfg.balance.zmp_error_limit,
                            body_urdf=plant.urdf_path,
-                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
+                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))),
+                           keep_steps=cfg.gait.kind != "stand")
     except BaseException as e:  # interrupted (or failed) while setting up: still a summary
         status = "interrupted" if interrupt_inside(e) else "error"
         try:
@@ -96,14 +97,23 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
         raise
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
-    agent = BipedAgent(built, writer)
-    loop = Loop(plant, agent, clock)
     learner = built.controller.P2.learner if built.controller.P2 is not None else None
+    agent = BipedAgent(built, writer, keep_episode=learner is not None)
+    loop = Loop(plant, agent, clock)
     learning: list[dict] = []
     per_step: list[dict] = []  # learning_steps.csv (walks)
+    episodes = None
+    if cfg.episodes > 1 and _show_progress(cfg, multirun, cfg.episodes * (
+            cfg.duration or built.reference.duration)):
+        from bipedrl.progress import bar
+
+        episodes = bar(total=cfg.episodes, desc=f"{cfg.name} episodes", unit="episode",
+                       disable=False, position=0)
     try:
         for ep in range(cfg.episodes):
             end = _episode(built, agent, loop, ep, multirun)
+            if episodes is not None:
+                episodes.update(1)
             if learner is not None:
                 row, steps = _learning(cfg, agent, ep, end)
                 learning.append(row)
@@ -127,9 +137,15 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             raise
         end.status = "interrupted"
     finally:
+        if episodes is not None:
+            episodes.close()
         try:
             if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
                 end.loop_us = loop.loop_us
+            if end.status == "completed" and end.steps == 0:  # nothing ran: not a result
+                end.status = "error"
+                log.error("run failed: no control step was simulated (duration %g s, dt %g s)",
+                          cfg.duration, cfg.dt)
             if learner is not None:  # the learner's state and its curve, whatever ended it
                 try:
                     _save_learning(out, learner, learning, per_step)
@@ -187,7 +203,7 @@ def _episode(b: Built, agent: BipedAgent, loop: Loop, ep: int, multirun: bool) -
     b.reset()
     b.controller.reset_episode()
     agent.begin(ep, n)
-    bar = _progress(cfg, n, multirun)
+    bar = _progress(cfg, n, multirun, position=1 if cfg.episodes > 1 else 0)
     loop.progress = bar.update if bar is not None else None
     try:
         end = loop.episode(n)
@@ -220,8 +236,12 @@ class BipedAgent:
     """The biped's side of the loop: support detection, the controller, the metrics row with
     torque saturation, pushes, and the fall check."""
 
-    def __init__(self, b: Built, writer: RunWriter):
+    def __init__(self, b: Built, writer: RunWriter, keep_episode: bool = True):
+        """``keep_episode``: keep the episode's rows (:attr:`rows`, a learner's curve needs
+        them); otherwise only the FLUSH rows not yet handed to the writer are held, so the
+        memory does not grow with the run (issue 30)."""
         cfg = b.cfg
+        self.keep_episode = keep_episode
         self.b, self.writer = b, writer
         self.plant, self.ctrl, self.ref_src = b.plant, b.controller, b.reference
         self.lim = torque_limits(cfg)
@@ -244,7 +264,8 @@ class BipedAgent:
 
     def begin(self, ep: int, n: int) -> None:
         self.ep = ep
-        self.rows = np.full((n, N_METRICS), np.nan)
+        self.rows = np.full((n if self.keep_episode else min(n, FLUSH), N_METRICS), np.nan)
+        self.base = 0  # the step of rows[0]
         self.flushed = 0
         self.side = self.b.paper_side
         self.support = SupportDetector()
@@ -262,8 +283,8 @@ class BipedAgent:
         # dq_<i> = q − q_ref where the controller made one, the modification q_ref − q0 beside it
         tau_sat = np.empty(18)
         finite = _record_step(
-            self.rows[k], tau_sat, s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
-            SUPPORTS.index(s.support),
+            self.rows[k - self.base], tau_sat, s.t, self.ep,
+            PHASES.index(self.ref_src.phase_at(k)), SUPPORTS.index(s.support),
             Measured(s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces,
                      s.q, s.dq),
             self.ctrl.signals(), tau, self.lim, Tracked(ref.q0, ref.dq0, ref.zmp0, ref0.q0),
@@ -287,20 +308,50 @@ class BipedAgent:
         return bool(k % FALL_CHECK == 0 and self.contacts and plant.non_foot_contact())
 
     def flush(self, upto: int) -> None:
+        b = self.base
         if upto > self.flushed:  # COM and /tf: the writer derives them
-            self.writer.rows(self.rows[self.flushed:upto])
+            self.writer.rows(self.rows[self.flushed - b:upto - b])
         self.flushed = max(self.flushed, upto)
+        if not self.keep_episode and self.flushed == b + len(self.rows):  # all handed over:
+            self.base = self.flushed  # the buffer holds the next FLUSH steps, unwritten (nan)
+            self.rows.fill(np.nan)
 
 
-def _progress(cfg: Config, n: int, multirun: bool):
+def _show_progress(cfg: Config, multirun: bool, seconds: float) -> bool:
+    """recording.progress: ``on``, ``off``, or ``auto``: on a terminal, not in a sweep, for
+    work of at least 2 s simulated (a few seconds of wall time)."""
     mode = cfg.recording.progress
-    show = mode == "on" or (mode == "auto" and not multirun and sys.stderr.isatty()
-                            and n * cfg.dt >= 2.0)
-    if not show:
-        return None
-    from tqdm import tqdm
+    return mode == "on" or (mode == "auto" and not multirun and sys.stderr.isatty()
+                            and seconds >= 2.0)
 
-    return tqdm(total=n, unit="step", desc=cfg.name, leave=False)
+
+class SimBar:
+    """The progress of an episode in simulated seconds, with the real-time factor (tqdm);
+    ``update`` takes control steps, as the loop counts them."""
+
+    def __init__(self, n: int, dt: float, desc: str, position: int = 0):
+        from bipedrl.progress import bar
+
+        self.dt = dt
+        self.t0 = time.perf_counter()
+        self.bar = bar(total=round(n * dt, 3), unit="s", desc=desc, disable=False,
+                       position=position, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+                        "{n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}{postfix}]")
+
+    def update(self, steps: int) -> None:
+        self.bar.update(steps * self.dt)
+        wall = time.perf_counter() - self.t0
+        if wall > 0:
+            self.bar.set_postfix_str(f"{self.bar.n / wall:.2f}× real time", refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _progress(cfg: Config, n: int, multirun: bool, position: int = 0) -> SimBar | None:
+    if not _show_progress(cfg, multirun, n * cfg.dt):
+        return None
+    return SimBar(n, cfg.dt, cfg.name, position)
 
 
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
