@@ -101,3 +101,18 @@ def deferred() -> Iterator[None]:
         yield
     finally:
         mask(signal.SIG_SETMASK, old)
+
+
+def interrupt_inside(e: BaseException) -> bool:
+    """True when ``e`` is, or was caused by, a KeyboardInterrupt (Ctrl-C, or SIGTERM turned
+    into one). A Ctrl-C that lands inside a Python callback of a compiled kernel's dispatcher
+    (Numba boxes returned arrays through one) surfaces as a SystemError whose cause is the
+    KeyboardInterrupt."""
+    seen: set[int] = set()
+    x: BaseException | None = e
+    while x is not None and id(x) not in seen:
+        if isinstance(x, KeyboardInterrupt):
+            return True
+        seen.add(id(x))
+        x = x.__cause__ or x.__context__
+    return False

@@ -29,33 +29,6 @@ COMPILING = ("compiling kernels, once (about 30 s on a fresh clone; cached on di
 """What the console says when the first kernel of a process is compiled, not loaded."""
 
 
-class _FirstCompile:
-    """Numba's ``numba:compile`` event fires only when a kernel is compiled (a cache miss), not
-    when it is loaded from disk: the first one says so on the console (issue 26: a first run
-    sat silent for 30 s); the total is logged at the end of the run (:func:`compile_seconds`)."""
-
-    def __init__(self) -> None:
-        self.said = False
-        self.seconds = 0.0
-        self.count = 0
-        self._t0 = 0.0
-        self._depth = 0
-
-    def on_start(self, event: Any) -> None:  # noqa: ARG002 - numba's listener interface
-        if not self.said:
-            self.said = True
-            logging.getLogger("bipedrl").info(COMPILING)
-        if self._depth == 0:
-            self._t0 = time.perf_counter()
-        self._depth += 1
-
-    def on_end(self, event: Any) -> None:  # noqa: ARG002
-        self._depth -= 1
-        if self._depth == 0:
-            self.seconds += time.perf_counter() - self._t0
-            self.count += 1
-
-
 class _InLock:
     """Wall seconds spent inside Numba's compiler lock: every compile and every load of a
     cached kernel takes it (a call of a loaded kernel does not). The loop's clock leaves this
@@ -78,6 +51,28 @@ class _InLock:
         self._depth -= 1
         if self._depth == 0:
             self.seconds += time.perf_counter() - self._t0
+
+
+class _FirstCompile(_InLock):
+    """Numba's ``numba:compile`` event fires only when a kernel is compiled (a cache miss), not
+    when it is loaded from disk: the first one says so on the console (issue 26: a first run
+    sat silent for 30 s); the total is logged at the end of the run (:func:`compile_seconds`)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.said = False
+        self.count = 0
+
+    def on_start(self, event: Any) -> None:
+        if not self.said:
+            self.said = True
+            logging.getLogger("bipedrl").info(COMPILING)
+        super().on_start(event)
+
+    def on_end(self, event: Any) -> None:
+        super().on_end(event)
+        if self._depth == 0:
+            self.count += 1
 
 
 _FIRST: _FirstCompile | None = None

@@ -152,7 +152,7 @@ def _wrapped_interrupt() -> SystemError:
 
 
 def test_interrupt_inside_sees_a_wrapped_ctrl_c() -> None:
-    from bipedrl.experiment.loop import interrupt_inside
+    from bipedrl.interrupts import interrupt_inside
 
     assert interrupt_inside(KeyboardInterrupt())
     assert interrupt_inside(_wrapped_interrupt())

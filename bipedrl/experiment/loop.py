@@ -29,7 +29,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from bipedrl.interrupts import deferred
+from bipedrl.interrupts import deferred, interrupt_inside
 from bipedrl.jit import kernel_seconds
 from bipedrl.sim.base import Plant
 
@@ -69,21 +69,6 @@ class EpisodeEnd:
     loop_us: float
     """µs of wall time per control step, after the first WARMUP steps (they load kernels),
     without the time spent loading or compiling kernels; nan when no step ran after them."""
-
-
-def interrupt_inside(e: BaseException) -> bool:
-    """True when ``e`` is, or was caused by, a KeyboardInterrupt (Ctrl-C, or SIGTERM turned
-    into one). A Ctrl-C that lands inside a Python callback of a compiled kernel's dispatcher
-    (Numba boxes returned arrays through one) surfaces as a SystemError whose cause is the
-    KeyboardInterrupt."""
-    seen: set[int] = set()
-    x: BaseException | None = e
-    while x is not None and id(x) not in seen:
-        if isinstance(x, KeyboardInterrupt):
-            return True
-        seen.add(id(x))
-        x = x.__cause__ or x.__context__
-    return False
 
 
 WARMUP = 2

@@ -28,8 +28,8 @@ from omegaconf import OmegaConf
 from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
-from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop, interrupt_inside
-from bipedrl.interrupts import StopOnce
+from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop
+from bipedrl.interrupts import StopOnce, interrupt_inside
 from bipedrl.jit import compile_seconds, kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS

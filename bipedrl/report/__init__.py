@@ -38,6 +38,7 @@ import os
 import shutil
 from pathlib import Path
 
+from bipedrl.interrupts import interrupt_inside
 from bipedrl.report import aggregate, robustness
 from bipedrl.report.figures import run_figures, sweep_figures
 from bipedrl.report.load import (
@@ -91,7 +92,7 @@ def make_report(folder: str | Path) -> list[Path]:
     except ReportError:
         raise
     except Exception as e:
-        if _interrupted(e):  # Ctrl-C inside matplotlib's writer, which then failed itself
+        if interrupt_inside(e):  # Ctrl-C inside matplotlib's writer, which then failed itself
             raise KeyboardInterrupt from e
         text = str(e).strip().splitlines()
         cause = f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
@@ -100,18 +101,6 @@ def make_report(folder: str | Path) -> list[Path]:
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return [*(folder / "figures" / f.name for f in figs), folder / "report.md"]
-
-
-def _interrupted(e: BaseException) -> bool:
-    """Whether ``e`` was raised while handling (or because of) a KeyboardInterrupt."""
-    seen: set[int] = set()
-    x: BaseException | None = e
-    while x is not None and id(x) not in seen:
-        if isinstance(x, KeyboardInterrupt):
-            return True
-        seen.add(id(x))
-        x = x.__cause__ or x.__context__
-    return False
 
 
 def _draw(runs: list[RunInput], staging: Path, sweep: bool) -> list[Path]:
