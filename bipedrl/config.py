@@ -30,7 +30,7 @@ from bipedrl.control.stabilizer import StabilizerConfig
 from bipedrl.control.tracking import OBSERVER_ROWS
 from bipedrl.errors import ConfigError
 from bipedrl.gait.config import GaitConfig
-from bipedrl.sim.base import TerrainConfig
+from bipedrl.sim.base import SimConfig, TerrainConfig
 from bipedrl.sim.footpad import ContactConfig
 from bipedrl.sim.toy import ToyConfig
 
@@ -313,6 +313,8 @@ class Config:
     robot: RobotConfig = field(default_factory=RobotConfig)
     contact: ContactConfig = field(default_factory=ContactConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    """The physics engine of ``plant=biped`` (``sim=pybullet`` | ``sim=mujoco``)."""
     gait: GaitConfig = field(default_factory=lambda: GaitConfig(kind="stand"))
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)

@@ -1,10 +1,11 @@
-# bipedrl primary config. Groups: robot, contact, terrain, gait, controller, experiment.
+# bipedrl primary config. Groups: robot, contact, terrain, sim, gait, controller, experiment.
 # Every key is typed by bipedrl/config.py (the `schema` entry): typos and wrong types fail at start.
 defaults:
   - schema
   - robot: table1
   - contact: rigid
   - terrain: flat
+  - sim: pybullet
   - gait: stand
   - controller: stand_pd
   - _self_

@@ -104,9 +104,7 @@ def build(cfg: Config, out_dir: Path) -> Built:
         from bipedrl.gait.config import gait_for_run
 
         gait = plan_cached(plant_params, gait_for_run(cfg.gait, cfg.dt, cfg.duration))
-    plant = Biped(plant_params, cfg.contact, cfg.terrain, cfg.dt, str(out_dir),
-                  payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed,
-                  block=_height_step(cfg, plant_params, gait))
+    plant = make_plant(cfg, plant_params, out_dir, _height_step(cfg, plant_params, gait))
     model = RobotModel(model_params)
     dq_paper = np.zeros(18)
     dq_paper[: len(cfg.disturbance.dq0_paper)] = cfg.disturbance.dq0_paper
@@ -141,6 +139,19 @@ def build(cfg: Config, out_dir: Path) -> Built:
         plant.reset(nominal, pivot=pivot, sink=sink, tilt=tilt)
         reference.ref.zmp0 = model.com(plant.sense())[:2].copy()
     return b
+
+
+def make_plant(cfg: Config, params: RobotParams, out_dir: Path, block: Block | None) -> Biped:
+    """The plant of ``cfg.sim.engine`` (issue 29): PyBullet's :class:`Biped` or MuJoCo's
+    :class:`~bipedrl.sim.mujoco_plant.MujocoBiped`, the same arguments. The MuJoCo module is
+    imported only here, only for a MuJoCo run (a PyBullet run never loads MuJoCo)."""
+    cls: type = Biped
+    if cfg.sim.engine == "mujoco":
+        from bipedrl.sim.mujoco_plant import MujocoBiped
+
+        cls = MujocoBiped
+    return cls(params, cfg.contact, cfg.terrain, cfg.dt, str(out_dir),
+               payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed, block=block)
 
 
 def _height_step(cfg: Config, params: RobotParams, gait) -> Block | None:

@@ -55,6 +55,26 @@ class TerrainConfig:
                                  f"got {getattr(self, key)}")
 
 
+ENGINES = ("pybullet", "mujoco")
+"""The physics engines a biped run can use (``sim=...``)."""
+
+
+@dataclass
+class SimConfig:
+    """Which physics engine simulates the biped (issue 29). Both step the same robot (the
+    generated URDF of Table 1) with the same elastic footpad law (:mod:`bipedrl.sim.footpad`,
+    applied as external forces), the same ground, pushes and payloads, at the run's ``dt``."""
+
+    engine: str = "pybullet"
+    """``pybullet`` (:class:`bipedrl.sim.biped.Biped`, the default) or ``mujoco``
+    (:class:`bipedrl.sim.mujoco_plant.MujocoBiped`, MuJoCo >= 3)."""
+
+    def validate(self) -> None:
+        if self.engine not in ENGINES:
+            raise ValueError(f"SimConfig.engine must be one of {', '.join(ENGINES)}, "
+                             f"got {self.engine!r}")
+
+
 class Plant(Protocol):
     """A simulated robot on the ground (SI units, world frame: z up against gravity)."""
 

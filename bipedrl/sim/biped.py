@@ -37,6 +37,7 @@ from bipedrl.sim.base import TerrainConfig
 from bipedrl.sim.bullet import apply_corner_forces, new_world
 from bipedrl.sim.footpad import ContactConfig, Pad
 from bipedrl.sim.ground import Block
+from bipedrl.sim.legged import PadBiped
 from bipedrl.state import FEET, InitialState, State
 
 
@@ -81,7 +82,7 @@ def _corner_kernel(fl, fr, corners, p, v):  # pragma: no cover - compiled
             v[s, c, 2] = vz + wx * dy - wy * dx
 
 
-class Biped:
+class Biped(PadBiped):
     """The PyBullet biped on (possibly inclined) ground, with its sole sensors.
 
     ``payload_kg`` is added to the upper trunk of the simulated robot only (unknown to the
@@ -187,59 +188,6 @@ class Biped:
             else:
                 self.pad.reset()
 
-    def preload(self, init: InitialState, pivot: np.ndarray, target: np.ndarray | None,
-                iterations: int = 6) -> tuple[float, tuple[float, float]]:
-        """(sink, tilt) that put the pads in equilibrium at t = 0, so a run starts without the
-        transient of a sole dropped flat onto its pad.
-
-        ``target`` (2, 4): the sensor forces wanted at t = 0 (the gait's nominal F_i⁰, which
-        include the dynamic reactions); ``None``: static equilibrium, the total normal force
-        m·g·cos and the centre of pressure under the centre of mass (the ZMP of a robot at
-        rest). Three unknowns (sink along the normal, tilt about the ground x and y axes) are
-        solved by Newton's method on the pad's spring law (no damping: the robot is at rest
-        relative to the pad). Returns the values to pass to :meth:`reset`.
-        """
-        from bipedrl.sim.footpad import PadState, pad_forces
-
-        if self.pad is None:
-            return 0.0, (0.0, 0.0)
-        n = self.R_gw[:, 2]
-        Rg = self.R_gw
-
-        def residual(x: np.ndarray) -> np.ndarray:
-            self.reset(init, pivot=pivot, sink=float(x[0]), tilt=(float(x[1]), float(x[2])))
-            self._read_links()
-            pts, _ = self.corner_kinematics()
-            _, fn = pad_forces(pts, np.zeros_like(pts), Rg, self.pad.params, PadState(),  # type: ignore[union-attr]
-                               self.dt, self.pad.level)  # type: ignore[union-attr]
-            xy = (pts.reshape(-1, 3) @ Rg)[:, :2]  # ground-frame corner positions
-            F = fn.reshape(-1)
-            if target is None:
-                com = self.com()
-                below = com - (float(n @ com) / float(n[2])) * np.array([0.0, 0.0, 1.0])
-                c = (below @ Rg)[:2]  # the static CoP: the ground point vertically below the COM
-                want = np.array([self.mass * 9.81 * float(n[2]), 0.0, 0.0])
-            else:
-                c = (pivot @ Rg)[:2]
-                Ft = np.asarray(target, float).reshape(-1)
-                want = np.array([Ft.sum(), Ft @ (xy[:, 1] - c[1]), Ft @ (xy[:, 0] - c[0])])
-            return np.array([F.sum(), F @ (xy[:, 1] - c[1]), F @ (xy[:, 0] - c[0])]) - want
-
-        x = np.array([self.pad.static_deflection(self.mass * 9.81, 8), 0.0, 0.0])
-        if self.block is not None:  # feet over the block start on its level (a pit: its floor)
-            self.reset(init, pivot=pivot, sink=float(x[0]))
-            x[0] -= float(self.pad.level.mean())
-        steps = np.array([1e-5, 1e-5, 1e-5])
-        for _ in range(iterations):
-            r = residual(x)
-            J = np.column_stack([(residual(x + np.eye(3)[i] * steps[i]) - r) / steps[i]
-                                 for i in range(3)])
-            dx = np.linalg.lstsq(J, -r, rcond=None)[0]
-            x = x + dx
-            if np.abs(dx).max() < 1e-9:
-                break
-        return float(x[0]), (float(x[1]), float(x[2]))
-
     def sole_pose_in_base(self, q: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """Sole-origin pose (p, R) of each foot in the pelvis frame at joint angles ``q``."""
         pb, c = self.pb, self.cid
@@ -311,15 +259,6 @@ class Biped:
         p, v = np.empty((2, 4, 3)), np.empty((2, 4, 3))
         _corner_kernel(fl, fr, self.corners_foot, p, v)
         return p, v
-
-    def apply(self, tau: np.ndarray) -> None:
-        """Joint torques (18,) in URDF order, N·m, held for the next step."""
-        self._tau = np.asarray(tau, float)
-
-    def step(self) -> None:
-        """Advance one control period dt: :meth:`send` the inputs, then :meth:`advance`."""
-        self.send()
-        self.advance()
 
     def send(self) -> None:
         """Hand this step's inputs to PyBullet: the joint torques of :meth:`apply` and, on
@@ -413,19 +352,6 @@ class Biped:
         base = self.pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)
         P = np.array([base[0]] + [s[0] for s in self._read_all_links()])  # (L, 3) link COMs
         return self._mass_fraction @ P
-
-    def ground_height(self, point: np.ndarray) -> float:
-        """Signed height of a world point above the ground plane, m (in floats: the fall check
-        calls it every step)."""
-        (px, py, pz), (nx, ny, nz) = point.tolist(), self.normal
-        return px * nx + py * ny + pz * nz
-
-    def pelvis_up(self, base_quat: np.ndarray) -> float:
-        """cos of the angle between the pelvis z axis (orientation ``base_quat``, x, y, z, w)
-        and the ground normal, in Python floats (the fall check runs every step)."""
-        ux, uy, uz = up_axis(base_quat)
-        nx, ny, nz = self.normal
-        return ux * nx + uy * ny + uz * nz
 
     def non_foot_contact(self) -> bool:
         """True when any body other than the feet touches the ground."""

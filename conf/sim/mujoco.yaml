@@ -1,0 +1,3 @@
+# MuJoCo >= 3 (bipedrl/sim/mujoco_plant.py): the same robot, pads, ground and controller on the
+# second engine (issue 29). `bipedrl run experiment=slope_walk sim=mujoco`.
+engine: mujoco
