@@ -389,8 +389,8 @@ class MujocoBiped(PadBiped):
                     pts = self._points_at_contact()
                 mujoco.mj_contactForce(m, d, i, six)
                 frame = d.contact.frame[i].reshape(3, 3)  # rows: normal (geom1 -> geom2), t1, t2
-                force = frame.T @ six[:3]  # the force geom2 exerts on geom1, world
-                if g == g2:
+                force = frame.T @ six[:3]  # the force geom1 exerts on geom2, world
+                if g == g1:
                     force = -force
                 s = int(np.nonzero(self.feet == m.geom_bodyid[g])[0][0])
                 dd = pts[s] - d.contact.pos[i]
