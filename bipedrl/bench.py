@@ -2,8 +2,8 @@
 
 Cases, each on the same robot and the same posture:
 
-* ``bare_step``: a plain PyBullet user's cost — ``stepSimulation`` of the robot on
-  PyBullet's rigid contact with constant torques, nothing else.
+* ``bare_step``: a plain engine user's cost — ``stepSimulation`` (PyBullet) or ``mj_step``
+  (MuJoCo) of the robot on the engine's rigid contact with constant torques, nothing else.
 * ``loop/<contact>/<controller>``: the real experiment loop
   (:func:`bipedrl.experiment.run.run`, writer in its child process), µs per step from the
   loop's own clock, and a breakdown measured by the loop's timing hook (see
@@ -16,7 +16,11 @@ Each case is run ``REPEATS`` times, each run next to a bare-step measurement; a 
 the minimum over its repeats, and ``ratio_to_bare`` divides a loop by the bare step measured
 beside it (``bare_us``). Prints a markdown table, saves ``bench.csv`` and ``bench.md``, and
 ends with the line ``loop/bare_step ratio: X.XX`` for :data:`RATIO_CASE`, the full loop of
-footpad, sensing, model, computed torque P1 and recording.
+footpad, sensing, model, computed torque P1 and recording (PyBullet).
+
+Engines (issue 29): every case runs on PyBullet; the cases of :data:`ENGINE_CASES` run on
+MuJoCo too (``sim=mujoco``, when it is installed), each row naming its ``engine``, and the
+last line gives the MuJoCo speed-up of :data:`SPEEDUP_CASE` (PyBullet µs / MuJoCo µs).
 """
 
 from __future__ import annotations
@@ -28,15 +32,18 @@ from pathlib import Path
 import pandas as pd
 
 from bipedrl.config import Config, compose
+from bipedrl.sim.base import SimConfig
 from bipedrl.sim.footpad import ContactConfig
 
 
-def _bare_step(seconds: float) -> float:
-    """µs per ``stepSimulation`` of the robot on rigid contact with constant torques."""
+def _bare_step(seconds: float, engine: str = "pybullet") -> float:
+    """µs per engine step (``stepSimulation`` / ``mj_step``) of the robot on rigid contact
+    with constant torques."""
     from bipedrl.experiment.build import build
 
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = Config(name="bench", contact=ContactConfig(kind="rigid")).validate()
+        cfg = Config(name="bench", contact=ContactConfig(kind="rigid"),
+                     sim=SimConfig(engine=engine)).validate()
         b = build(cfg, Path(tmp))
         b.plant.reset(b.init, sink=b.sink)
         tau = b.controller.torques(b.plant.sense(), b.reference.at(0))
@@ -150,13 +157,32 @@ CASES = [
     ("loop/footpad/hybrid, virtual q_ref (flat_halfstep)",
      ["experiment=flat_halfstep", "controller=hybrid", "controller.qref_method=virtual"]),
 ]
+ENGINE_CASES = (
+    "loop/rigid/stand_pd", "loop/footpad/stand_pd", "loop/footpad/tracking (flat_halfstep)",
+    "loop/footpad/hybrid (flat_halfstep)",
+)
+"""The cases also run on MuJoCo (the others differ from these in the controller only)."""
+SPEEDUP_CASE = "loop/footpad/hybrid (flat_halfstep)"
+"""The case of the speed-up line: the hybrid loop (issue 29's goal: MuJoCo >= 1.5x)."""
 RATIO_CASE = "loop/footpad/tracking (flat_halfstep)"
 """The full loop of the ratio line: footpad, sensing, model, P1 and recording (issue 5's
 definition); the compensated mixes after it cost what their terms add."""
 
 
-def cases() -> list[tuple[str, Config]]:
-    return [(name, compose(ov)) for name, ov in CASES]
+def engines() -> list[str]:
+    """The engines to bench: PyBullet, and MuJoCo when it is installed."""
+    import importlib.util
+
+    return ["pybullet"] + (["mujoco"] if importlib.util.find_spec("mujoco") else [])
+
+
+def cases(engine_list: list[str] | None = None) -> list[tuple[str, str, Config]]:
+    """(engine, case name, config) of every case to run."""
+    out = []
+    for engine in engine_list or engines():
+        out += [(engine, name, compose([*ov, f"sim={engine}"])) for name, ov in CASES
+                if engine == "pybullet" or name in ENGINE_CASES]
+    return out
 
 
 REPEATS = 5
@@ -164,11 +190,13 @@ REPEATS = 5
 (other processes, CPU steal) only ever adds time."""
 
 
-def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFrame:
+def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench",
+          engine_list: list[str] | None = None) -> pd.DataFrame:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    rows, bares = [], []
-    for name, cfg in cases():
+    rows = []
+    bares: dict[str, list[float]] = {}
+    for engine, name, cfg in cases(engine_list):
         cfg.duration = seconds if cfg.gait.kind == "stand" else 0.0
         cfg.recording.progress = "off"
         cfg.validate()
@@ -177,26 +205,35 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench") -> pd.DataFr
         # figures taken at different times measures the drift.
         loops, bare_c = [], []
         for _ in range(REPEATS):
-            bare_c.append(_bare_step(seconds / 2))
+            bare_c.append(_bare_step(seconds / 2, engine))
             loops.append(_loop(cfg)[0])
-        bares += bare_c
+        bares.setdefault(engine, []).extend(bare_c)
         total, bare = min(loops), min(bare_c)
         runs = [_breakdown(cfg) for _ in range(REPEATS)]
         parts = {k: min(r[k] for r in runs) for k in runs[0]}
-        rows.append({"case": name, "us_per_step": total, "bare_us": bare,
+        rows.append({"engine": engine, "case": name, "us_per_step": total, "bare_us": bare,
                      "ratio_to_bare": total / bare, "real_time_factor": 1e6 / total / 1000,
                      **{f"{k}_us": v for k, v in parts.items()},
                      "other_us": max(0.0, total - sum(parts.values()))})
-    b = min(bares)
-    rows.insert(0, {"case": "bare_step (rigid, stepSimulation only)", "us_per_step": b,
-                    "bare_us": b, "ratio_to_bare": 1.0, "real_time_factor": 1e6 / b / 1000})
+    for i, (engine, bare_c) in enumerate(bares.items()):
+        b = min(bare_c)
+        step = "stepSimulation" if engine == "pybullet" else "mj_step"
+        rows.insert(i, {"engine": engine, "case": f"bare_step (rigid, {step} only)",
+                        "us_per_step": b, "bare_us": b, "ratio_to_bare": 1.0,
+                        "real_time_factor": 1e6 / b / 1000})
     df = pd.DataFrame(rows)
     df.to_csv(out_dir / "bench.csv", index=False)
     md = _markdown(df)
     (out_dir / "bench.md").write_text(md + "\n")
     print(md)
-    full = next(r for r in rows if r["case"] == RATIO_CASE)
-    print(f"loop/bare_step ratio: {full['ratio_to_bare']:.2f}")
+    loop: dict[tuple[str, str], dict] = {(str(r["engine"]), str(r["case"])): r for r in rows}
+    full = loop.get(("pybullet", RATIO_CASE))
+    if full is not None:
+        print(f"loop/bare_step ratio: {full['ratio_to_bare']:.2f}")
+    pb, mj = loop.get(("pybullet", SPEEDUP_CASE)), loop.get(("mujoco", SPEEDUP_CASE))
+    if pb is not None and mj is not None:
+        print(f"MuJoCo speed-up, {SPEEDUP_CASE}: "
+              f"{pb['us_per_step'] / mj['us_per_step']:.2f}x")
     return df
 
 

@@ -29,7 +29,7 @@ from dataclasses import replace
 import numpy as np
 
 from bipedrl.jit import kernel
-from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix, up_axis
+from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
 from bipedrl.robot.urdf import foot_sole_offset, write_urdf

@@ -46,6 +46,7 @@ import mujoco
 import numpy as np
 
 from bipedrl.jit import kernel
+from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
 from bipedrl.robot.urdf import foot_sole_offset, urdf_link_names, write_urdf
@@ -54,7 +55,6 @@ from bipedrl.sim.bullet import GRAVITY
 from bipedrl.sim.footpad import ContactConfig, Pad
 from bipedrl.sim.ground import Block, ground_boxes
 from bipedrl.sim.legged import PadBiped
-from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
 from bipedrl.state import FEET, InitialState, State
 
 ROBOT_GROUP = 1
