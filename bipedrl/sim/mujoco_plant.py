@@ -116,12 +116,25 @@ def build_model(urdf_text: str, dt: float, R_gw: np.ndarray, mu: float, footpad:
 
 
 @kernel
-def _feet_kernel(xpos, xmat, xipos, cvel, subtree_com, feet, root, corners, p, v, c
-                 ):  # pragma: no cover - compiled
-    """Corner positions p and velocities v (2, 4, 3), world, of the two ``feet`` bodies, and
-    their centres of mass c (2, 3), from MuJoCo's arrays after ``mj_step1``:
-    p = o + R r; v = v₀ + ω × (p − c₀), cvel being the spatial velocity [ω; v₀] at the
-    subtree COM c₀ of the ``root`` body, world axes."""
+def _sense_kernel(qpos, qvel, xpos, xmat, xipos, cvel, subtree_com, feet, root, corners,
+                  out, p, v, c):  # pragma: no cover - compiled
+    """The sensors of the state ``mj_step1`` saw, from MuJoCo's arrays, into ``out`` (49,):
+    [q (18), q̇ (18), base position (3), quaternion x y z w (4), linear velocity (3), angular
+    velocity, world (3)], and the sole corners' positions p and velocities v (2, 4, 3), world,
+    with the feet's centres of mass c (2, 3). Joints: qpos[7:25], qvel[6:24] (URDF order,
+    checked at construction); base: the free joint (ω in the pelvis frame, rotated to world
+    by R = xmat[root]); corners: p = o + R_f r, v = v₀ + ω × (p − c₀), where cvel is the
+    spatial velocity [ω; v₀] at the subtree COM c₀ of ``root``, world axes."""
+    for i in range(18):
+        out[i] = qpos[7 + i]
+        out[18 + i] = qvel[6 + i]
+    out[36], out[37], out[38] = qpos[0], qpos[1], qpos[2]
+    out[39], out[40], out[41], out[42] = qpos[4], qpos[5], qpos[6], qpos[3]
+    out[43], out[44], out[45] = qvel[0], qvel[1], qvel[2]
+    wl0, wl1, wl2 = qvel[3], qvel[4], qvel[5]
+    for k in range(3):
+        out[46 + k] = (xmat[root, 3 * k] * wl0 + xmat[root, 3 * k + 1] * wl1
+                       + xmat[root, 3 * k + 2] * wl2)
     cx, cy, cz = subtree_com[root, 0], subtree_com[root, 1], subtree_com[root, 2]
     for s in range(2):
         b = feet[s]
@@ -193,8 +206,9 @@ class MujocoBiped(PadBiped):
         jid = [m.joint(n).id for n in URDF_JOINTS]
         self._qadr = np.array([m.jnt_qposadr[j] for j in jid])
         self._vadr = np.array([m.jnt_dofadr[j] for j in jid])
-        self._contiguous = bool((self._qadr == np.arange(7, 25)).all()
-                                and (self._vadr == np.arange(6, 24)).all())
+        if not ((self._qadr == np.arange(7, 25)).all() and (self._vadr == np.arange(6, 24)).all()):
+            raise ValueError("MuJoCo model: the joints are not in URDF_JOINTS order after the "
+                             "free joint")  # the sense kernel reads qpos[7:25], qvel[6:24]
         self.pelvis = self._body["pelvis"]
         self.feet = np.array([self._body[f"{s}_foot"] for s in FEET])
         self.mass = float(m.body_mass.sum())
@@ -214,6 +228,10 @@ class MujocoBiped(PadBiped):
         self._push = np.zeros((m.nbody, 6))
         self._pushed = False
         self._fresh = False  # mj_step1 ran on the current state
+        d = self.d  # MuJoCo's arrays are views into one buffer, fixed for the data's life
+        self._arrays = (d.qpos, d.qvel, d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com)
+        self._qfrc, self._xfrc = d.qfrc_applied, d.xfrc_applied
+        self._out = np.empty(49)
         self.t = 0.0
         self._k = 0
 
@@ -225,11 +243,12 @@ class MujocoBiped(PadBiped):
             self._fresh = True
 
     def _read_links(self) -> None:
-        """The feet's kinematics of the current state (``mj_step1``) into the corner arrays."""
+        """The sensors of the current state (``mj_step1``): the body state into a fresh
+        ``_out`` (49,), the corners into ``_p``, ``_v`` (:func:`_sense_kernel`)."""
         self._sync()
-        d = self.d
-        _feet_kernel(d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com, self.feet, self.pelvis,
-                     self.corners_foot, self._p, self._v, self._c)
+        self._out = np.empty(49)
+        _sense_kernel(*self._arrays, self.feet, self.pelvis, self.corners_foot, self._out,
+                      self._p, self._v, self._c)
 
     def _set_state(self, pos: np.ndarray, quat_xyzw: np.ndarray, q: np.ndarray,
                    lin: np.ndarray, ang_world: np.ndarray, dq: np.ndarray) -> None:
@@ -290,11 +309,7 @@ class MujocoBiped(PadBiped):
         """The sensors, as :meth:`bipedrl.sim.biped.Biped.sense`: on the footpad the sole
         forces are those the pads exert at THIS state, also applied during the next step."""
         self._read_links()
-        d = self.d
-        if self._contiguous:
-            q, dq = d.qpos[7:25].copy(), d.qvel[6:24].copy()
-        else:
-            q, dq = d.qpos[self._qadr], d.qvel[self._vadr]
+        o = self._out  # fresh each call: the State's arrays are views into it
         points, vel = self._p.copy(), self._v
         if self.pad is not None:
             self._corner_f, self._normal_f = self.pad.forces(points, vel)
@@ -306,11 +321,8 @@ class MujocoBiped(PadBiped):
             noise = self.rng.normal(0, cc.sensor_noise, normal.shape) if cc.sensor_noise > 0 \
                 else 0.0
             normal = np.maximum(0.0, normal + noise + cc.sensor_bias)
-        qpos, qvel = d.qpos, d.qvel
-        quat = np.array([qpos[4], qpos[5], qpos[6], qpos[3]])
-        ang = d.xmat[self.pelvis].reshape(3, 3) @ qvel[3:6]  # pelvis frame -> world
-        return State(t=self.t, q=q, dq=dq, base_pos=qpos[0:3].copy(), base_quat=quat,
-                     base_lin_vel=qvel[0:3].copy(), base_ang_vel=ang, sole_forces=normal,
+        return State(t=self.t, q=o[0:18], dq=o[18:36], base_pos=o[36:39], base_quat=o[39:43],
+                     base_lin_vel=o[43:46], base_ang_vel=o[46:49], sole_forces=normal,
                      corner_points=points, corner_forces=self._corner_f)
 
     def corner_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
@@ -322,13 +334,9 @@ class MujocoBiped(PadBiped):
         """This step's inputs: the joint torques of :meth:`apply` into ``qfrc_applied`` and,
         on the footpad, the pad forces of the last :meth:`sense` (evaluated now if it was not
         called) into ``xfrc_applied``, plus any push."""
-        d = self.d
         self._sync()
-        if self._contiguous:
-            d.qfrc_applied[6:24] = self._tau
-        else:
-            d.qfrc_applied[self._vadr] = self._tau
-        xfrc = d.xfrc_applied
+        self._qfrc[6:24] = self._tau
+        xfrc = self._xfrc
         if self.pad is not None:
             if not self._pending:
                 self._read_links()
@@ -347,7 +355,7 @@ class MujocoBiped(PadBiped):
         mujoco.mj_step2(self.m, self.d)
         self._fresh = False
         if self._pushed:
-            self.d.xfrc_applied[:] = 0.0
+            self._xfrc[:] = 0.0
             self._push[:] = 0.0
             self._pushed = False
         if self.pad is None:
