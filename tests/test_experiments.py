@@ -4,11 +4,13 @@ Each experiment file is composed as ``bipedrl run experiment=<name>`` would comp
 to a short run, and checked: the state stays finite, summary.csv has every column of the
 output contract with the right type, the same seed gives an identical metrics.csv, and a
 fall is detected where one is forced. A new file in conf/experiment/ is covered without
-editing this test.
+editing this test. Every experiment of the biped runs on both engines (``sim=pybullet`` and,
+when MuJoCo is installed, ``sim=mujoco``; issue 29).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from pathlib import Path
 
@@ -23,10 +25,26 @@ EXPERIMENTS = sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
 STATUSES = {"completed", "fell", "interrupted", "diverged", "error"}
 TEXT = {"experiment", "controller", "contact", "status"}
 SHORT = 0.25  # s of simulated time per episode
+HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None
 
 
-def _short(name: str) -> Config:
-    cfg = compose([f"experiment={name}"])
+def _is_biped(name: str) -> bool:
+    """The experiment runs the biped (not ``plant: toy`` / ``plant: none``), from its file."""
+    text = (conf_dir() / "experiment" / f"{name}.yaml").read_text()
+    return not any(line.startswith("plant:") and "biped" not in line
+                   for line in text.splitlines())
+
+
+CASES = [pytest.param((name, engine), id=name if engine == "pybullet" else f"{name}-{engine}",
+                      marks=[] if engine == "pybullet" or HAS_MUJOCO
+                      else [pytest.mark.skip(reason="mujoco is not installed")])
+         for name in EXPERIMENTS for engine in ("pybullet", "mujoco")
+         if engine == "pybullet" or _is_biped(name)]
+"""(experiment, engine): every experiment on PyBullet, the biped's on MuJoCo too."""
+
+
+def _short(name: str, engine: str = "pybullet") -> Config:
+    cfg = compose([f"experiment={name}", f"sim={engine}"])
     cfg.recording.progress = "off"
     if cfg.plant != "none":
         cfg.duration = SHORT
@@ -40,13 +58,13 @@ def _run(cfg: Config, out: Path) -> dict:
     return run(cfg, out, in_process_writer=True)
 
 
-@pytest.fixture(scope="module", params=EXPERIMENTS)
+@pytest.fixture(scope="module", params=CASES)
 def twice(request, tmp_path_factory) -> tuple[str, Config, Path, Path]:
-    name = request.param
-    root = tmp_path_factory.mktemp(name)
+    name, engine = request.param
+    root = tmp_path_factory.mktemp(f"{name}_{engine}")
     for d in ("a", "b"):
-        _run(_short(name), root / d)
-    return name, _short(name), root / "a", root / "b"
+        _run(_short(name, engine), root / d)
+    return name, _short(name, engine), root / "a", root / "b"
 
 
 def test_there_are_experiments() -> None:
@@ -90,9 +108,9 @@ def test_same_seed_identical_metrics(twice) -> None:
     assert (a / "metrics.csv").read_bytes() == (b / "metrics.csv").read_bytes()
 
 
-@pytest.mark.parametrize("name", EXPERIMENTS)
-def test_a_forced_fall_is_detected(name: str, tmp_path: Path) -> None:
-    cfg = _short(name)
+@pytest.mark.parametrize("case", CASES)
+def test_a_forced_fall_is_detected(case: tuple[str, str], tmp_path: Path) -> None:
+    cfg = _short(*case)
     if cfg.plant == "none":
         pytest.skip("no physics: the nominal gait cannot fall")
     if cfg.plant == "toy":  # the posture PD far below the pendulum's m·g·h: it tips over
