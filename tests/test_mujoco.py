@@ -242,3 +242,28 @@ def test_an_engine_does_not_load_the_other(engine: str, loaded: str) -> None:
     out = subprocess.run([sys.executable, "-c", _CHECK.format(engine=engine)],
                          capture_output=True, text=True, check=True, cwd=tempfile.gettempdir())
     assert out.stdout.split("\n")[-2] == loaded
+
+
+@pytest.mark.parametrize("height", [0.03, -0.02])
+def test_ground_with_a_height_step(height: float) -> None:
+    """MuJoCo's ground on a 3°/2° slope with a block (or pit): a ray cast along −n meets it
+    at the block's height inside its outline and at the plane outside (the other bodies' fall
+    contacts see the same step as the pads)."""
+    from bipedrl.robot.frames import ground_rotation
+    from bipedrl.robot.urdf import urdf_string
+    from bipedrl.sim.ground import Block
+    from bipedrl.sim.mujoco_plant import build_model
+
+    R = ground_rotation(3.0, 2.0)
+    n = R[:, 2]
+    block = Block(0.3, 0.6, -0.2, 0.1, height)
+    m = build_model(urdf_string(RobotParams()), 1e-3, R, 0.8, True, block)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)  # the robot at the origin, inside the outline's lane: move it up
+    d.qpos[2] = 10.0
+    mujoco.mj_forward(m, d)
+    geomid = np.zeros(1, np.int32)
+    for (x, y), want in (((0.45, -0.05), height), ((1.0, -0.05), 0.0), ((-0.5, 0.5), 0.0)):
+        start = R @ np.array([x, y, 1.0])
+        dist = mujoco.mj_ray(m, d, start, -n, None, 1, -1, geomid)
+        assert dist == pytest.approx(1.0 - want, abs=1e-9), (x, y)
