@@ -267,3 +267,19 @@ def test_ground_with_a_height_step(height: float) -> None:
         start = R @ np.array([x, y, 1.0])
         dist = mujoco.mj_ray(m, d, start, -n, None, 1, -1, geomid)
         assert dist == pytest.approx(1.0 - want, abs=1e-9), (x, y)
+
+
+def test_a_blown_up_state_reads_nan() -> None:
+    """MuJoCo resets its data after a huge acceleration; the plant must not hand the loop that
+    rest pose as if nothing happened: it senses NaN (the loop's 'diverged')."""
+    b = _plant("experiment=stand")
+    p = b.plant
+    M.reset_experiment(b)
+    s = p.sense()
+    assert np.isfinite(s.q).all()
+    tau = np.zeros(18)
+    tau[0] = 1e20  # N·m: an acceleration past MuJoCo's 1e10 limit
+    p.apply(tau)
+    p.step()
+    s = p.sense()
+    assert np.isnan(s.q).all() and np.isnan(s.base_pos).all()

@@ -228,10 +228,14 @@ class MujocoBiped(PadBiped):
         self._push = np.zeros((m.nbody, 6))
         self._pushed = False
         self._fresh = False  # mj_step1 ran on the current state
+        self._diverged = False  # MuJoCo reset its data after a non-finite state
         d = self.d  # MuJoCo's arrays are views into one buffer, fixed for the data's life
         self._arrays = (d.qpos, d.qvel, d.xpos, d.xmat, d.xipos, d.cvel, d.subtree_com)
         self._qfrc, self._xfrc = d.qfrc_applied, d.xfrc_applied
         self._out = np.empty(49)
+        self._warnings = d.warning.number  # (mjNWARNING,) counters, a view
+        W = mujoco.mjtWarning
+        self._bad = (int(W.mjWARN_BADQPOS), int(W.mjWARN_BADQVEL), int(W.mjWARN_BADQACC))
         self.t = 0.0
         self._k = 0
 
@@ -284,6 +288,7 @@ class MujocoBiped(PadBiped):
         self._pending = False
         self._push[:] = 0.0
         self._pushed = False
+        self._diverged = False
         if self.pad is not None:
             if self.block is not None:
                 self._read_links()
@@ -310,6 +315,9 @@ class MujocoBiped(PadBiped):
         forces are those the pads exert at THIS state, also applied during the next step."""
         self._read_links()
         o = self._out  # fresh each call: the State's arrays are views into it
+        if self._diverged:
+            o[:] = np.nan
+            self._p[:] = np.nan
         points, vel = self._p.copy(), self._v
         if self.pad is not None:
             self._corner_f, self._normal_f = self.pad.forces(points, vel)
@@ -351,9 +359,17 @@ class MujocoBiped(PadBiped):
 
     def advance(self) -> None:
         """``mj_step2``: the dynamics and one Euler step of dt with the inputs of
-        :meth:`send`; then the rigid contact forces of that step are read."""
+        :meth:`send`; then the rigid contact forces of that step are read.
+
+        MuJoCo answers a non-finite or huge state or acceleration by resetting the data to
+        the model's rest pose and going on; that is seen here by its warning counters, and the
+        plant then senses NaN from then on (the loop's ``diverged``, as a PyBullet state
+        turning NaN)."""
         mujoco.mj_step2(self.m, self.d)
         self._fresh = False
+        w = self._warnings
+        if w[self._bad[0]] or w[self._bad[1]] or w[self._bad[2]]:
+            self._diverged = True
         if self._pushed:
             self._xfrc[:] = 0.0
             self._push[:] = 0.0
