@@ -146,12 +146,13 @@ def make_plant(cfg: Config, params: RobotParams, out_dir: Path, block: Block | N
     :class:`~bipedrl.sim.mujoco_plant.MujocoBiped`, the same arguments. The MuJoCo module is
     imported only here, only for a MuJoCo run (a PyBullet run never loads MuJoCo)."""
     cls: type = Biped
+    extra = {}
     if cfg.sim.engine == "mujoco":
         from bipedrl.sim.mujoco_plant import MujocoBiped
 
-        cls = MujocoBiped
+        cls, extra = MujocoBiped, {"timeconst": cfg.sim.mujoco_timeconst}
     return cls(params, cfg.contact, cfg.terrain, cfg.dt, str(out_dir),
-               payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed, block=block)
+               payload_kg=cfg.disturbance.payload_kg, seed=cfg.seed, block=block, **extra)
 
 
 def _height_step(cfg: Config, params: RobotParams, gait) -> Block | None:

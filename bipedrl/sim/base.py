@@ -68,8 +68,15 @@ class SimConfig:
     engine: str = "pybullet"
     """``pybullet`` (:class:`bipedrl.sim.biped.Biped`, the default) or ``mujoco``
     (:class:`bipedrl.sim.mujoco_plant.MujocoBiped`, MuJoCo >= 3)."""
+    mujoco_timeconst: float = 0.02
+    """MuJoCo only: the time constant of its soft contacts (``solref[0]``, damping ratio 1),
+    s, for the bodies hitting the ground in a fall and for ``contact=rigid``; MuJoCo's
+    default 0.02, at least 2·dt. (The elastic pad does not use it.)"""
 
     def validate(self) -> None:
+        if not 0.0 < self.mujoco_timeconst <= 1.0:
+            raise ValueError(f"SimConfig.mujoco_timeconst must be within (0, 1] s, got "
+                             f"{self.mujoco_timeconst}")
         if self.engine not in ENGINES:
             raise ValueError(f"SimConfig.engine must be one of {', '.join(ENGINES)}, "
                              f"got {self.engine!r}")

@@ -74,9 +74,10 @@ def _wxyz(q_xyzw: np.ndarray) -> np.ndarray:
 
 
 def build_model(urdf_text: str, dt: float, R_gw: np.ndarray, mu: float, footpad: bool,
-                block: Block | None) -> mujoco.MjModel:
+                block: Block | None, timeconst: float = 0.02) -> mujoco.MjModel:
     """The MuJoCo model of the robot of ``urdf_text`` with a free pelvis on the ground of
-    ``R_gw`` (and ``block``); ``footpad``: the soles' corner spheres collide with nothing."""
+    ``R_gw`` (and ``block``); ``footpad``: the soles' corner spheres collide with nothing;
+    ``timeconst``: every contact's solref time constant, s (damping ratio 1)."""
     opts = ('<mujoco><compiler fusestatic="false" discardvisual="true" '
             'balanceinertia="false" angle="radian"/></mujoco></robot>')
     spec = mujoco.MjSpec.from_string(urdf_text.replace("</robot>", opts))
@@ -94,6 +95,7 @@ def build_model(urdf_text: str, dt: float, R_gw: np.ndarray, mu: float, footpad:
             g.contype = 0 if (foot and footpad) else ROBOT_GROUP
             g.conaffinity = 0
             g.friction = [mu, 0.005, 0.0001]
+            g.solref = [timeconst, 1.0]
     world = spec.worldbody
     quat = _wxyz(matrix_to_quat(R_gw))
     boxes = ground_boxes(block, GROUND_HALF)
@@ -102,12 +104,12 @@ def build_model(urdf_text: str, dt: float, R_gw: np.ndarray, mu: float, footpad:
     world.add_geom(name="ground", type=mujoco.mjtGeom.mjGEOM_PLANE,
                    size=[GROUND_HALF[0], GROUND_HALF[1], 0.1], pos=(R_gw @ top).tolist(),
                    quat=quat.tolist(), contype=0, conaffinity=GROUND_GROUP,
-                   friction=[mu, 0.005, 0.0001])
+                   friction=[mu, 0.005, 0.0001], solref=[timeconst, 1.0])
     for i, (half, centre) in enumerate(boxes[1:]):
         world.add_geom(name=f"ground_{i + 1}", type=mujoco.mjtGeom.mjGEOM_BOX,
                        size=list(half), pos=(R_gw @ np.asarray(centre)).tolist(),
                        quat=quat.tolist(), contype=0, conaffinity=GROUND_GROUP,
-                       friction=[mu, 0.005, 0.0001])
+                       friction=[mu, 0.005, 0.0001], solref=[timeconst, 1.0])
     model = spec.compile()
     for name in ("dof_damping", "dof_frictionloss", "dof_armature"):  # the URDF's zeros
         if np.any(getattr(model, name) != 0.0):
@@ -175,11 +177,12 @@ def _pad_wrench_kernel(f, fn, p, c, feet, xfrc):  # pragma: no cover - compiled
 
 class MujocoBiped(PadBiped):
     """The MuJoCo biped on (possibly inclined) ground, with its sole sensors; the arguments are
-    those of :class:`bipedrl.sim.biped.Biped` (``gui`` is not supported)."""
+    those of :class:`bipedrl.sim.biped.Biped` (``gui`` is not supported) and ``timeconst``,
+    the contacts' solref time constant, s (``sim.mujoco_timeconst``)."""
 
     def __init__(self, params: RobotParams, contact: ContactConfig, terrain: TerrainConfig,
                  dt: float, urdf_dir: str, payload_kg: float = 0.0, seed: int = 0,
-                 gui: bool = False, block: Block | None = None):
+                 gui: bool = False, block: Block | None = None, timeconst: float = 0.02):
         if gui:
             raise ValueError("sim=mujoco has no GUI here (run the MCAP log in Foxglove)")
         self.params = params
@@ -197,7 +200,7 @@ class MujocoBiped(PadBiped):
         self.urdf_path = write_urdf(params, f"{urdf_dir}/plant.urdf")
         footpad = contact.kind == "footpad"
         self.m = build_model(self.urdf_path.read_text(), dt, self.R_gw, contact.mu, footpad,
-                             self.block)
+                             self.block, timeconst)
         self.d = mujoco.MjData(self.m)
         m = self.m
         self.link_names = urdf_link_names(params)
