@@ -283,3 +283,21 @@ def test_a_blown_up_state_reads_nan() -> None:
     p.step()
     s = p.sense()
     assert np.isnan(s.q).all() and np.isnan(s.base_pos).all()
+
+
+def test_the_engines_agree_on_the_pads() -> None:
+    """The same stand on the 3°/2° slope, 0.5 s on each engine under the stand-in controller:
+    the pads are the same code and both engines integrate the same rigid bodies with one
+    semi-implicit Euler step, so the sole forces agree to 0.02 N and the COM to 0.1 µm
+    (measured: 1.2 mN and 12 nm; on the walks of issue 29, 1.4 N and 20 µm at most over
+    11.7 s, the round-off of two algorithms grown by the walk)."""
+    out = {}
+    for engine in ("pybullet", "mujoco"):
+        b = M.built(f"sim={engine}", "experiment=stand", "terrain.slope_x_deg=3",
+                    "terrain.slope_y_deg=2")
+        out[engine] = M.simulate(b, 500)
+        b.plant.close()
+    a, c = out["pybullet"], out["mujoco"]
+    assert np.abs(a["F"] - c["F"]).max() < 0.02
+    assert np.abs(a["com"] - c["com"]).max() < 1e-7
+    assert np.abs(a["F"]).max() > 50.0  # standing on the pads, not in the air
