@@ -1,10 +1,13 @@
 """Side by side: the same runs on PyBullet and MuJoCo (issue 29), from two run folders each.
 
     python scripts/compare_engines.py <pybullet run folder> <mujoco run folder> [...pairs]
+    python scripts/compare_engines.py --sweep <pybullet sweep folder> <mujoco sweep folder>
 
 Prints, for each pair: status and fall time, ZMP error RMS x / y (summary.csv), the largest
 difference of the touch-down times (steps.csv), and the largest differences over time of the
-ZMP, the COM and the sole forces (metrics.csv, common rows). Reads only the run folders.
+ZMP, the COM and the sole forces (metrics.csv, common rows). With ``--sweep``: the jobs of two
+sweeps matched by (γ1, γ2, seed), the cells (γ1, γ2) where the engines' outcomes differ, and
+the spread of the ZMP error RMS between engines. Reads only the run folders.
 """
 
 from __future__ import annotations
@@ -40,7 +43,40 @@ def compare(a: Path, b: Path) -> dict[str, object]:
     return out
 
 
+def _jobs(sweep: Path) -> pd.DataFrame:
+    rows = [pd.read_csv(p).iloc[0] for p in sorted(sweep.glob("*/summary.csv"))]
+    df = pd.DataFrame(rows)
+    return df.set_index(["slope_x_deg", "slope_y_deg", "seed"]).sort_index()
+
+
+def compare_sweeps(a: Path, b: Path) -> None:
+    ja, jb = _jobs(a), _jobs(b)
+    both = ja.index.intersection(jb.index)
+    print(f"jobs: {len(ja)} / {len(jb)}, matched {len(both)}")
+    fa, fb = ja.loc[both, "fell"].astype(str), jb.loc[both, "fell"].astype(str)
+    print(f"fell: {(fa == 'True').sum()} / {(fb == 'True').sum()}")
+    cells = pd.DataFrame({"fell_a": fa == "True", "fell_b": fb == "True",
+                          "t_a": ja.loc[both, "fall_time_s"], "t_b": jb.loc[both, "fall_time_s"]})
+    differ = cells[cells.fell_a != cells.fell_b]
+    print(f"jobs whose outcome differs: {len(differ)}")
+    if len(differ):
+        print(differ.to_string())
+    same = cells[(cells.fell_a == cells.fell_b) & cells.fell_a]
+    if len(same):
+        dt = (same.t_a - same.t_b).abs()
+        print(f"fall time |Δ| over the {len(same)} jobs falling on both: max {dt.max():.3f} s, "
+              f"median {dt.median():.3f} s")
+    ok = cells.index[~cells.fell_a & ~cells.fell_b]
+    for k in ("zmp_err_rms_x", "zmp_err_rms_y"):
+        r = jb.loc[ok, k] / ja.loc[ok, k] - 1
+        print(f"{k} (jobs standing on both, {len(ok)}): MuJoCo/PyBullet − 1 within "
+              f"[{100 * r.min():+.3f}, {100 * r.max():+.3f}] %")
+
+
 def main(argv: list[str]) -> None:
+    if argv[:1] == ["--sweep"]:
+        compare_sweeps(Path(argv[1]), Path(argv[2]))
+        return
     pairs = [(Path(argv[i]), Path(argv[i + 1])) for i in range(0, len(argv) - 1, 2)]
     rows = [compare(a, b) for a, b in pairs]
     print(pd.DataFrame(rows).T.to_string(header=False) if rows else __doc__)
