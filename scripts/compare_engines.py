@@ -28,10 +28,20 @@ def compare(a: Path, b: Path) -> dict[str, object]:
         out[f"{k}_mm"] = f"{1e3 * x:.2f} / {1e3 * y:.2f} ({100 * (y / x - 1):+.2f} %)"
     if (a / "steps.csv").is_file() and (b / "steps.csv").is_file():
         ta, tb = (pd.read_csv(p / "steps.csv") for p in (a, b))
+        out["steps"] = f"{len(ta)} / {len(tb)}"
         n = min(len(ta), len(tb))
         dt = np.abs(ta.t_touchdown_s.to_numpy()[:n] - tb.t_touchdown_s.to_numpy()[:n])
-        out["steps"] = f"{len(ta)} / {len(tb)}"
-        out["touchdown_max_diff_ms"] = float(np.nanmax(dt) * 1e3) if n else np.nan
+        out["touchdown_max_diff_ms (row by row)"] = float(np.nanmax(dt) * 1e3) if n else np.nan
+        # each touch-down of A matched to B's nearest of the same foot: a re-touch-down (a
+        # foot bouncing on the pad) on one engine only shifts the rows, not the walk
+        near = []
+        for foot, t in zip(ta.foot, ta.t_touchdown_s, strict=True):
+            tt = tb.t_touchdown_s[tb.foot == foot].to_numpy()
+            near.append(np.abs(tt - t).min() if tt.size else np.nan)
+        near_a = np.array(near)
+        out["touchdowns within 10 ms (A in B)"] = f"{int((near_a <= 0.0105).sum())} / {len(ta)}"
+        ok = near_a[near_a <= 0.0105]
+        out["touchdown_max_diff_ms (matched)"] = float(ok.max() * 1e3) if ok.size else np.nan
         out["peak_fz_N"] = (f"{ta.peak_fz.max():.0f} / {tb.peak_fz.max():.0f}")
     ma, mb = (pd.read_csv(p / "metrics.csv") for p in (a, b))
     n = min(len(ma), len(mb))
