@@ -67,7 +67,7 @@ class SimConfig:
 
     engine: str = "pybullet"
     """``pybullet`` (:class:`bipedrl.sim.biped.Biped`, the default) or ``mujoco``
-    (:class:`bipedrl.sim.mujoco_plant.MujocoBiped`, MuJoCo >= 3)."""
+    (:class:`bipedrl.sim.mujoco_plant.MujocoBiped`, MuJoCo >= 4)."""
     mujoco_timeconst: float = 0.02
     """MuJoCo only: the time constant of its soft contacts (``solref[0]``, damping ratio 1),
     s, for the bodies hitting the ground in a fall and for ``contact=rigid``; MuJoCo's
