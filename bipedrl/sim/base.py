@@ -6,9 +6,11 @@ constructors). A plant is the "real" robot: the loop reads it through :meth:`Pla
 step) and :meth:`Plant.step`, and asks it the named physical questions a fall check needs.
 Controllers never see a plant, only the :class:`~bipedrl.state.State` it senses.
 
-Two plants implement it: :class:`bipedrl.sim.biped.Biped` (the 20-DOF robot of Table 1, a
-:class:`LeggedPlant`) and :class:`bipedrl.sim.toy.ToyPlant` (one foot carrying an inverted
-pendulum); the tests add a PyBullet-free mock (``tests/test_loop.py``).
+Three plants implement it: :class:`bipedrl.sim.biped.Biped` (the 20-DOF robot of Table 1 in
+PyBullet, a :class:`LeggedPlant`), :class:`bipedrl.sim.mujoco_plant.MujocoBiped` (the same
+robot in MuJoCo, ``sim=mujoco``, the only importer of mujoco) and
+:class:`bipedrl.sim.toy.ToyPlant` (one foot carrying an inverted pendulum); the tests add a
+PyBullet-free mock (``tests/test_loop.py``).
 """
 
 from __future__ import annotations
