@@ -154,8 +154,6 @@ CASES = [
                                                        "controller.qref=false"]),
     ("loop/footpad/tracking + q_ref footholds (flat_halfstep)",
      ["experiment=flat_halfstep", "controller.qref=true"]),
-    ("loop/footpad/hybrid, virtual q_ref (flat_halfstep)",
-     ["experiment=flat_halfstep", "controller=hybrid", "controller.qref_method=virtual"]),
 ]
 ENGINE_CASES = (
     "loop/rigid/stand_pd", "loop/footpad/stand_pd", "loop/footpad/tracking (flat_halfstep)",

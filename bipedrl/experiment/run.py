@@ -19,6 +19,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -27,9 +28,9 @@ from omegaconf import OmegaConf
 from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
 from bipedrl.experiment.build import Built, build, torque_limits
-from bipedrl.experiment.loop import Diverged, EpisodeEnd, Loop, interrupt_inside
+from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop, interrupt_inside
 from bipedrl.interrupts import StopOnce
-from bipedrl.jit import kernel
+from bipedrl.jit import compile_seconds, kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.scene import scene_update
@@ -43,7 +44,7 @@ from bipedrl.recording.summary import (
 from bipedrl.recording.writer import RunWriter, WriterError
 from bipedrl.robot.frames import matrix_to_quat
 from bipedrl.robot.joints import URDF_JOINTS, paper_to_urdf
-from bipedrl.state import Reference, State
+from bipedrl.state import State
 
 log = logging.getLogger("bipedrl")
 FALL_CHECK = 10  # steps between (costlier) ground-contact fall checks
@@ -66,6 +67,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
+    compiled0 = compile_seconds()
     yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
     stop = StopOnce().install()  # a 2nd Ctrl-C / SIGTERM waits for summary.csv (issue 14)
     try:
@@ -80,7 +82,8 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                            z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
                            zmp_error_limit=cfg.balance.zmp_error_limit,
                            body_urdf=plant.urdf_path,
-                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
+                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))),
+                           keep_steps=cfg.gait.kind != "stand")
     except BaseException as e:  # interrupted (or failed) while setting up: still a summary
         status = "interrupted" if interrupt_inside(e) else "error"
         try:
@@ -94,14 +97,23 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             return pd.read_csv(out / "summary.csv").iloc[0].to_dict()
         raise
     end = EpisodeEnd("completed", math.nan, 0, math.nan)
-    agent = BipedAgent(built, writer)
-    loop = Loop(plant, agent, clock)
     learner = built.controller.P2.learner if built.controller.P2 is not None else None
+    agent = BipedAgent(built, writer, keep_episode=learner is not None)
+    loop = Loop(plant, agent, clock)
     learning: list[dict] = []
     per_step: list[dict] = []  # learning_steps.csv (walks)
+    episodes = None
+    if cfg.episodes > 1 and _show_progress(cfg, multirun, cfg.episodes * (
+            cfg.duration or built.reference.duration)):
+        from bipedrl.progress import bar
+
+        episodes = bar(total=cfg.episodes, desc=f"{cfg.name} episodes", unit="episode",
+                       disable=False, position=0)
     try:
         for ep in range(cfg.episodes):
             end = _episode(built, agent, loop, ep, multirun)
+            if episodes is not None:
+                episodes.update(1)
             if learner is not None:
                 row, steps = _learning(cfg, agent, ep, end)
                 learning.append(row)
@@ -125,9 +137,15 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
             raise
         end.status = "interrupted"
     finally:
+        if episodes is not None:
+            episodes.close()
         try:
             if not math.isfinite(end.loop_us):  # cut short: the loop time of what ran
                 end.loop_us = loop.loop_us
+            if end.status == "completed" and end.steps == 0:  # nothing ran: not a result
+                end.status = "error"
+                log.error("run failed: no control step was simulated (duration %g s, dt %g s)",
+                          cfg.duration, cfg.dt)
             if learner is not None:  # the learner's state and its curve, whatever ended it
                 try:
                     _save_learning(out, learner, learning, per_step)
@@ -143,6 +161,11 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
                 log.error("run failed: %s", writer.error)
             log.info("status=%s  wall=%.1fs  loop=%.0f µs/step", end.status,
                      meta["wall_time_s"], end.loop_us)
+            compiled, seconds = (a - b for a, b in zip(compile_seconds(), compiled0,
+                                                       strict=True))
+            if compiled:
+                log.info("compiled %d kernels in %.1f s (cached on disk for the next runs)",
+                         compiled, seconds)
         finally:
             stop.restore()
     return writer.result()
@@ -180,7 +203,7 @@ def _episode(b: Built, agent: BipedAgent, loop: Loop, ep: int, multirun: bool) -
     b.reset()
     b.controller.reset_episode()
     agent.begin(ep, n)
-    bar = _progress(cfg, n, multirun)
+    bar = _progress(cfg, n, multirun, position=1 if cfg.episodes > 1 else 0)
     loop.progress = bar.update if bar is not None else None
     try:
         end = loop.episode(n)
@@ -213,8 +236,12 @@ class BipedAgent:
     """The biped's side of the loop: support detection, the controller, the metrics row with
     torque saturation, pushes, and the fall check."""
 
-    def __init__(self, b: Built, writer: RunWriter):
+    def __init__(self, b: Built, writer: RunWriter, keep_episode: bool = True):
+        """``keep_episode``: keep the episode's rows (:attr:`rows`, a learner's curve needs
+        them); otherwise only the FLUSH rows not yet handed to the writer are held, so the
+        memory does not grow with the run (issue 30)."""
         cfg = b.cfg
+        self.keep_episode = keep_episode
         self.b, self.writer = b, writer
         self.plant, self.ctrl, self.ref_src = b.plant, b.controller, b.reference
         self.lim = torque_limits(cfg)
@@ -237,7 +264,8 @@ class BipedAgent:
 
     def begin(self, ep: int, n: int) -> None:
         self.ep = ep
-        self.rows = np.full((n, N_METRICS), np.nan)
+        self.rows = np.full((n if self.keep_episode else min(n, FLUSH), N_METRICS), np.nan)
+        self.base = 0  # the step of rows[0]
         self.flushed = 0
         self.side = self.b.paper_side
         self.support = SupportDetector()
@@ -255,11 +283,12 @@ class BipedAgent:
         # dq_<i> = q − q_ref where the controller made one, the modification q_ref − q0 beside it
         tau_sat = np.empty(18)
         finite = _record_step(
-            self.rows[k], tau_sat, s.t, self.ep, PHASES.index(self.ref_src.phase_at(k)),
-            SUPPORTS.index(s.support), s.base_pos, s.base_quat, s.sole_forces,
-            self.ctrl.signals(), tau, self.lim, s.q, s.dq, ref.q0, ref.dq0,
-            self.perms[self.side], ref.zmp0, s.corner_points, s.corner_forces, ref0.q0,
-            ref is not ref0)
+            self.rows[k - self.base], tau_sat, s.t, self.ep,
+            PHASES.index(self.ref_src.phase_at(k)), SUPPORTS.index(s.support),
+            Measured(s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces,
+                     s.q, s.dq),
+            self.ctrl.signals(), tau, self.lim, Tracked(ref.q0, ref.dq0, ref.zmp0, ref0.q0),
+            self.perms[self.side], ref is not ref0)
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)
@@ -279,20 +308,50 @@ class BipedAgent:
         return bool(k % FALL_CHECK == 0 and self.contacts and plant.non_foot_contact())
 
     def flush(self, upto: int) -> None:
+        b = self.base
         if upto > self.flushed:  # COM and /tf: the writer derives them
-            self.writer.rows(self.rows[self.flushed:upto])
+            self.writer.rows(self.rows[self.flushed - b:upto - b])
         self.flushed = max(self.flushed, upto)
+        if not self.keep_episode and self.flushed == b + len(self.rows):  # all handed over:
+            self.base = self.flushed  # the buffer holds the next FLUSH steps, unwritten (nan)
+            self.rows.fill(np.nan)
 
 
-def _progress(cfg: Config, n: int, multirun: bool):
+def _show_progress(cfg: Config, multirun: bool, seconds: float) -> bool:
+    """recording.progress: ``on``, ``off``, or ``auto``: on a terminal, not in a sweep, for
+    work of at least 2 s simulated (a few seconds of wall time)."""
     mode = cfg.recording.progress
-    show = mode == "on" or (mode == "auto" and not multirun and sys.stderr.isatty()
-                            and n * cfg.dt >= 2.0)
-    if not show:
-        return None
-    from tqdm import tqdm
+    return mode == "on" or (mode == "auto" and not multirun and sys.stderr.isatty()
+                            and seconds >= 2.0)
 
-    return tqdm(total=n, unit="step", desc=cfg.name, leave=False)
+
+class SimBar:
+    """The progress of an episode in simulated seconds, with the real-time factor (tqdm);
+    ``update`` takes control steps, as the loop counts them."""
+
+    def __init__(self, n: int, dt: float, desc: str, position: int = 0):
+        from bipedrl.progress import bar
+
+        self.dt = dt
+        self.t0 = time.perf_counter()
+        self.bar = bar(total=round(n * dt, 3), unit="s", desc=desc, disable=False,
+                       position=position, bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+                        "{n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}{postfix}]")
+
+    def update(self, steps: int) -> None:
+        self.bar.update(steps * self.dt)
+        wall = time.perf_counter() - self.t0
+        if wall > 0:
+            self.bar.set_postfix_str(f"{self.bar.n / wall:.2f}× real time", refresh=False)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _progress(cfg: Config, n: int, multirun: bool, position: int = 0) -> SimBar | None:
+    if not _show_progress(cfg, multirun, n * cfg.dt):
+        return None
+    return SimBar(n, cfg.dt, cfg.name, position)
 
 
 _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
@@ -301,51 +360,44 @@ _FW = COL["Fx_left"]  # Fx, Fy, Fz of the left, then the right foot (world), N
 _QMOD = COL["dqref_1"]  # q_ref − q0, paper numbering (Sect. 4.4)
 
 
-def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
-             phase: str, perm: np.ndarray, signals: tuple, ref0: Reference | None = None) -> None:
-    """Raw values of one step; the balance columns are derived per batch by the writer.
-    The numpy form of :func:`_record_step` (which the loop calls; a test checks they agree).
-    ``signals`` = (R̂, v, σ); ``ref0``: the nominal reference when ``ref`` is a q_ref (its
-    modification q_ref − q0 is recorded)."""
-    row[_BASE_T] = s.t
-    row[COL["episode"]] = ep
-    row[COL["phase"]] = PHASES.index(phase)
-    row[COL["support"]] = SUPPORTS.index(s.support)
-    row[_B: _B + 3] = s.base_pos  # the writer derives the COM and /tf from pose + joints
-    row[_B + 3: _B + 7] = s.base_quat
-    fz = s.sole_forces.sum(axis=1)
-    row[COL["fz_left"]] = fz[0]
-    row[COL["fz_right"]] = fz[1]
-    row[_F0: _F0 + 8] = s.sole_forces.ravel()
-    row[COL["n_saturated"]] = nsat
-    row[COL["R_hat"]: COL["sigma"] + 1] = signals
-    e, ed = s.q - ref.q0, s.dq - ref.dq0
-    row[_DQ: _DQ + 54: 3] = e[perm]
-    row[_DQ + 1: _DQ + 54: 3] = ed[perm]
-    row[_DQ + 2: _DQ + 54: 3] = tau[perm]
-    row[_Q: _Q + 36: 2] = s.q
-    row[_Q + 1: _Q + 36: 2] = s.dq
-    row[COL["zmp0_x"]: COL["zmp0_y"] + 1] = ref.zmp0
-    row[_C0: _C0 + 16] = s.corner_points[:, :, :2].ravel()
-    row[_FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
-    if ref0 is not None:
-        row[_QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[perm]
-
-
 _EP, _PH, _SU, _FZL, _FZR = COL["episode"], COL["phase"], COL["support"], COL["fz_left"], \
     COL["fz_right"]
 _NSAT, _RH, _Z0 = COL["n_saturated"], COL["R_hat"], COL["zmp0_x"]
 assert COL["fz_right"] == _FZL + 1 and COL["sigma"] == _RH + 2 and COL["zmp0_y"] == _Z0 + 1
 
 
+class Measured(NamedTuple):
+    """What a metrics row records of the :class:`~bipedrl.state.State` (world frame)."""
+
+    base_pos: np.ndarray  # (3,) m
+    base_quat: np.ndarray  # (4,) x, y, z, w
+    sole_forces: np.ndarray  # (2, 4) N
+    corners: np.ndarray  # (2, 4, 3) sole sensor points, m
+    corner_forces: np.ndarray  # (2, 4, 3) N
+    q: np.ndarray  # (18,) rad
+    dq: np.ndarray  # (18,) rad/s
+
+
+class Tracked(NamedTuple):
+    """What a metrics row records of the reference P1 tracked."""
+
+    q0: np.ndarray  # (18,) q0, or q_ref, rad
+    dq0: np.ndarray  # (18,) rad/s
+    zmp0: np.ndarray  # (2,) m
+    q_nominal: np.ndarray  # (18,) the nominal q0 (q_ref's modification is q0 − this), rad
+
+
 @kernel
-def _record_step(row, tau_sat, t, ep, phase, support, base_pos, base_quat, sole_forces,
-                 signals, tau, lim, q, dq, q0, dq0, perm, zmp0, corners, corner_forces,
-                 q_nominal, modified):  # pragma: no cover - compiled
-    """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as :func:`fill_row`
-    does (with the saturated torques; ``modified``: q0 is a q_ref, its modification
-    q0 − ``q_nominal`` is recorded) and return whether every τ and q is finite. (τ_sat is
-    written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
+def _record_step(row, tau_sat, t, ep, phase, support, meas, signals, tau, lim, ref, perm,
+                 modified):  # pragma: no cover - compiled
+    """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as
+    ``tests/reference_kernels.fill_row`` does (with the saturated torques; ``meas`` a
+    :class:`Measured`, ``ref`` a :class:`Tracked`; ``modified``: q0 is a q_ref, its
+    modification q0 − q_nominal is recorded) and return whether every τ and q is finite.
+    (τ_sat is written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
+    base_pos, base_quat, sole_forces = meas.base_pos, meas.base_quat, meas.sole_forces
+    corners, corner_forces, q, dq = meas.corners, meas.corner_forces, meas.q, meas.dq
+    q0, dq0, zmp0, q_nominal = ref.q0, ref.dq0, ref.zmp0, ref.q_nominal
     n = tau.shape[0]
     nsat = 0
     finite = True

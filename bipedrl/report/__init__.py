@@ -22,11 +22,14 @@ Figures per kind of folder (in ``<folder>/figures/``):
   (:mod:`bipedrl.report.animation`);
 * learning runs: the figures of :mod:`bipedrl.report.learning`, or Fig. 12 from R̂ where a
   learner ran (R̂ is empty without one);
-* a sweep folder (no ``summary.csv``, subfolders with one): Fig. 8 / 9 / 13 / 14 overlays,
+* a sweep folder (no ``summary.csv``, subfolders with one) of up to
+  :data:`~bipedrl.report.aggregate.AGGREGATE_OVER` runs: Fig. 8 / 9 / 13 / 14 overlays,
   one colour per controller (:mod:`bipedrl.report.style`, the same in every report), labelled
   by controller and what else varies; ``report.md`` adds mean ± std over seeds, and the
   robustness tables of :mod:`bipedrl.report.robustness` where the sweep varies slopes, pushes
-  or model error and sensor noise.
+  or model error and sensor noise; a larger sweep: ``sweep_aggregate.png`` (mean ± 95 %
+  interval per group, the outliers named; :mod:`bipedrl.report.aggregate`), its outliers
+  listed in report.md, the same tables.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ import os
 import shutil
 from pathlib import Path
 
-from bipedrl.report import robustness
+from bipedrl.report import aggregate, robustness
 from bipedrl.report.figures import run_figures, sweep_figures
 from bipedrl.report.load import (
     FINISHED,
@@ -44,7 +47,9 @@ from bipedrl.report.load import (
     RunInput,
     inspect_run,
     publish,
+    remove_stale_staging,
     stage,
+    unfinished_run,
 )
 from bipedrl.report.tables import comparison_table, markdown_summary
 
@@ -64,12 +69,17 @@ def make_report(folder: str | Path) -> list[Path]:
     :class:`ReportError` (one line) for one that cannot be reported; then figures/ and
     report.md are as they were (see :mod:`bipedrl.report.load`)."""
     folder = Path(folder)
+    remove_stale_staging(folder)
     sweep = not (folder / "summary.csv").exists()
     if sweep:
         jobs = _jobs(folder)
         if not jobs:
+            why = unfinished_run(folder)
+            if why is not None:
+                raise ReportError(why)
             raise FileNotFoundError(f"{folder}: neither a run folder (summary.csv) nor a sweep")
-        runs = [inspect_run(j, require_summary=False) for j in jobs]
+        large = len(jobs) > aggregate.AGGREGATE_OVER  # aggregates: summaries only
+        runs = [inspect_run(j, require_summary=False, quick=large) for j in jobs]
     else:
         runs = [inspect_run(folder, require_summary=True)]
     staging = folder / f"{STAGING_PREFIX}{os.getpid()}"
@@ -81,6 +91,8 @@ def make_report(folder: str | Path) -> list[Path]:
     except ReportError:
         raise
     except Exception as e:
+        if _interrupted(e):  # Ctrl-C inside matplotlib's writer, which then failed itself
+            raise KeyboardInterrupt from e
         text = str(e).strip().splitlines()
         cause = f"{type(e).__name__}: {text[0]}" if text else type(e).__name__
         raise ReportError(f"{folder}: the report could not be drawn ({cause}); figures/ and "
@@ -90,15 +102,30 @@ def make_report(folder: str | Path) -> list[Path]:
     return [*(folder / "figures" / f.name for f in figs), folder / "report.md"]
 
 
+def _interrupted(e: BaseException) -> bool:
+    """Whether ``e`` was raised while handling (or because of) a KeyboardInterrupt."""
+    seen: set[int] = set()
+    x: BaseException | None = e
+    while x is not None and id(x) not in seen:
+        if isinstance(x, KeyboardInterrupt):
+            return True
+        seen.add(id(x))
+        x = x.__cause__ or x.__context__
+    return False
+
+
 def _draw(runs: list[RunInput], staging: Path, sweep: bool) -> list[Path]:
     """Figures into ``staging/figures`` from staging views of the runs."""
     if not sweep:
         view = stage(runs[0], staging)
         return run_figures(view) if runs[0].metrics_ok else []
     staging.mkdir(parents=True)
-    views = [stage(r, staging / r.folder.name) for r in runs
-             if r.summary is not None and r.metrics_ok]
-    figs = sweep_figures(staging, views) if views else []
+    drawn = [r for r in runs if r.summary is not None and r.metrics_ok]
+    if len(runs) > aggregate.AGGREGATE_OVER:  # aggregates, not an overlay of every run
+        figs = [aggregate.figure([r.folder for r in drawn], staging / "figures")] if drawn else []
+    else:
+        views = [stage(r, staging / r.folder.name) for r in drawn]
+        figs = sweep_figures(staging, views) if views else []
     slopes = robustness.slope_table([r.folder for r in runs])
     if robustness.is_slope_sweep(slopes):  # issue 13: survival and ZMP error over γ1 × γ2
         (staging / "figures").mkdir(exist_ok=True)
@@ -115,7 +142,7 @@ def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
         lines += [f"- `{r.folder.name}`: {w}" for r, w in warnings]
         lines += [""]
     lines += ["## Summary", "",
-              "Units: lengths m, angles rad (slopes deg), times s; see the README column table.",
+              "Units: lengths m, angles rad (slopes deg), times s; columns: docs/outputs.md.",
               ""]
     lines += [markdown_summary(tabled) if tabled else "(no run has a summary.csv)", ""]
     left_out = [r for r in runs if r.status not in FINISHED]
@@ -144,6 +171,12 @@ def _markdown(folder: Path, runs: list[RunInput], figs: list[Path]) -> str:
                   "sensor. Falls are outcomes here; the ZMP error RMS of a run that fell is "
                   "over the time until its fall. Mean ± 95 % CI (Student t) over seeds where "
                   "a cell has several.", "", robustness.model_markdown(models), ""]
+    if len(runs) > aggregate.AGGREGATE_OVER:
+        counted = [r.folder for r in runs if r.summary is not None and r.metrics_ok]
+        lines += ["## Outliers", "", f"More than {aggregate.AGGREGATE_OVER} runs: the figure "
+                  "draws aggregates per group (`sweep_aggregate.png`); the runs that stand out, "
+                  "by name:", "", aggregate.outliers_markdown(counted) if counted else "(none)",
+                  ""]
     finished = [r.folder for r in runs if r.status in FINISHED]
     compare = comparison_table(finished) if len(finished) > 1 else ""
     if compare:

@@ -169,8 +169,10 @@ def topview_figure(m: pd.DataFrame, path: Path, z1_margin: float, title: str,
 def _config(folder: Path) -> dict:
     from omegaconf import OmegaConf
 
+    from bipedrl.report import saved
+
     p = folder / ".hydra" / "config.yaml"
-    return OmegaConf.to_container(OmegaConf.load(p)) if p.is_file() else {}  # type: ignore
+    return OmegaConf.to_container(saved.config(folder)) if p.is_file() else {}  # type: ignore
 
 
 def _z1(cfg: dict) -> float:
@@ -236,11 +238,28 @@ def run_figures(folder: Path) -> list[Path]:
     cfg = _config(folder)
     figs = folder / "figures"
     label = _label(folder)
+    bar = _progress(label)
+    try:
+        return _run_figures(folder, m, s, cfg, figs, label, bar)
+    finally:
+        bar.close()
+
+
+def _progress(label: str):
+    """A count of the figures drawn, on a terminal (tqdm; the GIF has its own bar)."""
+    from bipedrl.progress import bar
+
+    return bar(desc=f"report {label}", unit="figure")
+
+
+def _run_figures(folder: Path, m: pd.DataFrame, s: pd.Series, cfg: dict, figs: Path,
+                 label: str, bar) -> list[Path]:
     out = [
         joints_figure(m, figs / "joints.png", label),
         sole_forces_figure(m, figs / "sole_forces.png", float(s["robot_mass_kg"]), label),
         zmp_figure(m, figs / "zmp.png", label),
     ]
+    bar.update(len(out))
     if (folder / "nominal.npz").is_file():
         return out + nominal_figures(folder, m, cfg)
     if (m["phase"] != "stand").any():
@@ -264,8 +283,11 @@ def run_figures(folder: Path) -> list[Path]:
         stick = real_stick_figure(folder, label)
         if stick is not None:
             out.append(stick)
+        bar.update(len(out) - bar.n)
     out += _learning(folder, m)
+    bar.update(len(out) - bar.n)
     out += _animation(folder, m, cfg, label)
+    bar.update(len(out) - bar.n)
     return out
 
 

@@ -21,6 +21,7 @@ figures and report.md as they were, never half a folder.
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import shutil
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ import pandas as pd
 
 from bipedrl.recording.reader import is_finished
 
+log = logging.getLogger("bipedrl")
 FINISHED = ("completed",)
 """Statuses averaged in "Comparison over seeds"; every other run is listed on its own."""
 
@@ -81,9 +83,10 @@ def read_summary(folder: Path) -> pd.Series:
 def _dt(folder: Path) -> float:
     from omegaconf import OmegaConf
 
+    from bipedrl.report import saved
+
     with contextlib.suppress(Exception):
-        return float(OmegaConf.select(OmegaConf.load(folder / ".hydra" / "config.yaml"), "dt",
-                                      default=0.001))
+        return float(OmegaConf.select(saved.config(folder), "dt", default=0.001))
     return 0.001
 
 
@@ -152,8 +155,42 @@ def _check_mcap(run: RunInput) -> None:
                             "figure from /tf)")
 
 
-def inspect_run(folder: Path, require_summary: bool) -> RunInput:
-    """Check the inputs of one run folder (see the module docstring)."""
+def _check_metrics_end(run: RunInput) -> None:
+    """:func:`_check_metrics` from the file's header and last row alone (a large sweep's
+    aggregates read only summary.csv; parsing every job's metrics.csv would cost ≈ 0.3 s a
+    job): missing, empty, cut mid-row and ending early are told apart the same way."""
+    path = run.folder / "metrics.csv"
+    if not path.is_file() or path.stat().st_size == 0:
+        run.warnings.append(f"`metrics.csv` is missing (status {run.status}): no figures")
+        return
+    with open(path, "rb") as f:
+        header = f.readline().decode(errors="replace").rstrip("\n").split(",")
+        size = f.seek(0, os.SEEK_END)
+        f.seek(max(0, size - 65536))
+        tail = f.read()
+    if not tail.endswith(b"\n"):
+        run.warnings.append("`metrics.csv` ends mid-row (the run was cut while writing)")
+        tail = tail[:tail.rfind(b"\n") + 1]
+    rows = tail.splitlines()
+    last = rows[-1].decode(errors="replace").split(",") if rows else []
+    if header[:2] != ["t", "episode"] or len(last) != len(header) or last == header:
+        run.warnings.append(f"`metrics.csv` has no whole row (status {run.status})")
+        return
+    run.metrics_ok = True
+    try:
+        recorded = float(last[0]) + _dt(run.folder)
+        claimed = float(run.summary.get("duration_s"))  # type: ignore[union-attr, arg-type]
+    except (TypeError, ValueError):
+        return
+    if abs(recorded - claimed) > 1.5 * _dt(run.folder):
+        run.warnings.append(f"`metrics.csv` ends at t = {recorded:.3f} s but summary.csv "
+                            f"says duration_s = {claimed:.3f} s")
+
+
+def inspect_run(folder: Path, require_summary: bool, quick: bool = False) -> RunInput:
+    """Check the inputs of one run folder (see the module docstring). ``quick`` (a large
+    sweep's aggregates, which read no time series and no log): metrics.csv's first and last
+    rows only, log.mcap not decoded."""
     run = RunInput(folder)
     try:
         run.summary = read_summary(folder)
@@ -162,9 +199,58 @@ def inspect_run(folder: Path, require_summary: bool) -> RunInput:
             raise
         run.problem = str(e).split(": ", 1)[1]
         return run
+    from bipedrl.recording.columns import SUMMARY_COLUMNS
+
+    missing = [c for c in SUMMARY_COLUMNS if c not in run.summary.index]
+    if missing:  # an older or edited summary.csv: its tables have blanks there
+        text = (f"`summary.csv` lacks the column(s) {', '.join(missing)}: blank in the "
+                "tables")
+        run.warnings.append(text)
+        log.warning("%s: %s", folder / "summary.csv", text.replace("`", ""))
+    if quick:
+        _check_metrics_end(run)
+        return run
     _check_metrics(run)
     _check_mcap(run)
     return run
+
+
+def unfinished_run(folder: Path) -> str | None:
+    """Why ``folder`` is a run folder without summary.csv (a run still going, or one killed
+    before its end), or None when it does not look like a run folder."""
+    import time
+
+    if (folder / "multirun.yaml").exists() or not any(
+            (folder / n).exists() for n in (".hydra", "metrics.csv", "bipedrl.log")):
+        return None
+    stamps = [p.stat().st_mtime for p in (folder / "metrics.csv", folder / "log.mcap",
+                                          folder / "bipedrl.log") if p.exists()]
+    age = time.time() - max(stamps) if stamps else None
+    if age is not None and age < 60:
+        return (f"{folder}: the run is still running (no summary.csv yet; its files were "
+                f"written {age:.0f} s ago); report it when it has ended")
+    return (f"{folder}: a run folder without summary.csv: still running, or stopped before "
+            "its end (killed)")
+
+
+def remove_stale_staging(folder: Path) -> list[Path]:
+    """Delete the staging folders of reports whose process is gone (a SIGKILLed report
+    leaves ``.report-staging-<pid>/``); returns them."""
+    gone = []
+    for p in folder.glob(f"{STAGING_PREFIX}*"):
+        pid_text = p.name[len(STAGING_PREFIX):]
+        if not pid_text.isdigit() or int(pid_text) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+            continue  # that report is still drawing
+        except ProcessLookupError:
+            pass
+        except PermissionError:  # another user's live process
+            continue
+        shutil.rmtree(p, ignore_errors=True)
+        gone.append(p)
+    return gone
 
 
 def stage(run: RunInput, into: Path) -> Path:

@@ -1,0 +1,247 @@
+"""Sect. 4.4: q_ref by COG balancing on the footholds, each control step.
+
+q_ref, q̇_ref, q̈_ref from the nominal gait, the sole sensors and the measured base, by the
+analytic leg inverse kinematics of a pelvis pose and two foot poses. What each part is for was
+measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
+
+* **contacts** (:mod:`.contacts`): a foot in contact is held where it touched down (latched
+  at the measured, debounced touch-down); one that loses its contact after it landed, while
+  the plan loads it, descends until it lands again (``reland_load``);
+* **footholds**: the nominal motion follows the feet where they are: the pelvis, the COM and
+  the nominal ZMP 0_zmp are shifted by the offset of the held feet from their planned places
+  (by the nominal share of the load in double support, low-passed with ``tau_foothold``);
+* **targets** (:mod:`.targets`): a held foot lowered by its pad's sink under the nominal load;
+  the swing foot aimed at the ground under the support foot, solved from the *measured* pelvis
+  orientation and the pelvis target moved by its low-passed position error
+  (``swing_pelvis_tau``);
+* **the ankle CoP loop with DCM feedback** (:mod:`.cop`): p_d = 0_zmp + k_dcm (ξ − ξ_0) is
+  the desired ZMP q_ref asks of the ground (:attr:`FootholdQRef.p_d`);
+* the pelvis upright in the world with its planned yaw; a start pose other than the nominal
+  one (the robot standing perpendicular to a slope) is blended into it with ``tau_start``.
+
+P1 tracks q_ref (eq. 3 with q_ref in place of q0); q̇_ref = q̇0 + d/dt (q_ref − q0)
+low-passed with ``qd_filter``, q̈_ref = q̈0 plus, on the swing leg from shortly after its
+lift-off (``swing_qdd``), d/dt of that low-passed rate (the derivatives of q_ref itself, once
+and twice, were measured worse: the flat walk fell at 5.4 s; the second derivative on every
+leg jumps where a foot is latched).
+
+**P2 and P3 act through q_ref** (in the ``hybrid`` mix): P2's ankle torques become rates of the
+ankle references in single support (:meth:`FootholdQRef.absorb_p2`, where they replace the own
+CoP loop unless ``cop_with_p2``), P3's corrective force a displacement of the landing foot's
+held target (:meth:`FootholdQRef.absorb_p3`). Added as torques, both threw the walk at the
+first landing (P2 alone fell at 4.7–4.9 s, P3 alone at 6.3 s).
+
+**What a residual would offset** (the inputs that shape q_ref): the desired ZMP
+:attr:`FootholdQRef.p_d` (and the DCM error ``xi_err`` it is made of), the footholds
+``hold_p`` (held soles) and their ``offset`` of the nominal motion, and the ankle references'
+corrections ``ankle`` (2, 2).
+
+The controller sees only :class:`~bipedrl.state.State` (the sole sensors, the joints, the
+base) and its own model; the ground is unknown to it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from bipedrl.balance.support import DebouncedContact
+from bipedrl.control.qref.contacts import pad_sink, sense_contacts
+from bipedrl.control.qref.kernel import (
+    Memory,
+    Nominal,
+    Out,
+    Plan,
+    Sensed,
+    Start,
+    foothold_target,
+    footholds_step,
+)
+from bipedrl.control.qref.settings import QRefConfig, kernel_settings
+from bipedrl.control.qref.targets import ANKLE_PITCH, ANKLE_ROLL, quat_matrix
+from bipedrl.gait.ik import hip_offsets
+from bipedrl.model.dynamics import RobotModel
+from bipedrl.robot.frames import quat_to_matrix
+from bipedrl.state import Reference, State
+
+
+class FootholdQRef:
+    """q_ref each control step (module docstring). Call :meth:`reference` after
+    ``model.update(state)`` of this step."""
+
+    def __init__(self, model: RobotModel, gait, cfg: QRefConfig, dt: float):
+        self.model = model
+        self.gait = gait
+        self.cfg = cfg
+        self.dt = dt
+        self.params = model.params
+        self.hips = hip_offsets(model.params)  # (2, 3) in the pelvis frame
+        self.ankle_h = model.params.geometry.ankle_height
+        self.omega = math.sqrt(9.81 / cfg.com_height)
+        self._data = model.model.createData()  # the measured COM
+        links = model.params.links
+        self._L = (links["thigh"].length, links["shin"].length, links["ankle"].length)
+        self._leg = np.zeros(6)
+        # the plan's rotations, once: pelvis (N, 3, 3) and soles (N, 2, 3, 3)
+        self._R_base = quat_to_matrix(np.asarray(gait.base_quat, float))
+        self._R_feet = quat_to_matrix(np.asarray(gait.foot_quat, float))
+        # the nominal swing foot: 0 left, 1 right, -1 none, per sample
+        sup = np.asarray(gait.support).astype(str)
+        self._swing_nom = np.where(sup == "left", 1, np.where(sup == "right", 0, -1))
+        # the nominal load of each foot, per sample (N, 2), N (numpy's sum of each sole's four
+        # sensors: the same sums as gait.sole_forces0[k].sum(axis=1), taken once)
+        self._F0_sum = np.asarray(gait.sole_forces0, float).sum(axis=2)
+        self._plan = Plan(gait.foot_pos, gait.left_weight, gait.base_pos, gait.com,
+                          gait.zmp_model, self._R_feet, self._R_base, self._swing_nom,
+                          gait.sole_forces0, self._F0_sum, self.hips)
+        self.p2_in_mix = False
+        """A P2 is in the mix (set by :class:`~bipedrl.control.hybrid.HybridController`): it
+        takes the ankle loop in single support (:meth:`absorb_p2`)."""
+        self._phase = DebouncedContact(cfg.touchdown_force, cfg.liftoff_force, cfg.debounce)
+        self._settings_of: QRefConfig | None = None  # the config the record below is of
+        self._settings = kernel_settings(cfg, dt, self.omega, self.ankle_h, self._L,
+                                         (self._phase.on, self._phase.off, self._phase.debounce))
+        self.reset_episode()
+
+    @property
+    def contact(self) -> np.ndarray:
+        """(2,) debounced contact of [left, right] (the detector's own array)."""
+        return self._phase.contact
+
+    def reset_episode(self) -> None:
+        self._phase.reset()
+        self._started = False  # the first step latches the feet (:meth:`_begin`)
+        self.hold_p = np.zeros((2, 3))  # (2, 3) held soles, world
+        self.hold_R = np.tile(np.eye(3), (2, 1, 1))
+        self.hold_delta = np.zeros(2)  # pad deflection at the latch, m
+        self.sole_f = np.zeros((2, 3))  # low-passed measured soles
+        self.offset = np.zeros(3)  # foothold offset of the nominal motion, m
+        self._late_on = np.zeros(2, dtype=np.bool_)  # the foot is in a late descent
+        self._late_p = np.zeros((2, 3))  # where its late descent started, world
+        self.descent = np.zeros(2)
+        # it left the ground since it landed (its nominal swing started, or ``reland_load``):
+        # past the nominal swing it descends until it lands
+        self._swung = np.zeros(2, dtype=np.bool_)
+        self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
+        self.xi_err = np.zeros(2)  # the measured DCM − ξ_0, m
+        self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
+        self.pelvis_err = np.zeros(3)  # low-passed pelvis position error, m
+        self.p_d = np.zeros(2)
+        """(2,) the desired ZMP q_ref asks of the ground, p_d = 0_zmp + k_dcm (ξ − ξ_0), m
+        (P2 regulates the ZMP to it)."""
+        self.zmp0 = np.zeros(2)  # nominal ZMP at the footholds, m
+        self._start: tuple[np.ndarray, np.ndarray] | None = None  # start pose − nominal
+        self._mod_prev = np.zeros(18)  # q_ref − q0 of the last step, rad
+        self._qd_mod = np.zeros(18)
+        self._qd_mod_prev = np.zeros(18)
+        self._qdd_mod = np.zeros(18)
+        self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
+
+    # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
+    def absorb_p2(self, tau_p2: np.ndarray) -> None:
+        """Take P2's torques (18,) N·m as rates of the ankle references (next step's q_ref),
+        Δθ̇ = P̂2 / ``p2_damping``, in single support only (double support is the own loop's:
+        the gate holds P2's torque there, it would drift)."""
+        if bool(self.contact[0]) == bool(self.contact[1]):
+            return
+        d_pitch, d_roll = self.cfg.p2_damping
+        dt, a = self.dt, self.ankle
+        t = tau_p2.tolist()  # (python floats: the same products as numpy's, cheaper to read)
+        (p0, r0), (p1, r1) = a.tolist()
+        a[0, 0] = p0 + dt * t[ANKLE_PITCH[0]] / d_pitch
+        a[0, 1] = r0 + dt * t[ANKLE_ROLL[0]] / d_roll
+        a[1, 0] = p1 + dt * t[ANKLE_PITCH[1]] / d_pitch
+        a[1, 1] = r1 + dt * t[ANKLE_ROLL[1]] / d_roll
+
+    def absorb_p3(self, foot: int, F_c: np.ndarray) -> None:
+        """P3's corrective wrench F_c (6,) on ``foot`` (−1: none) as the landing foot's target
+        displacement −F_c,n / ``p3_stiffness`` along the ground normal (next step's q_ref)."""
+        self.p3_dz[:] = 0.0
+        if foot >= 0:
+            n = self.hold_R[foot][:, 2]
+            self.p3_dz[foot] = -float(n @ F_c[:3]) / self.cfg.p3_stiffness
+
+    def soles(self) -> tuple[np.ndarray, np.ndarray]:
+        """((2, 3) sole origins, (2, 3, 3) orientations) of the measured feet, world."""
+        R = self.model.foot_rot
+        return self.model.foot_pos - self.ankle_h * R[:, :, 2], R
+
+    # --- the step -----------------------------------------------------------------------
+    def reference(self, state: State, ref: Reference) -> Reference:
+        """q_ref, q̇_ref, q̈_ref (a :class:`~bipedrl.state.Reference` with 0_zmp at the
+        footholds) in place of q0, q̇0, q̈0 of ``ref`` at this step, in one compiled pass
+        (:func:`~.kernel.footholds_step`)."""
+        c, g, dt = self.cfg, self.gait, self.dt
+        n = len(g.t)
+        k = min(int(round(state.t / dt)), n - 1)
+        kk = min(k, n - 2)
+        st = self._kernel_record()
+        # the measured COM from the forward kinematics of (q, v) that this step's model update
+        # left in its data (the same numbers as centerOfMass(q, v) on our own data, without
+        # a second forward pass)
+        m = self.model
+        com = pin.centerOfMass(m.model, m.data, pin.KinematicLevel.VELOCITY, False)
+        sensed = Sensed(m.foot_pos, m.foot_rot, state.sole_forces, state.corner_points,
+                        state.base_pos, state.base_quat, com, m.vcom)
+        first = not self._started
+        if first:
+            self._begin(state, k, sensed, st)
+        assert self._start is not None
+        q0 = np.asarray(ref.q0, float)
+        out = Out(q=q0.copy(), qd=np.empty(18), qdd=np.empty(18), xi_err=np.empty(2),
+                  zmp0=np.empty(2), p_d=np.empty(2))
+        self.xi_err, self.zmp0, self.p_d = out.xi_err, out.zmp0, out.p_d
+        start = Start(math.exp(-state.t / c.tau_start), self._start[0], self._start[1])
+        nominal = Nominal(q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
+        swing_ff = footholds_step(k, kk, st, self._plan, sensed, self._memory(), start,
+                                  nominal, out, self._own_off(), first)
+        return Reference(q0=out.q, dq0=out.qd, ddq0=out.qdd if swing_ff else ref.ddq0,
+                         zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
+                         F0_landing=ref.F0_landing)
+
+    def _begin(self, state: State, k: int, sensed: Sensed, st) -> None:
+        """The first step of an episode: the contacts as the sensors say (the half-step starts
+        in single support), each foot latched where it is, the contacts sensed, and the start
+        pose − the nominal pelvis at the footholds (blended out with ``tau_start``)."""
+        c = self.cfg
+        p_meas, R_meas = self.soles()
+        self._phase.reset(state.foot_normal_force() > c.touchdown_force)
+        self.hold_p = p_meas.copy()
+        self.hold_R = R_meas.copy()
+        self.hold_delta = np.array([pad_sink(state.sole_forces[i], c.pad_k, c.pad_thickness)
+                                    for i in (0, 1)])
+        self.sole_f = p_meas.copy()
+        mem = self._memory()
+        sense_contacts(k, self._plan, sensed, mem, st)
+        p_pel = self.gait.base_pos[k] + foothold_target(k, self._plan, mem)
+        R0 = quat_matrix(state.base_quat)
+        self._start = (state.base_pos - p_pel, pin.log3(self._R_base[k].T @ R0))
+        self._started = True
+
+    def _memory(self) -> Memory:
+        """q_ref's state arrays as the compiled step reads them (the same arrays)."""
+        return Memory(self._phase.contact, self._phase._count, self.hold_p, self.hold_R,
+                      self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
+                      self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
+                      self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
+                      self._swing_age)
+
+    def _kernel_record(self):
+        """The settings record of the current ``cfg`` (rebuilt when the config is replaced
+        between steps; the contact thresholds are the detector's, set at construction)."""
+        c = self.cfg
+        if self._settings_of is not c:
+            ph = self._phase
+            self._settings = kernel_settings(c, self.dt, self.omega, self.ankle_h, self._L,
+                                             (ph.on, ph.off, ph.debounce))
+            self._settings_of = c
+        return self._settings
+
+    def _own_off(self) -> bool:
+        """The own CoP loop is off in single support: P2 takes it (unless ``cop_with_p2``)."""
+        return self.p2_in_mix and not self.cfg.cop_with_p2
+
+
+__all__ = ["FootholdQRef"]
