@@ -6,9 +6,11 @@ constructors). A plant is the "real" robot: the loop reads it through :meth:`Pla
 step) and :meth:`Plant.step`, and asks it the named physical questions a fall check needs.
 Controllers never see a plant, only the :class:`~bipedrl.state.State` it senses.
 
-Two plants implement it: :class:`bipedrl.sim.biped.Biped` (the 20-DOF robot of Table 1, a
-:class:`LeggedPlant`) and :class:`bipedrl.sim.toy.ToyPlant` (one foot carrying an inverted
-pendulum); the tests add a PyBullet-free mock (``tests/test_loop.py``).
+Three plants implement it: :class:`bipedrl.sim.biped.Biped` (the 20-DOF robot of Table 1 in
+PyBullet, a :class:`LeggedPlant`), :class:`bipedrl.sim.mujoco_plant.MujocoBiped` (the same
+robot in MuJoCo, ``sim=mujoco``, the only importer of mujoco) and
+:class:`bipedrl.sim.toy.ToyPlant` (one foot carrying an inverted pendulum); the tests add a
+PyBullet-free mock (``tests/test_loop.py``).
 """
 
 from __future__ import annotations
@@ -53,6 +55,33 @@ class TerrainConfig:
             if not abs(getattr(self, key)) <= 20.0:
                 raise ValueError(f"TerrainConfig.{key} must be within ±20 degrees, "
                                  f"got {getattr(self, key)}")
+
+
+ENGINES = ("pybullet", "mujoco")
+"""The physics engines a biped run can use (``sim=...``)."""
+
+
+@dataclass
+class SimConfig:
+    """Which physics engine simulates the biped (issue 29). Both step the same robot (the
+    generated URDF of Table 1) with the same elastic footpad law (:mod:`bipedrl.sim.footpad`,
+    applied as external forces), the same ground, pushes and payloads, at the run's ``dt``."""
+
+    engine: str = "pybullet"
+    """``pybullet`` (:class:`bipedrl.sim.biped.Biped`, the default) or ``mujoco``
+    (:class:`bipedrl.sim.mujoco_plant.MujocoBiped`, MuJoCo >= 4)."""
+    mujoco_timeconst: float = 0.02
+    """MuJoCo only: the time constant of its soft contacts (``solref[0]``, damping ratio 1),
+    s, for the bodies hitting the ground in a fall and for ``contact=rigid``; MuJoCo's
+    default 0.02, at least 2·dt. (The elastic pad does not use it.)"""
+
+    def validate(self) -> None:
+        if not 0.0 < self.mujoco_timeconst <= 1.0:
+            raise ValueError(f"SimConfig.mujoco_timeconst must be within (0, 1] s, got "
+                             f"{self.mujoco_timeconst}")
+        if self.engine not in ENGINES:
+            raise ValueError(f"SimConfig.engine must be one of {', '.join(ENGINES)}, "
+                             f"got {self.engine!r}")
 
 
 class Plant(Protocol):
