@@ -68,6 +68,21 @@ def test_hand_made_landing() -> None:
     assert impact_summary([row]) == (300.0, 0.0)
 
 
+def test_dsp_error_against_p_d() -> None:
+    # |ZMP − p_d| = 0.03 m in x, 0.04 in y (0.05 m) in double support, 1 m in single support:
+    # the step's zmp_err_rms_dsp_pd is 0.05; without p_d it is empty
+    t, fz = _landing(profile=np.full(500, 300.0), gap=(700, 800))
+    n = len(t)
+    sole_x = np.stack([np.zeros(n), np.full(n, 0.4)], axis=1)
+    double = (fz > TOUCH_N).all(axis=1)
+    err_pd = np.where(double[:, None], [0.03, 0.04], [1.0, 0.0])
+    rows = step_table(t, fz, sole_x, np.zeros((n, 2)), np.ones(n, bool), ~double, double,
+                      np.asarray([0.5]), err_pd)
+    assert rows[0]["zmp_err_rms_dsp_pd"] == pytest.approx(0.05)
+    assert rows[0]["zmp_err_rms_dsp"] == 0.0
+    assert math.isnan(_table(t, fz)[0]["zmp_err_rms_dsp_pd"])
+
+
 def test_a_run_that_ends_inside_the_window_has_no_peak() -> None:
     w = int(round(IMPACT_WINDOW_S / DT))
     t, fz = _landing(n=500 + w - 1, profile=np.linspace(20.0, 2000.0, 200))

@@ -260,6 +260,8 @@ class BipedAgent:
         self.cos_max_tilt = math.cos(math.radians(cfg.fall.max_tilt_deg))
         self.min_pelvis = cfg.fall.min_pelvis_height
         self.contacts = cfg.fall.non_foot_contact
+        # q_ref's desired ZMP p_d (zmpd_x, zmpd_y), where the controller runs a q_ref
+        self.qref = getattr(self.ctrl, "qref", None)
         self.begin(0, 0)
 
     def begin(self, ep: int, n: int) -> None:
@@ -289,6 +291,8 @@ class BipedAgent:
                      s.q, s.dq),
             self.ctrl.signals(), tau, self.lim, Tracked(ref.q0, ref.dq0, ref.zmp0, ref0.q0),
             self.perms[self.side], ref is not ref0)
+        if self.qref is not None:
+            self.rows[k, _ZD:_ZD + 2] = self.qref.p_d
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)
@@ -358,6 +362,8 @@ _BASE_T, _F0, _C0 = COL["t"], COL["F1_left"], COL["corner_x_left_1"]
 _DQ, _Q, _B = COL["dq_1"], COL[f"q_{URDF_JOINTS[0]}"], COL["base_x"]
 _FW = COL["Fx_left"]  # Fx, Fy, Fz of the left, then the right foot (world), N
 _QMOD = COL["dqref_1"]  # q_ref − q0, paper numbering (Sect. 4.4)
+_ZD = COL["zmpd_x"]  # q_ref's desired ZMP p_d, x then y
+assert COL["zmpd_y"] == _ZD + 1
 
 
 _EP, _PH, _SU, _FZL, _FZR = COL["episode"], COL["phase"], COL["support"], COL["fz_left"], \

@@ -79,8 +79,14 @@ forces (vertical and horizontal units). Last in the row, so older column indices
 _QREF = [(f"dqref_{i}", "rad", f"q_ref − q0 of paper joint {i}: the modification of the nominal "
            "motion by q_ref (Sect. 4.4; empty without q_ref)") for i in range(1, 19)]
 
+_ZMPD = [("zmpd_x", "m", "the desired ZMP p_d = 0_zmp + k_dcm (ξ − ξ_0) that q_ref asks of the "
+           "ground at this step (at the footholds; Sect. 4.4), world x (empty without q_ref)"),
+          ("zmpd_y", "m", "the desired ZMP p_d, world y (empty without q_ref)")]
+"""What q_ref asks of the ground, so its force-level tracking (ZMP − p_d) is measurable from
+any run folder. Last in the row, so older column indices hold."""
+
 METRIC_DOC: list[tuple[str, str, str]] = (_BASE + _SENSORS + _LEARN + _PAPER + _URDF + _RAW
-                                          + _WRENCH + _QREF)
+                                          + _WRENCH + _QREF + _ZMPD)
 METRIC_COLUMNS: list[str] = [c for c, _, _ in METRIC_DOC]
 COL = {c: i for i, c in enumerate(METRIC_COLUMNS)}
 N_METRICS = len(METRIC_COLUMNS)

@@ -25,6 +25,9 @@ Per touch-down (one row of ``steps.csv``, in time order):
 * ``zmp_err_rms_ssp``, ``zmp_err_rms_dsp``: RMS of |ZMP − 0_zmp| over the step's rows in
   measured single / double support; the step lasts from its touch-down to the next touch-down
   (or the end of the record);
+* ``zmp_err_rms_dsp_pd``: RMS of |ZMP − p_d| over the step's rows in measured double support,
+  p_d the desired ZMP q_ref asked of the ground (``zmpd_x``, ``zmpd_y`` of metrics.csv; empty
+  without q_ref): how well the ground followed q_ref where the weight moves from foot to foot;
 * ``z1_back_s``: time from the touch-down until the ZMP is inside the safety zone Z1 and stays
   there for :data:`Z1_HOLD_S`, within the step (0 when it is inside from the touch-down on);
   empty if it never is.
@@ -63,7 +66,7 @@ Z1_HOLD_S = 0.02
 
 STEP_COLUMNS = ["step", "foot", "t_touchdown_nominal_s", "t_touchdown_s", "step_length_m",
                 "peak_fz", "t_peak_after_s", "fz_max_step", "zmp_err_rms_ssp", "zmp_err_rms_dsp",
-                "z1_back_s"]
+                "z1_back_s", "zmp_err_rms_dsp_pd"]
 STEP_DOC: list[tuple[str, str, str]] = [
     ("step", "-", "touch-down number, 1-based, in time order"),
     ("foot", "-", "landing foot: left / right"),
@@ -81,6 +84,8 @@ STEP_DOC: list[tuple[str, str, str]] = [
     ("zmp_err_rms_dsp", "m", "RMS of |ZMP error| in measured double support, this step"),
     ("z1_back_s", "s", f"time after touch-down until the ZMP is in Z1 for {1e3 * Z1_HOLD_S:g} ms "
                        "(0: in Z1 from the touch-down on; empty: not within the step)"),
+    ("zmp_err_rms_dsp_pd", "m", "RMS of |ZMP − p_d| in measured double support, this step "
+                                "(p_d: zmpd_x, zmpd_y of metrics.csv; empty without q_ref)"),
 ]
 FEET = ("left", "right")
 
@@ -136,18 +141,21 @@ def _rms(x: np.ndarray) -> float:
 
 def step_table(t: np.ndarray, fz: np.ndarray, sole_x: np.ndarray, zmp_err: np.ndarray,
                in_z1: np.ndarray, single: np.ndarray, double: np.ndarray,
-               nominal_td: np.ndarray) -> list[dict]:
+               nominal_td: np.ndarray, zmp_err_pd: np.ndarray | None = None) -> list[dict]:
     """The rows of ``steps.csv`` (dicts keyed by :data:`STEP_COLUMNS`).
 
     ``t`` (n,) s; ``fz`` (n, 2) N; ``sole_x`` (n, 2) world x of each sole's centre, m;
     ``zmp_err`` (n, 2) m; ``in_z1`` (n,) bool; ``single``, ``double`` (n,) bool measured
-    support; ``nominal_td`` (m,) nominal touch-down times, s."""
+    support; ``nominal_td`` (m,) nominal touch-down times, s; ``zmp_err_pd`` (n, 2) ZMP − p_d,
+    m (nan where no q_ref ran; None: all nan)."""
     events = touchdowns(t, fz)
     n = len(t)
     dt = float(np.median(np.diff(t))) if n > 1 else 0.0
     w = max(1, int(round(IMPACT_WINDOW_S / dt))) if dt else 1
     hold = max(1, int(round(Z1_HOLD_S / dt))) if dt else 1
     err = np.hypot(zmp_err[:, 0], zmp_err[:, 1])
+    err_pd = (np.full(n, math.nan) if zmp_err_pd is None
+              else np.hypot(zmp_err_pd[:, 0], zmp_err_pd[:, 1]))
     out = []
     for s, e in enumerate(events):
         i, f = e.row, e.foot
@@ -175,6 +183,7 @@ def step_table(t: np.ndarray, fz: np.ndarray, sole_x: np.ndarray, zmp_err: np.nd
             "zmp_err_rms_ssp": _rms(err[span][single[span]]),
             "zmp_err_rms_dsp": _rms(err[span][double[span]]),
             "z1_back_s": back,
+            "zmp_err_rms_dsp_pd": _rms(err_pd[span][double[span]]),
         })
     return out
 
@@ -192,7 +201,7 @@ def impact_summary(steps: list[dict]) -> tuple[float, float]:
 
 
 # ------------------------------------------------------------------ adapters
-def _from_columns(get, phase_is, support_is) -> list[dict]:
+def _from_columns(get, phase_is, support_is, has) -> list[dict]:
     t = np.asarray(get("t"), float)
     fz = np.stack([get("fz_left"), get("fz_right")], axis=1).astype(float)
     sole_x = np.stack([np.mean([get(f"corner_x_{s}_{k}") for k in range(1, 5)], axis=0)
@@ -202,7 +211,11 @@ def _from_columns(get, phase_is, support_is) -> list[dict]:
     single = support_is("left") | support_is("right")
     double = support_is("double")
     nominal = nominal_touchdowns(t, phase_is("dsp"), phase_is("ssp"))
-    return step_table(t, fz, sole_x, zmp_err, in_z1, single, double, nominal)
+    err_pd = None  # ZMP − p_d (a record from before zmpd_x, zmpd_y: none)
+    if has("zmpd_x"):
+        err_pd = (np.stack([get("zmp_x"), get("zmp_y")], axis=1).astype(float)
+                  - np.stack([get("zmpd_x"), get("zmpd_y")], axis=1).astype(float))
+    return step_table(t, fz, sole_x, zmp_err, in_z1, single, double, nominal, err_pd)
 
 
 def steps_from_rows(rows: np.ndarray) -> list[dict]:
@@ -214,7 +227,8 @@ def steps_from_rows(rows: np.ndarray) -> list[dict]:
         return rows[:, COL[c]]
 
     return _from_columns(get, lambda p: rows[:, COL["phase"]] == PHASES.index(p),
-                         lambda s: rows[:, COL["support"]] == SUPPORTS.index(s))
+                         lambda s: rows[:, COL["support"]] == SUPPORTS.index(s),
+                         lambda c: c in COL)
 
 
 def steps_from_columns(cols: dict[str, np.ndarray]) -> list[dict]:
@@ -229,7 +243,7 @@ def steps_from_columns(cols: dict[str, np.ndarray]) -> list[dict]:
 def steps_from_frame(m) -> list[dict]:
     """:func:`step_table` of a ``metrics.csv`` DataFrame (phase and support as words)."""
     return _from_columns(lambda c: m[c].to_numpy(), lambda p: (m["phase"] == p).to_numpy(),
-                         lambda s: (m["support"] == s).to_numpy())
+                         lambda s: (m["support"] == s).to_numpy(), lambda c: c in m)
 
 
 def is_gait(phase_codes_or_words) -> bool:
