@@ -29,7 +29,7 @@ commands:
   bench   [--seconds S]      speed of each part of the control loop, printed and saved
 """
 
-GROUPS = ("robot", "contact", "terrain", "gait", "controller", "experiment")
+GROUPS = ("robot", "contact", "terrain", "gait", "controller", "algo", "experiment")
 
 
 class OverrideError(ValueError):

@@ -26,10 +26,12 @@ from bipedrl.control.gains import GainConfig
 from bipedrl.control.impact import ImpactConfig
 from bipedrl.control.pd import PDConfig
 from bipedrl.control.qref import QRefConfig
+from bipedrl.control.residual import ResidualConfig
 from bipedrl.control.stabilizer import StabilizerConfig
 from bipedrl.control.tracking import OBSERVER_ROWS
 from bipedrl.errors import ConfigError
 from bipedrl.gait.config import GaitConfig
+from bipedrl.learn.settings import AlgoConfig, EnvConfig, TrainConfig
 from bipedrl.sim.base import TerrainConfig
 from bipedrl.sim.footpad import ContactConfig
 from bipedrl.sim.toy import ToyConfig
@@ -138,6 +140,8 @@ class ControllerConfig(PDConfig):
     while both feet carry load, a per-foot wrench PI (eq. 11–14 on both feet) acts instead."""
     split: ForceSplitConfig = field(default_factory=ForceSplitConfig)
     """The per-foot wrench PI of double support."""
+    residual: ResidualConfig = field(default_factory=ResidualConfig)
+    """A learned residual on q_ref (``hybrid_residual``: ``controller.residual.load=``)."""
 
     def validate(self) -> None:
         super().validate()
@@ -155,6 +159,9 @@ class ControllerConfig(PDConfig):
         if self.observer_tau > 0.0 and self.tracking != "computed_torque":
             raise ConfigError("controller.observer_tau > 0 needs "
                               "controller.tracking=computed_torque (it corrects eq. 3's model)")
+        if self.residual.load and not self.qref:
+            raise ConfigError("controller.residual.load needs controller.qref=true (the "
+                              "residual acts on q_ref)")
         if self.impact and self.tracking != "computed_torque":
             raise ConfigError("controller.impact=true needs controller.tracking=computed_torque "
                               "(P3 uses its model update)")
@@ -319,6 +326,12 @@ class Config:
     fall: FallConfig = field(default_factory=FallConfig)
     balance: BalanceConfig = field(default_factory=BalanceConfig)
     recording: RecordingConfig = field(default_factory=RecordingConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """The Gymnasium env's episode conditions and reward (:mod:`bipedrl.envs`)."""
+    algo: AlgoConfig = field(default_factory=AlgoConfig)
+    """``bipedrl train``'s algorithm (the ``algo`` group)."""
+    train: TrainConfig = field(default_factory=TrainConfig)
+    """``bipedrl train``'s budget (``total_steps=`` is short for ``train.total_steps=``)."""
 
     def validate(self) -> Config:
         if not (1e-4 <= self.dt <= 0.01):

@@ -1,4 +1,5 @@
-# bipedrl primary config. Groups: robot, contact, terrain, gait, controller, experiment.
+# bipedrl primary config. Groups: robot, contact, terrain, gait, controller, algo (bipedrl train),
+# experiment.
 # Every key is typed by bipedrl/config.py (the `schema` entry): typos and wrong types fail at start.
 defaults:
   - schema
@@ -7,6 +8,7 @@ defaults:
   - terrain: flat
   - gait: stand
   - controller: stand_pd
+  - algo: ppo
   - _self_
   - experiment: stand
 

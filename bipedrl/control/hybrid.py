@@ -45,6 +45,7 @@ class HybridController:
         self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
+        self.residual = None  # a learned residual on q_ref's output (control/residual.py)
         if qref is not None and P2 is not None:
             qref.p2_on = True
 
@@ -52,6 +53,8 @@ class HybridController:
         if self.qref is not None:  # Sect. 4.4: q_ref in place of q0
             self.qref.m.update(state)
             ref = self.qref.reference(state, ref)
+            if self.residual is not None:  # the modern P2: bounded offsets (zero: no change)
+                ref = self.residual.apply(state, ref, self.qref)
         self.ref = ref
         tau = self.tau_P1 = self.P1.torques(state, ref)  # also updates the shared model
         if self.P2 is not None:
@@ -97,5 +100,7 @@ class HybridController:
             self.P3.reset_episode()
         if self.qref is not None:
             self.qref.reset_episode()
+        if self.residual is not None:
+            self.residual.reset_episode()
         if self.split is not None:
             self.split.reset_episode()

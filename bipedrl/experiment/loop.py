@@ -106,12 +106,33 @@ class Loop:
 
     def episode(self, n: int) -> EpisodeEnd:
         """Run ``n`` control steps (fewer if the robot falls)."""
-        plant, agent, clock = self.plant, self.agent, self.clock
-        end = EpisodeEnd("completed", math.nan, n, math.nan)
-        k = 0
-        t_loop = time.perf_counter()
+        self.start(n)
         try:
-            for k in range(n):
+            self.advance(n)
+        finally:
+            self._stop_clock()
+        return self.finish()
+
+    # --- the same episode in pieces: start, advance by m steps (the Gymnasium env), finish ---
+    def start(self, n: int) -> None:
+        """Begin an episode of at most ``n`` control steps (:meth:`advance` runs them)."""
+        self._n = n
+        self._k = 0  # the step being run (after the last: the last one run)
+        self._next = 0  # the next step to run
+        self.end: EpisodeEnd | None = None  # set when the episode is over (end or fall)
+        self._end = EpisodeEnd("completed", math.nan, n, math.nan)
+        self._t_loop = time.perf_counter()
+        self._clock_on = True
+
+    def advance(self, m: int) -> bool:
+        """Run the next ``m`` control steps of the episode (fewer at its end or a fall);
+        True when the episode is over. Exceptions propagate as from :meth:`episode` (the rows
+        of the steps that ran flushed)."""
+        plant, agent, clock = self.plant, self.agent, self.clock
+        n, end = self._n, self._end
+        k = self._k
+        try:
+            for k in range(self._next, min(self._next + m, n)):
                 if clock is not None:
                     clock("begin")
                 s = plant.sense()
@@ -131,27 +152,44 @@ class Loop:
                 if clock is not None:
                     clock("fallen")
                 if fell:
-                    end = EpisodeEnd("fell", s.t, k + 1, math.nan)
+                    self._end = end = EpisodeEnd("fell", s.t, k + 1, math.nan)
                     break
                 if k == WARMUP - 1:  # the loop clock starts after the first steps, which
-                    t_loop = time.perf_counter()  # compile or load the kernels (once)
+                    self._t_loop = time.perf_counter()  # compile or load the kernels (once)
                 if (k + 1) % FLUSH == 0:
                     with deferred():  # a Ctrl-C here would send the batch twice (seen)
                         agent.flush(k + 1)
                     if self.progress is not None:
                         self.progress(FLUSH)
         except (KeyboardInterrupt, Diverged):
+            self._k = k
             agent.flush(k)  # the step that was cut is not recorded
             raise
         except BaseException as e:
+            self._k = k
             if not interrupt_inside(e):
                 raise
             agent.flush(k)
             raise KeyboardInterrupt from e
-        finally:
-            # µs per step after the WARMUP steps, also when the episode was cut (k steps done)
-            steps = end.steps if end.status == "fell" or k == n - 1 else k
-            self.loop_us = 1e6 * (time.perf_counter() - t_loop) / max(steps - WARMUP, 1)
+        self._k = k
+        self._next = k + 1
+        if end.status == "fell" or self._next >= n:
+            self.end = end
+        return self.end is not None
+
+    def _stop_clock(self) -> None:
+        """``loop_us``: µs per step after the WARMUP steps, also when the episode was cut."""
+        if not self._clock_on:
+            return
+        self._clock_on = False
+        end, k, n = self._end, self._k, self._n
+        steps = end.steps if end.status == "fell" or k == n - 1 else k
+        self.loop_us = 1e6 * (time.perf_counter() - self._t_loop) / max(steps - WARMUP, 1)
+
+    def finish(self) -> EpisodeEnd:
+        """Close the episode (its last rows to the recorder) and say how it ended."""
+        self._stop_clock()
+        end = self._end
         end.loop_us = self.loop_us
-        agent.flush(end.steps)
+        self.agent.flush(end.steps)
         return end

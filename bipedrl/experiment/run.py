@@ -73,14 +73,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         if on_built is not None:
             on_built(built)
         plant = built.plant
-        writer = RunWriter(out, yaml_text, plant.link_names,
-                           scene_update(plant.params, matrix_to_quat(plant.R_gw),
-                                        _drawn_step(plant)),
-                           write_mcap=cfg.recording.mcap, in_process=in_process_writer,
-                           z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
-                           zmp_error_limit=cfg.balance.zmp_error_limit,
-                           body_urdf=plant.urdf_path,
-                           tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
+        writer = open_writer(cfg, out, built, in_process_writer, yaml_text)
     except BaseException as e:  # interrupted (or failed) while setting up: still a summary
         status = "interrupted" if interrupt_inside(e) else "error"
         try:
@@ -146,6 +139,21 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
         finally:
             stop.restore()
     return writer.result()
+
+
+def open_writer(cfg: Config, out: Path, built: Built, in_process_writer: bool = False,
+                yaml_text: str | None = None) -> RunWriter:
+    """The recorder of a run of ``built`` into ``out`` (metrics.csv, log.mcap; summary.csv at
+    its close): also the Gymnasium env's, when it records (:mod:`bipedrl.envs`)."""
+    plant = built.plant
+    if yaml_text is None:
+        yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    return RunWriter(out, yaml_text, plant.link_names,
+                     scene_update(plant.params, matrix_to_quat(plant.R_gw), _drawn_step(plant)),
+                     write_mcap=cfg.recording.mcap, in_process=in_process_writer,
+                     z1_margin=cfg.balance.z1_margin, dt=cfg.dt,
+                     zmp_error_limit=cfg.balance.zmp_error_limit, body_urdf=plant.urdf_path,
+                     tf_every=max(1, int(round(cfg.recording.tf_period / cfg.dt))))
 
 
 def _save_learning(out: Path, learner, learning: list[dict], per_step: list[dict]) -> None:
