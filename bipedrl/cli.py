@@ -27,6 +27,9 @@ commands:
                                   bipedrl run -m experiment=stand seed=0,1
   report  RUN_DIR [...]      figures/*.png + report.md from run folders (or a multirun folder)
   bench   [--seconds S]      speed of each part of the control loop, printed and saved
+  train   [overrides] [-m]   train a residual policy (stable-baselines3, the `rl` extra)
+                             e.g. bipedrl train experiment=train_residual algo=ppo seed=0
+                                  total_steps=200000
 """
 
 GROUPS = ("robot", "contact", "terrain", "gait", "controller", "algo", "experiment")
@@ -201,6 +204,59 @@ def _run(argv: list[str]) -> int:
     return 1 if failed else 0
 
 
+def _train(argv: list[str]) -> int:
+    """``bipedrl train``: a Hydra app like ``run`` whose job is :func:`bipedrl.learn.train.train`
+    (``total_steps=N`` is short for ``train.total_steps=N``)."""
+    import hydra
+    from omegaconf import DictConfig
+
+    from bipedrl.config import conf_dir, register
+
+    argv = [f"train.{a}" if a.startswith("total_steps=") else a for a in argv]
+    if not any(a.startswith("experiment=") for a in argv):
+        argv = ["experiment=train_residual", *argv]
+    if not any(a in ("--help", "-h") or a.startswith("--cfg") for a in argv):
+        try:
+            check_overrides(argv)
+        except OverrideError as e:
+            print(f"bipedrl train: error: {e}", file=sys.stderr)
+            return 2
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        print("bipedrl train: error: stable-baselines3 is not installed (pip install "
+              "'bipedrl[rl]')", file=sys.stderr)
+        return 2
+    register()
+    failed: list[str] = []
+
+    @hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")
+    def app(cfg: DictConfig) -> None:
+        import logging
+
+        from hydra.core.hydra_config import HydraConfig
+
+        from bipedrl.config import to_typed
+        from bipedrl.learn.train import train
+
+        out = Path(HydraConfig.get().runtime.output_dir)
+        logging.getLogger("bipedrl").info("run folder: %s", out)
+        try:
+            s = train(to_typed(cfg), out)
+        except Exception as e:
+            _log_failure(out, e)
+            failed.append(str(out))
+            return
+        logging.getLogger("bipedrl").info(
+            "trained %d env steps in %.0f s | return %.1f → %.1f | ZMP error RMS %.1f → %.1f mm | "
+            "run folder %s", s["total_steps"], s["wall_time_s"], s["return_first"],
+            s["return_mean"], 1e3 * s["zmp_err_rms_first"], 1e3 * s["zmp_err_rms"], out)
+
+    sys.argv = ["bipedrl", *argv]
+    app()
+    return 1 if failed else 0
+
+
 def _log_failure(out: Path, e: BaseException) -> None:
     """One line on stderr naming the run folder and the cause; the traceback goes to the run's
     log file only."""
@@ -255,9 +311,9 @@ def main(argv: list[str] | None = None) -> int:
         print(USAGE)
         return 0 if argv else 2
     cmd, rest = argv[0], argv[1:]
-    commands = {"run": _run, "report": _report, "bench": _bench}
+    commands = {"run": _run, "report": _report, "bench": _bench, "train": _train}
     if cmd not in commands:
-        print(f"bipedrl: unknown command '{cmd}'; choose one of: run, report, bench",
+        print(f"bipedrl: unknown command '{cmd}'; choose one of: run, report, bench, train",
               file=sys.stderr)
         return 2
     from bipedrl.interrupts import StopOnce

@@ -31,7 +31,7 @@ from bipedrl.control.stabilizer import StabilizerConfig
 from bipedrl.control.tracking import OBSERVER_ROWS
 from bipedrl.errors import ConfigError
 from bipedrl.gait.config import GaitConfig
-from bipedrl.learn.settings import AlgoConfig, EnvConfig, TrainConfig
+from bipedrl.rl_settings import AlgoConfig, EnvConfig, TrainConfig
 from bipedrl.sim.base import TerrainConfig
 from bipedrl.sim.footpad import ContactConfig
 from bipedrl.sim.toy import ToyConfig

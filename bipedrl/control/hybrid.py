@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -45,7 +45,7 @@ class HybridController:
         self.split = split
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
-        self.residual = None  # a learned residual on q_ref's output (control/residual.py)
+        self.residual: Any = None  # a learned residual on q_ref's output (control/residual.py)
         if qref is not None and P2 is not None:
             qref.p2_on = True
 

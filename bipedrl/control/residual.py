@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bipedrl.jit import kernel
 from bipedrl.state import Reference, State
 
 ACTION_NAMES = ("pd_x", "pd_y", "ankle_pitch_left", "ankle_roll_left", "ankle_pitch_right",
@@ -139,6 +140,22 @@ def observe(state: State, ref: Reference, qref, k: int, phase: tuple[np.ndarray,
     return np.clip(o / OBS_SCALES, -OBS_CLIP, OBS_CLIP)
 
 
+def policy_path(load: str) -> str:
+    """The file of ``controller.residual.load``: a path, or the name of a policy shipped in
+    ``bipedrl/policies/`` (with or without ``.zip``)."""
+    from pathlib import Path
+
+    p = Path(load)
+    if p.is_file():
+        return str(p)
+    shipped = Path(__file__).resolve().parent.parent / "policies" / p.name
+    for cand in (shipped, shipped.with_name(shipped.name + ".zip")):
+        if cand.is_file():
+            return str(cand)
+    raise FileNotFoundError(f"controller.residual.load={load}: no such policy file (nor in "
+                            f"{shipped.parent})")
+
+
 class NumpyPolicy:
     """A stable-baselines3 MLP actor in numpy (loaded once with torch, evaluated without):
     PPO's ``mlp_extractor.policy_net`` (tanh) + ``action_net``, the action clipped to ±1; or
@@ -210,14 +227,11 @@ class Residual:
         """``ref`` (q_ref's Reference) with the offsets, p_d moved on ``qref``; at the last
         step of a period the observation is taken (and the policy, if any, sets the action)."""
         if self.active:
-            o_prev = self.o.copy()
-            self.o += self.beta * (self.u - self.o)
-            do = (self.o - o_prev) / self.dt
-            q0, dq0 = np.array(ref.q0, float), np.array(ref.dq0, float)
-            for j, i in enumerate(ANKLES):
-                q0[i] += self.o[2 + j]
-                dq0[i] += do[2 + j]
-            qref.p_d = qref.p_d + self.o[:2]
+            q0, dq0, p_d = np.empty(18), np.empty(18), np.empty(2)
+            _offsets_kernel(self.o, self.u, self.beta, self.dt, np.asarray(ref.q0, float),
+                            np.asarray(ref.dq0, float), np.asarray(qref.p_d, float), q0, dq0,
+                            p_d)
+            qref.p_d = p_d
             ref = Reference(q0=q0, dq0=dq0, ddq0=ref.ddq0, zmp0=ref.zmp0,
                             sole_forces0=ref.sole_forces0, support=ref.support,
                             F0_landing=ref.F0_landing)
@@ -229,6 +243,35 @@ class Residual:
             if self.policy is not None:
                 self.set_action(self.policy(self.obs))
         return ref
+
+
+def offsets_reference(o, u, beta, dt, q0, dq0, p_d):
+    """:func:`_offsets_kernel` in numpy (the readable form; a test checks they agree): one
+    step of the low-pass on ``o`` (6,) in place, and (q_ref, q̇_ref, p_d) with the offsets."""
+    o_prev = o.copy()
+    o += beta * (u - o)
+    do = (o - o_prev) / dt
+    q, qd = np.array(q0, float), np.array(dq0, float)
+    q[list(ANKLES)] += o[2:]
+    qd[list(ANKLES)] += do[2:]
+    return q, qd, p_d + o[:2]
+
+
+@kernel
+def _offsets_kernel(o, u, beta, dt, q0, dq0, pd0, q, qd, p_d):  # pragma: no cover - compiled
+    """:func:`offsets_reference` into ``q``, ``qd`` (18,), ``p_d`` (2,)."""
+    for r in range(18):
+        q[r] = q0[r]
+        qd[r] = dq0[r]
+    for j in range(6):
+        prev = o[j]
+        o[j] += beta * (u[j] - o[j])
+        if j < 2:
+            p_d[j] = pd0[j] + o[j]
+        else:
+            i = ANKLES[j - 2]
+            q[i] += o[j]
+            qd[i] += (o[j] - prev) / dt
 
 
 __all__ = ["ACTION_NAMES", "OBS_NAMES", "NumpyPolicy", "Residual", "ResidualConfig", "observe"]

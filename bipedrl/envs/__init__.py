@@ -9,7 +9,7 @@ Registered when this package is imported (Gymnasium: the ``rl`` extra)::
                          overrides=["terrain.slope_x_deg=1"])
 
 or without the import: ``gymnasium.make("bipedrl.envs:bipedrl/BipedWalk-v0")``. Its settings
-(``env.*`` of the config) live in :mod:`bipedrl.learn.settings`, which needs no Gymnasium.
+(``env.*`` of the config) live in :mod:`bipedrl.rl_settings`, which needs no Gymnasium.
 """
 
 ENV_ID = "bipedrl/BipedWalk-v0"

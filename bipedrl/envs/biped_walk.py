@@ -19,7 +19,7 @@ episodes there, as ``bipedrl run`` does).
   only (:func:`~bipedrl.control.residual.observe`), taken at the last control step of each
   env step. :meth:`reset` runs the first env step with zero action (the robot stands) to have
   one.
-* **Reward**: :class:`~bipedrl.learn.settings.RewardConfig` (alive bonus − squared ZMP error
+* **Reward**: :class:`~bipedrl.rl_settings.RewardConfig` (alive bonus − squared ZMP error
   of metrics.csv's ``zmp_err`` − squared action; − ``fall_penalty`` on a fall).
 * **Termination**: the loop's fall check (trunk tilt, pelvis height, a non-foot contact) or a
   non-finite state. **Truncation**: the end of the walk (the gait's length, or ``duration``).
@@ -71,7 +71,8 @@ def episode_config(cfg: Config, rng: np.random.Generator) -> Config:
     dist = cfg.disturbance
     if c.push_impulse:
         push = dataclasses.replace(
-            dist.test_push, impulse=float(rng.uniform(*c.push_impulse) * rng.choice([-1, 1])),
+            dist.test_push, impulse=float(rng.uniform(c.push_impulse[0], c.push_impulse[1])
+                          * rng.choice([-1, 1])),
             direction=str(rng.choice(["sagittal", "lateral"])), phase=float(rng.uniform()),
             step=int(rng.integers(c.push_steps[0], c.push_steps[1] + 1)))
         dist = dataclasses.replace(dist, test_push=push)
@@ -118,6 +119,7 @@ class BipedWalkEnv(gym.Env):
         from bipedrl.experiment.build import build
         from bipedrl.experiment.loop import Loop
         from bipedrl.experiment.run import BipedAgent
+        from bipedrl.gait.reference import GaitReference
 
         self._close_episode()
         self._ep += 1
@@ -128,9 +130,11 @@ class BipedWalkEnv(gym.Env):
             from bipedrl.experiment.run import open_writer
 
             self._writer = open_writer(cfg, out, b)
+        assert isinstance(b.reference, GaitReference)
         self._residual = Residual(cfg.controller.residual, b.reference.gait, cfg.dt)
         b.controller.residual = self._residual
-        self._agent = BipedAgent(b, self._writer if self._writer is not None else _NoWriter())
+        writer: Any = self._writer if self._writer is not None else _NoWriter()
+        self._agent = BipedAgent(b, writer)
         self._loop = Loop(b.plant, self._agent)
         n = self.n = int(round((cfg.duration or b.reference.duration) / cfg.dt))
         b.reset()
@@ -161,8 +165,8 @@ class BipedWalkEnv(gym.Env):
             done = self._loop.advance(self.period)
         except Diverged:
             done = diverged = True
-        k1 = k0 + self.period if not done else (
-            self._loop._k if diverged else self._loop.end.steps)
+        end = self._loop.end
+        k1 = self._loop._k if diverged else (end.steps if end is not None else k0 + self.period)
         rows = self._agent.rows[k0:k1].copy()
         derive_balance(rows, cfg.balance.z1_margin, cfg.balance.zmp_error_limit)
         e = np.hypot(rows[:, COL["zmp_err_x"]], rows[:, COL["zmp_err_y"]])
@@ -171,17 +175,17 @@ class BipedWalkEnv(gym.Env):
             else 0.0
         a = np.clip(action, -1.0, 1.0)
         reward = rc.alive - rc.w_zmp * cost - rc.w_action * float(a @ a) / len(a)
-        fell = diverged or (done and self._loop.end.status == "fell")
+        fell = diverged or (end is not None and end.status == "fell")
         if fell:
             reward -= rc.fall_penalty
         if self._residual.obs is not None:
             self._obs = self._residual.obs.astype(np.float32)
         t = float(rows[-1, COL["t"]]) if len(rows) else math.nan
-        info = {"t": t, "zmp_err_mean": float(np.mean(e)) if len(e) else math.nan,
+        info: dict[str, Any] = {"t": t, "zmp_err_mean": float(np.mean(e)) if len(e) else math.nan,
                 "zmp_err_sq_sum": float(np.sum(e ** 2)), "zmp_err_n": int(len(e))}
         if done:
             self._done = True
-            info["status"] = "diverged" if diverged else self._loop.end.status
+            info["status"] = "diverged" if diverged or end is None else end.status
             self._close_episode(diverged)
         return self._obs.copy(), float(reward), bool(fell), bool(done and not fell), info
 

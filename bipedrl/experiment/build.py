@@ -252,7 +252,13 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         from bipedrl.control.p2_gate import GatedCompensator
 
         P2 = GatedCompensator(P2, qref, cfg.dt, c.split.p2_fade if split is not None else 0.03)
-    return HybridController(P1, P2, P3, qref, split)  # type: ignore[arg-type]
+    ctrl = HybridController(P1, P2, P3, qref, split)  # type: ignore[arg-type]
+    if c.residual.load:  # the modern P2: a trained residual on q_ref (hybrid_residual)
+        from bipedrl.control.residual import NumpyPolicy, Residual, policy_path
+
+        ctrl.residual = Residual(c.residual, gait, cfg.dt,
+                                 NumpyPolicy.load(policy_path(c.residual.load)))
+    return ctrl
 
 
 def make_learner(cfg: Config, **garic_extra):

@@ -1,4 +1,4 @@
-# PPO (stable-baselines3), the first backend of `bipedrl train` (bipedrl/learn/settings.py).
+# PPO (stable-baselines3), the first backend of `bipedrl train` (bipedrl/rl_settings.py).
 name: ppo
 learning_rate: 3.0e-4
 n_steps: 1024

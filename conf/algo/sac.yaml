@@ -1,4 +1,4 @@
-# SAC (stable-baselines3) for `bipedrl train algo=sac` (bipedrl/learn/settings.py).
+# SAC (stable-baselines3) for `bipedrl train algo=sac` (bipedrl/rl_settings.py).
 name: sac
 learning_rate: 3.0e-4
 batch_size: 256

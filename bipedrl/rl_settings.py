@@ -1,9 +1,9 @@
 """Settings of ``bipedrl train`` (:mod:`bipedrl.learn`) and of its Gymnasium env
 (:mod:`bipedrl.envs`): the algorithm (the ``algo`` group), the run's budget, the episode
 conditions and the reward. Composed by :mod:`bipedrl.config` as ``algo``, ``train`` and
-``env`` (kept apart from :mod:`bipedrl.envs`, which imports Gymnasium). Units SI unless a name
-says ``_deg``; a range is ``[lo, hi]`` (drawn uniformly per episode from the env's seeded
-generator) or empty (the experiment's own value, every episode)."""
+``env`` (a leaf module: envs and learn import the config, which imports this). Units SI
+unless a name says ``_deg``; a range is ``[lo, hi]`` (drawn uniformly per episode from the
+env's seeded generator) or empty (the experiment's own value, every episode)."""
 
 from __future__ import annotations
 
