@@ -8,8 +8,8 @@ Cases, each on the same robot and the same posture:
   (:func:`bipedrl.experiment.run.run`, writer in its child process), µs per step from the
   loop's own clock, and a breakdown measured by the loop's timing hook (see
   :func:`_breakdown`: the same loop with its timing hook — sense, pad, model, P1, P2_P3,
-  record, apply, physics), and the rest of the real loop (support detection, fall checks,
-  batches to the recorder, Python overhead) as ``other_us``. (The stand-in PD updates the
+  residual, record, apply, physics), and the rest of the real loop (support detection, fall
+  checks, batches to the recorder, Python overhead) as ``other_us``. (The stand-in PD updates the
   model inside P1.)
 
 Each case is run ``REPEATS`` times, each run next to a bare-step measurement; a figure is
@@ -45,7 +45,7 @@ def _bare_step(seconds: float) -> float:
     return us
 
 
-PARTS = ("sense", "pad", "model", "P1", "P2_P3", "record", "apply", "physics")
+PARTS = ("sense", "pad", "model", "P1", "P2_P3", "residual", "record", "apply", "physics")
 """The parts of a control step the breakdown times (µs each, ``<part>_us`` columns)."""
 
 
@@ -101,6 +101,8 @@ class _Timing:
         for term in (ctrl.P2, ctrl.P3):
             if term is not None:
                 term.torques = self.timed("P2_P3", term.torques)
+        if getattr(ctrl, "residual", None) is not None:  # the policy (observe + MLP + offsets)
+            ctrl.residual.apply = self.timed("residual", ctrl.residual.apply)
 
     def result(self) -> dict[str, float]:
         n = max(self.steps, 1)
@@ -149,6 +151,9 @@ CASES = [
      ["experiment=flat_halfstep", "controller.qref=true"]),
     ("loop/footpad/hybrid, virtual q_ref (flat_halfstep)",
      ["experiment=flat_halfstep", "controller=hybrid", "controller.qref_method=virtual"]),
+    # issue 28: hybrid + the shipped residual policy (numpy actor at 50 Hz): residual_us
+    ("loop/footpad/hybrid_residual (flat_halfstep)",
+     ["experiment=flat_halfstep", "controller=hybrid_residual"]),
 ]
 RATIO_CASE = "loop/footpad/tracking (flat_halfstep)"
 """The full loop of the ratio line: footpad, sensing, model, P1 and recording (issue 5's

@@ -34,8 +34,10 @@ class AlgoConfig:
     """PPO: the ratio's clip."""
     ent_coef: float = 0.0
     """PPO: entropy bonus."""
-    log_std_init: float = -1.0
-    """PPO: initial log σ of the Gaussian policy (−1: σ ≈ 0.37 of the action bound)."""
+    log_std_init: float = -2.0
+    """PPO: initial log σ of the Gaussian policy (−2: σ ≈ 0.14 of the action bound; with −1,
+    σ ≈ 0.37, the exploring policy's white noise threw the walk down in every training episode
+    after ≈ 2.5 s, measured)."""
     buffer_size: int = 100_000
     """SAC: replay buffer, transitions."""
     learning_starts: int = 1000

@@ -79,8 +79,9 @@ class ResidualConfig:
     """Bound on the offsets of p_d, m."""
     ankle_max: float = 0.05
     """Bound on the offsets of the ankle references, rad."""
-    tau: float = 0.02
-    """Low-pass of the offsets, s."""
+    tau: float = 0.04
+    """Low-pass of the offsets, s (two policy periods: a 50 Hz action noise is not a step of
+    P1's reference)."""
 
     def __post_init__(self) -> None:
         if self.period < 1:

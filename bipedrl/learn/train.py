@@ -12,7 +12,8 @@ The run folder (``runs/train_residual/<timestamp>/``, Hydra's) holds
 * ``learning.csv`` — one row per evaluation (:data:`LEARNING_CURVE_COLUMNS`): env steps, the
   mean return and ZMP error RMS of ``train.eval_episodes`` deterministic episodes on fixed
   draws of the conditions (seeds ``train.eval_seed`` + i), the fraction that fell, wall time;
-* ``summary.csv`` — one row: the last evaluation and the training's wall time.
+* ``summary.csv`` — one row: the last evaluation and the training's wall time;
+* ``figures/residual_learning_curve.png`` (:mod:`bipedrl.report.residual_curves`).
 """
 
 from __future__ import annotations
@@ -146,6 +147,9 @@ def train(cfg: Config, out: str | Path) -> dict:
     if not curve or curve[-1]["env_steps"] != model.num_timesteps:
         evaluation(model.num_timesteps)
     model.save(out / "policy.zip")
+    from bipedrl.report.residual_curves import residual_learning_figure
+
+    residual_learning_figure([out], out / "figures" / "residual_learning_curve.png")
     env.close()
     eval_env.close()
     last = curve[-1]

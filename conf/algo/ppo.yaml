@@ -7,4 +7,4 @@ n_epochs: 10
 gamma: 0.99
 gae_lambda: 0.95
 clip_range: 0.2
-log_std_init: -1.0
+log_std_init: -2.0
