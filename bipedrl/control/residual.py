@@ -77,8 +77,11 @@ class ResidualConfig:
     """Control steps per policy step (20 at dt = 1 ms: 50 Hz)."""
     pd_max: float = 0.02
     """Bound on the offsets of p_d, m."""
-    ankle_max: float = 0.05
-    """Bound on the offsets of the ankle references, rad."""
+    ankle_max: float = 0.005
+    """Bound on the offsets of the ankle references, rad. The elastic pad moves the CoP ≈ 10 m
+    per rad of foot pitch and ≈ 2.3 m per rad of roll (:mod:`bipedrl.control.stabilizer`): 5 mrad
+    is ≈ 50 / 12 mm of CoP. (With 0.05 rad a PPO policy exploring with σ = 0.14 of the bound
+    made 70 mm of CoP noise: the training walks fell, measured.)"""
     tau: float = 0.04
     """Low-pass of the offsets, s (two policy periods: a 50 Hz action noise is not a step of
     P1's reference)."""

@@ -1,6 +1,7 @@
 """A trained residual against ``hybrid`` on conditions held out of training (issue 28).
 
     python -m bipedrl.learn.compare POLICY.zip OUT_DIR [--cases slope_walk,slopes,pushes,model]
+                                    [--controllers hybrid,hybrid_residual]
 
 Each case is one ``bipedrl run`` (:func:`bipedrl.experiment.run.run`, the real loop) under
 ``hybrid`` and under ``hybrid_residual`` with ``controller.residual.load=POLICY``; the table
@@ -33,7 +34,9 @@ CASES: dict[str, list[tuple[str, list[str]]]] = {
 """The held-out cases by group (overrides of ``bipedrl run``)."""
 
 
-def compare(policy: str, out: str | Path, groups: list[str]) -> pd.DataFrame:
+def compare(policy: str, out: str | Path, groups: list[str],
+            controllers: tuple[str, ...] = ("hybrid", "hybrid_residual")) -> pd.DataFrame:
+    """Run the cases of ``groups`` under ``controllers`` into ``out``; the table's rows."""
     from bipedrl.config import compose
     from bipedrl.experiment.run import run
 
@@ -41,7 +44,7 @@ def compare(policy: str, out: str | Path, groups: list[str]) -> pd.DataFrame:
     rows = []
     for g in groups:
         for i, (label, ov) in enumerate(CASES[g]):
-            for ctrl in ("hybrid", "hybrid_residual"):
+            for ctrl in controllers:
                 extra = [f"controller.residual.load={policy}"] if ctrl == "hybrid_residual" \
                     else []
                 cfg = compose([*ov, f"controller={ctrl}", *extra, "recording.mcap=false",
@@ -69,9 +72,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("policy")
     p.add_argument("out", type=Path)
     p.add_argument("--cases", default=",".join(CASES))
+    p.add_argument("--controllers", default="hybrid,hybrid_residual")
     a = p.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
-    df = compare(a.policy, a.out, a.cases.split(","))
+    df = compare(a.policy, a.out, a.cases.split(","), tuple(a.controllers.split(",")))
     print((a.out / "comparison.md").read_text())
     return 0 if len(df) else 1
 
