@@ -259,7 +259,13 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
         qref = FootholdQRef(model, gait, c.stabilizer, cfg.dt)
         if comp is not None:
             P2 = GatedCompensator(comp, qref, cfg.dt)
-    return HybridController(P1, P2, P3, qref)
+    residual = None
+    if c.residual.load:  # the modern P2: a trained residual on q_ref's output (hybrid_residual)
+        from bipedrl.control.residual import NumpyPolicy, Residual, policy_path
+
+        residual = Residual(c.residual, gait, cfg.dt,
+                            NumpyPolicy.load(policy_path(c.residual.load)))
+    return HybridController(P1, P2, P3, qref, residual)
 
 
 def make_learner(cfg: Config, **garic_extra):
