@@ -27,6 +27,7 @@ from omegaconf import OmegaConf
 
 from bipedrl.balance.support import SupportDetector
 from bipedrl.config import Config
+from bipedrl.control.hybrid import HybridController
 from bipedrl.experiment.build import Built, build, torque_limits
 from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop
 from bipedrl.interrupts import StopOnce, interrupt_inside
@@ -261,7 +262,7 @@ class BipedAgent:
         self.min_pelvis = cfg.fall.min_pelvis_height
         self.contacts = cfg.fall.non_foot_contact
         # q_ref's desired ZMP p_d (zmpd_x, zmpd_y), where the controller runs a q_ref
-        self.qref = getattr(self.ctrl, "qref", None)
+        self.qref = self.ctrl.qref if isinstance(self.ctrl, HybridController) else None
         self.begin(0, 0)
 
     def begin(self, ep: int, n: int) -> None:

@@ -237,7 +237,7 @@ def steps_from_columns(cols: dict[str, np.ndarray]) -> list[dict]:
     from bipedrl.recording.columns import PHASES, SUPPORTS
 
     return _from_columns(lambda c: cols[c], lambda p: cols["phase"] == PHASES.index(p),
-                         lambda s: cols["support"] == SUPPORTS.index(s))
+                         lambda s: cols["support"] == SUPPORTS.index(s), lambda c: c in cols)
 
 
 def steps_from_frame(m) -> list[dict]:

@@ -28,7 +28,8 @@ def summarize(rows: np.ndarray, meta: dict[str, Any], dt: float) -> dict[str, An
 
 STEP_INPUTS = ("t", "fz_left", "fz_right",
                *(f"corner_x_{s}_{k}" for s in ("left", "right") for k in range(1, 5)),
-               "zmp_err_x", "zmp_err_y", "in_safety_zone", "phase", "support")
+               "zmp_err_x", "zmp_err_y", "in_safety_zone", "phase", "support",
+               "zmp_x", "zmp_y", "zmpd_x", "zmpd_y")
 """The metric columns :func:`~bipedrl.recording.steps.steps_from_columns` reads."""
 
 
