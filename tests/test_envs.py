@@ -159,6 +159,21 @@ def test_train_leaves_its_run_folder(trained: Path) -> None:
     assert pd.read_csv(trained / "summary.csv").iloc[0]["total_steps"] == 1024
 
 
+def test_report_draws_the_learning_curve(trained: Path, tmp_path: Path) -> None:
+    """``bipedrl report`` on a train folder, and on a folder of seeds, draws the curve."""
+    import shutil
+
+    from bipedrl.report import make_report
+
+    seeds = tmp_path / "seeds"
+    for i in (0, 1):
+        shutil.copytree(trained, seeds / f"s{i}", ignore=shutil.ignore_patterns("tb", "*.zip"))
+    for folder in (trained, seeds):
+        (fig,) = make_report(folder)
+        assert fig == folder / "figures" / "residual_learning_curve.png"
+        assert fig.stat().st_size > 1000
+
+
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_numpy_actor_is_the_sb3_actor(algo: str, tmp_path: Path) -> None:
     from bipedrl.control.residual import NumpyPolicy

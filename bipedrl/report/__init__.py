@@ -64,12 +64,30 @@ def _jobs(folder: Path) -> list[Path]:
                   and ((p / ".hydra").is_dir() or (p / "summary.csv").exists()))
 
 
+def _train_runs(folder: Path) -> list[str | Path]:
+    """``folder`` itself when it is a ``bipedrl train`` run, else its subfolders that are
+    (the seeds of one training, side by side); [] for anything else."""
+    from bipedrl.report.residual_curves import is_train_run
+
+    if is_train_run(folder):
+        return [folder]
+    if (folder / "summary.csv").exists():
+        return []
+    return [p for p in sorted(folder.iterdir()) if p.is_dir() and is_train_run(p)]
+
+
 def make_report(folder: str | Path) -> list[Path]:
     """Write ``figures/*.png`` and ``report.md`` in ``folder``; return the written paths.
     Raises FileNotFoundError for a folder that is neither a run nor a sweep, and
     :class:`ReportError` (one line) for one that cannot be reported; then figures/ and
     report.md are as they were (see :mod:`bipedrl.report.load`)."""
     folder = Path(folder)
+    trained = _train_runs(folder)
+    if trained:  # ``bipedrl train`` folders: their learning curve (issue 28)
+        from bipedrl.report.residual_curves import residual_learning_figure
+
+        return [residual_learning_figure(trained, folder / "figures" /
+                                         "residual_learning_curve.png")]
     remove_stale_staging(folder)
     sweep = not (folder / "summary.csv").exists()
     if sweep:
