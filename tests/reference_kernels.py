@@ -511,3 +511,17 @@ class NumpyFootholdQRef(FootholdQRef):
 
     def _cop_control(self, state: State, k: int, single: bool) -> None:
         ankle_loop(self, state, k, single)
+
+
+def residual_offsets(o, u, beta, dt, q0, dq0, p_d):
+    """:func:`bipedrl.control.residual._offsets_kernel` in numpy: one step of the low-pass on
+    ``o`` (6,) in place, and (q_ref, q̇_ref, p_d) with the offsets (new arrays)."""
+    from bipedrl.control.residual import ANKLES
+
+    o_prev = o.copy()
+    o += beta * (u - o)
+    do = (o - o_prev) / dt
+    q, qd = np.array(q0, float), np.array(dq0, float)
+    q[list(ANKLES)] += o[2:]
+    qd[list(ANKLES)] += do[2:]
+    return q, qd, p_d + o[:2]

@@ -25,7 +25,6 @@ from bipedrl.control.residual import (  # noqa: E402
     OBS_NAMES,
     OBS_SCALES,
     _offsets_kernel,
-    offsets_reference,
 )
 from bipedrl.envs.biped_walk import BipedWalkEnv  # noqa: E402
 
@@ -122,17 +121,19 @@ def test_zero_action_is_hybrid_to_the_byte(tmp_path: Path) -> None:
 
 
 def test_offsets_kernel_is_its_numpy_form() -> None:
+    from reference_kernels import residual_offsets
+
     rng = np.random.default_rng(1)
     for _ in range(5):
         o, u = rng.normal(size=6), rng.normal(size=6)
         q0, dq0, pd0 = rng.normal(size=18), rng.normal(size=18), rng.normal(size=2)
         o1 = o.copy()
-        q, qd, p_d = offsets_reference(o1, u, 0.05, 0.001, q0, dq0, pd0)
-        o2 = o.copy()
-        q2, qd2, p_d2 = np.empty(18), np.empty(18), np.empty(2)
-        _offsets_kernel(o2, u, 0.05, 0.001, q0, dq0, pd0, q2, qd2, p_d2)
+        q, qd, p_d = residual_offsets(o1, u, 0.05, 0.001, q0, dq0, pd0)
+        o2, q2, qd2, p_d2 = o.copy(), q0.copy(), dq0.copy(), pd0.copy()  # in place
+        _offsets_kernel(o2, u, 0.05, 0.001, q2, qd2, p_d2)
         for x, y in ((o1, o2), (q, q2), (qd, qd2), (p_d, p_d2)):
             np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+        assert not np.array_equal(q2, q0) and not np.array_equal(p_d2, pd0)
 
 
 @pytest.fixture(scope="module")

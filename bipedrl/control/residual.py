@@ -212,6 +212,7 @@ class Residual:
         self.dt = dt
         self.policy = policy
         self.scale = np.array([cfg.pd_max] * 2 + [cfg.ankle_max] * 4)
+        self.bound = np.where(self.scale > 0.0, self.scale, 1.0)  # the observed offsets ÷ this
         self.beta = dt / (cfg.tau + dt)
         self.phase = phase_table(gait.support)
         self.reset_episode()
@@ -230,50 +231,30 @@ class Residual:
         self.active = self.active or bool(np.any(self.u != 0.0))
 
     def apply(self, state: State, ref: Reference, qref: QRef) -> Reference:
-        """``ref`` (q_ref's Reference) with the offsets, p_d moved on ``qref``; at the last
-        step of a period the observation is taken (and the policy, if any, sets the action)."""
-        if self.active:
-            q0, dq0, p_d = np.empty(18), np.empty(18), np.empty(2)
-            _offsets_kernel(self.o, self.u, self.beta, self.dt, np.asarray(ref.q0, float),
-                            np.asarray(ref.dq0, float), np.asarray(qref.p_d, float), q0, dq0,
-                            p_d)
-            qref.p_d = p_d
-            ref = Reference(q0=q0, dq0=dq0, ddq0=ref.ddq0, zmp0=ref.zmp0,
-                            sole_forces0=ref.sole_forces0, support=ref.support,
-                            F0_landing=ref.F0_landing)
+        """``ref`` (q_ref's Reference of this step) with the offsets added in place to its
+        q0, dq0 and to ``qref.p_d`` (arrays q_ref made fresh this step); at the last step of a
+        period the observation is taken (and the policy, if any, sets the action)."""
+        if self.active:  # q_ref's arrays of this step, offset in place (QRef.reference)
+            _offsets_kernel(self.o, self.u, self.beta, self.dt, ref.q0, ref.dq0, qref.p_d)
         k = self.k
         self.k += 1
         if (k + 1) % self.cfg.period == 0:
-            bound = np.where(self.scale > 0.0, self.scale, 1.0)
-            self.obs = observe(state, ref, qref, k, self.phase, self.o / bound)
+            self.obs = observe(state, ref, qref, k, self.phase, self.o / self.bound)
             if self.policy is not None:
                 self.set_action(self.policy(self.obs))
         return ref
 
 
-def offsets_reference(o, u, beta, dt, q0, dq0, p_d):
-    """:func:`_offsets_kernel` in numpy (the readable form; a test checks they agree): one
-    step of the low-pass on ``o`` (6,) in place, and (q_ref, q̇_ref, p_d) with the offsets."""
-    o_prev = o.copy()
-    o += beta * (u - o)
-    do = (o - o_prev) / dt
-    q, qd = np.array(q0, float), np.array(dq0, float)
-    q[list(ANKLES)] += o[2:]
-    qd[list(ANKLES)] += do[2:]
-    return q, qd, p_d + o[:2]
-
-
 @kernel
-def _offsets_kernel(o, u, beta, dt, q0, dq0, pd0, q, qd, p_d):  # pragma: no cover - compiled
-    """:func:`offsets_reference` into ``q``, ``qd`` (18,), ``p_d`` (2,)."""
-    for r in range(18):
-        q[r] = q0[r]
-        qd[r] = dq0[r]
+def _offsets_kernel(o, u, beta, dt, q, qd, p_d):  # pragma: no cover - compiled
+    """One step of the low-pass o ← o + β (u − o) on ``o`` (6,), and the offsets added in
+    place: p_d (2,) += o[0:2], q_ref[j] += o[2 + i], q̇_ref[j] += (o − o_prev)[2 + i] / dt at
+    the ankles j = ANKLES[i] of ``q``, ``qd`` (18,) (numpy form: tests/reference_kernels.py)."""
     for j in range(6):
         prev = o[j]
         o[j] += beta * (u[j] - o[j])
         if j < 2:
-            p_d[j] = pd0[j] + o[j]
+            p_d[j] += o[j]
         else:
             i = ANKLES[j - 2]
             q[i] += o[j]
