@@ -16,7 +16,14 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
 * ``walks`` — ``flat_walk`` and ``slope_walk`` under ``tracking``, ``tracking_pi`` and ``hybrid``:
   the comparison table, and the slope walk's stick figure;
 * ``learn`` — ``slope_ssp_learn`` (GARIC from zero rules, 40 episodes): the learning curve;
-* ``slopes`` — ``robust_slopes`` under ``hybrid`` (γ1 × γ2 × 3 seeds): the survival map.
+* ``slopes`` — ``robust_slopes`` under ``hybrid`` (γ1 × γ2 × 3 seeds): the survival map;
+* ``engines`` — ``slope_3deg``, ``flat_walk`` and ``slope_walk`` under ``tracking`` and ``hybrid``
+  on MuJoCo (``sim=mujoco``), set beside the same runs of ``headline`` and ``walks`` on PyBullet;
+* ``slopes_mujoco`` — ``robust_slopes`` under ``hybrid`` on MuJoCo, matched job by job with
+  ``slopes``.
+
+``--keep`` reuses the parts already finished in the runs folder (every job with its
+summary.csv) instead of running them again, and says so in results.md.
 """
 
 from __future__ import annotations
@@ -50,7 +57,15 @@ PARTS = (
     Part("learn", ("experiment=slope_ssp_learn",), False),
     Part("slopes", ("experiment=robust_slopes", "controller=hybrid", "hydra/launcher=joblib"),
          True),
+    Part("engines", ("experiment=slope_3deg,flat_walk,slope_walk", "controller=tracking,hybrid",
+                     "sim=mujoco", "hydra/launcher=joblib"), True),
+    Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
+                           "hydra/launcher=joblib"), True),
 )
+ENGINE_RUNS = (("headline", "slope_3deg", "tracking"), ("headline", "slope_3deg", "hybrid"),
+               ("walks", "flat_walk", "tracking"), ("walks", "flat_walk", "hybrid"),
+               ("walks", "slope_walk", "tracking"), ("walks", "slope_walk", "hybrid"))
+"""The PyBullet runs (part, experiment, controller) the ``engines`` part repeats on MuJoCo."""
 FIGURES = (  # (part, job whose figure it is or "" for the part's folder, figure, name in docs)
     ("headline", "", "fig08_zmp_err_x.png", "fig08_slope_3deg.png"),
     ("headline", "", "fig09_zmp_err_y.png", "fig09_slope_3deg.png"),
@@ -91,6 +106,21 @@ def run_part(part: Part, runs: Path) -> Path:
     if code != 0:
         raise PaperError(f"{part.name}: `{shlex.join(cmd[3:])}` ended with exit status {code}")
     return out
+
+
+def finished(part: Part, runs: Path) -> bool:
+    """Whether ``runs/<part>`` holds a finished run of the part (every job a summary.csv whose
+    status is not ``running``; a sweep with as many jobs as its launch recorded)."""
+    out = runs / part.name
+    if not part.sweep:
+        jobs = [out] if (out / "summary.csv").is_file() else []
+    else:
+        jobs = _jobs(out) if out.is_dir() else []
+        launched = [p for p in out.iterdir() if p.is_dir() and (p / ".hydra").is_dir()] \
+            if out.is_dir() else []
+        if not jobs or len(jobs) != len(launched):
+            return False
+    return bool(jobs) and all(_summary(j)["status"] != "running" for j in jobs)
 
 
 def _jobs(sweep: Path) -> list[Path]:
@@ -196,13 +226,39 @@ def copy_figures(runs: dict[str, Path], figures: Path) -> list[Path]:
     return out
 
 
+def engines_section(runs: dict[str, Path]) -> list[str]:
+    from bipedrl.report.engines import runs_markdown, sweeps_markdown
+
+    lines = ["## A second engine: MuJoCo", "",
+             "The same runs with `sim=mujoco`: the same generated robot, the same footpad law "
+             "(our code, applied to the bodies as external forces on either engine) and the same "
+             "controller, integrated by MuJoCo instead of PyBullet (both at the 1 ms control "
+             "step). Differences are MuJoCo − PyBullet; the largest differences over time are "
+             "taken over every row of metrics.csv.", ""]
+    pairs = []
+    for part, e, c in ENGINE_RUNS:
+        if part in runs:
+            pairs.append((f"`{e}`, `{c}`", find_job(runs[part], e, c),
+                          find_job(runs["engines"], e, c)))
+    if pairs:
+        lines += [runs_markdown(pairs), ""]
+    if "slopes_mujoco" in runs and "slopes" in runs:
+        lines += ["`robust_slopes` under `hybrid` on both engines: "
+                  + sweeps_markdown(runs["slopes"], runs["slopes_mujoco"]), ""]
+    return lines
+
+
 def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: str,
-                     wall_s: float, reused: Path | None = None) -> str:
+                     wall_s: float, reused: Path | None = None,
+                     kept: tuple[str, ...] = ()) -> str:
     lines = ["# Results", "",
              f"Written by `{command}` at commit `{stamp}` on "
              f"{time.strftime('%Y-%m-%d %H:%M %Z')} ({wall_s / 60:.1f} min); every number and "
              "figure below comes from the run folders that command made (seed 0 unless said; "
-             "units SI, lengths in mm where said). Do not edit by hand: run it again.", ""]
+             "units SI, lengths in mm where said)"
+             + (f"; the parts {', '.join(f'`{k}`' for k in kept)} were reused (`--keep`) from "
+                "an earlier run of it on the same runs folder" if kept else "")
+             + ". Do not edit by hand: run it again.", ""]
     if "headline" in runs:
         lines += ["## The slope half-step (Fig. 8, 9)", "",
                   "`slope_3deg`: one half-step of 0.40 m in 0.75 s on ground inclined γ1 = 3°, "
@@ -235,6 +291,8 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                   "(graded reinforcement, learner ticks of 1 ms).", "",
                   learning_table(runs["learn"]), "",
                   "![learning curve](figures/learning_curve.png)", ""]
+    if "engines" in runs:
+        lines += engines_section(runs)
     if removed.strip():
         lines += ["## Tried and removed", "",
                   "Alternatives measured worse and removed from the code (from "
@@ -260,18 +318,23 @@ def splice_readme(readme: Path, table: str) -> None:
 
 
 def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: Path | None,
-          command: str) -> Path:
+          command: str, keep: bool = False) -> Path:
     """Run, report and write; returns the path of results.md."""
     from bipedrl.report import make_report
 
     t0 = time.perf_counter()
     stamp = commit_stamp()
     made: dict[str, Path] = {}
+    kept: list[str] = []
     for part in PARTS:
         if only and part.name not in only:
             continue
         if part.name == "slopes" and sweep is not None:
             made[part.name] = sweep
+        elif keep and finished(part, runs):
+            print(f"bipedrl paper: {part.name}: reusing {runs / part.name} (--keep)", flush=True)
+            made[part.name] = runs / part.name
+            kept.append(part.name)
         else:
             made[part.name] = run_part(part, runs)
         print(f"bipedrl paper: report {made[part.name]}", flush=True)
@@ -291,7 +354,7 @@ def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: P
     text = removed.read_text() if removed.is_file() else ""
     results = docs / "results.md"
     results.write_text(results_markdown(made, stamp, command, text, time.perf_counter() - t0,
-                                        sweep if "slopes" in made else None))
+                                        sweep if "slopes" in made else None, tuple(kept)))
     if readme is not None and "walks" in made:
         splice_readme(readme, readme_table(made, stamp))
     return results
@@ -311,11 +374,13 @@ def main(argv: list[str]) -> int:
                    help="only these parts (results.md then has only their sections)")
     p.add_argument("--sweep", type=Path, default=None,
                    help="a finished robust_slopes sweep under hybrid to reuse instead of running")
+    p.add_argument("--keep", action="store_true",
+                   help="reuse the parts already finished in --runs instead of running them")
     a = p.parse_args(argv)
     command = shlex.join(["bipedrl", "paper", *argv])
     try:
         path = paper(a.runs, a.docs, a.readme if str(a.readme) else None, a.only, a.sweep,
-                     command)
+                     command, a.keep)
     except PaperError as e:
         print(f"bipedrl paper: error: {e}", file=sys.stderr)
         return 1

@@ -1,0 +1,136 @@
+"""The same runs on two engines side by side (issue 29): PyBullet and MuJoCo, from run folders.
+
+:func:`compare_runs` sets one run beside the same run on the other engine (summary, steps and
+metrics); :func:`compare_sweeps` matches two ``robust_slopes`` sweeps by (γ1, γ2, seed) and names
+the jobs whose outcome differs. Both read only the run folders; ``bipedrl paper`` writes their
+tables into ``docs/results.md``, ``scripts/compare_engines.py`` prints them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+TOUCHDOWN_MATCH_S = 0.0105
+"""A touch-down of one engine is matched to the other's nearest of the same foot within this."""
+
+
+def _summary(run: Path) -> pd.Series:
+    return pd.read_csv(run / "summary.csv").iloc[0]
+
+
+def compare_runs(a: Path, b: Path) -> dict[str, float | str]:
+    """Run ``a`` (engine A) beside run ``b`` (engine B): status, fall time, ZMP error RMS, the
+    touch-downs (each of A matched to B's nearest of the same foot: a bounce on one engine only
+    shifts the rows of steps.csv, not the walk) and the largest differences over time of the
+    ZMP, the COM and the sole forces (m, N; over the rows both have)."""
+    sa, sb = _summary(a), _summary(b)
+    out: dict[str, float | str] = {
+        "status_a": str(sa.status), "status_b": str(sb.status),
+        "fall_a_s": float(sa.fall_time_s), "fall_b_s": float(sb.fall_time_s),
+        "rms_x_a": float(sa.zmp_err_rms_x), "rms_x_b": float(sb.zmp_err_rms_x),
+        "rms_y_a": float(sa.zmp_err_rms_y), "rms_y_b": float(sb.zmp_err_rms_y),
+        "steps_a": 0.0, "steps_b": 0.0, "touchdowns_matched": 0.0, "touchdown_max_diff_s": np.nan}
+    if (a / "steps.csv").is_file() and (b / "steps.csv").is_file():
+        ta, tb = (pd.read_csv(p / "steps.csv") for p in (a, b))
+        near = []
+        for foot, t in zip(ta.foot, ta.t_touchdown_s, strict=True):
+            tt = tb.t_touchdown_s[tb.foot == foot].to_numpy()
+            near.append(np.abs(tt - t).min() if tt.size else np.nan)
+        d = np.array(near, float)
+        ok = d[d <= TOUCHDOWN_MATCH_S]
+        out.update(steps_a=float(len(ta)), steps_b=float(len(tb)),
+                   touchdowns_matched=float(ok.size),
+                   touchdown_max_diff_s=float(ok.max()) if ok.size else np.nan)
+    ma, mb = (pd.read_csv(p / "metrics.csv") for p in (a, b))
+    n = min(len(ma), len(mb))
+    for cols, name in ((["zmp_x", "zmp_y"], "zmp_max_diff_m"),
+                       (["com_x", "com_y", "com_z"], "com_max_diff_m"),
+                       (["fz_left", "fz_right"], "fz_max_diff_N")):
+        diff = np.abs(ma[cols].to_numpy()[:n] - mb[cols].to_numpy()[:n])
+        out[name] = float(np.nanmax(diff)) if np.isfinite(diff).any() else np.nan
+    return out
+
+
+def _pct(a: float, b: float) -> str:
+    return f"{100 * (b / a - 1):+.2f} %" if a and np.isfinite(a) and np.isfinite(b) else ""
+
+
+def runs_markdown(pairs: list[tuple[str, Path, Path]]) -> str:
+    """A table of :func:`compare_runs` over ``pairs`` (name, PyBullet run, MuJoCo run)."""
+    lines = ["| run | PyBullet | MuJoCo | ZMP error RMS x / y [mm], PyBullet | MuJoCo − PyBullet "
+             "x / y | touch-downs matched (≤ 10 ms) | largest touch-down Δ | largest Δ of ZMP / "
+             "COM / sole force |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name, a, b in pairs:
+        c = compare_runs(a, b)
+        td = (f"{int(c['touchdowns_matched'])} / {int(c['steps_a'])}" if c["steps_a"] else "")
+        tdd = c["touchdown_max_diff_s"]
+        lines.append(
+            f"| {name} | {c['status_a']} | {c['status_b']} | {1e3 * float(c['rms_x_a']):.1f} / "
+            f"{1e3 * float(c['rms_y_a']):.1f} | {_pct(float(c['rms_x_a']), float(c['rms_x_b']))}"
+            f" / {_pct(float(c['rms_y_a']), float(c['rms_y_b']))} | {td} | "
+            f"{'' if not np.isfinite(float(tdd)) else f'{1e3 * float(tdd):.0f} ms'} | "
+            f"{1e3 * float(c['zmp_max_diff_m']):.2f} mm / {1e3 * float(c['com_max_diff_m']):.3f}"
+            f" mm / {float(c['fz_max_diff_N']):.1f} N |")
+    return "\n".join(lines)
+
+
+def _sweep_jobs(sweep: Path) -> pd.DataFrame:
+    rows = [pd.read_csv(p).iloc[0] for p in sorted(sweep.glob("*/summary.csv"))]
+    return pd.DataFrame(rows).set_index(["slope_x_deg", "slope_y_deg", "seed"]).sort_index()
+
+
+def compare_sweeps(a: Path, b: Path) -> dict[str, object]:
+    """Two sweeps of the slope grid matched by (γ1, γ2, seed): how many jobs each, how many
+    fell, the jobs whose outcome differs (a DataFrame), the spread of fall times where both
+    fell and of the ZMP error RMS ratio where both stood."""
+    ja, jb = _sweep_jobs(a), _sweep_jobs(b)
+    both = ja.index.intersection(jb.index)
+    fa = ja.loc[both, "status"].astype(str) == "fell"
+    fb = jb.loc[both, "status"].astype(str) == "fell"
+    cells = pd.DataFrame({"fell_a": fa, "fell_b": fb, "t_a": ja.loc[both, "fall_time_s"],
+                          "t_b": jb.loc[both, "fall_time_s"]})
+    fell_both = cells[cells.fell_a & cells.fell_b]
+    stood = cells.index[~cells.fell_a & ~cells.fell_b]
+    ratio = {k: (jb.loc[stood, k] / ja.loc[stood, k] - 1).to_numpy(float)
+             for k in ("zmp_err_rms_x", "zmp_err_rms_y")}
+    return {"jobs_a": len(ja), "jobs_b": len(jb), "matched": len(both),
+            "fell_a": int(fa.sum()), "fell_b": int(fb.sum()),
+            "differ": cells[cells.fell_a != cells.fell_b],
+            "fall_dt_max_s": float((fell_both.t_a - fell_both.t_b).abs().max())
+            if len(fell_both) else np.nan,
+            "stood_both": len(stood), "rms_ratio": ratio}
+
+
+def sweeps_markdown(a: Path, b: Path) -> str:
+    """:func:`compare_sweeps` as a paragraph and, where outcomes differ, a table of those jobs."""
+    c = compare_sweeps(a, b)
+    differ = c["differ"]
+    assert isinstance(differ, pd.DataFrame)
+    text = [f"{c['matched']} jobs matched by (γ1, γ2, seed): {c['jobs_a'] - c['fell_a']} stand "
+            f"on PyBullet, {c['jobs_b'] - c['fell_b']} on MuJoCo; the outcome differs in "
+            f"{len(differ)}."]
+    if np.isfinite(c["fall_dt_max_s"]):  # type: ignore[arg-type]
+        text.append(f"Where both fall, the fall times differ by at most "
+                    f"{c['fall_dt_max_s']:.3f} s.")
+    ratio = c["rms_ratio"]
+    assert isinstance(ratio, dict)
+    if c["stood_both"]:
+        rx, ry = ratio["zmp_err_rms_x"], ratio["zmp_err_rms_y"]
+        text.append(f"Where both stand ({c['stood_both']} jobs), MuJoCo's ZMP error RMS is "
+                    f"PyBullet's within {100 * np.abs(rx).max():.2f} % (x) and "
+                    f"{100 * np.abs(ry).max():.2f} % (y).")
+    lines = [" ".join(text)]
+    if len(differ):
+        lines += ["", "| γ1 [°] | γ2 [°] | seed | PyBullet | MuJoCo |",
+                  "| --- | --- | --- | --- | --- |"]
+        for (gx, gy, seed), r in differ.iterrows():
+            pa = f"fell at {r.t_a:.2f} s" if r.fell_a else "stands"
+            pb = f"fell at {r.t_b:.2f} s" if r.fell_b else "stands"
+            lines.append(f"| {gx:g} | {gy:g} | {int(seed)} | {pa} | {pb} |")
+    return "\n".join(lines)
+
+
+__all__ = ["compare_runs", "compare_sweeps", "runs_markdown", "sweeps_markdown"]

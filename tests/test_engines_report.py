@@ -1,0 +1,78 @@
+"""The engine comparison (bipedrl.report.engines) and bipedrl paper's --keep, on run folders
+written here: known differences are found, equal runs differ by nothing."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from bipedrl.paper import PARTS, finished
+from bipedrl.report.engines import compare_runs, compare_sweeps, runs_markdown, sweeps_markdown
+
+
+def _run(d: Path, *, status="completed", fall=math.nan, rms=(0.02, 0.01), td=(0.75, 1.5),
+         dz=0.0, gx=0.0, gy=0.0, seed=0) -> Path:
+    d.mkdir(parents=True)
+    (d / ".hydra").mkdir()
+    pd.DataFrame([{"status": status, "fall_time_s": fall, "zmp_err_rms_x": rms[0],
+                   "zmp_err_rms_y": rms[1], "slope_x_deg": gx, "slope_y_deg": gy,
+                   "seed": seed}]).to_csv(d / "summary.csv", index=False)
+    pd.DataFrame({"foot": ["right", "left"][:len(td)], "t_touchdown_s": list(td)}).to_csv(
+        d / "steps.csv", index=False)
+    t = np.arange(100) * 1e-3
+    pd.DataFrame({"t": t, "zmp_x": 0.1 * t, "zmp_y": 0.0 * t, "com_x": t, "com_y": 0 * t,
+                  "com_z": 0.8 + dz + 0 * t, "fz_left": 300 + 0 * t,
+                  "fz_right": 400 + 0 * t}).to_csv(d / "metrics.csv", index=False)
+    return d
+
+
+def test_equal_runs_differ_by_nothing(tmp_path: Path) -> None:
+    a, b = _run(tmp_path / "a"), _run(tmp_path / "b")
+    c = compare_runs(a, b)
+    assert c["touchdowns_matched"] == 2 and c["touchdown_max_diff_s"] == 0.0
+    assert c["zmp_max_diff_m"] == c["com_max_diff_m"] == c["fz_max_diff_N"] == 0.0
+    assert "+0.00 % / +0.00 %" in runs_markdown([("x", a, b)])
+
+
+def test_known_differences_are_found(tmp_path: Path) -> None:
+    a = _run(tmp_path / "a")
+    b = _run(tmp_path / "b", rms=(0.022, 0.01), td=(0.754, 1.6), dz=0.002)
+    c = compare_runs(a, b)
+    # the second touch-down is 100 ms off: not matched; the first 4 ms
+    assert c["touchdowns_matched"] == 1
+    assert math.isclose(float(c["touchdown_max_diff_s"]), 0.004, abs_tol=1e-12)
+    assert math.isclose(float(c["com_max_diff_m"]), 0.002, rel_tol=1e-9)
+    assert "+10.00 %" in runs_markdown([("x", a, b)])
+
+
+def test_sweeps_matched_by_cell_and_seed(tmp_path: Path) -> None:
+    for i, (gx, seed) in enumerate([(0.0, 0), (5.0, 0), (5.0, 1)]):
+        _run(tmp_path / "A" / f"{i}", gx=gx, seed=seed,
+             **({"status": "fell", "fall": 4.9} if gx == 5.0 else {}))
+        # on B the (5°, seed 1) job stands and the jobs are listed in another order
+        fell_b = gx == 5.0 and seed == 0
+        _run(tmp_path / "B" / f"{2 - i}", gx=gx, seed=seed,
+             **({"status": "fell", "fall": 4.95} if fell_b else {}))
+    c = compare_sweeps(tmp_path / "A", tmp_path / "B")
+    assert c["matched"] == 3 and c["fell_a"] == 2 and c["fell_b"] == 1
+    differ = c["differ"]
+    assert isinstance(differ, pd.DataFrame) and list(differ.index) == [(5.0, 0.0, 1)]
+    assert math.isclose(float(c["fall_dt_max_s"]), 0.05, abs_tol=1e-9)  # type: ignore[arg-type]
+    text = sweeps_markdown(tmp_path / "A", tmp_path / "B")
+    assert "differs in 1" in text and "| 5 | 0 | 1 | fell at 4.90 s | stands |" in text
+
+
+def test_keep_reuses_only_finished_parts(tmp_path: Path) -> None:
+    part = next(p for p in PARTS if p.name == "headline")
+    assert not finished(part, tmp_path)  # nothing there
+    _run(tmp_path / "headline" / "0")
+    assert finished(part, tmp_path)
+    (tmp_path / "headline" / "1" / ".hydra").mkdir(parents=True)  # launched, no summary yet
+    assert not finished(part, tmp_path)
+    _run(tmp_path / "headline2" / "0", status="running")
+    from bipedrl.paper import Part
+
+    assert not finished(Part("headline2", (), True), tmp_path)
