@@ -57,10 +57,9 @@ def test_sweeps_matched_by_cell_and_seed(tmp_path: Path) -> None:
         _run(tmp_path / "B" / f"{2 - i}", gx=gx, seed=seed,
              **({"status": "fell", "fall": 4.95} if fell_b else {}))
     c = compare_sweeps(tmp_path / "A", tmp_path / "B")
-    assert c["matched"] == 3 and c["fell_a"] == 2 and c["fell_b"] == 1
-    differ = c["differ"]
-    assert isinstance(differ, pd.DataFrame) and list(differ.index) == [(5.0, 0.0, 1)]
-    assert math.isclose(float(c["fall_dt_max_s"]), 0.05, abs_tol=1e-9)  # type: ignore[arg-type]
+    assert c.matched == 3 and c.fell_a == 2 and c.fell_b == 1
+    assert list(c.differ.index) == [(5.0, 0.0, 1)]
+    assert math.isclose(c.fall_dt_max_s, 0.05, abs_tol=1e-9)
     text = sweeps_markdown(tmp_path / "A", tmp_path / "B")
     assert "differs in 1" in text and "| 5 | 0 | 1 | fell at 4.90 s | stands |" in text
 

@@ -8,6 +8,8 @@ tables into ``docs/results.md``, ``scripts/compare_engines.py`` prints them.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -82,10 +84,29 @@ def _sweep_jobs(sweep: Path) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index(["slope_x_deg", "slope_y_deg", "seed"]).sort_index()
 
 
-def compare_sweeps(a: Path, b: Path) -> dict[str, object]:
+@dataclass(frozen=True)
+class SweepComparison:
+    """Two sweeps of the slope grid matched by (γ1, γ2, seed)."""
+
+    jobs_a: int
+    jobs_b: int
+    matched: int
+    fell_a: int
+    fell_b: int
+    differ: pd.DataFrame
+    """The jobs whose outcome differs: fell_a, fell_b, t_a, t_b (fall times, s)."""
+    fall_dt_max_s: float
+    """The largest |Δ| of the fall times where both fell, s (nan: none did)."""
+    stood_both: int
+    rms_ratio_x: np.ndarray
+    """B / A − 1 of the ZMP error RMS in x, over the jobs standing on both."""
+    rms_ratio_y: np.ndarray
+
+
+def compare_sweeps(a: Path, b: Path) -> SweepComparison:
     """Two sweeps of the slope grid matched by (γ1, γ2, seed): how many jobs each, how many
-    fell, the jobs whose outcome differs (a DataFrame), the spread of fall times where both
-    fell and of the ZMP error RMS ratio where both stood."""
+    fell, the jobs whose outcome differs, the spread of fall times where both fell and of the
+    ZMP error RMS ratio where both stood."""
     ja, jb = _sweep_jobs(a), _sweep_jobs(b)
     both = ja.index.intersection(jb.index)
     fa = ja.loc[both, "status"].astype(str) == "fell"
@@ -94,43 +115,40 @@ def compare_sweeps(a: Path, b: Path) -> dict[str, object]:
                           "t_b": jb.loc[both, "fall_time_s"]})
     fell_both = cells[cells.fell_a & cells.fell_b]
     stood = cells.index[~cells.fell_a & ~cells.fell_b]
-    ratio = {k: (jb.loc[stood, k] / ja.loc[stood, k] - 1).to_numpy(float)
-             for k in ("zmp_err_rms_x", "zmp_err_rms_y")}
-    return {"jobs_a": len(ja), "jobs_b": len(jb), "matched": len(both),
-            "fell_a": int(fa.sum()), "fell_b": int(fb.sum()),
-            "differ": cells[cells.fell_a != cells.fell_b],
-            "fall_dt_max_s": float((fell_both.t_a - fell_both.t_b).abs().max())
-            if len(fell_both) else np.nan,
-            "stood_both": len(stood), "rms_ratio": ratio}
+
+    def ratio(k: str) -> np.ndarray:
+        return (jb.loc[stood, k] / ja.loc[stood, k] - 1).to_numpy(float)
+
+    return SweepComparison(
+        len(ja), len(jb), len(both), int(fa.sum()), int(fb.sum()),
+        cells[cells.fell_a != cells.fell_b],
+        float((fell_both.t_a - fell_both.t_b).abs().max()) if len(fell_both) else math.nan,
+        len(stood), ratio("zmp_err_rms_x"), ratio("zmp_err_rms_y"))
 
 
 def sweeps_markdown(a: Path, b: Path) -> str:
     """:func:`compare_sweeps` as a paragraph and, where outcomes differ, a table of those jobs."""
     c = compare_sweeps(a, b)
-    differ = c["differ"]
-    assert isinstance(differ, pd.DataFrame)
-    text = [f"{c['matched']} jobs matched by (γ1, γ2, seed): {c['jobs_a'] - c['fell_a']} stand "
-            f"on PyBullet, {c['jobs_b'] - c['fell_b']} on MuJoCo; the outcome differs in "
-            f"{len(differ)}."]
-    if np.isfinite(c["fall_dt_max_s"]):  # type: ignore[arg-type]
+    text = [f"{c.matched} jobs matched by (γ1, γ2, seed): {c.jobs_a - c.fell_a} stand "
+            f"on PyBullet, {c.jobs_b - c.fell_b} on MuJoCo; the outcome differs in "
+            f"{len(c.differ)}."]
+    if math.isfinite(c.fall_dt_max_s):
         text.append(f"Where both fall, the fall times differ by at most "
-                    f"{c['fall_dt_max_s']:.3f} s.")
-    ratio = c["rms_ratio"]
-    assert isinstance(ratio, dict)
-    if c["stood_both"]:
-        rx, ry = ratio["zmp_err_rms_x"], ratio["zmp_err_rms_y"]
-        text.append(f"Where both stand ({c['stood_both']} jobs), MuJoCo's ZMP error RMS is "
-                    f"PyBullet's within {100 * np.abs(rx).max():.2f} % (x) and "
-                    f"{100 * np.abs(ry).max():.2f} % (y).")
+                    f"{c.fall_dt_max_s:.3f} s.")
+    if c.stood_both:
+        text.append(f"Where both stand ({c.stood_both} jobs), MuJoCo's ZMP error RMS is "
+                    f"PyBullet's within {100 * np.abs(c.rms_ratio_x).max():.2f} % (x) and "
+                    f"{100 * np.abs(c.rms_ratio_y).max():.2f} % (y).")
     lines = [" ".join(text)]
-    if len(differ):
+    if len(c.differ):
         lines += ["", "| γ1 [°] | γ2 [°] | seed | PyBullet | MuJoCo |",
                   "| --- | --- | --- | --- | --- |"]
-        for (gx, gy, seed), r in differ.iterrows():
+        for key, r in c.differ.iterrows():
+            gx, gy, seed = (float(v) for v in key)  # type: ignore[attr-defined]
             pa = f"fell at {r.t_a:.2f} s" if r.fell_a else "stands"
             pb = f"fell at {r.t_b:.2f} s" if r.fell_b else "stands"
             lines.append(f"| {gx:g} | {gy:g} | {int(seed)} | {pa} | {pb} |")
     return "\n".join(lines)
 
 
-__all__ = ["compare_runs", "compare_sweeps", "runs_markdown", "sweeps_markdown"]
+__all__ = ["SweepComparison", "compare_runs", "compare_sweeps", "runs_markdown", "sweeps_markdown"]
