@@ -96,9 +96,25 @@ def planner_sources() -> tuple[tuple[Path, ...], tuple[str, ...]]:
 
 
 def _version(top: str) -> str:
+    """``dist==version`` of the distribution(s) that install the top-level module ``top``.
+
+    The distribution of the module's own name first (numpy, numba: one metadata read), else
+    the module's ``__version__`` (pinocchio, which ``pin`` installs in a layout no distribution
+    lists), else the scan of every installed distribution (``packages_distributions``, ≈ 0.5 s
+    with this project's dependencies: it was a third of a short run's start-up, once per
+    module). For this project's modules the same strings as the scan gave."""
     from importlib import metadata
 
-    dists = metadata.packages_distributions().get(top, [])
+    try:
+        dist = metadata.distribution(top)
+        if top in _top_levels(dist):
+            return f"{dist.metadata['Name']}=={dist.version}"
+    except metadata.PackageNotFoundError:
+        pass
+    own = getattr(sys.modules.get(top), "__version__", None)
+    if isinstance(own, str):
+        return f"{top}=={own}"
+    dists = _all_distributions().get(top, [])
     versions = []
     for d in sorted(set(dists)):
         try:
@@ -109,6 +125,21 @@ def _version(top: str) -> str:
         mod = sys.modules.get(top)
         versions.append(f"{top}=={getattr(mod, '__version__', '?')}")
     return ",".join(versions)
+
+
+def _top_levels(dist) -> set[str]:
+    """The top-level modules a distribution installs (top_level.txt, else its file list)."""
+    text = dist.read_text("top_level.txt")
+    if text:
+        return set(text.split())
+    return {f.parts[0].removesuffix(".py") for f in (dist.files or []) if f.parts}
+
+
+@functools.cache
+def _all_distributions() -> dict[str, list[str]]:
+    from importlib import metadata
+
+    return dict(metadata.packages_distributions())
 
 
 @functools.cache
