@@ -50,21 +50,4 @@ def ankle_cop_loop(F, P, F0, contact, xi, gains, k_dcm, st, ankle):  # pragma: n
             ankle[i, a] = min(max(ankle[i, a], -ankle_max), ankle_max)
 
 
-@kernel
-def cop_target(F0, P, xi, k_dcm, margin, c):  # pragma: no cover - compiled
-    """The desired CoP of one foot into ``c`` (2,) m, as :func:`ankle_cop_loop` aims at it:
-    the nominal CoP of its nominal corner forces F0 (4,) N at its corner points P (4, 3) m
-    (their centre without a nominal load) + k_dcm ``xi`` (2,), ``margin`` inside the sole."""
-    F0s = F0[0] + F0[1] + F0[2] + F0[3]
-    for a in range(2):
-        lo, hi, c0 = 1e300, -1e300, 0.0
-        for j in range(4):
-            x = P[j, a]
-            lo, hi = min(lo, x), max(hi, x)
-            c0 += (F0[j] * x) if F0s > 1.0 else 0.25 * x
-        if F0s > 1.0:
-            c0 /= F0s
-        c[a] = min(max(c0 + k_dcm * xi[a], lo + margin), hi - margin)
-
-
-__all__ = ["ankle_cop_loop", "cop_target"]
+__all__ = ["ankle_cop_loop"]

@@ -138,8 +138,6 @@ class FootholdQRef:
         self._qd_mod_prev = np.zeros(18)
         self._qdd_mod = np.zeros(18)
         self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
-        self.dfz = np.zeros(2)  # the force difference control's displacement of each foot, m
-        self.F_d = np.zeros(2)  # the split's desired normal force of each foot, N
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -228,7 +226,7 @@ class FootholdQRef:
                       self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                       self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                       self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                      self._swing_age, self.dfz, self.F_d)
+                      self._swing_age)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced

@@ -22,8 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedrl.control.qref.contacts import sense_contacts
-from bipedrl.control.qref.cop import ankle_cop_loop, cop_target
-from bipedrl.control.qref.split import force_difference, split_wrench
+from bipedrl.control.qref.cop import ankle_cop_loop
 from bipedrl.control.qref.targets import exp3, held_target, leg_kernel, quat_rot, swing_target
 from bipedrl.jit import kernel
 
@@ -80,8 +79,6 @@ class Memory(NamedTuple):
     qd_mod_prev: np.ndarray  # (18,) that of the previous step
     qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
-    dfz: np.ndarray  # (2,) the force difference control's displacement of each held foot, m
-    F_d: np.ndarray  # (2,) the split's desired normal force of each foot, N
 
 
 class Start(NamedTuple):
@@ -167,27 +164,6 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
 
 
 @kernel
-def double_support_split(k, st, plan, sensed, mem, p_d, xi_err, k_dcm):  # pragma: no cover
-    """Double support at the force level (:mod:`.split`): the desired ZMP ``p_d`` split over
-    both feet (``mem.F_d``) and the force difference control of the held feet (``mem.dfz``),
-    while ``k_dfz`` > 0."""
-    F = sensed.F
-    f = np.empty(2)
-    for i in range(2):
-        f[i] = F[i, 0] + F[i, 1] + F[i, 2] + F[i, 3]
-    dsp = (mem.contact[0] and mem.contact[1] and f[0] > st.touchdown_force
-           and f[1] > st.touchdown_force)
-    if dsp:
-        c = np.empty((2, 2))
-        for i in range(2):
-            cop_target(plan.F0[k, i], sensed.P[i], xi_err, k_dcm, st.cop_margin, c[i])
-        split_wrench(c, p_d, f[0] + f[1], st.touchdown_force, mem.F_d)
-    else:
-        mem.F_d[0], mem.F_d[1] = f[0], f[1]
-    force_difference(mem.F_d, f, dsp, st, mem)
-
-
-@kernel
 def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
                    first):  # pragma: no cover - compiled
     """One step of q_ref (module docstring): the contacts, the footholds, the DCM error and
@@ -221,8 +197,6 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
         xi_err[r] = (sensed.com[r] + sensed.vcom[r] / omega) - xi0  # the measured DCM − ξ_0
         zmp0[r] = plan.zmp[k, r] + offset[r]
         p_d[r] = zmp0[r] + k_dcm * xi_err[r]  # the desired ZMP q_ref asks of the ground
-    if st.k_dfz > 0.0:
-        double_support_split(k, st, plan, sensed, mem, p_d, xi_err, k_dcm)
     p_swing = p_pel
     if st.pelvis_err_on:  # the swing leg hangs from the pelvis target + its low-passed error
         pelvis_err = mem.pelvis_err
@@ -279,5 +253,5 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
     return acted
 
 
-__all__ = ["Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "double_support_split",
-           "footholds_step", "qdd_filter"]
+__all__ = ["Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "footholds_step",
+           "qdd_filter"]

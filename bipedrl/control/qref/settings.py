@@ -106,32 +106,20 @@ class QRefConfig:
     """P3 (the impact PI, eq. 11–14) through q_ref: its corrective force F_c on the landing
     foot becomes a displacement of that foot's held target, −F_c / this stiffness along the
     ground normal, N/m (> 0)."""
-    k_dfz: float = 0.0
-    """Foot force difference control in double support (:mod:`.split`): the admittance that
-    moves the held feet apart along their normals so that F_L − F_R follows the split of the
-    desired ZMP p_d over both feet, m/(N·s) (0 = off; on the pads 1 / (k_dfz · 5·10⁵) s is the
-    loop's time constant)."""
-    tau_dfz: float = 1.0
-    """Leak of that displacement in double support, s."""
-    tau_dfz_swing: float = 0.05
-    """Leak of that displacement outside double support, s."""
-    dfz_max: float = 0.01
-    """Bound on that displacement (the difference of the two feet), m."""
     zmp_to_p2: bool = True
     """P2 regulates the ZMP to the desired p_d (with the DCM feedback) instead of 0_zmp."""
 
     def __post_init__(self) -> None:
         for key in ("com_height", "pad_k", "pad_thickness", "tau_ankle", "tau_ankle_swing",
                     "tau_foothold", "tau_sole", "tau_start", "qd_filter", "swing_qdd_filter",
-                    "p3_stiffness", "tau_dfz", "tau_dfz_swing"):
+                    "p3_stiffness"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
         if not self.liftoff_force < self.touchdown_force:
             raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
         if self.debounce < 1:
             raise ValueError("QRefConfig.debounce must be >= 1")
-        for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau",
-                    "k_dfz", "dfz_max"):
+        for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau"):
             if not getattr(self, key) >= 0.0:
                 raise ValueError(f"QRefConfig.{key} must be >= 0, got {getattr(self, key)}")
         if len(self.k_cop) != 2:
@@ -172,10 +160,6 @@ SETTINGS = np.dtype([
     ("k_cop_y", np.float64),
     ("pelvis_err_on", np.bool_),  # swing_pelvis_tau > 0
     ("swing_qdd", np.bool_),
-    ("k_dfz", np.float64),  # the force difference control (:mod:`.split`), m/(N·s)
-    ("tau_dfz", np.float64),
-    ("tau_dfz_swing", np.float64),
-    ("dfz_max", np.float64),
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -201,8 +185,6 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["k_dcm_single"], r["k_dcm_double"] = c.k_dcm_single, c.k_dcm_double
     r["k_cop_x"], r["k_cop_y"] = c.k_cop
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
-    r["k_dfz"], r["tau_dfz"], r["tau_dfz_swing"], r["dfz_max"] = c.k_dfz, c.tau_dfz, \
-        c.tau_dfz_swing, c.dfz_max
     return r
 
 

@@ -146,9 +146,6 @@ def held_target(i, k, plan, mem, st):  # pragma: no cover - compiled
         p_t[r] -= s * n_i[r]
     for r in range(3):
         p_t[r] += mem.p3_dz[i] * n_i[r]
-    if st.k_dfz > 0.0:  # the force difference control (:mod:`.split`)
-        for r in range(3):
-            p_t[r] += mem.dfz[i] * n_i[r]
     return p_t, R_t
 
 
