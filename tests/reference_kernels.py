@@ -11,7 +11,10 @@ law each kernel implements, which only the tests call (they check the kernel aga
 * :func:`cop_control` — q_ref's ankle CoP loop (``bipedrl.control.qref.cop.ankle_cop_loop``);
 * :func:`leg_angles` (with :func:`tilt`) — q_ref's leg IK
   (``bipedrl.control.qref.targets.leg_kernel``); :func:`centre_of_pressure`;
-* :class:`NumpyFootholdQRef` — q_ref's step (``bipedrl.control.qref.kernel.footholds_step``).
+* :class:`NumpyFootholdQRef` — q_ref's step (``bipedrl.control.qref.kernel.footholds_step``);
+* :func:`pad_forces_vectorised` — the elastic pads' law (``bipedrl.sim.footpad._pad_kernel``);
+* :func:`corner_kinematics_reference` — the sole corners' kinematics
+  (``bipedrl.sim.biped._corner_kernel``).
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ from bipedrl.experiment.run import _B, _BASE_T, _C0, _DQ, _F0, _FW, _Q, _QMOD
 from bipedrl.gait.ik import leg_ik
 from bipedrl.model.dynamics import N_BASE
 from bipedrl.recording.columns import COL, PHASES, SUPPORTS
+from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.robot.joints import LEG_SLICES
+from bipedrl.sim.footpad import _FLIP, _KNEE, FootpadParams, PadState
 from bipedrl.state import Reference, State
 
 
@@ -511,3 +516,91 @@ class NumpyFootholdQRef(FootholdQRef):
 
     def _cop_control(self, state: State, k: int, single: bool) -> None:
         ankle_loop(self, state, k, single)
+
+
+def pad_forces_vectorised(
+    p: np.ndarray,
+    v: np.ndarray,
+    R_gw: np.ndarray,
+    params: FootpadParams,
+    st: PadState,
+    dt: float = 1e-3,
+    level: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Forces of the elastic pads on the 8 sole corners.
+
+    p, v: (2, 4, 3) world positions / velocities of the sole corners, m and m/s. R_gw: (3, 3)
+    rotation ground → world; the ground plane passes through the world origin and its normal
+    is R_gw[:, 2]. dt: the step the forces will be held for, s (integrates the Maxwell arm).
+    level: (2, 4) the ground level ℓ each corner sees, m along the normal (None: 0, the plane).
+    Returns (f_world (2, 4, 3) force on each corner in the world frame, N; f_normal (2, 4)
+    the vertical-unit forces = sensors F1..F4 of each sole, N). Updates ``st`` in place.
+    """
+    P = params
+    Rn = R_gw * _FLIP  # (3, 3) ground frame with its z axis into the ground
+    pg = p.reshape(8, 3) @ Rn  # (8, 3) ground-frame (x, y) and penetration δ = −n·p
+    vg = v.reshape(8, 3) @ Rn  # (8, 3) ground-frame (ẋ, ẏ) and δ̇
+    pen = pg[:, 2] if level is None else pg[:, 2] + np.asarray(level, float).reshape(8)
+    d = np.maximum(pen, 0.0)  # (8,) δ = ℓ − n·p, 0 out of contact
+    ddelta = vg[:, 2]  # (8,) δ̇
+    contact = d > 0.0  # (8,)
+
+    # Vertical unit: stiffening spring + Hunt–Crossley + linear damper + Maxwell arm.
+    den = np.minimum(d, _KNEE * P.thickness)
+    den *= -1.0 / P.thickness
+    den += 1.0  # 1 − min(δ, 0.9 t)/t
+    fs = P.k * d
+    fs /= den  # k·δ/(1 − δ/t), linear with slope 10 k past 0.9 t
+    a = math.exp(-dt / P.tau_m)
+    b = P.tau_m * (1.0 - a)
+    e = st.e_m.reshape(8) * a
+    e += b * ddelta  # Maxwell arm, exact over dt for constant δ̇
+    e *= contact  # relaxed out of contact
+    c = P.lam * d
+    c += P.c0
+    c *= ddelta
+    fs += c
+    fs += P.k_m * e
+    fn = np.maximum(fs, 0.0)  # (8,) never pulling
+    fn *= contact
+
+    # Horizontal units: spring to the anchor + damper, capped by Coulomb friction.
+    s = pg[:, :2]  # (8, 2)
+    # A corner that touched down this step is anchored where it touched.
+    anchor = np.where(st.in_contact.reshape(8, 1), st.anchor.reshape(8, 2), s)  # (8, 2)
+    ft = anchor - s
+    ft -= (P.d_t / P.k_t) * vg[:, :2]
+    ft *= P.k_t  # (8, 2) trial force k_t·(a − s) − d_t·ṡ
+    mag = np.hypot(ft[:, 0], ft[:, 1])  # (8,)
+    cap = P.mu * fn
+    stuck = mag <= cap
+    stuck &= contact
+    # scale = 1 when stuck, cap/|f| when slipping (cap = 0 out of contact).
+    mag += 1e-12
+    ft *= np.minimum(cap / mag, 1.0)[:, None]
+    # Slip: move the anchor so the spring alone gives the capped force (a = s + f_t/k_t).
+    anchor = np.where(stuck[:, None], anchor, s + ft * (1.0 / P.k_t))
+
+    fg = np.empty((8, 3))
+    fg[:, :2] = ft
+    fg[:, 2] = fn
+    st.anchor = anchor.reshape(2, 4, 2)
+    st.stuck = stuck.reshape(2, 4)
+    st.in_contact = contact.reshape(2, 4)
+    st.e_m = e.reshape(2, 4)
+    st.delta = d.reshape(2, 4)
+    return (fg @ R_gw.T).reshape(2, 4, 3), fn.reshape(2, 4)
+
+
+def corner_kinematics_reference(kin: np.ndarray, quat: np.ndarray, corners: np.ndarray
+                                ) -> tuple[np.ndarray, np.ndarray]:
+    """Corner positions and velocities (2, 4, 3), world: p = o + R r, v = v_com + ω × (p − c).
+
+    kin (8, 3): rows [o_l, o_r, c_l, c_r, v_l, v_r, ω_l, ω_r] (link frame origins, link COMs,
+    COM velocities, angular velocities, world); quat (2, 4) link orientations (x, y, z, w);
+    corners (4, 3) the corners in the foot frame. The numpy form of :func:`_corner_kernel`.
+    """
+    R = quat_to_matrix(quat)  # (2, 3, 3) foot -> world
+    p = kin[0:2, None, :] + corners @ R.transpose(0, 2, 1)
+    v = kin[4:6, None, :] + np.cross(kin[6:8, None, :], p - kin[2:4, None, :])
+    return p, v

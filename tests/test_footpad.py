@@ -268,8 +268,9 @@ def test_robot_on_one_foot_stands_and_rocking_is_damped() -> None:
 def test_loop_and_vectorised_forms_agree() -> None:
     """The fast per-corner loop and the numpy form are the same law (seeded random states
     on an inclined ground, corners in and out of contact, sticking and slipping)."""
+    from reference_kernels import pad_forces_vectorised
+
     from bipedrl.robot.frames import ground_rotation
-    from bipedrl.sim.footpad import pad_forces_vectorised
 
     rng = np.random.default_rng(1)
     R = ground_rotation(3.0, -2.0)

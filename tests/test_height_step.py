@@ -18,11 +18,12 @@ import measure_plant as M
 import numpy as np
 import pandas as pd
 import pytest
+from reference_kernels import pad_forces_vectorised
 
 from bipedrl.config import compose
 from bipedrl.errors import ConfigError
 from bipedrl.robot.frames import ground_rotation
-from bipedrl.sim.footpad import FootpadParams, Pad, PadState, pad_forces, pad_forces_vectorised
+from bipedrl.sim.footpad import FootpadParams, Pad, PadState, pad_forces
 from bipedrl.sim.ground import MARGIN, Block, corner_levels, footstep_block, ground_boxes
 
 PARAMS = FootpadParams()

@@ -11,6 +11,7 @@ import functools
 import numpy as np
 import pytest
 import reference_kernels
+from reference_kernels import corner_kinematics_reference
 
 from bipedrl.balance.support import SupportDetector, classify
 from bipedrl.control.tracking import ComputedTorque
@@ -18,7 +19,7 @@ from bipedrl.model.dynamics import RobotModel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
 from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.robot.joints import paper_to_urdf
-from bipedrl.sim.biped import _corner_kernel, corner_kinematics_reference
+from bipedrl.sim.biped import _corner_kernel
 from bipedrl.state import Reference, State
 
 RNG = np.random.default_rng(7)

@@ -41,23 +41,10 @@ from bipedrl.sim.legged import PadBiped
 from bipedrl.state import FEET, InitialState, State
 
 
-def corner_kinematics_reference(kin: np.ndarray, quat: np.ndarray, corners: np.ndarray
-                                ) -> tuple[np.ndarray, np.ndarray]:
-    """Corner positions and velocities (2, 4, 3), world: p = o + R r, v = v_com + ω × (p − c).
-
-    kin (8, 3): rows [o_l, o_r, c_l, c_r, v_l, v_r, ω_l, ω_r] (link frame origins, link COMs,
-    COM velocities, angular velocities, world); quat (2, 4) link orientations (x, y, z, w);
-    corners (4, 3) the corners in the foot frame. The numpy form of :func:`_corner_kernel`.
-    """
-    R = quat_to_matrix(quat)  # (2, 3, 3) foot -> world
-    p = kin[0:2, None, :] + corners @ R.transpose(0, 2, 1)
-    v = kin[4:6, None, :] + np.cross(kin[6:8, None, :], p - kin[2:4, None, :])
-    return p, v
-
-
 @kernel
 def _corner_kernel(fl, fr, corners, p, v):  # pragma: no cover - compiled
-    """:func:`corner_kinematics_reference` as loops, into ``p`` and ``v`` (2, 4, 3).
+    """Corner positions and velocities (2, 4, 3), world, into ``p`` and ``v``: p = o + R r,
+    v = v_com + ω × (p − c) (numpy form: ``tests/reference_kernels.py``).
 
     fl, fr: PyBullet's link states of the left and right foot as it returns them (tuples:
     [0] the COM, [4] the frame origin, [5] the orientation x, y, z, w, [6] the COM velocity,
@@ -253,7 +240,7 @@ class Biped(PadBiped):
         """World positions and velocities (2, 4, 3) of the sole corners, from the link states
         of the last :meth:`_read_links`: p = o + R r, v = v_com + ω × (p − p_com) (PyBullet's
         link velocity is that of the link's centre of mass). Compiled: :func:`_corner_kernel`
-        (the numpy form: :func:`corner_kinematics_reference`). Both arrays are new each call
+        (the numpy form: ``tests/reference_kernels.py``). Both arrays are new each call
         (the positions go into the State)."""
         fl, fr = self._feet
         p, v = np.empty((2, 4, 3)), np.empty((2, 4, 3))

@@ -152,7 +152,7 @@ def spring_energy(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
     return u + (0.5 * k / (1.0 - _KNEE)) * (d * d - dr * dr)
 
 
-def pad_forces_vectorised(
+def pad_forces(
     p: np.ndarray,
     v: np.ndarray,
     R_gw: np.ndarray,
@@ -169,79 +169,16 @@ def pad_forces_vectorised(
     level: (2, 4) the ground level ℓ each corner sees, m along the normal (None: 0, the plane).
     Returns (f_world (2, 4, 3) force on each corner in the world frame, N; f_normal (2, 4)
     the vertical-unit forces = sensors F1..F4 of each sole, N). Updates ``st`` in place.
-    """
-    P = params
-    Rn = R_gw * _FLIP  # (3, 3) ground frame with its z axis into the ground
-    pg = p.reshape(8, 3) @ Rn  # (8, 3) ground-frame (x, y) and penetration δ = −n·p
-    vg = v.reshape(8, 3) @ Rn  # (8, 3) ground-frame (ẋ, ẏ) and δ̇
-    pen = pg[:, 2] if level is None else pg[:, 2] + np.asarray(level, float).reshape(8)
-    d = np.maximum(pen, 0.0)  # (8,) δ = ℓ − n·p, 0 out of contact
-    ddelta = vg[:, 2]  # (8,) δ̇
-    contact = d > 0.0  # (8,)
-
-    # Vertical unit: stiffening spring + Hunt–Crossley + linear damper + Maxwell arm.
-    den = np.minimum(d, _KNEE * P.thickness)
-    den *= -1.0 / P.thickness
-    den += 1.0  # 1 − min(δ, 0.9 t)/t
-    fs = P.k * d
-    fs /= den  # k·δ/(1 − δ/t), linear with slope 10 k past 0.9 t
-    a = math.exp(-dt / P.tau_m)
-    b = P.tau_m * (1.0 - a)
-    e = st.e_m.reshape(8) * a
-    e += b * ddelta  # Maxwell arm, exact over dt for constant δ̇
-    e *= contact  # relaxed out of contact
-    c = P.lam * d
-    c += P.c0
-    c *= ddelta
-    fs += c
-    fs += P.k_m * e
-    fn = np.maximum(fs, 0.0)  # (8,) never pulling
-    fn *= contact
-
-    # Horizontal units: spring to the anchor + damper, capped by Coulomb friction.
-    s = pg[:, :2]  # (8, 2)
-    # A corner that touched down this step is anchored where it touched.
-    anchor = np.where(st.in_contact.reshape(8, 1), st.anchor.reshape(8, 2), s)  # (8, 2)
-    ft = anchor - s
-    ft -= (P.d_t / P.k_t) * vg[:, :2]
-    ft *= P.k_t  # (8, 2) trial force k_t·(a − s) − d_t·ṡ
-    mag = np.hypot(ft[:, 0], ft[:, 1])  # (8,)
-    cap = P.mu * fn
-    stuck = mag <= cap
-    stuck &= contact
-    # scale = 1 when stuck, cap/|f| when slipping (cap = 0 out of contact).
-    mag += 1e-12
-    ft *= np.minimum(cap / mag, 1.0)[:, None]
-    # Slip: move the anchor so the spring alone gives the capped force (a = s + f_t/k_t).
-    anchor = np.where(stuck[:, None], anchor, s + ft * (1.0 / P.k_t))
-
-    fg = np.empty((8, 3))
-    fg[:, :2] = ft
-    fg[:, 2] = fn
-    st.anchor = anchor.reshape(2, 4, 2)
-    st.stuck = stuck.reshape(2, 4)
-    st.in_contact = contact.reshape(2, 4)
-    st.e_m = e.reshape(2, 4)
-    st.delta = d.reshape(2, 4)
-    return (fg @ R_gw.T).reshape(2, 4, 3), fn.reshape(2, 4)
-
-
-def pad_forces(
-    p: np.ndarray,
-    v: np.ndarray,
-    R_gw: np.ndarray,
-    params: FootpadParams,
-    st: PadState,
-    dt: float = 1e-3,
-    level: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Forces of the elastic pads on the 8 sole corners (same law, arguments and result as
-    :func:`pad_forces_vectorised`, which documents it).
+    Per corner (the module docstring gives the law): the vertical unit is the stiffening
+    spring + Hunt–Crossley + linear damper + Maxwell arm, never pulling; the horizontal units
+    a spring to the corner's anchor (where it touched down) + damper, capped by Coulomb
+    friction, the anchor moved while it slips.
 
     Computed by :func:`_pad_kernel`, a plain loop over the 8 corners compiled with Numba:
     with 8 elements numpy's per-call overhead dominates (measured: numpy form 36 µs, the loop
     in Python floats 16 µs, compiled 9 µs with the call and its arrays;
-    ``tests/test_footpad.py`` checks the forms agree to 1e-12).
+    ``tests/test_footpad.py`` checks it against the numpy form in
+    ``tests/reference_kernels.py`` to 1e-12).
     """
     lev = np.zeros((2, 4)) if level is None else np.ascontiguousarray(level, np.float64)
     return pad_step(np.ascontiguousarray(p, dtype=np.float64).reshape(2, 4, 3),
@@ -270,7 +207,8 @@ def kernel_params(P: FootpadParams, dt: float) -> tuple[float, ...]:
 @kernel
 def _pad_kernel(p, v, R, prm, lev, e_m, anc, stuck, contact, delta, f, fn
                 ):  # pragma: no cover - compiled
-    """The per-corner law of :func:`pad_forces_vectorised` as a loop (see there).
+    """The per-corner law of :func:`pad_forces` as a loop (its numpy form:
+    ``tests/reference_kernels.py::pad_forces_vectorised``).
 
     p, v (2, 4, 3) world corner positions/velocities; R (3, 3) R_gw; prm = (t, k, λ, c0, k_m,
     τ_m, k_t, d_t, μ, dt); lev (2, 4) the ground level of each corner, m (0.0 − x is exactly
