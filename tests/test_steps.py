@@ -209,3 +209,24 @@ def test_both_feet_landing_at_the_same_step() -> None:
                       np.zeros(n, bool), fz.min(axis=1) > 10, np.array([]))
     assert [r["t_touchdown_s"] for r in rows] == [0.03, 0.03]
     assert rows[0]["fz_max_step"] == 500.0 and rows[1]["fz_max_step"] == 500.0
+
+
+def test_p_d_is_recorded_past_the_first_batch_without_a_learner(tmp_path: Path) -> None:
+    """q_ref without a learner (the writer holds one batch of rows, not the episode): zmpd_x,
+    zmpd_y fill every row of metrics.csv past the first batch, and match q_ref's p_d, which
+    stays near the nominal ZMP (within the foot's size)."""
+    from bipedrl.config import compose
+    from bipedrl.experiment.loop import FLUSH
+    from bipedrl.experiment.run import run
+
+    cfg = compose(["experiment=flat_halfstep", "controller=tracking", "controller.qref=true",
+                   "duration=0.6"])
+    cfg.recording.progress = "off"
+    run(cfg.validate(), tmp_path, in_process_writer=True)
+    m = pd.read_csv(tmp_path / "metrics.csv")
+    assert len(m) > 2 * FLUSH
+    assert m["zmpd_x"].notna().all() and m["zmpd_y"].notna().all()
+    # p_d − ZMP₀ = (ZMP − ZMP₀) − (ZMP − p_d): within the sole's half length of the nominal
+    off = np.hypot(m["zmpd_x"] - (m["zmp_x"] - m["zmp_err_x"]),
+                   m["zmpd_y"] - (m["zmp_y"] - m["zmp_err_y"]))
+    assert off.max() < 0.15

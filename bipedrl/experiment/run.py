@@ -293,7 +293,7 @@ class BipedAgent:
             self.ctrl.signals(), tau, self.lim, Tracked(ref.q0, ref.dq0, ref.zmp0, ref0.q0),
             self.perms[self.side], ref is not ref0)
         if self.qref is not None:
-            self.rows[k, _ZD:_ZD + 2] = self.qref.p_d
+            self.rows[k - self.base, _ZD:_ZD + 2] = self.qref.p_d
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)
