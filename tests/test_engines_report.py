@@ -19,7 +19,7 @@ def _run(d: Path, *, status="completed", fall=math.nan, rms=(0.02, 0.01), td=(0.
     (d / ".hydra").mkdir()
     pd.DataFrame([{"status": status, "fall_time_s": fall, "zmp_err_rms_x": rms[0],
                    "zmp_err_rms_y": rms[1], "slope_x_deg": gx, "slope_y_deg": gy,
-                   "seed": seed}]).to_csv(d / "summary.csv", index=False)
+                   "seed": seed, "wall_time_s": 2.0}]).to_csv(d / "summary.csv", index=False)
     pd.DataFrame({"foot": ["right", "left"][:len(td)], "t_touchdown_s": list(td)}).to_csv(
         d / "steps.csv", index=False)
     t = np.arange(100) * 1e-3
@@ -62,6 +62,7 @@ def test_sweeps_matched_by_cell_and_seed(tmp_path: Path) -> None:
     assert math.isclose(c.fall_dt_max_s, 0.05, abs_tol=1e-9)
     text = sweeps_markdown(tmp_path / "A", tmp_path / "B")
     assert "differs in 1" in text and "| 5 | 0 | 1 | fell at 4.90 s | stands |" in text
+    assert c.wall_a_s == c.wall_b_s == 6.0 and "(1.00×;" in text
 
 
 def test_keep_reuses_only_finished_parts(tmp_path: Path) -> None:

@@ -101,6 +101,9 @@ class SweepComparison:
     rms_ratio_x: np.ndarray
     """B / A − 1 of the ZMP error RMS in x, over the jobs standing on both."""
     rms_ratio_y: np.ndarray
+    wall_a_s: float
+    """The jobs' wall times summed (summary.csv's wall_time_s), s."""
+    wall_b_s: float
 
 
 def compare_sweeps(a: Path, b: Path) -> SweepComparison:
@@ -123,7 +126,8 @@ def compare_sweeps(a: Path, b: Path) -> SweepComparison:
         len(ja), len(jb), len(both), int(fa.sum()), int(fb.sum()),
         cells[cells.fell_a != cells.fell_b],
         float((fell_both.t_a - fell_both.t_b).abs().max()) if len(fell_both) else math.nan,
-        len(stood), ratio("zmp_err_rms_x"), ratio("zmp_err_rms_y"))
+        len(stood), ratio("zmp_err_rms_x"), ratio("zmp_err_rms_y"),
+        float(ja["wall_time_s"].sum()), float(jb["wall_time_s"].sum()))
 
 
 def sweeps_markdown(a: Path, b: Path) -> str:
@@ -139,6 +143,10 @@ def sweeps_markdown(a: Path, b: Path) -> str:
         text.append(f"Where both stand ({c.stood_both} jobs), MuJoCo's ZMP error RMS is "
                     f"PyBullet's within {100 * np.abs(c.rms_ratio_x).max():.2f} % (x) and "
                     f"{100 * np.abs(c.rms_ratio_y).max():.2f} % (y).")
+    if c.wall_a_s > 0 and c.wall_b_s > 0:
+        text.append(f"The jobs' wall times summed: {c.wall_a_s / 60:.1f} min on PyBullet, "
+                    f"{c.wall_b_s / 60:.1f} min on MuJoCo ({c.wall_a_s / c.wall_b_s:.2f}×; "
+                    "each sweep two jobs at a time).")
     lines = [" ".join(text)]
     if len(c.differ):
         lines += ["", "| γ1 [°] | γ2 [°] | seed | PyBullet | MuJoCo |",
