@@ -47,9 +47,10 @@ def regression(session: nox.Session) -> None:
 def paper(session: nox.Session) -> None:
     """Run the experiments behind docs/results.md and the README's figures and table (the
     slope half-step under tracking and hybrid, the walks under three controllers, GARIC
-    learning from zero rules, the 105-walk robust_slopes sweep under hybrid), report them and
-    write docs/results.md, docs/figures/*.png and the README's table (`bipedrl paper`; about
-    30 min on 2 cores; `nox -s paper -- --sweep DIR` reuses a finished robust_slopes sweep)."""
+    learning from zero rules, the 105-walk robust_slopes sweep under hybrid, and the runs and
+    the sweep again on MuJoCo), report them and write docs/results.md, docs/figures/*.png and
+    the README's table (`bipedrl paper`; about 25 min on 2 cores; `nox -s paper -- --keep`
+    reuses the parts already finished in runs/paper)."""
     _install(session)
     session.run("bipedrl", "paper", *session.posargs)
 
