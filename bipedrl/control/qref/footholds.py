@@ -138,7 +138,6 @@ class FootholdQRef:
         self._qd_mod_prev = np.zeros(18)
         self._qdd_mod = np.zeros(18)
         self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
-        self._drop = np.zeros(1)  # reach_margin: the pelvis lowered, m
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -227,7 +226,7 @@ class FootholdQRef:
                       self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                       self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                       self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                      self._swing_age, self._drop)
+                      self._swing_age)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced

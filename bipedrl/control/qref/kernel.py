@@ -17,7 +17,6 @@ numpy uses): bit for bit the numpy step (tested).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -80,7 +79,6 @@ class Memory(NamedTuple):
     qd_mod_prev: np.ndarray  # (18,) that of the previous step
     qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
-    drop: np.ndarray  # (1,) the pelvis lowered to keep the legs in reach (``reach_margin``), m
 
 
 class Start(NamedTuple):
@@ -166,38 +164,6 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
 
 
 @kernel
-def _too_far(hip, R_p, p_p, ankle, dz, L3, rmax):  # pragma: no cover - compiled
-    """Whether the hip at ``hip`` (pelvis frame) under the pelvis (``p_p``, ``R_p``) lowered by
-    ``dz`` is farther than ``rmax`` from ``ankle`` (the geometry of :func:`~.targets.ik_kernel`,
-    the foot's tilt left out)."""
-    d = np.empty(3)
-    for r in range(3):
-        d[r] = R_p[0, r] * (ankle[0] - p_p[0]) + R_p[1, r] * (ankle[1] - p_p[1]) \
-            + R_p[2, r] * (ankle[2] - p_p[2] + dz) - hip[r]
-    az = -math.hypot(d[1], d[2]) + L3
-    return d[0] * d[0] + az * az > rmax * rmax
-
-
-@kernel
-def reach_drop(hip, R_p, p_p, ankle, st):  # pragma: no cover - compiled
-    """How far (m, ≥ 0, at most 0.2) the pelvis must be lowered along world z for the leg to
-    reach ``ankle`` within ``reach_margin`` of L1 + L2 (bisection on :func:`_too_far`)."""
-    rmax = st.reach_margin * (st.L1 + st.L2)
-    if not _too_far(hip, R_p, p_p, ankle, 0.0, st.L3, rmax):
-        return 0.0
-    lo, hi = 0.0, 0.2
-    if _too_far(hip, R_p, p_p, ankle, hi, st.L3, rmax):
-        return hi
-    for _ in range(30):
-        mid = 0.5 * (lo + hi)
-        if _too_far(hip, R_p, p_p, ankle, mid, st.L3, rmax):
-            lo = mid
-        else:
-            hi = mid
-    return hi
-
-
-@kernel
 def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
                    first):  # pragma: no cover - compiled
     """One step of q_ref (module docstring): the contacts, the footholds, the DCM error and
@@ -244,30 +210,15 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
         p_swing = p_pel + pelvis_err
     q = out.q
     leg = np.empty(6)
-    ankles = np.empty((2, 3))
-    R_ts = np.empty((2, 3, 3))
     for i in range(2):
         if contact[i]:
             p_t, R_t = held_target(i, k, plan, mem, st)
+            pp, Rp = p_pel, R_pel
         else:  # hung from the measured pelvis orientation
             p_t, R_t = swing_target(i, k, plan, sensed, mem, st)
-        R_ts[i] = R_t
-        ankles[i] = p_t + st.ankle_h * R_t[:, 2]
-    if st.reach_margin > 0.0:
-        need = 0.0
-        for i in range(2):
-            pp, Rp = (p_pel, R_pel) if contact[i] else (p_swing, R_base)
-            need = max(need, reach_drop(plan.hips[i], Rp, pp, ankles[i], st))
-        step = st.drop_rate * dt
-        mem.drop[0] += min(max(need - mem.drop[0], -step), step)
-        p_pel = p_pel.copy()
-        p_pel[2] -= mem.drop[0]
-        p_swing = p_swing.copy()
-        p_swing[2] -= mem.drop[0]
-    for i in range(2):
-        pp, Rp = (p_pel, R_pel) if contact[i] else (p_swing, R_base)
-        ank, R_t = ankles[i], R_ts[i]
-        if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg, st.reach):
+            pp, Rp = p_swing, R_base
+        ank = p_t + st.ankle_h * R_t[:, 2]
+        if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg):
             for r in range(6):
                 q[6 * i + r] = leg[r]
     ankle = mem.ankle  # the ankle references' corrections [foot, pitch / roll], rad

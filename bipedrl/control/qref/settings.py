@@ -78,15 +78,6 @@ class QRefConfig:
     swing_qdd_settle: float = 0.03
     """Time after a lift-off before the swing leg's q̈ feed-forward starts, s (the references
     jump at the held / swing switch)."""
-    ik_reach: bool = False
-    """A foot target beyond the leg's reach gives the straight leg aimed at it (False: that
-    leg keeps the nominal q0 at that step, a jump of its references)."""
-    reach_margin: float = 0.0
-    """The pelvis target is lowered (along world z) until each leg's hip–ankle distance is at
-    most this fraction of L1 + L2 (0 = off): on an uphill the trailing foot lies below the
-    ground under the pelvis and its leg ran out of reach at lift-off."""
-    drop_rate: float = 1.0
-    """How fast that lowering may change, m/s."""
     reland_load: float = 100.0
     """A foot that lost its sensed contact after it landed, while the plan has it in double
     support with a nominal load above this (N) and not unloading, descends along the ground
@@ -169,9 +160,6 @@ SETTINGS = np.dtype([
     ("k_cop_y", np.float64),
     ("pelvis_err_on", np.bool_),  # swing_pelvis_tau > 0
     ("swing_qdd", np.bool_),
-    ("reach", np.bool_),  # ik_reach
-    ("reach_margin", np.float64),
-    ("drop_rate", np.float64),
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -197,8 +185,6 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["k_dcm_single"], r["k_dcm_double"] = c.k_dcm_single, c.k_dcm_double
     r["k_cop_x"], r["k_cop_y"] = c.k_cop
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
-    r["reach"] = c.ik_reach
-    r["reach_margin"], r["drop_rate"] = c.reach_margin, c.drop_rate
     return r
 
 

@@ -33,25 +33,24 @@ ANKLE_ROLL = (5, 11)
 
 
 @kernel
-def ik_kernel(hx, hy, hz, fx, fy, fz, L1, L2, L3, out, reach=False):  # pragma: no cover
-    """:func:`~bipedrl.gait.ik.leg_ik` of one leg into ``out`` (6,); False if unreachable, or
-    with ``reach`` the straight leg aimed at the target."""
+def ik_kernel(hx, hy, hz, fx, fy, fz, L1, L2, L3, out):  # pragma: no cover - compiled
+    """:func:`~bipedrl.gait.ik.leg_ik` of one leg into ``out`` (6,); False if unreachable."""
     dx, dy, dz = fx - hx, fy - hy, fz - hz
     w = -math.hypot(dy, dz)
     hr = math.atan2(dy, -dz)
     az = w + L3
     r2 = dx * dx + az * az
     c_kn = (r2 - L1 * L1 - L2 * L2) / (2.0 * L1 * L2)
-    if c_kn > 1.0 + 1e-12 and not reach:
+    if c_kn > 1.0 + 1e-12:
         return False
-    kn = math.acos(min(1.0, max(-1.0, c_kn)))  # beyond reach (``reach``): straight, aimed at it
+    kn = math.acos(min(1.0, max(-1.0, c_kn)))
     hp = math.atan2(-dx, -az) - math.atan2(L2 * math.sin(kn), L1 + L2 * math.cos(kn))
     out[0], out[1], out[2], out[3], out[4], out[5] = hr, 0.0, hp, kn, -(hp + kn), -hr
     return True
 
 
 @kernel
-def leg_kernel(hip, R_p, p_p, ankle, R_f, L1, L2, L3, out, reach=False):  # pragma: no cover
+def leg_kernel(hip, R_p, p_p, ankle, R_f, L1, L2, L3, out):  # pragma: no cover - compiled
     """(6,) leg joint angles into ``out`` placing the foot frame (ankle-roll axis) at ``ankle``
     with the orientation ``R_f`` (world) under a pelvis at (``p_p``, ``R_p``): the analytic IK
     of the foot parallel to the pelvis, then the foot's tilt relative to the pelvis added at
@@ -71,11 +70,11 @@ def leg_kernel(hip, R_p, p_p, ankle, R_f, L1, L2, L3, out, reach=False):  # prag
     sx, sz = -L3 * math.sin(pitch), -L3 * math.cos(pitch) + L3
     tx, ty, tz = foot[0], foot[1], foot[2]
     for _ in range(2):
-        if not ik_kernel(hip[0], hip[1], hip[2], tx, ty, tz, L1, L2, L3, out, reach):
+        if not ik_kernel(hip[0], hip[1], hip[2], tx, ty, tz, L1, L2, L3, out):
             return False
         c, s = math.cos(out[0]), math.sin(out[0])
         tx, ty, tz = foot[0] - sx, foot[1] + s * sz, foot[2] - c * sz
-    if not ik_kernel(hip[0], hip[1], hip[2], tx, ty, tz, L1, L2, L3, out, reach):
+    if not ik_kernel(hip[0], hip[1], hip[2], tx, ty, tz, L1, L2, L3, out):
         return False
     out[4] += pitch
     out[5] += roll
