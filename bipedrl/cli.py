@@ -1,7 +1,7 @@
-"""``bipedrl run | report | bench | paper`` — the command line.
+"""``bipedrl run | report | bench | paper | train`` — the command line.
 
-Hydra has no subcommands, so ``main`` dispatches on ``argv[1]``: ``run`` hands the
-rest of the arguments to a Hydra app (``-m`` for sweeps, ``--help``, ``--cfg job``
+Hydra has no subcommands, so ``main`` dispatches on ``argv[1]``: ``run`` (and ``train``)
+hands the rest of the arguments to a Hydra app (``-m`` for sweeps, ``--help``, ``--cfg job``
 work as usual); ``report``, ``bench`` and ``paper`` are plain argparse commands.
 
 Before Hydra runs, every ``key=value`` override is checked against the typed schema
@@ -28,6 +28,9 @@ commands:
   report  RUN_DIR [...]      figures/*.png + report.md from run folders (or a multirun folder)
   bench   [--seconds S]      speed of each part of the control loop, printed and saved
   paper   [--sweep DIR]      run the experiments behind docs/results.md and write it
+  train   [overrides] [-m]   train a residual policy (stable-baselines3, the `rl` extra)
+                             e.g. bipedrl train experiment=train_residual algo=ppo seed=0
+                                  total_steps=200000
 """
 
 RUN_HELP = """bipedrl run [overrides] [-m] [--overwrite] [--config-dir DIR]
@@ -40,7 +43,7 @@ RUN_HELP = """bipedrl run [overrides] [-m] [--overwrite] [--config-dir DIR]
 Hydra's help follows.
 """
 
-GROUPS = ("robot", "contact", "terrain", "gait", "controller", "experiment")
+GROUPS = ("robot", "contact", "terrain", "gait", "controller", "algo", "experiment")
 
 
 class OverrideError(ValueError):
@@ -398,6 +401,70 @@ def _run(argv: list[str]) -> int:
     return 1 if failed else 0
 
 
+def _train(argv: list[str]) -> int:
+    """``bipedrl train``: a Hydra app like ``run`` whose job is :func:`bipedrl.learn.train.train`
+    (``total_steps=N`` is short for ``train.total_steps=N``; the experiment defaults to
+    ``train_residual``). The overrides are checked and the run folder claimed as for ``run``."""
+    import hydra
+    from omegaconf import DictConfig
+
+    from bipedrl import rundir
+    from bipedrl.config import conf_dir, register
+
+    overwrite = "--overwrite" in argv
+    argv = [a for a in argv if a != "--overwrite"]
+    argv = [f"train.{a}" if a.startswith("total_steps=") else a for a in argv]
+    if not any(a.startswith("experiment=") for a in argv):
+        argv = ["experiment=train_residual", *argv]
+    try:
+        import stable_baselines3  # noqa: F401
+    except ImportError:
+        print("bipedrl train: error: stable-baselines3 is not installed (pip install "
+              "'bipedrl[rl]')", file=sys.stderr)
+        return 2
+    multirun = any(a in ("-m", "--multirun") for a in argv)
+    if not any(a in ("--help", "-h", "--hydra-help", "--info", "-c") or a.startswith("--cfg")
+               for a in argv):
+        try:
+            resolved: dict = {}
+            base = check_overrides(argv, resolved)
+            _, search = user_config_dirs(argv, given=False)
+            argv, _ = rundir.claim_output(argv, [*base, *search], multirun, overwrite,
+                                          conf_dir(), resolved.get("cfg"))
+        except (OverrideError, rundir.RunDirError) as e:
+            print(f"bipedrl train: error: {e}", file=sys.stderr)
+            return 2
+    register()
+    _known_mode(argv)
+    failed: list[str] = []
+
+    @hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")
+    def app(cfg: DictConfig) -> None:
+        import logging
+
+        from hydra.core.hydra_config import HydraConfig
+
+        from bipedrl.config import to_typed
+        from bipedrl.learn.train import train
+
+        out = Path(HydraConfig.get().runtime.output_dir)
+        logging.getLogger("bipedrl").info("run folder: %s", out)
+        try:
+            s = train(to_typed(cfg), out)
+        except Exception as e:
+            _log_failure(out, e)
+            failed.append(str(out))
+            return
+        logging.getLogger("bipedrl").info(
+            "trained %d env steps in %.0f s | return %.1f → %.1f | ZMP error RMS %.1f → %.1f mm | "
+            "run folder %s", s["total_steps"], s["wall_time_s"], s["return_first"],
+            s["return_mean"], 1e3 * s["zmp_err_rms_first"], 1e3 * s["zmp_err_rms"], out)
+
+    sys.argv = ["bipedrl", *argv]
+    app()
+    return 1 if failed else 0
+
+
 def _known_mode(argv: list[str]) -> None:
     """Skip the composition Hydra makes only to read ``hydra.mode`` (``Hydra.get_mode``): the
     config never sets it, so it is None and the ``-m`` flag decides, as here (issue 26:
@@ -484,7 +551,8 @@ def main(argv: list[str] | None = None) -> int:
         print(USAGE)
         return 0 if argv else 2
     cmd, rest = argv[0], argv[1:]
-    commands = {"run": _run, "report": _report, "bench": _bench, "paper": _paper}
+    commands = {"run": _run, "report": _report, "bench": _bench, "paper": _paper,
+                "train": _train}
     if cmd not in commands:
         print(f"bipedrl: unknown command '{cmd}'; choose one of: {', '.join(commands)}",
               file=sys.stderr)

@@ -604,3 +604,17 @@ def corner_kinematics_reference(kin: np.ndarray, quat: np.ndarray, corners: np.n
     p = kin[0:2, None, :] + corners @ R.transpose(0, 2, 1)
     v = kin[4:6, None, :] + np.cross(kin[6:8, None, :], p - kin[2:4, None, :])
     return p, v
+
+
+def residual_offsets(o, u, beta, dt, q0, dq0, p_d):
+    """:func:`bipedrl.control.residual._offsets_kernel` in numpy: one step of the low-pass on
+    ``o`` (6,) in place, and (q_ref, q̇_ref, p_d) with the offsets (new arrays)."""
+    from bipedrl.control.residual import ANKLES
+
+    o_prev = o.copy()
+    o += beta * (u - o)
+    do = (o - o_prev) / dt
+    q, qd = np.array(q0, float), np.array(dq0, float)
+    q[list(ANKLES)] += o[2:]
+    qd[list(ANKLES)] += do[2:]
+    return q, qd, p_d + o[:2]

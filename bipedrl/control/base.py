@@ -43,7 +43,8 @@ class Learner(Term, Protocol):
 
 class QRef(Protocol):
     """q_ref (Sect. 4.4): q_ref, q̇_ref, q̈_ref in place of q0, q̇0, q̈0 each control step, with
-    P2's and P3's actions taken into the next step's reference."""
+    P2's and P3's actions taken into the next step's reference. Its quantities below p2_in_mix
+    are what a learned residual observes (:mod:`bipedrl.control.residual`)."""
 
     model: RobotModel
     """The controller's model (updated once a step by the caller, before :meth:`reference`)."""
@@ -51,8 +52,20 @@ class QRef(Protocol):
     """(2,) the desired ZMP q_ref asks of the ground, m (P2 regulates the ZMP to it)."""
     p2_in_mix: bool
     """A P2 is in the mix: it takes q_ref's own ankle loop in single support."""
+    zmp0: np.ndarray
+    """(2,) the nominal ZMP 0_zmp at the footholds, m."""
+    xi_err: np.ndarray
+    """(2,) the measured DCM − ξ_0, m (p_d = 0_zmp + k_dcm (ξ − ξ_0))."""
+    ankle: np.ndarray
+    """(2, 2) [pitch, roll] corrections of each ankle reference [left, right], rad."""
 
-    def reference(self, state: State, ref: Reference) -> Reference: ...
+    @property
+    def contact(self) -> np.ndarray:
+        """(2,) the debounced contact of [left, right]."""
+
+    def reference(self, state: State, ref: Reference) -> Reference:
+        """q_ref, q̇_ref, q̈_ref of this step in place of ``ref``'s q0, q̇0, q̈0; its arrays (and
+        :attr:`p_d`) are new each step, so a residual may offset them in place."""
 
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
         """P2's torques (18,) N·m into the ankle references."""

@@ -7,7 +7,9 @@
   eq. 9 / 10 (:mod:`bipedrl.control.compensator`);
 * P3 — impact-force PI at the landing foot (eq. 11–14), switched by K
   (:mod:`bipedrl.control.impact`);
-* q_ref — the reference P1 tracks (:mod:`bipedrl.control.qref`).
+* q_ref — the reference P1 tracks (:mod:`bipedrl.control.qref`);
+* the residual — a trained policy's offsets on q_ref's output (:mod:`bipedrl.control.residual`,
+  issue 28), ``hybrid_residual`` only.
 
 What each term does, by mix (conf/controller/):
 
@@ -19,7 +21,10 @@ What each term does, by mix (conf/controller/):
   (:meth:`~bipedrl.control.base.QRef.absorb_p2`), P3's wrench into the landing foot's target
   (:meth:`~bipedrl.control.base.QRef.absorb_p3`), both in the next step's q_ref; P2 is gated
   by the sensed phase (:mod:`bipedrl.control.p2_gate`) and regulates the ZMP to q_ref's
-  desired ZMP p_d.
+  desired ZMP p_d;
+* ``hybrid_residual``: ``hybrid`` with a learned residual (:mod:`bipedrl.control.residual`)
+  adding bounded offsets to q_ref's output each step — to p_d (P2's target ZMP) and to the
+  four ankle references — before P1 and P2 read them; zero offsets leave ``hybrid`` to the bit.
 
 Added as torques beside P1(q_ref), P2 and P3 fought P1's tracking and threw the walk at the
 first landing (P2 alone fell at 4.7–4.9 s, P3 alone at 6.3 s).
@@ -37,6 +42,7 @@ from bipedrl.state import Reference, State
 
 if TYPE_CHECKING:
     from bipedrl.control.impact import ImpactController
+    from bipedrl.control.residual import Residual
 
 
 class HybridController:
@@ -50,13 +56,15 @@ class HybridController:
     q_ref instead of the sum."""
 
     def __init__(self, P1: Tracking, P2: Learner | None = None,
-                 P3: ImpactController | None = None, qref: QRef | None = None):
+                 P3: ImpactController | None = None, qref: QRef | None = None,
+                 residual: Residual | None = None):
         self.P1 = P1
         self.P2 = P2
         self.P3 = P3
         self.qref = qref
         self.ref: Reference | None = None  # the reference of the last step (q_ref when on)
         self.tau_P1 = np.zeros(18)  # P1's part of the last step, N·m
+        self.residual = residual
         if qref is not None:  # P2 takes q_ref's own ankle loop in single support
             qref.p2_in_mix = P2 is not None
 
@@ -65,6 +73,8 @@ class HybridController:
         if qref is not None:  # Sect. 4.4: q_ref in place of q0
             qref.model.update(state)
             ref = qref.reference(state, ref)
+            if self.residual is not None:  # the modern P2: bounded offsets (zero: no change)
+                ref = self.residual.apply(state, ref, qref)
         self.ref = ref
         tau = self.tau_P1 = self.P1.torques(state, ref)  # also updates the shared model
         if self.P2 is not None:
@@ -105,6 +115,8 @@ class HybridController:
             self.P3.reset_episode()
         if self.qref is not None:
             self.qref.reset_episode()
+        if self.residual is not None:
+            self.residual.reset_episode()
 
 
 __all__ = ["HybridController", "QRef", "Term"]
