@@ -17,6 +17,8 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
   the comparison table, and the slope walk's stick figure;
 * ``learn`` — ``slope_ssp_learn`` (GARIC from zero rules, 40 episodes): the learning curve;
 * ``slopes`` — ``robust_slopes`` under ``hybrid`` (γ1 × γ2 × 3 seeds): the survival map;
+* ``residual`` — ``slope_walk`` under ``hybrid_residual`` (the shipped policy trained with
+  stable-baselines3, ``bipedrl/policies/``), beside ``walks``' ``hybrid``;
 * ``engines`` — ``slope_3deg``, ``flat_walk`` and ``slope_walk`` under ``tracking`` and ``hybrid``
   on MuJoCo (``sim=mujoco``), set beside the same runs of ``headline`` and ``walks`` on PyBullet;
 * ``slopes_mujoco`` — ``robust_slopes`` under ``hybrid`` on MuJoCo, matched job by job with
@@ -57,6 +59,7 @@ PARTS = (
     Part("learn", ("experiment=slope_ssp_learn",), False),
     Part("slopes", ("experiment=robust_slopes", "controller=hybrid", "hydra/launcher=joblib"),
          True),
+    Part("residual", ("experiment=slope_walk", "controller=hybrid_residual"), False),
     Part("engines", ("experiment=slope_3deg,flat_walk,slope_walk", "controller=tracking,hybrid",
                      "sim=mujoco", "hydra/launcher=joblib"), True),
     Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
@@ -291,6 +294,19 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                   "(graded reinforcement, learner ticks of 1 ms).", "",
                   learning_table(runs["learn"]), "",
                   "![learning curve](figures/learning_curve.png)", ""]
+    if "residual" in runs:
+        rows = [RUN_HEADER]
+        if "walks" in runs:
+            rows.append(run_row(find_job(runs["walks"], "slope_walk", "hybrid"),
+                                "`slope_walk`, `hybrid`"))
+        rows.append(run_row(runs["residual"], "`slope_walk`, `hybrid_residual`"))
+        lines += ["## A learned residual (Gymnasium, stable-baselines3)", "",
+                  "`hybrid_residual`: `hybrid` with a policy trained by `bipedrl train` "
+                  "(`experiment=train_residual`, PPO, 60,416 env steps; the shipped "
+                  "`bipedrl/policies/residual_ppo.zip`, its command in "
+                  "`bipedrl/policies/README.md`) adding bounded offsets to q_ref's desired ZMP "
+                  "and ankle references at 50 Hz; `bipedrl/BipedWalk-v0` is the environment it "
+                  "was trained in.", "", "\n".join(rows), ""]
     if "engines" in runs:
         lines += engines_section(runs)
     if removed.strip():
