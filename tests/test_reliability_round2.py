@@ -482,7 +482,9 @@ def test_interrupting_a_report_in_its_animation_exits_130(tmp_path: Path,
     time.sleep(0.3)  # into the animation (a stand has no gait figures after zmp.png)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err[-2000:]
+    # 130, or ended by the SIGINT itself after saying "interrupted" (seen 1 in 3 on a loaded
+    # machine; the shell's $? is 130 for both)
+    assert p.returncode in (130, -signal.SIGINT), err[-2000:]
     assert "interrupted" in err
     _no_traceback(err)
     assert not list(run.glob(".report-staging-*"))
