@@ -372,7 +372,8 @@ def _run(argv: list[str]) -> int:
         try:
             from bipedrl.sim.quiet import import_pybullet
 
-            import_pybullet()  # issue 15: PyBullet's "build time" banner kept off the console
+            if typed.sim.engine != "mujoco":  # a MuJoCo run does not load PyBullet (issue 29)
+                import_pybullet()  # issue 15: PyBullet's "build time" banner kept off the console
             from bipedrl.experiment.run import run  # imports the simulator, compiles kernels
         except KeyboardInterrupt:
             write_setup_summary(typed, out, "interrupted", 0.0)  # every run folder has one

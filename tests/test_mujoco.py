@@ -236,12 +236,26 @@ print("mujoco" in sys.modules, "pybullet" in sys.modules)
 """
 
 
+_CHECK_CLI = """
+import sys, tempfile
+from bipedrl.cli import main
+code = main(["run", "experiment=stand", "duration=0.02", "sim={engine}",
+             "hydra.run.dir=" + tempfile.mkdtemp(), "recording.progress=off"])
+print(code, "mujoco" in sys.modules, "pybullet" in sys.modules)
+"""
+
+
 @pytest.mark.parametrize("engine,loaded", [("pybullet", "False True"),
                                            ("mujoco", "True False")])
 def test_an_engine_does_not_load_the_other(engine: str, loaded: str) -> None:
+    """The plant alone, and a whole ``bipedrl run`` (its command line pre-imported PyBullet
+    for every run once, MuJoCo's included)."""
     out = subprocess.run([sys.executable, "-c", _CHECK.format(engine=engine)],
                          capture_output=True, text=True, check=True, cwd=tempfile.gettempdir())
     assert out.stdout.split("\n")[-2] == loaded
+    out = subprocess.run([sys.executable, "-c", _CHECK_CLI.format(engine=engine)],
+                         capture_output=True, text=True, check=True, cwd=tempfile.gettempdir())
+    assert out.stdout.split("\n")[-2] == "0 " + loaded
 
 
 @pytest.mark.parametrize("height", [0.03, -0.02])
