@@ -27,7 +27,7 @@ commands:
                                   bipedrl run -m experiment=stand seed=0,1
   report  RUN_DIR [...]      figures/*.png + report.md from run folders (or a multirun folder)
   bench   [--seconds S]      speed of each part of the control loop, printed and saved
-  paper   [--sweep DIR]      run the experiments behind docs/results.md and write it
+  paper   [--keep] [--sweep DIR]  run the experiments behind docs/results.md, write it
   train   [overrides] [-m]   train a residual policy (stable-baselines3, the `rl` extra)
                              e.g. bipedrl train experiment=train_residual algo=ppo seed=0
                                   total_steps=200000
