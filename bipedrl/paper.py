@@ -115,13 +115,14 @@ def finished(part: Part, runs: Path) -> bool:
     """Whether ``runs/<part>`` holds a finished run of the part (every job a summary.csv whose
     status is not ``running``; a sweep with as many jobs as its launch recorded)."""
     out = runs / part.name
+    if not out.is_dir():
+        return False
     if not part.sweep:
         jobs = [out] if (out / "summary.csv").is_file() else []
     else:
-        jobs = _jobs(out) if out.is_dir() else []
-        launched = [p for p in out.iterdir() if p.is_dir() and (p / ".hydra").is_dir()] \
-            if out.is_dir() else []
-        if not jobs or len(jobs) != len(launched):
+        jobs = _jobs(out)
+        launched = [p for p in out.iterdir() if p.is_dir() and (p / ".hydra").is_dir()]
+        if len(jobs) != len(launched):
             return False
     return bool(jobs) and all(_summary(j)["status"] != "running" for j in jobs)
 

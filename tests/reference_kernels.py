@@ -527,15 +527,8 @@ def pad_forces_vectorised(
     dt: float = 1e-3,
     level: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Forces of the elastic pads on the 8 sole corners.
-
-    p, v: (2, 4, 3) world positions / velocities of the sole corners, m and m/s. R_gw: (3, 3)
-    rotation ground → world; the ground plane passes through the world origin and its normal
-    is R_gw[:, 2]. dt: the step the forces will be held for, s (integrates the Maxwell arm).
-    level: (2, 4) the ground level ℓ each corner sees, m along the normal (None: 0, the plane).
-    Returns (f_world (2, 4, 3) force on each corner in the world frame, N; f_normal (2, 4)
-    the vertical-unit forces = sensors F1..F4 of each sole, N). Updates ``st`` in place.
-    """
+    """:func:`bipedrl.sim.footpad.pad_forces` (its arguments, result and law) in numpy, all
+    8 corners at once: the readable form its compiled loop is checked against."""
     P = params
     Rn = R_gw * _FLIP  # (3, 3) ground frame with its z axis into the ground
     pg = p.reshape(8, 3) @ Rn  # (8, 3) ground-frame (x, y) and penetration δ = −n·p

@@ -219,16 +219,7 @@ class Biped(PadBiped):
         lin, ang = pb.getBaseVelocity(r, physicsClientId=c)
         self._read_links()
         points, vel = self.corner_kinematics()
-        if self.pad is not None:
-            self._corner_f, self._normal_f = self.pad.forces(points, vel)
-            self._pending = True
-            self._points = points
-        normal = self._normal_f
-        cc = self.contact
-        if cc.sensor_noise > 0 or cc.sensor_bias:  # the sensors read wrong, the pads do not
-            noise = self.rng.normal(0, cc.sensor_noise, normal.shape) if cc.sensor_noise > 0 \
-                else 0.0
-            normal = np.maximum(0.0, normal + noise + cc.sensor_bias)
+        normal = self._sole_sensors(points, vel)
         base = np.array([self._base[0], lin, ang])  # (3, 3) position, velocities
         # the force arrays are fresh each step (pad_forces / contact read), no copy needed
         return State(t=self.t, q=qdq[:, 0], dq=qdq[:, 1], base_pos=base[0],

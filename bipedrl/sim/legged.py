@@ -31,7 +31,14 @@ class PadBiped:
     """The ground normal n = R_gw[:, 2], world (floats: the fall check reads it every step)."""
     mass: float
     dt: float
+    contact: Any
+    """The contact settings (:class:`bipedrl.sim.footpad.ContactConfig`: sensor noise, bias)."""
+    rng: np.random.Generator
     _tau: np.ndarray
+    _corner_f: np.ndarray
+    _normal_f: np.ndarray
+    _pending: bool
+    _points: np.ndarray
 
     # -------------------------------------------------------- what an engine provides
     def reset(self, init: InitialState, pivot: np.ndarray | None = None, sink: float = 0.0,
@@ -107,6 +114,23 @@ class PadBiped:
             if np.abs(dx).max() < 1e-9:
                 break
         return float(x[0]), (float(x[1]), float(x[2]))
+
+    def _sole_sensors(self, points: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """The sole sensors F1..F4 (2, 4), N, of corners at ``points`` moving at ``vel``
+        (2, 4, 3): on the footpad the pads' forces at THIS state are computed and held for
+        the next step's :meth:`send`; the sensors read them with the configured noise and
+        bias (the pads do not)."""
+        if self.pad is not None:
+            self._corner_f, self._normal_f = self.pad.forces(points, vel)
+            self._pending = True
+            self._points = points
+        normal = self._normal_f
+        cc = self.contact
+        if cc.sensor_noise > 0 or cc.sensor_bias:  # the sensors read wrong, the pads do not
+            noise = self.rng.normal(0, cc.sensor_noise, normal.shape) if cc.sensor_noise > 0 \
+                else 0.0
+            normal = np.maximum(0.0, normal + noise + cc.sensor_bias)
+        return normal
 
     def apply(self, tau: np.ndarray) -> None:
         """Joint torques (18,) in URDF order, N·m, held for the next step."""

@@ -322,16 +322,7 @@ class MujocoBiped(PadBiped):
             o[:] = np.nan
             self._p[:] = np.nan
         points, vel = self._p.copy(), self._v
-        if self.pad is not None:
-            self._corner_f, self._normal_f = self.pad.forces(points, vel)
-            self._pending = True
-            self._points = points
-        normal = self._normal_f
-        cc = self.contact
-        if cc.sensor_noise > 0 or cc.sensor_bias:  # the sensors read wrong, the pads do not
-            noise = self.rng.normal(0, cc.sensor_noise, normal.shape) if cc.sensor_noise > 0 \
-                else 0.0
-            normal = np.maximum(0.0, normal + noise + cc.sensor_bias)
+        normal = self._sole_sensors(points, vel)
         return State(t=self.t, q=o[0:18], dq=o[18:36], base_pos=o[36:39], base_quat=o[39:43],
                      base_lin_vel=o[43:46], base_ang_vel=o[46:49], sole_forces=normal,
                      corner_points=points, corner_forces=self._corner_f)
