@@ -15,7 +15,6 @@ from bipedrl.control.compensator.anfis import (
     Anfis,
     eval_rules,
     partition,
-    partition_torch,
 )
 from bipedrl.control.compensator.distribute import (
     distribute,
@@ -30,7 +29,45 @@ from bipedrl.control.compensator.garic import (
 )
 from bipedrl.control.compensator.pi import PICompensator
 from bipedrl.control.compensator.settings import GaricConfig, PIConfig
+from bipedrl.recording.policyfile import read_state_dict, write_state_dict
 from bipedrl.robot.joints import URDF_INDEX, paper_names
+
+# ---------------------------------------------------------------- torch twins
+# The learners are numpy with hand-derived gradients; these torch forms of the same networks
+# are the reference their gradients are checked against (autograd).
+
+
+def partition_torch(u: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
+    """Differentiable twin of :func:`partition`: μ (…, 5) of u (…,), centres (5,)."""
+    u = u[..., None]
+    h = centres[1:] - centres[:-1]
+    rise = (u - centres[:-1]) / h
+    fall = (centres[1:] - u) / h
+    mid = torch.minimum(rise[..., :-1], fall[..., 1:])
+    return torch.cat([fall[..., :1], mid, rise[..., -1:]], dim=-1).clamp(0.0, 1.0)
+
+
+def anfis_torch(dM, centres, consequents, s_in: float, s_out: float):
+    """The ANFIS's five layers in torch: (P_dr (…, 2) N·m, normalised firing w̄ (…, 5, 5))."""
+    u = dM / s_in
+    mx = partition_torch(u[..., 0], centres[0])
+    my = partition_torch(u[..., 1], centres[1])
+    w = mx[..., :, None] * my[..., None, :]  # product t-norm
+    w = w / w.sum(dim=(-2, -1), keepdim=True)  # layer 4 (identity: Σw = 1)
+    return s_out * torch.einsum("...ij,oij->...o", w, consequents), w
+
+
+def anfis_np_torch(net: Anfis, dM: np.ndarray) -> np.ndarray:
+    """The torch twin's P_dr of a numpy :class:`Anfis` for ΔM (…, 2)."""
+    P, _ = anfis_torch(torch.tensor(dM), torch.tensor(net.centres),
+                       torch.tensor(net.consequents), net.input_scale, net.torque_scale)
+    return P.numpy()
+
+
+def aen_torch(x, A, B, C):
+    """The AEN's v = B·x + C·sigmoid(A x) in torch."""
+    return x @ B + torch.sigmoid(x @ A.T) @ C
+
 
 # ---------------------------------------------------------------- ANFIS
 
@@ -61,16 +98,17 @@ def test_anfis_output_is_hand_computed_weighted_average():
     net = Anfis(s_in, s_out, "zero")
     rng = np.random.default_rng(2)
     p = rng.normal(size=(2, 5, 5))
-    with torch.no_grad():
-        net.consequents.copy_(torch.tensor(p))
+    net.consequents[:] = p
     dM = np.array([0.3 * s_in, -0.7 * s_in])
     # by hand: ux = 0.3 → ZE 0.4, PS 0.6; uy = −0.7 → NB 0.4, NS 0.6 (centres −1 −.5 0 .5 1)
     rules = {(2, 0): 0.4 * 0.4, (2, 1): 0.4 * 0.6, (3, 0): 0.6 * 0.4, (3, 1): 0.6 * 0.6}
     num = sum(w * p[:, i, j] for (i, j), w in rules.items())
     expected = s_out * num / sum(rules.values())
-    np.testing.assert_allclose(net(torch.tensor(dM)).detach().numpy(), expected, rtol=1e-12)
+    np.testing.assert_allclose(anfis_np_torch(net, dM), expected, rtol=1e-12)
     np.testing.assert_allclose(net.predict_np(dM), expected, rtol=1e-12)
-    w = net.firing(torch.tensor(dM)).detach().numpy()
+    _, w = anfis_torch(torch.tensor(dM), torch.tensor(net.centres),
+                       torch.tensor(net.consequents), s_in, s_out)
+    w = w.numpy()
     assert math.isclose(w.sum(), 1.0, abs_tol=1e-12) and math.isclose(w[3, 1], 0.36)
 
 
@@ -79,10 +117,11 @@ def test_expert_rule_base_opposes_the_moment_deviation():
     net = Anfis(s_in, s_out, "expert")
     g = np.linspace(-3.0, 3.0, 61) * s_in
     dM = np.stack(np.meshgrid(g, g[::-1]), axis=-1).reshape(-1, 2)
-    P = net(torch.tensor(dM)).detach().numpy()
+    P = anfis_np_torch(net, dM)
     np.testing.assert_allclose(P, -s_out * np.clip(dM / s_in, -1.0, 1.0), atol=1e-12)
+    np.testing.assert_allclose(np.array([net.predict_np(m) for m in dM]), P, atol=1e-12)
     assert np.all(P * dM <= 1e-12)  # never pushes the deviation further
-    assert np.all(Anfis(s_in, s_out, "zero")(torch.tensor(dM)).detach().numpy() == 0.0)
+    assert np.all(anfis_np_torch(Anfis(s_in, s_out, "zero"), dM) == 0.0)
     with pytest.raises(ValueError, match="rule_base"):
         Anfis(s_in, s_out, "clever")
 
@@ -111,14 +150,12 @@ def test_anfis_gradients_match_finite_differences_and_autograd():
             dp[0][idx] = h
             fd = (y(c, p + dp)[0] - y(c, p - dp)[0]) / (2 * h)
             assert abs(g_p[idx] - fd) < 1e-6
-        # autograd on the torch module (normalised output = P_dr / torque_scale)
-        net = Anfis(1.0, 1.0, "zero")
-        with torch.no_grad():
-            net.centres.copy_(torch.tensor(c))
-            net.consequents.copy_(torch.tensor(p))
-        out = net(torch.tensor([ux, uy]))
+        # autograd on the torch twin (normalised output = P_dr / torque_scale)
+        tc = torch.tensor(c, requires_grad=True)
+        tp = torch.tensor(p, requires_grad=True)
+        out, _ = anfis_torch(torch.tensor([ux, uy]), tc, tp, 1.0, 1.0)
         for o in range(2):
-            gc, gp = torch.autograd.grad(out[o], [net.centres, net.consequents], retain_graph=True)
+            gc, gp = torch.autograd.grad(out[o], [tc, tp], retain_graph=True)
             np.testing.assert_allclose(gc.numpy(), g_c[o], atol=1e-9)
             np.testing.assert_allclose(gp.numpy()[o], g_p, atol=1e-12)
 
@@ -151,15 +188,15 @@ def test_eligibility_trace_of_eq_5_6_on_a_known_sequence():
 def test_aen_gradient_matches_autograd():
     rng = np.random.default_rng(4)
     aen = Aen(3, 0.7, rng)
-    with torch.no_grad():
-        aen.B.copy_(torch.tensor(rng.normal(size=4)))
-        aen.C.copy_(torch.tensor(rng.normal(size=5)))
+    aen.B[:] = rng.normal(size=4)
+    aen.C[:] = rng.normal(size=5)
     x = np.append(rng.normal(size=3), 1.0)
-    A, B, C = (t.detach().numpy() for t in (aen.A, aen.B, aen.C))
-    v, gA, gB, gC = aen_value_grad(x, A, B, C)
-    vt = aen(torch.tensor(x))
-    tA, tB, tC = torch.autograd.grad(vt, [aen.A, aen.B, aen.C])
+    v, gA, gB, gC = aen_value_grad(x, aen.A, aen.B, aen.C)
+    weights = [torch.tensor(a, requires_grad=True) for a in (aen.A, aen.B, aen.C)]
+    vt = aen_torch(torch.tensor(x), *weights)
+    tA, tB, tC = torch.autograd.grad(vt, weights)
     assert math.isclose(v, vt.item(), rel_tol=1e-12)
+    assert math.isclose(aen.value(x), v, rel_tol=1e-12)
     for mine, ref in ((gA, tA), (gB, tB), (gC, tC)):
         np.testing.assert_allclose(mine, ref.numpy(), atol=1e-12)
 
@@ -169,23 +206,21 @@ def test_td_error_eq_4_and_critic_step_eq_7():
                       error_scale=[1.0, 1.0])
     comp = GaricCompensator(cfg)
     rng = np.random.default_rng(5)
-    with torch.no_grad():  # a non-trivial critic
-        comp.aen.B.copy_(torch.tensor(rng.normal(size=4)))
-        comp.aen.C.copy_(torch.tensor(rng.normal(size=5)))
+    comp.aen.B[:] = rng.normal(size=4)  # a non-trivial critic
+    comp.aen.C[:] = rng.normal(size=5)
     e0, e1 = np.array([0.1, -0.2]), np.array([0.3, 0.05])
     comp.step(np.zeros(2), e0, 0.0)  # first tick: R ignored, stores x(t)
     x0 = np.array([0.1, -0.2, 0.0, 1.0])
     x1 = np.array([0.3, 0.05, 1.0, 1.0])  # R(t) = 1 enters as input of the next state
-    v0 = comp.aen(torch.tensor(x0)).item()
-    v1 = comp.aen(torch.tensor(x1)).item()
-    B_before = comp.aen.B.detach().clone().numpy()
+    v0 = comp.aen.value(x0)
+    v1 = comp.aen.value(x1)
+    B_before = comp.aen.B.copy()
     comp.step(np.zeros(2), e1, 1.0)
     R_hat = 1.0 + 0.9 * v1 - v0  # eq. 4
     assert math.isclose(comp.R_hat, R_hat, rel_tol=1e-12)
     # first trace of the direct links is ∂v/∂B = x(t): ΔB = β R̂ x(t)
-    np.testing.assert_allclose(comp.aen.B.detach().numpy() - B_before, 0.1 * R_hat * x0,
-                               atol=1e-12)
-    assert math.isclose(comp.v, comp.aen(torch.tensor(x1)).item(), rel_tol=1e-12)
+    np.testing.assert_allclose(comp.aen.B - B_before, 0.1 * R_hat * x0, atol=1e-12)
+    assert math.isclose(comp.v, comp.aen.value(x1), rel_tol=1e-12)
     assert math.isclose(comp.sigma, cfg.sigma_scale * (1 - math.exp(-abs(R_hat))))
 
 
@@ -213,7 +248,7 @@ def test_sam_sigma_eq_8_and_sampling_std():
 
 def test_no_learning_and_no_exploration_when_learn_is_false():
     comp = GaricCompensator(GaricConfig(update_every=1))
-    before = {k: v.clone() for k, v in comp.state_dict().items() if torch.is_tensor(v)}
+    before = comp.state_dict()
     rng = np.random.default_rng(8)
     for _ in range(50):
         dM = rng.normal(0, 20, 2)
@@ -222,7 +257,7 @@ def test_no_learning_and_no_exploration_when_learn_is_false():
         assert comp.sigma == 0.0
     after = comp.state_dict()
     for k in ("anfis.centres", "anfis.consequents", "aen.A", "aen.B", "aen.C"):
-        assert torch.equal(before[k], after[k])
+        np.testing.assert_array_equal(before[k], after[k])
 
 
 # ---------------------------------------------------------------- determinism, saving
@@ -252,11 +287,14 @@ def test_state_dict_round_trip_resumes_identically(tmp_path):
     comp = GaricCompensator(cfg, seed=11)
     _drive(comp, 500, seed=1, reset_every=200)  # mid-interval, traces non-zero
     path = tmp_path / "policy.pt"
-    torch.save(comp.state_dict(), path)
+    write_state_dict(path, comp.state_dict())
     fresh = GaricCompensator(GaricConfig(update_every=3), seed=999)  # other seed on purpose
-    fresh.load_state_dict(torch.load(path))  # default weights_only=True must work
-    np.testing.assert_array_equal(_drive(comp, 400, seed=2, reset_every=150),
-                                  _drive(fresh, 400, seed=2, reset_every=150))
+    fresh.load_state_dict(read_state_dict(path))
+    via_torch = GaricCompensator(GaricConfig(update_every=3), seed=998)
+    via_torch.load_state_dict(torch.load(path))  # a torch file: default weights_only=True
+    ours = _drive(comp, 400, seed=2, reset_every=150)
+    np.testing.assert_array_equal(ours, _drive(fresh, 400, seed=2, reset_every=150))
+    np.testing.assert_array_equal(ours, _drive(via_torch, 400, seed=2, reset_every=150))
     assert fresh.R_hat == comp.R_hat and fresh.sigma == comp.sigma and fresh.v == comp.v
     with pytest.raises(ValueError, match="error_scale"):
         GaricCompensator(GaricConfig(error_scale=[1.0, 1.0, 1.0])).load_state_dict(
@@ -266,14 +304,14 @@ def test_state_dict_round_trip_resumes_identically(tmp_path):
 def test_reset_episode_clears_traces_keeps_weights():
     comp = GaricCompensator(GaricConfig(update_every=1))
     _drive(comp, 300)
-    sd = {k: v.clone() for k, v in comp.state_dict().items() if torch.is_tensor(v)}
-    assert sd["z_B"].abs().sum() > 0
+    sd = comp.state_dict()
+    assert np.abs(sd["z_B"]).sum() > 0
     comp.reset_episode()
     sd2 = comp.state_dict()
     for k in ("z_A", "z_B", "z_C", "z_p", "z_c"):
-        assert sd2[k].abs().sum() == 0
+        assert np.abs(sd2[k]).sum() == 0
     for k in ("anfis.centres", "anfis.consequents", "aen.A", "aen.B", "aen.C"):
-        assert torch.equal(sd[k], sd2[k])
+        np.testing.assert_array_equal(sd[k], sd2[k])
 
 
 def test_config_validation_names_the_key():
@@ -332,7 +370,7 @@ def test_learner_from_zero_rule_base_removes_most_of_a_constant_disturbance(seed
     assert sig[-5:].mean() < 0.6 * sig[0]  # σ shrinks as the penalty becomes predictable
     assert pen[-5:].mean() < 0.5 * pen[0]
     assert greedy_after <= 0.5 * greedy_before
-    assert np.all(np.diff(comp.anfis.centres.detach().numpy(), axis=1) > 0)  # still ordered
+    assert np.all(np.diff(comp.anfis.centres, axis=1) > 0)  # still ordered
     P0 = comp.recommended(np.zeros(2))
     assert P0[0] < 0 < P0[1]  # learnt to oppose d (−d/b = (−3.75, 2.5))
 
@@ -351,9 +389,9 @@ def test_pi_removes_a_constant_offset_and_does_not_wind_up():
     # state_dict round trip, then reset
     pi2 = PICompensator(PIConfig(kp=0.5, ki=20.0))
     buf = io.BytesIO()
-    torch.save(pi.state_dict(), buf)
+    torch.save({k: torch.tensor(v) for k, v in pi.state_dict().items()}, buf)
     buf.seek(0)
-    pi2.load_state_dict(torch.load(buf))
+    pi2.load_state_dict(torch.load(buf))  # tensors load as they did from the torch module
     np.testing.assert_array_equal(pi.step(m), pi2.step(m))
     pi.reset_episode()
     np.testing.assert_allclose(pi.step(np.zeros(2)), 0.0)

@@ -205,9 +205,9 @@ def test_garic_kernels_match_numpy(update_every: int) -> None:
                 c.end_episode(e, fell=k == 599)
                 c.reset_episode()
     for name in ("anfis.consequents", "anfis.centres", "aen.A", "aen.B", "aen.C"):
-        np.testing.assert_allclose(fast.state_dict()[name].numpy(),
-                                   ref.state_dict()[name].numpy(), rtol=1e-9, atol=1e-12)
-    assert np.abs(fast.state_dict()["anfis.consequents"].numpy()).max() > 0.0  # it learnt
+        np.testing.assert_allclose(fast.state_dict()[name],
+                                   ref.state_dict()[name], rtol=1e-9, atol=1e-12)
+    assert np.abs(fast.state_dict()["anfis.consequents"]).max() > 0.0  # it learnt
 
 
 def test_impact_wrench_in_floats_is_numpy_s_bit_for_bit() -> None:

@@ -18,6 +18,7 @@ from bipedrl.config import LINK_GROUPS, Config
 from bipedrl.control.hybrid import HybridController
 from bipedrl.errors import ConfigError
 from bipedrl.gait.reference import GaitReference, StandReference
+from bipedrl.recording.policyfile import read_state_dict
 from bipedrl.robot.frames import matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS, from_paper
 from bipedrl.robot.params import RobotParams
@@ -271,8 +272,8 @@ def make_controller(cfg: Config, model, gait=None) -> HybridController:
 def make_learner(cfg: Config, **garic_extra):
     """The compensator's learner for ``cfg.controller.compensator`` (PI or GARIC; ``None``
     for ``none``), resumed from ``compensator.load`` when set. ``garic_extra``: GARIC settings
-    a plant imposes (the toy's fall guard). The learners import torch: only here, when a run
-    has one."""
+    a plant imposes (the toy's fall guard). The learners are numpy; ``policy.pt`` is read
+    without torch (:mod:`bipedrl.recording.policyfile`)."""
     k = cfg.controller.compensator
     if k.kind == "none":
         return None
@@ -286,9 +287,7 @@ def make_learner(cfg: Config, **garic_extra):
 
         learner = GaricCompensator(dataclasses.replace(k.garic, **garic_extra), seed=cfg.seed)
     if k.load:
-        import torch
-
-        learner.load_state_dict(torch.load(k.load, weights_only=False))
+        learner.load_state_dict(read_state_dict(k.load))
     return learner
 
 

@@ -34,6 +34,7 @@ from bipedrl.interrupts import StopOnce, interrupt_inside
 from bipedrl.jit import compile_seconds, kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
+from bipedrl.recording.policyfile import write_state_dict
 from bipedrl.recording.scene import scene_update
 from bipedrl.recording.summary import (
     LEARNING_STEP_COLUMNS,
@@ -181,11 +182,9 @@ def open_writer(cfg: Config, out: Path, built: Built, in_process_writer: bool = 
 
 
 def _save_learning(out: Path, learner, learning: list[dict], per_step: list[dict]) -> None:
-    """policy.pt (the learner's torch state_dict), learning.csv (one row per episode) and, for
-    walks, learning_steps.csv (one row per step)."""
-    import torch
-
-    torch.save(learner.state_dict(), out / "policy.pt")
+    """policy.pt (the learner's state dict in torch's format, written without torch),
+    learning.csv (one row per episode) and, for walks, learning_steps.csv (one row per step)."""
+    write_state_dict(out / "policy.pt", learner.state_dict())
     pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv", index=False)
     if per_step:
         pd.DataFrame(per_step, columns=LEARNING_STEP_COLUMNS).to_csv(

@@ -53,6 +53,7 @@ from bipedrl.recording.columns import (
     SUMMARY_COLUMNS,
     SUPPORTS,
 )
+from bipedrl.recording.policyfile import write_state_dict
 from bipedrl.recording.summary import config_meta, learning_row, summarize
 from bipedrl.recording.writer import RunWriter
 from bipedrl.robot.params import RobotParams
@@ -245,9 +246,7 @@ def run_toy(cfg: Config, out_dir: Path | str, in_process_writer: bool = False,
         writer.close()
         plant.close()
         if comp is not None:
-            import torch
-
-            torch.save(comp.state_dict(), out / "policy.pt")
+            write_state_dict(out / "policy.pt", comp.state_dict())
         pd.DataFrame(learning, columns=LEARNING_COLUMNS).to_csv(out / "learning.csv", index=False)
         wall = time.perf_counter() - t_wall0
         meta = {**config_meta(cfg, status, wall), "robot_mass_kg": round(plant.mass, 6),

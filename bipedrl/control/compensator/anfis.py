@@ -15,10 +15,10 @@ Layers (the paper's five):
 5. output: P_dr[o] = torque_scale · Σ_ij w_ij p[o, i, j]   (N·m).
 
 Learnable: the MF centres (antecedents, kept ordered) and the
-consequents. The torch module holds them (so a ``state_dict`` saves them); the learner in
-:mod:`.garic` computes forward and hand-derived gradients in numpy on views of the same memory
-(:func:`fuzzify`, :func:`eval_rules`), which the tests check against autograd and finite
-differences.
+consequents, numpy arrays that the learner in :mod:`.garic` updates in place with hand-derived
+gradients (:func:`fuzzify`, :func:`eval_rules`, the compiled :mod:`.kernels`); the tests check
+them against torch's autograd on a torch twin of this network (``tests/reference_kernels``)
+and against finite differences. No torch here: a run never imports it.
 
 Expert rule base: P_dr,x = −torque_scale·g(ΔMx), P_dr,y = −torque_scale·g(ΔMy), with the grades
 g = (−1, −½, 0, ½, 1) for NB … PB: a torque opposing the moment deviation, growing with it and
@@ -31,8 +31,6 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-import torch
-from torch import nn
 
 MF_LABELS = ("NB", "NS", "ZE", "PS", "PB")
 N_MF = 5
@@ -65,17 +63,6 @@ def partition(u: np.ndarray | float, centres: np.ndarray) -> np.ndarray:
     mu[..., 1:-1] = np.minimum(rise[..., :-1], fall[..., 1:])
     mu[..., -1] = rise[..., -1]
     return np.clip(mu, 0.0, 1.0)
-
-
-def partition_torch(u: torch.Tensor, centres: torch.Tensor) -> torch.Tensor:
-    """Differentiable torch twin of :func:`partition`: μ (…, 5) of u (…,), centres (5,)."""
-    u = u[..., None]
-    h = centres[1:] - centres[:-1]
-    rise = (u - centres[:-1]) / h
-    fall = (centres[1:] - u) / h
-    mid = torch.minimum(rise[..., :-1], fall[..., 1:])
-    mu = torch.cat([fall[..., :1], mid, rise[..., -1:]], dim=-1)
-    return mu.clamp(0.0, 1.0)
 
 
 def fuzzify(u: float, c: list[float]) -> tuple[int, float, float]:
@@ -139,47 +126,38 @@ def initial_consequents(rule_base: str) -> np.ndarray:
 # ------------------------------------------------------------------ module
 
 
-class Anfis(nn.Module):
+class Anfis:
     """Zero-order Sugeno ANFIS ΔM (N·m) → recommended P_dr (N·m), 2 inputs × 5 MFs, 25 rules.
 
-    Parameters (float64): ``centres`` (2, 5) normalised MF centres per input, initially
-    GRADES; ``consequents`` (2, 5, 5) [output, MF of ΔMx, MF of ΔMy], in torque_scale units.
-    Buffers: ``input_scale`` and ``torque_scale`` (N·m), saved with the state_dict.
+    Learnt (float64 arrays, updated in place): ``centres`` (2, 5) normalised MF centres per
+    input, initially GRADES; ``consequents`` (2, 5, 5) [output, MF of ΔMx, MF of ΔMy], in
+    torque_scale units. ``input_scale`` and ``torque_scale`` (N·m) are saved with them.
     """
 
-    input_scale: torch.Tensor  # buffers (declared for type checkers)
-    torque_scale: torch.Tensor
-
     def __init__(self, input_scale: float, torque_scale: float, rule_base: str = "expert"):
-        super().__init__()
         if input_scale <= 0 or torque_scale <= 0:
             raise ValueError("input_scale and torque_scale must be > 0 N·m")
-        dt = torch.float64
-        self.centres = nn.Parameter(torch.tensor(np.tile(GRADES, (N_IN, 1)), dtype=dt))
-        self.consequents = nn.Parameter(torch.tensor(initial_consequents(rule_base), dtype=dt))
-        self.register_buffer("input_scale", torch.tensor(float(input_scale), dtype=dt))
-        self.register_buffer("torque_scale", torch.tensor(float(torque_scale), dtype=dt))
+        self.centres = np.tile(GRADES, (N_IN, 1))
+        self.consequents = initial_consequents(rule_base)
+        self.input_scale = float(input_scale)
+        self.torque_scale = float(torque_scale)
 
-    def firing(self, dM: torch.Tensor) -> torch.Tensor:
-        """Normalised rule firing strengths w̄ (…, 5, 5) of ΔM (…, 2) in N·m."""
-        u = dM / self.input_scale
-        mx = partition_torch(u[..., 0], self.centres[0])  # (…, 5)
-        my = partition_torch(u[..., 1], self.centres[1])  # (…, 5)
-        w = mx[..., :, None] * my[..., None, :]  # (…, 5, 5), product t-norm
-        return w / w.sum(dim=(-2, -1), keepdim=True)  # layer 4 (identity: Σw = 1)
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The saved arrays by state-dict name (the scales as 0-d arrays), sharing memory."""
+        return {"centres": self.centres, "consequents": self.consequents,
+                "input_scale": np.array(self.input_scale),
+                "torque_scale": np.array(self.torque_scale)}
 
-    def forward(self, dM: torch.Tensor) -> torch.Tensor:
-        """Recommended P_dr (…, 2) in N·m for ΔM (…, 2) in N·m (autograd-differentiable)."""
-        w = self.firing(dM)
-        return self.torque_scale * torch.einsum("...ij,oij->...o", w, self.consequents)
-
-    def numpy_views(self) -> tuple[np.ndarray, np.ndarray]:
-        """(centres (2, 5), consequents (2, 5, 5)) as numpy arrays sharing the tensors' memory."""
-        return self.centres.detach().numpy(), self.consequents.detach().numpy()
+    def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Copy saved arrays (:meth:`arrays`' names) into this network, in place."""
+        self.centres[:] = arrays["centres"]
+        self.consequents[:] = arrays["consequents"]
+        self.input_scale = float(arrays["input_scale"])
+        self.torque_scale = float(arrays["torque_scale"])
 
     def predict_np(self, dM: np.ndarray) -> np.ndarray:
-        """Fast numpy path of :meth:`forward` for one ΔM (2,) N·m → P_dr (2,) N·m."""
-        c, p = self.numpy_views()
-        s_in, s_out = float(self.input_scale), float(self.torque_scale)
+        """Recommended P_dr (2,) N·m for one ΔM (2,) N·m."""
+        c, p = self.centres, self.consequents
+        s_in, s_out = self.input_scale, self.torque_scale
         y, _ = eval_rules(dM[0] / s_in, dM[1] / s_in, c[0].tolist(), c[1].tolist(), p)
         return s_out * np.asarray(y)

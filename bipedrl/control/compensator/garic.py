@@ -46,19 +46,21 @@ lr_actor 0.2, input_scale 200 N·m (the ANFIS output then varies gently with ΔM
 dP_dr/dΔM is a feedback gain on a non-minimum-phase plant, and steep learnt slopes made the
 toy oscillate and fall), the graded reinforcement, and |ZMP error| as the AEN's tracking error.
 
-Forward passes and gradients are hand-written numpy/python on views of the torch parameters'
-memory (``tensor.numpy()`` shares it), so one step costs tens of µs; see :func:`bench_step`.
+Forward passes and gradients are hand-written numpy/python and compiled kernels on the
+learner's numpy arrays, updated in place, so one step costs tens of µs (:func:`bench_step`).
+:meth:`GaricCompensator.state_dict` names them as a torch module would, so ``policy.pt``
+(:mod:`bipedrl.recording.policyfile`) is a torch state dict; the learner never imports torch.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import asdict
 
 import numpy as np
-import torch
-from torch import nn
 
 from bipedrl.control.compensator import kernels
 from bipedrl.control.compensator.anfis import (
@@ -79,47 +81,59 @@ def sam_sigma(R_hat: float, sigma_scale: float) -> float:
     return sigma_scale * abs(1.0 - math.exp(-abs(R_hat)))
 
 
-class Aen(nn.Module):
+class Aen:
     """AEN critic: n_in inputs + bias → 5 sigmoid units; v = B·x + C·y (A, B, C as in GARIC)."""
 
     def __init__(self, n_in: int, init_std: float, rng: np.random.Generator):
-        super().__init__()
-        dt = torch.float64
-        a = rng.normal(0.0, init_std, (N_HIDDEN, n_in + 1))
-        self.A = nn.Parameter(torch.tensor(a, dtype=dt))  # (5, n_in + 1) input→hidden
-        self.B = nn.Parameter(torch.zeros(n_in + 1, dtype=dt))  # (n_in + 1,) input→output
-        self.C = nn.Parameter(torch.zeros(N_HIDDEN, dtype=dt))  # (5,) hidden→output
+        self.A = rng.normal(0.0, init_std, (N_HIDDEN, n_in + 1))  # input→hidden
+        self.B = np.zeros(n_in + 1)  # (n_in + 1,) input→output
+        self.C = np.zeros(N_HIDDEN)  # (5,) hidden→output
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """v (…,) of inputs x (…, n_in + 1) whose last entry is the bias 1."""
-        y = torch.sigmoid(x @ self.A.T)
-        return x @ self.B + y @ self.C
+    def value(self, x: np.ndarray) -> float:
+        """v of one input x (n_in + 1,) whose last entry is the bias 1."""
+        return kernels.aen_value(np.asarray(x, dtype=float), self.A, self.B, self.C)
 
 
-class GaricCompensator(nn.Module):
+_TRACES = ("z_A", "z_B", "z_C", "z_p", "z_c", "x_prev", "noise", "g_p", "g_c")
+"""The learner's own arrays, in the state dict's order (before its extra state)."""
+
+_META = {"": {"version": 1}, "anfis": {"version": 1}, "aen": {"version": 1}}
+"""The modules' versions a torch state dict of this learner carries (``_metadata``)."""
+
+
+def load_arrays(state: Mapping[str, object], names: dict[str, np.ndarray],
+                strict: bool) -> None:
+    """Copy a state dict's arrays (numpy, or anything ``np.asarray`` reads: torch tensors) into
+    ``names`` (state-dict name → the array it fills, in place); missing or unexpected keys are
+    an error when ``strict``, a shape that differs always is."""
+    if strict:
+        missing = sorted(set(names) - set(state))
+        extra = sorted(set(state) - set(names) - {"_extra_state"})
+        if missing or extra:
+            raise KeyError(f"state dict does not fit this learner: missing {missing}, "
+                           f"unexpected {extra}")
+    for name, target in names.items():
+        if name not in state:
+            continue
+        value = np.asarray(state[name], dtype=float)
+        if value.shape != target.shape:
+            raise ValueError(f"{name}: saved shape {value.shape}, this learner's {target.shape}")
+        target[...] = value
+
+
+class GaricCompensator:
     """P2 learner: ΔM (2,) N·m, tracking errors e (k,), penalty R → commanded P_dr (2,) N·m.
 
     Exposes after each :meth:`step`: ``R_hat`` (last TD error, eq. 4), ``v`` (last critic
     output), ``sigma`` (SAM std in use, N·m), ``mu`` (recommended P_dr, N·m).
-    ``state_dict()`` holds weights, traces, counters and the generator state, so a learner
+    :meth:`state_dict` holds weights, traces, counters and the generator state, so a learner
     loaded with :meth:`load_state_dict` continues exactly as the saved one would have.
     """
-
-    z_A: torch.Tensor  # buffers (declared for type checkers)
-    z_B: torch.Tensor
-    z_C: torch.Tensor
-    z_p: torch.Tensor
-    z_c: torch.Tensor
-    x_prev: torch.Tensor
-    noise: torch.Tensor
-    g_p: torch.Tensor
-    g_c: torch.Tensor
 
     has_critic = True
     """R̂, v and σ mean something (the metrics record them; empty for the PI)."""
 
     def __init__(self, config: GaricConfig | None = None, seed: int = 0):
-        super().__init__()
         cfg = config or GaricConfig()
         self.config = cfg
         self.n_err = len(cfg.error_scale)
@@ -127,30 +141,55 @@ class GaricCompensator(nn.Module):
         self._rng = np.random.default_rng(seed)  # the SAM's noise and the AEN's initial A
         self.anfis = Anfis(cfg.input_scale, cfg.torque_scale, cfg.rule_base)
         self.aen = Aen(self.n_err + 1, cfg.init_weight_std, self._rng)
-        dt = torch.float64
-        for name, shape in (
+        self.traces = {name: np.zeros(shape) for name, shape in (
             ("z_A", (N_HIDDEN, n_x)), ("z_B", (n_x,)), ("z_C", (N_HIDDEN,)),  # critic traces
             ("z_p", (N_OUT, N_MF, N_MF)), ("z_c", (N_IN, N_MF)),  # actor traces
             ("x_prev", (n_x,)), ("noise", (N_OUT,)),  # last tick's input and SAM sample
             ("g_p", (N_MF, N_MF)), ("g_c", (N_OUT, N_IN, N_MF)),  # interval ∂μ accumulators
-        ):
-            self.register_buffer(name, torch.zeros(shape, dtype=dt))
+        )}
         self._bind_views()
         self.reset_episode()
 
     # ---------------------------------------------------------------- state
 
     def _bind_views(self) -> None:
-        """numpy views on the parameter/buffer memory (no copies)."""
+        """The arrays the steps work on, gathered (the same memory, no copies)."""
         v = _Views()
-        v.c, v.p = self.anfis.numpy_views()
-        v.A, v.B, v.C = (t.detach().numpy() for t in (self.aen.A, self.aen.B, self.aen.C))
-        for name in ("z_A", "z_B", "z_C", "z_p", "z_c", "x_prev", "noise", "g_p", "g_c"):
-            setattr(v, name, getattr(self, name).numpy())
-        v.s_in = float(self.anfis.input_scale)
-        v.s_out = float(self.anfis.torque_scale)
+        v.c, v.p = self.anfis.centres, self.anfis.consequents
+        v.A, v.B, v.C = self.aen.A, self.aen.B, self.aen.C
+        for name in _TRACES:
+            setattr(v, name, self.traces[name])
+        v.s_in = self.anfis.input_scale
+        v.s_out = self.anfis.torque_scale
         v.err_scale = np.asarray(self.config.error_scale, dtype=float)
         self._w = v
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """State-dict name → the learner's array (its memory), traces first as torch orders."""
+        out = dict(self.traces)
+        out.update({f"anfis.{k}": a for k, a in self.anfis.arrays().items()})
+        out.update({"aen.A": self.aen.A, "aen.B": self.aen.B, "aen.C": self.aen.C})
+        return out
+
+    def state_dict(self) -> OrderedDict:
+        """Copies of the arrays and the extra state, named and ordered as torch's
+        ``state_dict`` of the module this learner once was (``_metadata`` included)."""
+        arrays = self._arrays()
+        out: OrderedDict = OrderedDict((k, arrays[k].copy()) for k in _TRACES)
+        out["_extra_state"] = self.get_extra_state()
+        out.update((k, a.copy()) for k, a in arrays.items() if k not in _TRACES)
+        out._metadata = OrderedDict(_META)  # type: ignore[attr-defined]
+        return out
+
+    def load_state_dict(self, state: Mapping[str, object], strict: bool = True) -> None:
+        """Continue from a saved :meth:`state_dict` (numpy arrays or torch tensors)."""
+        if "_extra_state" in state:
+            self.set_extra_state(state["_extra_state"])  # type: ignore[arg-type]
+        arrays = self._arrays()  # the scales as 0-d copies: read back below
+        load_arrays(state, arrays, strict)
+        self.anfis.input_scale = float(arrays["anfis.input_scale"])
+        self.anfis.torque_scale = float(arrays["anfis.torque_scale"])
+        self._bind_views()
 
     def reset_episode(self) -> None:
         """Start a new episode: clear traces and the pending tick; weights (learning) persist."""
@@ -197,11 +236,6 @@ class GaricCompensator(nn.Module):
         r.mu = (float(r.mu[0]), float(r.mu[1]))
         self._r = r
         self._rng.bit_generator.state = state["rng"]
-
-    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
-        out = super().load_state_dict(state_dict, strict=strict, assign=assign)
-        self._bind_views()
-        return out
 
     # ---------------------------------------------------------------- learning
 
@@ -309,7 +343,7 @@ class GaricCompensator(nn.Module):
 
 
 class _Views:
-    """numpy views on the learner's tensors (plain object: no nn.Module attribute overhead)."""
+    """The learner's arrays and scales gathered for the step (plain attributes: fast)."""
 
     c: np.ndarray  # (2, 5) MF centres
     p: np.ndarray  # (2, 5, 5) consequents

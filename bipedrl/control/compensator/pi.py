@@ -11,26 +11,24 @@ Sign: ΔM is the deviation of the ground-reaction moment, and a positive P_dr ra
 
 from __future__ import annotations
 
-import numpy as np
-import torch
-from torch import nn
+from collections import OrderedDict
+from collections.abc import Mapping
 
+import numpy as np
+
+from bipedrl.control.compensator.garic import load_arrays
 from bipedrl.control.compensator.settings import PIConfig
 
 
-class PICompensator(nn.Module):
-    """PI of ΔM (2,) N·m → P_dr (2,) N·m, with the integral term in a buffer (state_dict)."""
-
-    integral_term: torch.Tensor  # buffer (declared for type checkers)
+class PICompensator:
+    """PI of ΔM (2,) N·m → P_dr (2,) N·m, with the integral term in its state dict."""
 
     def __init__(self, config: PIConfig | None = None, dt: float = 0.001):
-        super().__init__()
         self.config = config or PIConfig()
         if not dt > 0.0:
             raise ValueError(f"PICompensator dt must be > 0 s, got {dt}")
         self.dt = dt  # s, the control period (the integral advances by ΔM·dt each step)
-        self.register_buffer("integral_term", torch.zeros(2, dtype=torch.float64))  # Ki∫ΔM, N·m
-        self._I = self.integral_term.numpy()
+        self._I = np.zeros(2)  # Ki∫ΔM, N·m
         self.R_hat = 0.0  # no learner: the logged learning signals are 0
         self.v = 0.0
         self.sigma = 0.0
@@ -43,10 +41,15 @@ class PICompensator(nn.Module):
                     learn: bool = True) -> None:
         """Nothing to close (same interface as the learner's)."""
 
-    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
-        out = super().load_state_dict(state_dict, strict=strict, assign=assign)
-        self._I = self.integral_term.numpy()
+    def state_dict(self) -> OrderedDict:
+        """The integral term, named as torch's state dict of the module it once was."""
+        out: OrderedDict = OrderedDict(integral_term=self._I.copy())
+        out._metadata = OrderedDict({"": {"version": 1}})  # type: ignore[attr-defined]
         return out
+
+    def load_state_dict(self, state: Mapping[str, object], strict: bool = True) -> None:
+        """Continue from a saved :meth:`state_dict` (numpy arrays or torch tensors)."""
+        load_arrays(state, {"integral_term": self._I}, strict)
 
     def step(self, dM: np.ndarray, e: np.ndarray | None = None, R: float = 0.0,
              learn: bool = True) -> np.ndarray:

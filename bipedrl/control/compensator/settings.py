@@ -1,7 +1,7 @@
 """Settings of P2, the compensator of dynamic reactions (Sect. 4.2): ``controller.compensator``.
 
-Kept apart from the learners so that reading a config never imports torch (the learners'
-modules do, and only runs with a compensator build one). Each dataclass checks its own
+Kept apart from the learners so that reading a config never imports them (nor their
+compiled kernels; only runs with a compensator build one). Each dataclass checks its own
 ranges in ``__post_init__``; the messages start with the class name, which
 :func:`bipedrl.config.to_typed` turns into the key's path.
 """
