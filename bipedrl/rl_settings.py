@@ -12,10 +12,11 @@ from dataclasses import dataclass, field
 
 @dataclass
 class AlgoConfig:
-    """A stable-baselines3 algorithm and its hyperparameters (conf/algo/)."""
+    """A stable-baselines3 algorithm and its hyperparameters (conf/algo/), or ``garic``: the
+    paper's P2 learner itself over the same episodes (no network; the settings below unused)."""
 
     name: str = "ppo"
-    """``ppo`` or ``sac``."""
+    """``ppo``, ``sac`` or ``garic``."""
     learning_rate: float = 3e-4
     """Adam step size, 1."""
     gamma: float = 0.99
@@ -44,9 +45,9 @@ class AlgoConfig:
     """SAC: env steps before the first update."""
 
     def __post_init__(self) -> None:
-        if self.name not in ("ppo", "sac"):
+        if self.name not in ("ppo", "sac", "garic"):
             raise ValueError(f"AlgoConfig.name={self.name!r} is not valid; choose one of: "
-                             "ppo, sac")
+                             "ppo, sac, garic")
 
 
 @dataclass

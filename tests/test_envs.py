@@ -229,3 +229,48 @@ def test_hybrid_residual_runs_and_a_zero_policy_is_hybrid(trained: Path, tmp_pat
         (tmp_path / "hybrid" / "metrics.csv").read_bytes()
     assert (tmp_path / "mix" / "metrics.csv").read_bytes() != \
         (tmp_path / "hybrid" / "metrics.csv").read_bytes()
+
+
+def test_carry_learner_keeps_garic_learning_across_episodes() -> None:
+    """With ``carry_learner`` the second episode starts from the first one's learner (its
+    weights moved); without it each reset builds a fresh learner (the same start each time)."""
+    ov = ["duration=4.0", "recording.mcap=false"]  # past the stand: P2 learns in the walk
+    states = {}
+    for carry in (False, True):
+        env = BipedWalkEnv("slope_walk", ov, carry_learner=carry)
+        zero = np.zeros(len(ACTION_NAMES), np.float32)
+        for ep in range(2):
+            env.reset(seed=3 if ep == 0 else None)
+            while not any(env.step(zero)[2:4]):
+                pass
+            if carry:
+                states[ep] = env.learner_state
+        env.close()
+        assert (env.learner_state is not None) == carry
+    moved = [k for k in ("anfis.consequents", "aen.A", "aen.B", "aen.C")
+             if not np.array_equal(states[0][k], states[1][k])]
+    assert moved  # the second episode learnt on from the first one's weights
+    with pytest.raises(Exception, match="P2 learner"):
+        BipedWalkEnv("slope_walk", [*ov, "controller.compensator.kind=none"], carry_learner=True)
+
+
+def test_train_garic_leaves_the_same_curve_and_a_torch_policy(tmp_path: Path) -> None:
+    """``algo=garic``: the controller's own learner over the env's episodes: learning.csv in
+    the policy's columns, policy.pt a torch state dict, the curve drawn beside others."""
+    import torch
+
+    from bipedrl.learn.train import LEARNING_CURVE_COLUMNS, train
+    from bipedrl.report.residual_curves import algo_of
+
+    cfg = compose(["experiment=train_residual", "algo=garic", "seed=0", "duration=2.5",
+                   "train.total_steps=150", "train.eval_every=70", "train.eval_episodes=1",
+                   "train.checkpoint_every=0", "train.progress=false"])
+    summary = train(cfg, tmp_path)
+    curve = pd.read_csv(tmp_path / "learning.csv")
+    assert list(curve.columns) == LEARNING_CURVE_COLUMNS
+    assert curve["env_steps"].iloc[0] == 0 and curve["env_steps"].iloc[-1] >= 150
+    assert np.all(np.diff(curve["env_steps"]) > 0) and (curve["zmp_err_rms"] > 0).all()
+    state = torch.load(tmp_path / "policy.pt", weights_only=True)
+    assert state["anfis.consequents"].shape == (2, 5, 5)
+    assert summary["algo"] == "garic" and algo_of(tmp_path) == "garic"
+    assert (tmp_path / "figures" / "residual_learning_curve.png").stat().st_size > 1000

@@ -27,6 +27,11 @@ episodes there, as ``bipedrl run`` does).
   of ``env.conditions`` drawn from the env's generator (slopes, one push, model mass error,
   sensor noise, and the run's seed); without ranges, the experiment itself every episode.
   Same seed → same episode.
+* **P2's learner across episodes** (``carry_learner=True``, for GARIC's curve beside a
+  policy's, ``bipedrl train algo=garic``): each episode's end keeps the learner's state in
+  :attr:`learner_state`, each reset loads it into the new controller, so the learning persists
+  as it does over ``bipedrl run``'s episodes. :attr:`learner_state` set by hand (and
+  ``carry_learner`` off) evaluates a learner's state on fresh episodes.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +93,8 @@ class BipedWalkEnv(gym.Env):
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(self, experiment: str = "slope_walk", overrides: list[str] | tuple = (),
-                 record_dir: str | Path | None = None, config: Config | None = None):
+                 record_dir: str | Path | None = None, config: Config | None = None,
+                 carry_learner: bool = False):
         if config is None:
             ov = [f"experiment={experiment}", *overrides]
             if not any(o.split("=")[0] == "controller" for o in overrides):
@@ -101,6 +108,12 @@ class BipedWalkEnv(gym.Env):
         if c.residual.load:
             raise ConfigError("the env sets the residual's action itself: leave "
                               "controller.residual.load empty")
+        if carry_learner and c.compensator.kind == "none":
+            raise ConfigError("carry_learner needs a controller with a P2 learner "
+                              "(controller.compensator.kind=garic or pi)")
+        self.carry_learner = carry_learner
+        self.learner_state: Mapping[str, object] | None = None
+        """P2's learner state each reset loads (module docstring); None: a fresh learner."""
         self.period = c.residual.period
         self.dt = config.dt
         self.observation_space = gym.spaces.Box(-OBS_CLIP, OBS_CLIP, (len(OBS_NAMES),),
@@ -131,6 +144,10 @@ class BipedWalkEnv(gym.Env):
         cfg = self.episode_cfg = episode_config(self.cfg, self.np_random)
         out = self.out
         b = self._built = build(cfg, out)
+        if self.learner_state is not None:
+            if b.controller.P2 is None:
+                raise ConfigError("learner_state is set but this controller has no P2 learner")
+            b.controller.P2.learner.load_state_dict(self.learner_state)
         if self.record_dir is not None and self._writer is None:
             from bipedrl.experiment.run import open_writer
 
@@ -213,6 +230,8 @@ class BipedWalkEnv(gym.Env):
             self._agent.flush(self._loop.next_step)
             end = EpisodeEnd("interrupted", math.nan, self._loop.next_step, math.nan)
         b.controller.end_episode(end.status == "fell")
+        if self.carry_learner and b.controller.P2 is not None:
+            self.learner_state = b.controller.P2.learner.state_dict()
         if self._writer is not None:
             from bipedrl.experiment.run import _meta
 

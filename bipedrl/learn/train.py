@@ -14,6 +14,12 @@ The run folder (``runs/train_residual/<timestamp>/``, Hydra's) holds
   draws of the conditions (seeds ``train.eval_seed`` + i), the fraction that fell, wall time;
 * ``summary.csv`` — one row: the last evaluation and the training's wall time;
 * ``figures/residual_learning_curve.png`` (:mod:`bipedrl.report.residual_curves`).
+
+``algo=garic`` (:func:`train_garic`) puts the paper's learner on the same footing: the same
+env episodes (the same conditions drawn from the same seed), the residual's action held at
+zero (the ``hybrid`` controller itself), P2's GARIC learner kept from episode to episode;
+evaluated frozen (no exploration, no weight change) on the same fixed draws; ``policy.pt``
+(its state) in place of ``policy.zip``. Its curve and a policy's sit on one plot.
 """
 
 from __future__ import annotations
@@ -28,6 +34,8 @@ import numpy as np
 import pandas as pd
 
 from bipedrl.config import Config
+from bipedrl.control.residual import ACTION_NAMES
+from bipedrl.errors import ConfigError
 
 log = logging.getLogger("bipedrl")
 
@@ -79,49 +87,83 @@ def make_model(cfg: Config, env, out: Path):
                policy_kwargs={"net_arch": list(a.net_arch)}, **common)
 
 
+class _Curve:
+    """learning.csv as it grows: one row per evaluation, the file rewritten each time (an
+    interrupted training keeps its curve so far)."""
+
+    def __init__(self, out: Path, t0: float):
+        self.out, self.t0 = out, t0
+        self.rows: list[dict] = []
+
+    def add(self, steps: int, stats: dict) -> dict:
+        row = {"env_steps": steps, **stats, "wall_s": time.perf_counter() - self.t0}
+        self.rows.append(row)
+        pd.DataFrame(self.rows, columns=LEARNING_CURVE_COLUMNS).to_csv(
+            self.out / "learning.csv", index=False)
+        log.info("%d env steps: return %.1f ± %.1f, ZMP error RMS %.1f mm, fell %.0f %%",
+                 steps, row["return_mean"], row["return_std"], 1e3 * row["zmp_err_rms"],
+                 100 * row["fell_fraction"])
+        return row
+
+
+def _finish(cfg: Config, out: Path, curve: _Curve, total_steps: int, t0: float) -> dict:
+    """The learning-curve figure and summary.csv (the last evaluation, the first one's
+    return and ZMP error, the training's wall time); returns the summary row."""
+    from bipedrl.report.residual_curves import residual_learning_figure
+
+    first, last = curve.rows[0], curve.rows[-1]
+    summary = {"experiment": cfg.name, "algo": cfg.algo.name, "seed": cfg.seed,
+               "total_steps": total_steps, **{k: last[k] for k in LEARNING_CURVE_COLUMNS
+                                              if k not in ("env_steps",)},
+               "return_first": first["return_mean"], "zmp_err_rms_first": first["zmp_err_rms"],
+               "wall_time_s": time.perf_counter() - t0}
+    pd.DataFrame([summary]).to_csv(out / "summary.csv", index=False)
+    residual_learning_figure([out], out / "figures" / "residual_learning_curve.png")
+    return summary
+
+
+def _bar(cfg: Config):
+    if not cfg.train.progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=cfg.train.total_steps, unit="step", desc=f"train {cfg.algo.name}")
+
+
 def train(cfg: Config, out: str | Path) -> dict:
     """Train ``cfg.algo`` on the env of ``cfg`` into ``out``; returns the summary row."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    if cfg.algo.name == "garic":
+        return train_garic(cfg, out)
     import torch
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
     from stable_baselines3.common.monitor import Monitor
 
     from bipedrl.envs.biped_walk import BipedWalkEnv
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)  # a 2-core machine shared: the simulation is the work
     t0 = time.perf_counter()
     tc = cfg.train
     env = Monitor(BipedWalkEnv(config=cfg))
     eval_env = BipedWalkEnv(config=cfg)
     model = make_model(cfg, env, out)
-    curve: list[dict] = []
+    curve = _Curve(out, t0)
 
     def policy(obs):
         return model.predict(obs, deterministic=True)[0]
 
     def evaluation(steps: int) -> None:
-        row = {"env_steps": steps, **evaluate(policy, eval_env, tc.eval_episodes, tc.eval_seed),
-               "wall_s": time.perf_counter() - t0}
-        curve.append(row)
-        pd.DataFrame(curve, columns=LEARNING_CURVE_COLUMNS).to_csv(out / "learning.csv",
-                                                                   index=False)
+        row = curve.add(steps, evaluate(policy, eval_env, tc.eval_episodes, tc.eval_seed))
         model.logger.record("eval/return", row["return_mean"])
         model.logger.record("eval/zmp_err_rms", row["zmp_err_rms"])
         model.logger.record("eval/fell_fraction", row["fell_fraction"])
-        log.info("%d env steps: return %.1f ± %.1f, ZMP error RMS %.1f mm, fell %.0f %%",
-                 steps, row["return_mean"], row["return_std"], 1e3 * row["zmp_err_rms"],
-                 100 * row["fell_fraction"])
 
     class Progress(BaseCallback):
         """tqdm bar and the evaluations every ``eval_every`` env steps."""
 
         def _on_training_start(self) -> None:
-            self.bar = None
-            if tc.progress:
-                from tqdm import tqdm
-
-                self.bar = tqdm(total=tc.total_steps, unit="step", desc=f"train {cfg.algo.name}")
+            self.bar = _bar(cfg)
             self.next_eval = tc.eval_every
 
         def _on_step(self) -> bool:
@@ -144,23 +186,74 @@ def train(cfg: Config, out: str | Path) -> dict:
     evaluation(0)
     model.learn(total_timesteps=tc.total_steps, callback=CallbackList(callbacks),
                 progress_bar=False)
-    if not curve or curve[-1]["env_steps"] != model.num_timesteps:
+    if curve.rows[-1]["env_steps"] != model.num_timesteps:
         evaluation(model.num_timesteps)
     model.save(out / "policy.zip")
-    from bipedrl.report.residual_curves import residual_learning_figure
-
-    residual_learning_figure([out], out / "figures" / "residual_learning_curve.png")
     env.close()
     eval_env.close()
-    last = curve[-1]
-    summary = {"experiment": cfg.name, "algo": cfg.algo.name, "seed": cfg.seed,
-               "total_steps": model.num_timesteps, **{k: last[k] for k in LEARNING_CURVE_COLUMNS
-                                                      if k not in ("env_steps",)},
-               "return_first": curve[0]["return_mean"],
-               "zmp_err_rms_first": curve[0]["zmp_err_rms"],
-               "wall_time_s": time.perf_counter() - t0}
-    pd.DataFrame([summary]).to_csv(out / "summary.csv", index=False)
-    return summary
+    return _finish(cfg, out, curve, model.num_timesteps, t0)
+
+
+def train_garic(cfg: Config, out: Path) -> dict:
+    """GARIC over the env's episodes (module docstring): ``train.total_steps`` env steps of
+    zero residual action, the learner carried from episode to episode; evaluated frozen every
+    ``train.eval_every`` env steps (at the end of the episode that crosses it: the learner's
+    state is the episode's end's); ``policy.pt`` its last state, ``checkpoints/`` every
+    ``train.checkpoint_every``."""
+    import dataclasses
+
+    from bipedrl.envs.biped_walk import BipedWalkEnv
+    from bipedrl.recording.policyfile import write_state_dict
+
+    comp = cfg.controller.compensator
+    if comp.kind != "garic" or not comp.learn:
+        raise ConfigError("algo=garic trains the controller's own P2 learner: it needs "
+                          "controller.compensator.kind=garic with learn=true (the hybrid mix)")
+    t0 = time.perf_counter()
+    tc = cfg.train
+    env = BipedWalkEnv(config=cfg, carry_learner=True)
+    frozen = dataclasses.replace(cfg, controller=dataclasses.replace(
+        cfg.controller, compensator=dataclasses.replace(comp, learn=False)))
+    eval_env = BipedWalkEnv(config=frozen)
+    zero = np.zeros(len(ACTION_NAMES), np.float32)
+    curve = _Curve(out, t0)
+
+    def evaluation(steps: int) -> None:
+        eval_env.learner_state = env.learner_state
+        curve.add(steps, evaluate(lambda obs: zero, eval_env, tc.eval_episodes, tc.eval_seed))
+
+    bar = _bar(cfg)
+    evaluation(0)
+    steps, episode = 0, 0
+    next_eval, next_checkpoint = tc.eval_every, tc.checkpoint_every
+    try:
+        while steps < tc.total_steps:
+            env.reset(seed=cfg.seed if episode == 0 else None)  # then the env's own generator
+            episode += 1
+            done = False
+            while not done:
+                _, _, term, trunc, _ = env.step(zero)
+                done = term or trunc
+                steps += 1
+                if bar is not None:
+                    bar.update(1)
+            if steps >= next_eval or steps >= tc.total_steps:
+                next_eval += tc.eval_every * max(1, (steps - next_eval) // tc.eval_every + 1)
+                evaluation(steps)
+            if 0 < tc.checkpoint_every <= steps and steps >= next_checkpoint:
+                next_checkpoint += tc.checkpoint_every
+                (out / "checkpoints").mkdir(exist_ok=True)
+                write_state_dict(out / "checkpoints" / f"garic_{steps}_steps.pt",
+                                 env.learner_state or {})
+    finally:
+        if bar is not None:
+            bar.close()
+        if env.learner_state is not None:  # whatever ended the training: the state so far
+            write_state_dict(out / "policy.pt", env.learner_state)
+        env.close()
+        eval_env.close()
+    log.info("GARIC: %d episodes, %d env steps", episode, steps)
+    return _finish(cfg, out, curve, steps, t0)
 
 
 def _logger(out: Path):

@@ -23,6 +23,9 @@ from bipedrl.control.compensator.settings import PIConfig
 class PICompensator:
     """PI of ΔM (2,) N·m → P_dr (2,) N·m, with the integral term in its state dict."""
 
+    has_critic = False
+    """No R̂, v, σ to record (the learner's are; metrics leave them empty)."""
+
     def __init__(self, config: PIConfig | None = None, dt: float = 0.001):
         self.config = config or PIConfig()
         if not dt > 0.0:

@@ -67,7 +67,7 @@ class Compensator:
         self.pause_nominal_double = True
         """Pause while the nominal phase is double support and the robot is not (off under
         q_ref, whose phases follow the sensors: :mod:`bipedrl.control.p2_gate`)."""
-        self.learns = bool(getattr(learner, "has_critic", False))
+        self.learns = bool(learner.has_critic)
         """The learner has a critic: R̂, v, σ to record (GARIC; the PI has none)."""
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
