@@ -564,7 +564,10 @@ def main(argv: list[str] | None = None) -> int:
     # this handler) a later one only says it is stopping, until the exit below
     outer = StopOnce().install()
     try:
-        return commands[cmd](rest) or 0
+        code = commands[cmd](rest) or 0
+        if outer.stopping:  # the interrupt was raised where Python only prints it ("Exception
+            raise KeyboardInterrupt  # ignored in" a weakref callback or __del__): still one
+        return code
     except KeyboardInterrupt:  # the run folder (if any) already holds its summary
         import signal
 

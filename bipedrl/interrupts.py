@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from typing import Any
@@ -57,6 +58,9 @@ class StopOnce:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old[sig] = signal.signal(sig, self._handler)
             self._outer, _current = _current, self
+            if sys.unraisablehook is not _quiet_unraisable:
+                _quiet_unraisable.previous = sys.unraisablehook  # type: ignore[attr-defined]
+                sys.unraisablehook = _quiet_unraisable
         return self
 
     def restore(self) -> None:
@@ -69,6 +73,26 @@ class StopOnce:
 
 
 _current: StopOnce | None = None
+
+
+def _quiet_unraisable(info: Any) -> None:
+    """An interrupt raised where Python cannot raise it (a weakref callback, a ``__del__``)
+    is dropped by Python with an "Exception ignored" traceback; the stop it asked for stays
+    marked (:meth:`StopOnce.stop`), and :func:`check` raises it at the next safe point. Seen:
+    a Ctrl-C in a report's animation, swallowed that way, let the report finish with exit 0."""
+    if isinstance(info.exc_value, KeyboardInterrupt):
+        return
+    _quiet_unraisable.previous(info)  # type: ignore[attr-defined]
+
+
+_quiet_unraisable.previous = sys.__unraisablehook__  # type: ignore[attr-defined]
+
+
+def check() -> None:
+    """Raise KeyboardInterrupt if a stop was asked for and has not been raised through (the
+    first Ctrl-C landed where Python dropped it); call it where stopping is safe."""
+    if _current is not None and _current.stopping and not _current.critical:
+        raise KeyboardInterrupt
 
 
 @contextlib.contextmanager

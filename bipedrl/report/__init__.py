@@ -38,6 +38,7 @@ import os
 import shutil
 from pathlib import Path
 
+from bipedrl.interrupts import check as check_interrupt
 from bipedrl.interrupts import interrupt_inside
 from bipedrl.report import aggregate, robustness
 from bipedrl.report.figures import run_figures, sweep_figures
@@ -106,6 +107,7 @@ def make_report(folder: str | Path) -> list[Path]:
     try:
         figs = _draw(runs, staging, sweep)
         (staging / "report.md").write_text(_markdown(folder, runs, figs))
+        check_interrupt()  # a Ctrl-C that Python dropped (in a callback) still stops it here
         publish(staging, folder)
     except ReportError:
         raise

@@ -29,6 +29,7 @@ from bipedrl.balance.polygon import (
     CONTACT_MIN_N,  # noqa: E402
     convex_hull,  # noqa: E402
 )
+from bipedrl.interrupts import check as check_interrupt
 
 FPS = 20
 """Frames per second of the GIF (played in real time: one frame per 1/FPS s of the run)."""
@@ -236,6 +237,7 @@ def blitted(scene: StickScene, frames, dpi: float):
         canvas: Any = fig.canvas
         background = canvas.copy_from_bbox(fig.bbox)
         for k in frames:
+            check_interrupt()  # a dropped Ctrl-C (module bipedrl.interrupts) stops here
             canvas.restore_region(background)
             scene.draw(k)
             for art in moving:
