@@ -63,6 +63,9 @@ class QRef(Protocol):
     def contact(self) -> np.ndarray:
         """(2,) the debounced contact of [left, right]."""
 
+    def plan_step(self, n: int) -> int:
+        """The plan sample control step ``n`` reads (the gait clock's; ``n`` when it is off)."""
+
     def reference(self, state: State, ref: Reference) -> Reference:
         """q_ref, q̇_ref, q̈_ref of this step in place of ``ref``'s q0, q̇0, q̈0; its arrays (and
         :attr:`p_d`) are new each step, so a residual may offset them in place."""

@@ -271,6 +271,7 @@ class BipedAgent:
         self.contacts = cfg.fall.non_foot_contact
         # q_ref's desired ZMP p_d (zmpd_x, zmpd_y), where the controller runs a q_ref
         self.qref = self.ctrl.qref if isinstance(self.ctrl, HybridController) else None
+        self.dt = cfg.dt
         self.begin(0, 0)
 
     def begin(self, ep: int, n: int) -> None:
@@ -280,10 +281,13 @@ class BipedAgent:
         self.flushed = 0
         self.side = self.b.paper_side
         self.support = SupportDetector()
+        self.k_plan = 0  # the plan sample of the step (:meth:`control`)
 
     def control(self, k: int, s: State) -> np.ndarray:
         s.support = self.support.update(s.foot_normal_force())
-        self.ref = ref = self.ref_src.at(k)
+        # the plan's sample: k, or the gait clock's where phases go by contact (issue 27)
+        self.k_plan = kp = k if self.qref is None else self.qref.plan_step(k)
+        self.ref = ref = self.ref_src.at(kp)
         return self.ctrl.torques(s, ref)
 
     def record(self, k: int, s: State, tau: np.ndarray) -> np.ndarray:
@@ -295,13 +299,14 @@ class BipedAgent:
         tau_sat = np.empty(18)
         finite = _record_step(
             self.rows[k - self.base], tau_sat, s.t, self.ep,
-            PHASES.index(self.ref_src.phase_at(k)), SUPPORTS.index(s.support),
+            PHASES.index(self.ref_src.phase_at(self.k_plan)), SUPPORTS.index(s.support),
             Measured(s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces,
                      s.q, s.dq),
             self.ctrl.signals(), tau, self.lim, Tracked(ref.q0, ref.dq0, ref.zmp0, ref0.q0),
             self.perms[self.side], ref is not ref0)
         if self.qref is not None:
             self.rows[k - self.base, _ZD:_ZD + 2] = self.qref.p_d
+        self.rows[k - self.base, _TP] = self.k_plan * self.dt
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)
@@ -373,6 +378,7 @@ _FW = COL["Fx_left"]  # Fx, Fy, Fz of the left, then the right foot (world), N
 _QMOD = COL["dqref_1"]  # q_ref − q0, paper numbering (Sect. 4.4)
 _ZD = COL["zmpd_x"]  # q_ref's desired ZMP p_d, x then y
 assert COL["zmpd_y"] == _ZD + 1
+_TP = COL["t_plan"]  # the plan's time τ (the gait clock), s
 
 
 _EP, _PH, _SU, _FZL, _FZR = COL["episode"], COL["phase"], COL["support"], COL["fz_left"], \

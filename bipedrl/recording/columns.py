@@ -85,8 +85,14 @@ _ZMPD = [("zmpd_x", "m", "the desired ZMP p_d = 0_zmp + k_dcm (ξ − ξ_0) that
 """What q_ref asks of the ground, so its force-level tracking (ZMP − p_d) is measurable from
 any run folder. Last in the row, so older column indices hold."""
 
+_TPLAN = [("t_plan", "s", "the plan's time τ at which the nominal references (and q_ref) are "
+            "read this step: t, or the gait clock's where phases go by contact "
+            "(controller.stabilizer.clock.on)")]
+"""Where the gait clock holds or moves the plan (issue 27). Last in the row, so older column
+indices hold."""
+
 METRIC_DOC: list[tuple[str, str, str]] = (_BASE + _SENSORS + _LEARN + _PAPER + _URDF + _RAW
-                                          + _WRENCH + _QREF + _ZMPD)
+                                          + _WRENCH + _QREF + _ZMPD + _TPLAN)
 METRIC_COLUMNS: list[str] = [c for c, _, _ in METRIC_DOC]
 COL = {c: i for i, c in enumerate(METRIC_COLUMNS)}
 N_METRICS = len(METRIC_COLUMNS)

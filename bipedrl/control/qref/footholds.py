@@ -61,6 +61,7 @@ from bipedrl.control.qref.kernel import (
 )
 from bipedrl.control.qref.settings import QRefConfig, kernel_settings
 from bipedrl.control.qref.targets import ANKLE_PITCH, ANKLE_ROLL, quat_matrix
+from bipedrl.gait.clock import PhaseClock, plan_events
 from bipedrl.gait.ik import hip_offsets
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.frames import quat_to_matrix
@@ -100,6 +101,10 @@ class FootholdQRef:
         """A P2 is in the mix (set by :class:`~bipedrl.control.hybrid.HybridController`): it
         takes the ankle loop in single support (:meth:`absorb_p2`)."""
         self._phase = DebouncedContact(cfg.touchdown_force, cfg.liftoff_force, cfg.debounce)
+        self.clock = PhaseClock(plan_events(self._swing_nom, self._F0_sum, cfg.liftoff_force,
+                                            cfg.debounce), dt, cfg.clock)
+        """The gait clock (phases by contact, ``cfg.clock``): the plan sample of each step."""
+        self._k_plan = 0
         self._settings_of: QRefConfig | None = None  # the config the record below is of
         self._settings = kernel_settings(cfg, dt, self.omega, self.ankle_h, self._L,
                                          (self._phase.on, self._phase.off, self._phase.debounce))
@@ -112,6 +117,8 @@ class FootholdQRef:
 
     def reset_episode(self) -> None:
         self._phase.reset()
+        self.clock.reset()
+        self._k_plan = 0
         self._started = False  # the first step latches the feet (:meth:`_begin`)
         self.hold_p = np.zeros((2, 3))  # (2, 3) held soles, world
         self.hold_R = np.tile(np.eye(3), (2, 1, 1))
@@ -169,13 +176,23 @@ class FootholdQRef:
         return self.model.foot_pos - self.ankle_h * R[:, :, 2], R
 
     # --- the step -----------------------------------------------------------------------
+    def plan_step(self, n: int) -> int:
+        """The plan sample of control step ``n`` (call once a step, before :meth:`reference`):
+        ``n`` by the clock; with ``cfg.clock.on`` the gait clock's τ, advanced from the
+        debounced contacts of the step before (:mod:`bipedrl.gait.clock`)."""
+        if not self.cfg.clock.on:
+            return n
+        self._k_plan = 0 if n == 0 else self.clock.advance(self._phase.contact)
+        return self._k_plan
+
     def reference(self, state: State, ref: Reference) -> Reference:
         """q_ref, q̇_ref, q̈_ref (a :class:`~bipedrl.state.Reference` with 0_zmp at the
         footholds) in place of q0, q̇0, q̈0 of ``ref`` at this step, in one compiled pass
         (:func:`~.kernel.footholds_step`)."""
         c, g, dt = self.cfg, self.gait, self.dt
         n = len(g.t)
-        k = min(int(round(state.t / dt)), n - 1)
+        k_t = int(round(state.t / dt)) if not c.clock.on else self._k_plan  # the plan's sample
+        k = min(k_t, n - 1)
         kk = min(k, n - 2)
         st = self._kernel_record()
         # the measured COM from the forward kinematics of (q, v) that this step's model update

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bipedrl.gait.clock import PhaseClockConfig
+
 
 @dataclass
 class QRefConfig:
@@ -108,6 +110,10 @@ class QRefConfig:
     ground normal, N/m (> 0)."""
     zmp_to_p2: bool = True
     """P2 regulates the ZMP to the desired p_d (with the DCM feedback) instead of 0_zmp."""
+    clock: PhaseClockConfig = field(default_factory=PhaseClockConfig)
+    """Phases by contact (:mod:`bipedrl.gait.clock`): the plan's time τ waits for a late
+    touch-down or lift-off and gains an early one, within bounds; q_ref and the nominal
+    references are read at τ instead of t (off: τ = t)."""
 
     def __post_init__(self) -> None:
         for key in ("com_height", "pad_k", "pad_thickness", "tau_ankle", "tau_ankle_swing",
