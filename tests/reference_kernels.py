@@ -366,7 +366,7 @@ class NumpyFootholdQRef(FootholdQRef):
         footholds) in place of q0, q̇0, q̈0 of ``ref`` at this step."""
         c, g, dt = self.cfg, self.gait, self.dt
         n = len(g.t)
-        k = min(int(round(state.t / dt)), n - 1)
+        k = min(int(round(state.t / dt)) if not c.clock.on else self._k_plan, n - 1)
         kk = min(k, n - 2)
         first = self.hold_p is None
         p_meas, R_meas = self.soles()
@@ -473,7 +473,12 @@ class NumpyFootholdQRef(FootholdQRef):
             if leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
                           self._L[0], self._L[1], self._L[2], self._leg):
                 q[LEG_SLICES[i]] = self._leg
-            # (unreachable: the leg stays on its nominal angles this step)
+            elif c.ik_hold and self._mod_prev is not None:  # the last modification held
+                sl = LEG_SLICES[i]
+                q[sl] = np.asarray(ref.q0, float)[sl] + self._mod_prev[sl]
+                q[ANKLE_PITCH[i]] -= self.ankle[i, 0]
+                q[ANKLE_ROLL[i]] -= self.ankle[i, 1]
+            # (else unreachable: the leg stays on its nominal angles this step)
         self._cop_control(state, k, single)
         q[list(ANKLE_PITCH)] += self.ankle[:, 0]
         q[list(ANKLE_ROLL)] += self.ankle[:, 1]

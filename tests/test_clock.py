@@ -57,6 +57,8 @@ def _drive(clock: PhaseClock, contacts: np.ndarray) -> np.ndarray:
 
 
 def _clock(**kw) -> PhaseClock:
+    """The clock without a tolerance (every event moves the plan; its own test below)."""
+    kw.setdefault("tolerance", 0.0)
     return PhaseClock(EVENTS, DT, PhaseClockConfig(on=True, **kw))
 
 
@@ -165,3 +167,29 @@ def test_shift_reports_tau_minus_t():
     clock = _clock()
     _drive(clock, c[:td + 60])  # 20 ms after the late touch-down
     assert clock.shift == pytest.approx(-0.040)
+
+
+def test_tolerance_and_max_shift():
+    """An event within ``tolerance`` moves nothing; one outside it moves the plan by how far it
+    is outside; |τ − t| never exceeds ``max_shift``."""
+    td = _events_of(TOUCHDOWN)[1]
+    n = np.arange(SW.shape[0])
+    for off_ms in (-15, 15):  # 15 ms early / late, within 20 ms
+        c = _on_time_contacts()
+        if off_ms < 0:
+            c[td + off_ms:td, 0] = True
+        else:
+            c[td:td + off_ms, 0] = False
+        np.testing.assert_array_equal(_drive(_clock(tolerance=0.02), c), n)
+    c = _on_time_contacts()
+    c[td:td + 50, 0] = False  # 50 ms late: 30 outside the tolerance
+    k = _drive(_clock(tolerance=0.02), c)
+    assert k[td + 60] - n[td + 60] == -30
+    k = _drive(_clock(tolerance=0.02, max_shift=0.01), c)
+    assert k[td + 60] - n[td + 60] == -10
+    c = _on_time_contacts()
+    c[td - 40:td, 0] = True  # 40 ms early: 20 outside
+    k = _drive(_clock(tolerance=0.02), c)
+    assert k[td + 5] - n[td + 5] == 20
+    k = _drive(_clock(tolerance=0.02, max_shift=0.01), c)
+    assert k[td + 5] - n[td + 5] == 10

@@ -91,7 +91,8 @@ def _loop(cfg, b, n: int, each=None) -> None:
     for k in range(n):
         s = plant.sense()
         s.support = sup.update(s.foot_normal_force())
-        tau = ctrl.torques(s, ref_src.at(k))
+        kp = k if ctrl.qref is None else ctrl.qref.plan_step(k)  # the gait clock's sample
+        tau = ctrl.torques(s, ref_src.at(kp))
         if each is not None:
             each(k, s, ctrl)
         plant.apply(np.clip(tau, -lim, lim))
@@ -374,6 +375,9 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     # liftoff_swing; the own CoP loop beside P2
     ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.liftoff_swing=50",
      "controller.stabilizer.cop_with_p2=true"),
+    # phases by contact (the gait clock) and the unreachable leg held, on the 5° uphill
+    ("experiment=slope_3deg", "duration=1.0", "terrain.slope_x_deg=5",
+     "controller.stabilizer.clock.on=true", "controller.stabilizer.ik_hold=true"),
 ])
 def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -> None:
     """The footholds q_ref runs each step, the first included, in one compiled pass

@@ -12,12 +12,14 @@ in the air-phase of the plan. The gait clock warps the plan's time instead: τ a
   the nominal touch-down, on 8 of its 10, 3 ms on the others), a lift-off ``debounce`` − 1
   samples after the nominal load of the foot drops below ``off`` (the trailing foot unloads
   before the swing starts: 17–19 ms before the nominal lift-off on the flat walk);
-* **late**: τ reaches an event's expected sample and the foot is not yet there (not in
-  contact for a touch-down, still in contact for a lift-off): τ holds at that sample until the
-  event is sensed, at most ``*_late_max`` (then the plan moves on as by the clock);
-* **early**: the event is sensed at most ``*_early_max`` before its expected sample: τ gains
-  the difference (at once, or at ``gain_rate`` s of plan per s); an event sensed earlier than
-  that is not taken for this one (a scuff in mid-swing, a bounce);
+* **late**: τ reaches an event's expected sample + ``tolerance`` and the foot is not yet there
+  (not in contact for a touch-down, still in contact for a lift-off): τ holds at that sample
+  until the event is sensed, at most ``*_late_max`` (then the plan moves on as by the clock);
+* **early**: the event is sensed more than ``tolerance`` and at most ``tolerance`` +
+  ``*_early_max`` before its expected sample: τ gains the part outside the tolerance (at once,
+  or at ``gain_rate`` s of plan per s); an event sensed earlier than that is not taken for
+  this one (a scuff in mid-swing, a bounce);
+* |τ − t| stays within ``max_shift`` (no hold, no gain beyond it);
 * the shift carries over to the rest of the plan: a touch-down 40 ms late moves every later
   phase by 40 ms. With on-time events τ = t to the sample.
 
@@ -60,6 +62,13 @@ class PhaseClockConfig:
     gain_rate: float = 0.0
     """Plan time gained per second of t while catching up with an early event, s/s (0: at
     once, a jump of the plan)."""
+    tolerance: float = 0.02
+    """An event within this of its expected time moves nothing; one outside it moves the plan
+    by how far it is outside, s. (0: the 3° and 5° downhill walks land 4–15 ms early on
+    every step, and each early touch-down taken shortened the next step: the plan ran 83 ms
+    ahead by the 8th step and the (−5°, 0°) walk fell.)"""
+    max_shift: float = 0.1
+    """Bound on |τ − t|, the plan's total lead or lag, s."""
 
 
 class Event(NamedTuple):
@@ -106,6 +115,8 @@ class PhaseClock:
         self._late = (n(cfg.touchdown_late_max), n(cfg.liftoff_late_max))  # by kind, samples
         self._early = (n(cfg.touchdown_early_max), n(cfg.liftoff_early_max))
         self._rate = cfg.gain_rate
+        self._tol = n(cfg.tolerance)
+        self._max = n(cfg.max_shift)
         self.reset()
 
     def reset(self) -> None:
@@ -133,8 +144,10 @@ class PhaseClock:
             i = ev.foot
             sensed = (now[i] and not prev[i]) if ev.kind == TOUCHDOWN else \
                 (prev[i] and not now[i])
-            if sensed and ev.sample - self.k <= self._early[ev.kind]:
-                self._gain += max(ev.sample - self.k, 0)
+            early = ev.sample - self._tol - self.k  # samples outside the tolerance
+            if sensed and early <= self._early[ev.kind]:
+                lead = self.tau + 1.0 - self._n  # τ − t after a plain step, samples
+                self._gain += max(min(early, self._max - lead - self._gain), 0)
                 self._next_event()
                 ev = None
         step = 1.0
@@ -142,14 +155,15 @@ class PhaseClock:
             g = self._gain if self._rate <= 0.0 else min(self._gain, self._rate)
             step += g
             self._gain -= g
-        if ev is not None and self.k == ev.sample:
+        if ev is not None and self.k == ev.sample + self._tol:
             there = now[ev.foot] if ev.kind == TOUCHDOWN else not now[ev.foot]
-            if not there and self._held < self._late[ev.kind]:
+            lag = self._n - self.tau  # t − τ after a hold, samples
+            if not there and self._held < self._late[ev.kind] and lag <= self._max:
                 self._held += 1
                 step = 0.0
         self.tau += step
         self.k = int(round(self.tau))
-        while self._j < len(self.events) and self.k > self.events[self._j].sample:
+        while self._j < len(self.events) and self.k > self.events[self._j].sample + self._tol:
             self._next_event()  # passed: reached in time, or its wait is over
         self.shift = (self.tau - self._n) * self.dt
         return self.k
