@@ -473,12 +473,7 @@ class NumpyFootholdQRef(FootholdQRef):
             if leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
                           self._L[0], self._L[1], self._L[2], self._leg):
                 q[LEG_SLICES[i]] = self._leg
-            elif c.ik_hold and self._mod_prev is not None:  # the last modification held
-                sl = LEG_SLICES[i]
-                q[sl] = np.asarray(ref.q0, float)[sl] + self._mod_prev[sl]
-                q[ANKLE_PITCH[i]] -= self.ankle[i, 0]
-                q[ANKLE_ROLL[i]] -= self.ankle[i, 1]
-            # (else unreachable: the leg stays on its nominal angles this step)
+            # (unreachable: the leg stays on its nominal angles this step)
         self._cop_control(state, k, single)
         q[list(ANKLE_PITCH)] += self.ankle[:, 0]
         q[list(ANKLE_ROLL)] += self.ankle[:, 1]

@@ -375,9 +375,9 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     # liftoff_swing; the own CoP loop beside P2
     ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.liftoff_swing=50",
      "controller.stabilizer.cop_with_p2=true"),
-    # phases by contact (the gait clock) and the unreachable leg held, on the 5° uphill
-    ("experiment=slope_3deg", "duration=1.0", "terrain.slope_x_deg=5",
-     "controller.stabilizer.clock.on=true", "controller.stabilizer.ik_hold=true"),
+    # phases by contact (the gait clock), through the landing of the 2 cm pit
+    ("experiment=flat_halfstep", "terrain.height_step.height=-0.02", "duration=1.0",
+     "gait.halfstep_ds_tail=0.15", "controller.stabilizer.clock.on=true"),
 ])
 def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -> None:
     """The footholds q_ref runs each step, the first included, in one compiled pass

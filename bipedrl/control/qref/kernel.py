@@ -221,11 +221,6 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
         if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg):
             for r in range(6):
                 q[6 * i + r] = leg[r]
-        elif st.ik_hold and not first:  # unreachable: the last step's modification held
-            for r in range(6):
-                q[6 * i + r] = nominal.q0[6 * i + r] + mem.mod_prev[6 * i + r]
-            q[6 * i + 4] -= mem.ankle[i, 0]  # (the ankle corrections are added below)
-            q[6 * i + 5] -= mem.ankle[i, 1]
     ankle = mem.ankle  # the ankle references' corrections [foot, pitch / roll], rad
     ankle_cop_loop(sensed.F, sensed.P, plan.F0[k], contact, xi_err, gains, k_dcm, st, ankle)
     q[4] += ankle[0, 0]

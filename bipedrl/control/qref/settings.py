@@ -110,11 +110,6 @@ class QRefConfig:
     ground normal, N/m (> 0)."""
     zmp_to_p2: bool = True
     """P2 regulates the ZMP to the desired p_d (with the DCM feedback) instead of 0_zmp."""
-    ik_hold: bool = False
-    """Where a leg's target is out of the IK's reach, hold that leg's modification of the last
-    step (q_ref − q0 of the leg, its ankle corrections renewed) instead of falling back to q0
-    for the step (the reference jump that saturated the torques 15 ms into the trailing foot's
-    swing on the 5° uphill)."""
     clock: PhaseClockConfig = field(default_factory=PhaseClockConfig)
     """Phases by contact (:mod:`bipedrl.gait.clock`): the plan's time τ waits for a late
     touch-down or lift-off and gains an early one, within bounds; q_ref and the nominal
@@ -171,7 +166,6 @@ SETTINGS = np.dtype([
     ("k_cop_y", np.float64),
     ("pelvis_err_on", np.bool_),  # swing_pelvis_tau > 0
     ("swing_qdd", np.bool_),
-    ("ik_hold", np.bool_),
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -197,7 +191,6 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["k_dcm_single"], r["k_dcm_double"] = c.k_dcm_single, c.k_dcm_double
     r["k_cop_x"], r["k_cop_y"] = c.k_cop
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
-    r["ik_hold"] = c.ik_hold
     return r
 
 
