@@ -47,7 +47,14 @@ class PhaseClockConfig:
     stretch (an event late) or shrink (early). Times in s."""
 
     on: bool = False
-    """Drive the plan's time by the sensed touch-downs and lift-offs (off: τ = t)."""
+    """Drive the plan's time by the sensed touch-downs and lift-offs (off: τ = t). Off by
+    default, measured (``hybrid``, seed 0 unless said): on ``robust_slopes`` (seeds 0–2) the
+    same 86 of 105 walks stand as without (the clock moved the plan in one walk, the (5°, −3°)
+    seed 1 that falls either way); ``flat_walk`` and ``slope_walk`` identical to the bit (every
+    event within ``tolerance``); the 2 cm pit under the 4th footstep falls at 7.41 s (7.36 s
+    without), the 2 cm block at 7.42 s (7.84 s without): a foot 2 cm off its plane lands
+    130–160 ms late or early, beyond what the plan may wait or gain, and what throws the walk
+    there is the landing itself (a 4.5 kN strike in the pit)."""
     touchdown_late_max: float = 0.1
     """At most this long the plan waits at the end of a swing for a late touch-down, s."""
     touchdown_early_max: float = 0.05
