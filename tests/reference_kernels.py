@@ -366,7 +366,7 @@ class NumpyFootholdQRef(FootholdQRef):
         footholds) in place of q0, q̇0, q̈0 of ``ref`` at this step."""
         c, g, dt = self.cfg, self.gait, self.dt
         n = len(g.t)
-        k = min(int(round(state.t / dt)), n - 1)
+        k = min(int(round(state.t / dt)) if not c.clock.on else self._k_plan, n - 1)
         kk = min(k, n - 2)
         first = self.hold_p is None
         p_meas, R_meas = self.soles()
