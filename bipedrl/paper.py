@@ -22,7 +22,10 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
 * ``engines`` — ``slope_3deg``, ``flat_walk`` and ``slope_walk`` under ``tracking`` and ``hybrid``
   on MuJoCo (``sim=mujoco``), set beside the same runs of ``headline`` and ``walks`` on PyBullet;
 * ``slopes_mujoco`` — ``robust_slopes`` under ``hybrid`` on MuJoCo, matched job by job with
-  ``slopes``.
+  ``slopes``;
+* ``curves`` — ``bipedrl train`` of a PPO residual and of GARIC (``algo=garic``: the paper's
+  learner) on the same env episodes, seeds 0–2, 30,000 env steps each: the learning curves
+  on one plot.
 
 ``--keep`` reuses the parts already finished in the runs folder (every job with its
 summary.csv) instead of running them again, and says so in results.md.
@@ -50,7 +53,12 @@ class Part:
     name: str
     overrides: tuple[str, ...]
     sweep: bool
+    command: str = "run"
+    """The bipedrl command that makes it (``run`` or ``train``)."""
 
+
+CURVE_STEPS = 30_000
+"""Env steps of each training of the ``curves`` part (50 Hz: 600 s of walking)."""
 
 PARTS = (
     Part("headline", ("experiment=slope_3deg", "controller=tracking,hybrid"), True),
@@ -64,6 +72,10 @@ PARTS = (
                      "sim=mujoco", "hydra/launcher=joblib"), True),
     Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
                            "hydra/launcher=joblib"), True),
+    Part("curves", ("experiment=train_residual", "algo=ppo,garic", "seed=0,1,2",
+                    f"train.total_steps={CURVE_STEPS}", "train.eval_every=5000",
+                    "train.eval_episodes=2", "train.checkpoint_every=0", "train.progress=false",
+                    "hydra/launcher=joblib"), True, "train"),
 )
 ENGINE_RUNS = (("headline", "slope_3deg", "tracking"), ("headline", "slope_3deg", "hybrid"),
                ("walks", "flat_walk", "tracking"), ("walks", "flat_walk", "hybrid"),
@@ -75,6 +87,7 @@ FIGURES = (  # (part, job whose figure it is or "" for the part's folder, figure
     ("walks", "slope_walk/hybrid", "stick_real.png", "slope_walk_stick.png"),
     ("slopes", "", "robust_slopes_survival.png", "robust_slopes_survival.png"),
     ("learn", "", "learning_curve.png", "learning_curve.png"),
+    ("curves", "", "residual_learning_curve.png", "learning_curves_ppo_garic.png"),
 )
 TABLE_BEGIN, TABLE_END = "<!-- paper:table -->", "<!-- /paper:table -->"
 
@@ -102,7 +115,7 @@ def run_part(part: Part, runs: Path) -> Path:
     """``bipedrl run`` of ``part`` into ``runs/<name>`` (replacing an earlier one)."""
     out = runs / part.name
     key = "hydra.sweep.dir" if part.sweep else "hydra.run.dir"
-    cmd = [sys.executable, "-m", "bipedrl.cli", "run", *(["-m"] if part.sweep else []),
+    cmd = [sys.executable, "-m", "bipedrl.cli", part.command, *(["-m"] if part.sweep else []),
            *part.overrides, f"{key}={out}", "--overwrite"]
     print(f"bipedrl paper: {shlex.join(cmd[3:])}", flush=True)
     code = subprocess.run(cmd).returncode
@@ -124,7 +137,8 @@ def finished(part: Part, runs: Path) -> bool:
         launched = [p for p in out.iterdir() if p.is_dir() and (p / ".hydra").is_dir()]
         if len(jobs) != len(launched):
             return False
-    return bool(jobs) and all(_summary(j)["status"] != "running" for j in jobs)
+    # a train folder's summary.csv is written at its end: it has no status column
+    return bool(jobs) and all(_summary(j).get("status", "completed") != "running" for j in jobs)
 
 
 def _jobs(sweep: Path) -> list[Path]:
@@ -205,6 +219,31 @@ def learning_table(run: Path) -> str:
         "σ, first → last episode [N·m] |", "| --- | --- | --- | --- | --- | --- |",
         f"| {len(L)} | {falls} | {e[0]:.1f} mm | {last:.2f} mm | {last / e[0]:.3f} | "
         f"{float(L['sigma_mean'].iloc[0]):.3f} → {float(L['sigma_mean'].iloc[-1]):.3f} |"])
+
+
+def curves_table(sweep: Path) -> str:
+    """Per algorithm, mean ± std over its seeds of the evaluation's ZMP error RMS and fallen
+    fraction: at the start (0 env steps), best over the curve, at the end."""
+    by: dict[str, list[pd.DataFrame]] = {}
+    for job in _jobs(sweep):
+        by.setdefault(str(_summary(job)["algo"]), []).append(pd.read_csv(job / "learning.csv"))
+
+    def ms(x: list[float], k: float = 1e3, fmt: str = ".1f") -> str:
+        m, sd = k * float(pd.Series(x).mean()), k * float(pd.Series(x).std(ddof=0))
+        return f"{m:{fmt}} ± {sd:{fmt}}"
+
+    rows = ["| algorithm | seeds | env steps | ZMP error RMS at 0 [mm] | best [mm] | at the end "
+            "[mm] | fell at 0 → at the end |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for algo, curves in sorted(by.items()):
+        first = [float(c["zmp_err_rms"].iloc[0]) for c in curves]
+        best = [float(c["zmp_err_rms"].min()) for c in curves]
+        last = [float(c["zmp_err_rms"].iloc[-1]) for c in curves]
+        f0 = [float(c["fell_fraction"].iloc[0]) for c in curves]
+        f1 = [float(c["fell_fraction"].iloc[-1]) for c in curves]
+        steps = int(min(int(c["env_steps"].iloc[-1]) for c in curves))
+        rows.append(f"| `{algo}` | {len(curves)} | ≥ {steps:,} | {ms(first)} | {ms(best)} | "
+                    f"{ms(last)} | {ms(f0, 100, '.0f')} % → {ms(f1, 100, '.0f')} % |")
+    return "\n".join(rows)
 
 
 def slopes_table(sweep: Path) -> str:
@@ -308,6 +347,19 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                   "`bipedrl/policies/README.md`) adding bounded offsets to q_ref's desired ZMP "
                   "and ankle references at 50 Hz; `bipedrl/BipedWalk-v0` is the environment it "
                   "was trained in.", "", "\n".join(rows), ""]
+    if "curves" in runs:
+        lines += ["## Learning curves: a PPO residual and GARIC on the same episodes", "",
+                  "`bipedrl train experiment=train_residual`, seeds 0–2, "
+                  f"{CURVE_STEPS:,} env steps (50 Hz) each: every episode the 10-step slope walk "
+                  "under `hybrid` on ground, model mass and sensor noise drawn from the ranges "
+                  "of `conf/experiment/train_residual.yaml` (γ1 ∈ [−3, 3]°, γ2 ∈ [−2, 2]°, one "
+                  "push of up to 10 N·s), the same sequence for both learners. `ppo`: a "
+                  "residual policy (stable-baselines3) on q_ref's desired ZMP and ankle "
+                  "references; `garic`: the residual held at zero and the controller's own "
+                  "GARIC learner (P2) kept from episode to episode. Each evaluation runs 2 "
+                  "fixed draws of the conditions, the policy deterministic, GARIC frozen.", "",
+                  curves_table(runs["curves"]), "",
+                  "![learning curves](figures/learning_curves_ppo_garic.png)", ""]
     if "engines" in runs:
         lines += engines_section(runs)
     if removed.strip():

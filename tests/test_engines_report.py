@@ -76,3 +76,26 @@ def test_keep_reuses_only_finished_parts(tmp_path: Path) -> None:
     from bipedrl.paper import Part
 
     assert not finished(Part("headline2", (), True), tmp_path)
+
+
+def test_curves_part_tables_each_algorithm_over_its_seeds(tmp_path: Path) -> None:
+    """The ``curves`` part: train folders (summary.csv without a status, written at the end)
+    count as finished; the table gives per algorithm the mean ± std over seeds."""
+    from bipedrl.paper import curves_table
+
+    part = next(p for p in PARTS if p.name == "curves")
+    assert part.command == "train" and part.sweep
+    for i, (algo, errs, fell) in enumerate((("ppo", [0.02, 0.018], [0, 0]),
+                                            ("ppo", [0.02, 0.016], [0, 0]),
+                                            ("garic", [0.02, 0.1], [0, 1]))):
+        d = tmp_path / "curves" / str(i)
+        (d / ".hydra").mkdir(parents=True)
+        pd.DataFrame({"env_steps": [0, 5000], "zmp_err_rms": errs,
+                      "fell_fraction": fell}).to_csv(d / "learning.csv", index=False)
+        pd.DataFrame([{"experiment": "train_residual", "algo": algo, "seed": i}]).to_csv(
+            d / "summary.csv", index=False)
+    assert finished(part, tmp_path)
+    rows = curves_table(tmp_path / "curves").splitlines()
+    garic, ppo = rows[2], rows[3]
+    assert garic.startswith("| `garic` | 1 |") and "100.0 ± 0.0 | 0 ± 0 % → 100 ± 0 %" in garic
+    assert ppo.startswith("| `ppo` | 2 |") and "| 17.0 ± 1.0 |" in ppo  # the end: 18 and 16 mm
