@@ -7,10 +7,10 @@ Cases, each on the same robot and the same posture:
 * ``loop/<contact>/<controller>``: the real experiment loop
   (:func:`bipedrl.experiment.run.run`, writer in its child process), µs per step from the
   loop's own clock, and a breakdown measured by the loop's timing hook (see
-  :func:`_breakdown`: the same loop with its timing hook — sense, pad, model, P1, P2_P3,
-  residual, record, apply, physics), and the rest of the real loop (support detection, fall
-  checks, batches to the recorder, Python overhead) as ``other_us``. (The stand-in PD updates the
-  model inside P1.)
+  :func:`_breakdown`: the same loop with its timing hook — sense, pad, model, qref, P1, P2_P3,
+  residual, record, apply, physics), and the rest of the real loop (support detection, the
+  nominal reference, P2's and P3's hand-over to q_ref, fall checks, batches to the recorder,
+  Python overhead) as ``other_us``. (The stand-in PD updates the model inside P1.)
 
 Each case is run ``REPEATS`` times, each run next to a bare-step measurement; a figure is
 the minimum over its repeats, and ``ratio_to_bare`` divides a loop by the bare step measured
@@ -20,7 +20,11 @@ footpad, sensing, model, computed torque P1 and recording (PyBullet).
 
 Engines (issue 29): every case runs on PyBullet; the cases of :data:`ENGINE_CASES` run on
 MuJoCo too (``sim=mujoco``, when it is installed), each row naming its ``engine``, and the
-last line gives the MuJoCo speed-up of :data:`SPEEDUP_CASE` (PyBullet µs / MuJoCo µs).
+last line gives the MuJoCo speed-up of :data:`SPEEDUP_CASE` (PyBullet µs / MuJoCo µs),
+measured apart from the table: the two engines' loops alternate, :data:`REPEATS` pairs, each
+engine's minimum (:func:`_paired`). The table's rows of the two engines are minutes apart, and
+on a shared machine whose speed drifts over minutes their ratio measured the drift (issue 29:
+1.14× from the rows, where the paired runs of the same minutes gave 1.5–1.6×).
 """
 
 from __future__ import annotations
@@ -52,15 +56,22 @@ def _bare_step(seconds: float, engine: str = "pybullet") -> float:
     return us
 
 
-PARTS = ("sense", "pad", "model", "P1", "P2_P3", "residual", "record", "apply", "physics")
+PARTS = ("sense", "pad", "model", "qref", "P1", "P2_P3", "residual", "record", "apply",
+         "physics")
 """The parts of a control step the breakdown times (µs each, ``<part>_us`` columns)."""
 
 
 class _Timing:
     """The timing hook of the real loop (:class:`bipedrl.experiment.loop.Loop`'s ``clock``)
     plus timers around the pieces inside its phases: the pad law inside ``sense``, the model
-    update, P1 and P2 + P3 inside ``control``, ``apply`` (torques and pad forces into
-    PyBullet) and ``physics`` (``stepSimulation``) inside ``step``."""
+    update, q_ref (the footholds step, :meth:`~bipedrl.control.qref.FootholdQRef.reference`),
+    P1 and P2 + P3 inside ``control``, ``apply`` (torques and pad forces into the engine) and
+    ``physics`` (``stepSimulation`` / ``mj_step2``) inside ``step``.
+
+    Each piece is timed where the real loop calls it, once a step: with q_ref the controller
+    updates the model itself before q_ref (P1 built with ``update_model=False``), so the
+    model's own ``update`` is timed there; without it P1 is told not to and the model is
+    updated just before P1 (the order of the real loop)."""
 
     def __init__(self) -> None:
         self.laps = dict.fromkeys(("begin", "sense", "control", "record", "step", "fallen"), 0.0)
@@ -94,7 +105,12 @@ class _Timing:
         plant.send = self.timed("apply", plant.send)
         plant.advance = self.timed("physics", plant.advance)
         model = getattr(ctrl.P1, "model", None)
-        if model is not None and hasattr(ctrl.P1, "update_model"):  # computed torque
+        qref = ctrl.qref
+        if qref is not None:  # the controller updates the model, then solves q_ref, then P1
+            qref.model.update = self.timed("model", qref.model.update)
+            qref.reference = self.timed("qref", qref.reference)
+            ctrl.P1.torques = self.timed("P1", ctrl.P1.torques)
+        elif model is not None and hasattr(ctrl.P1, "update_model"):  # computed torque
             ctrl.P1.update_model = False
             update, torques = self.timed("model", model.update), self.timed("P1", ctrl.P1.torques)
 
@@ -121,8 +137,8 @@ class _Timing:
 
 def _breakdown(cfg: Config) -> dict[str, float]:
     """µs per step of each part of the real loop, through its timing hook (see
-    :class:`_Timing`). The loop's remainder (support detection, the reference, fall checks,
-    batches to the recorder) is ``other_us`` in the table."""
+    :class:`_Timing`). The loop's remainder (support detection, the nominal reference, fall
+    checks, batches to the recorder) is ``other_us`` in the table."""
     from bipedrl.experiment.run import run
 
     timing = _Timing()
@@ -188,6 +204,24 @@ def cases(engine_list: list[str] | None = None) -> list[tuple[str, str, Config]]
     return out
 
 
+def _prepare(cfg: Config, seconds: float) -> Config:
+    """A case's config as benched: ``seconds`` of standing, or the gait's own length; no
+    progress bar."""
+    cfg.duration = seconds if cfg.gait.kind == "stand" else 0.0
+    cfg.recording.progress = "off"
+    return cfg.validate()
+
+
+def _paired(cfgs: list[Config], repeats: int) -> list[float]:
+    """µs per step of the real loop of each of ``cfgs``, run in turn ``repeats`` times (the
+    runs of one round in the same seconds): each config's minimum."""
+    loops: list[list[float]] = [[] for _ in cfgs]
+    for _ in range(repeats):
+        for out, cfg in zip(loops, cfgs, strict=True):
+            out.append(_loop(cfg)[0])
+    return [min(x) for x in loops]
+
+
 REPEATS = 5
 """Each figure is the minimum over this many repeats: on a shared virtual machine the noise
 (other processes, CPU steal) only ever adds time."""
@@ -200,9 +234,7 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench",
     rows = []
     bares: dict[str, list[float]] = {}
     for engine, name, cfg in cases(engine_list):
-        cfg.duration = seconds if cfg.gait.kind == "stand" else 0.0
-        cfg.recording.progress = "off"
-        cfg.validate()
+        _prepare(cfg, seconds)
         # The bare step is measured next to each loop run, not once at the start: on a
         # shared virtual machine the speed drifts by ±50 % over minutes, and a ratio of two
         # figures taken at different times measures the drift.
@@ -233,10 +265,14 @@ def bench(seconds: float = 2.0, out_dir: Path | str = "runs/bench",
     full = loop.get(("pybullet", RATIO_CASE))
     if full is not None:
         print(f"loop/bare_step ratio: {full['ratio_to_bare']:.2f}")
-    pb, mj = loop.get(("pybullet", SPEEDUP_CASE)), loop.get(("mujoco", SPEEDUP_CASE))
-    if pb is not None and mj is not None:
-        print(f"MuJoCo speed-up, {SPEEDUP_CASE}: "
-              f"{pb['us_per_step'] / mj['us_per_step']:.2f}x")
+    pair = [(e, n, c) for e, n, c in cases(engine_list) if n == SPEEDUP_CASE]
+    if len(pair) == 2:  # both engines: their loops alternated, in the same minutes
+        pb_us, mj_us = _paired([_prepare(c, seconds) for _, _, c in pair], REPEATS)
+        line = (f"MuJoCo speed-up, {SPEEDUP_CASE}: {pb_us / mj_us:.2f}x (PyBullet "
+                f"{pb_us:.1f} us, MuJoCo {mj_us:.1f} us a step, alternating, min of {REPEATS})")
+        print(line)
+        with open(out_dir / "bench.md", "a") as f:
+            f.write(f"\n{line}\n")
     return df
 
 

@@ -103,6 +103,8 @@ class FootholdQRef:
         self._settings_of: QRefConfig | None = None  # the config the record below is of
         self._settings = kernel_settings(cfg, dt, self.omega, self.ankle_h, self._L,
                                          (self._phase.on, self._phase.off, self._phase.debounce))
+        self._settings_array = np.array([self._settings])
+        """(1,) the settings record in an array, as :func:`~.kernel.footholds_step` takes it."""
         self.reset_episode()
 
     @property
@@ -195,8 +197,8 @@ class FootholdQRef:
         self.xi_err, self.zmp0, self.p_d = out.xi_err, out.zmp0, out.p_d
         start = Start(math.exp(-state.t / c.tau_start), self._start[0], self._start[1])
         nominal = Nominal(q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
-        swing_ff = footholds_step(k, kk, st, self._plan, sensed, self._memory(), start,
-                                  nominal, out, self._own_off(), first)
+        swing_ff = footholds_step(k, kk, self._settings_array, self._plan, sensed,
+                                  self._memory(), start, nominal, out, self._own_off(), first)
         return Reference(q0=out.q, dq0=out.qd, ddq0=out.qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
@@ -236,6 +238,7 @@ class FootholdQRef:
             ph = self._phase
             self._settings = kernel_settings(c, self.dt, self.omega, self.ankle_h, self._L,
                                              (ph.on, ph.off, ph.debounce))
+            self._settings_array = np.array([self._settings])  # footholds_step's argument
             self._settings_of = c
         return self._settings
 

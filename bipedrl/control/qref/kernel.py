@@ -2,7 +2,8 @@
 
 The arguments are grouped into named records, read by field name:
 
-* ``st``: the settings (:data:`~bipedrl.control.qref.settings.SETTINGS`);
+* ``st``: the settings (:data:`~bipedrl.control.qref.settings.SETTINGS`; the step takes the
+  (1,) array that holds it);
 * ``plan`` (:class:`Plan`): the nominal gait, sampled every control step;
 * ``sensed`` (:class:`Sensed`): this step's measurements and the model's feet;
 * ``mem`` (:class:`Memory`): q_ref's state, updated in place;
@@ -164,14 +165,17 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
 
 
 @kernel
-def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
+def footholds_step(k, kk, settings, plan, sensed, mem, start, nominal, out, own_off,
                    first):  # pragma: no cover - compiled
     """One step of q_ref (module docstring): the contacts, the footholds, the DCM error and
     p_d, the legs, the ankle CoP loop, q̇_ref and the swing leg's q̈ feed-forward. ``k`` the
-    sample, ``kk`` = min(k, N − 2); ``own_off``: the own CoP loop is off in single support
-    (P2 takes it); ``first``: the first step of an episode (the caller latched the feet and
-    sensed the contacts; the foothold offset and the pelvis error start at their targets, the
-    rates at the nominal). Returns whether the feed-forward acted (else q̈_ref = q̈0)."""
+    sample, ``kk`` = min(k, N − 2); ``settings``: the (1,) array holding the settings record
+    ``st`` (an array is typed by Numba's dispatcher in 0.3 µs, a record in 2 µs); ``own_off``:
+    the own CoP loop is off in single support (P2 takes it); ``first``: the first step of an
+    episode (the caller latched the feet and sensed the contacts; the foothold offset and the
+    pelvis error start at their targets, the rates at the nominal). Returns whether the
+    feed-forward acted (else q̈_ref = q̈0)."""
+    st = settings[0]
     dt, omega = st.dt, st.omega
     if not first:
         sense_contacts(k, plan, sensed, mem, st)
