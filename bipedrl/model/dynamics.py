@@ -45,6 +45,7 @@ from bipedrl.robot.params import RobotParams
 from bipedrl.robot.urdf import foot_sole_offset
 from bipedrl.state import FEET, State
 
+LOCAL = pin.ReferenceFrame.LOCAL
 N_BASE = 6
 """Base velocity coordinates of the free flyer."""
 NV = N_BASE + N_JOINTS  # 24
@@ -92,6 +93,23 @@ def _symmetrize(out, upper):  # pragma: no cover - compiled
         for j in range(i, n):
             out[i, j] = upper[i, j]
             out[j, i] = upper[i, j]
+
+
+@kernel
+def _store_feet(H0, H1, J0, J1, foot_pos, foot_rot, J_local):  # pragma: no cover - compiled
+    """The feet's placements H0, H1 (4, 4, homogeneous, world) into ``foot_pos`` (2, 3) and
+    ``foot_rot`` (2, 3, 3), their LOCAL Jacobians J0, J1 (6, nv) into ``J_local`` (2, 6, nv):
+    copies (six numpy assignments were 2.2 µs a step more than this one call)."""
+    for r in range(3):
+        foot_pos[0, r] = H0[r, 3]
+        foot_pos[1, r] = H1[r, 3]
+        for c in range(3):
+            foot_rot[0, r, c] = H0[r, c]
+            foot_rot[1, r, c] = H1[r, c]
+    for r in range(6):
+        for c in range(J0.shape[1]):
+            J_local[0, r, c] = J0[r, c]
+            J_local[1, r, c] = J1[r, c]
 
 
 class RobotModel:
@@ -166,10 +184,10 @@ class RobotModel:
         q, v = self.configuration(state)
         _symmetrize(self.M, pin.crba(model, data, q, pin.Convention.WORLD))
         self.h[:] = pin.nonLinearEffects(model, data, q, v)
-        for k, (jid, oMi) in enumerate(zip(self.foot_joint_ids, self._foot_oMi, strict=True)):
-            self.J_feet_local[k] = pin.getJointJacobian(model, data, jid, pin.LOCAL)
-            self.foot_pos[k] = oMi.translation
-            self.foot_rot[k] = oMi.rotation
+        (j0, j1), (o0, o1) = self.foot_joint_ids, self._foot_oMi
+        _store_feet(o0.homogeneous, o1.homogeneous, pin.getJointJacobian(model, data, j0, LOCAL),
+                    pin.getJointJacobian(model, data, j1, LOCAL), self.foot_pos, self.foot_rot,
+                    self.J_feet_local)
 
     @property
     def J_feet(self) -> np.ndarray:
