@@ -51,11 +51,8 @@ from bipedrl.balance.support import DebouncedContact
 from bipedrl.control.qref.contacts import pad_sink, sense_contacts
 from bipedrl.control.qref.kernel import (
     Memory,
-    Nominal,
-    Out,
     Plan,
     Sensed,
-    Start,
     foothold_target,
     footholds_step,
 )
@@ -96,6 +93,7 @@ class FootholdQRef:
         self._plan = Plan(gait.foot_pos, gait.left_weight, gait.base_pos, gait.com,
                           gait.zmp_model, self._R_feet, self._R_base, self._swing_nom,
                           gait.sole_forces0, self._F0_sum, self.hips)
+        self._plan_fields = tuple(self._plan)  # as footholds_step takes it
         self.p2_in_mix = False
         """A P2 is in the mix (set by :class:`~bipedrl.control.hybrid.HybridController`): it
         takes the ankle loop in single support (:meth:`absorb_p2`)."""
@@ -185,21 +183,23 @@ class FootholdQRef:
         # a second forward pass)
         m = self.model
         com = pin.centerOfMass(m.model, m.data, pin.KinematicLevel.VELOCITY, False)
-        sensed = Sensed(m.foot_pos, m.foot_rot, state.sole_forces, state.corner_points,
-                        state.base_pos, state.base_quat, com, m.vcom)
+        # the fields of Sensed, Out, Start and Nominal, in order (the step takes tuples)
+        sensed = (m.foot_pos, m.foot_rot, state.sole_forces, state.corner_points,
+                  state.base_pos, state.base_quat, com, m.vcom)
         first = not self._started
         if first:
-            self._begin(state, k, sensed, st)
+            self._begin(state, k, Sensed(*sensed), st)
         assert self._start is not None
         q0 = np.asarray(ref.q0, float)
-        out = Out(q=q0.copy(), qd=np.empty(18), qdd=np.empty(18), xi_err=np.empty(2),
-                  zmp0=np.empty(2), p_d=np.empty(2))
-        self.xi_err, self.zmp0, self.p_d = out.xi_err, out.zmp0, out.p_d
-        start = Start(math.exp(-state.t / c.tau_start), self._start[0], self._start[1])
-        nominal = Nominal(q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
-        swing_ff = footholds_step(k, kk, self._settings_array, self._plan, sensed,
-                                  self._memory(), start, nominal, out, self._own_off(), first)
-        return Reference(q0=out.q, dq0=out.qd, ddq0=out.qdd if swing_ff else ref.ddq0,
+        q, qd, qdd = q0.copy(), np.empty(18), np.empty(18)
+        self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
+        out = (q, qd, qdd, self.xi_err, self.zmp0, self.p_d)
+        start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1])
+        nominal = (q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
+        swing_ff = footholds_step(k, kk, self._settings_array, self._plan_fields, sensed,
+                                  self._memory_fields(), start, nominal, out, self._own_off(),
+                                  first)
+        return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
 
@@ -223,12 +223,17 @@ class FootholdQRef:
         self._started = True
 
     def _memory(self) -> Memory:
-        """q_ref's state arrays as the compiled step reads them (the same arrays)."""
-        return Memory(self._phase.contact, self._phase._count, self.hold_p, self.hold_R,
-                      self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
-                      self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
-                      self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                      self._swing_age)
+        """q_ref's state arrays as the compiled kernels read them (the same arrays)."""
+        return Memory(*self._memory_fields())
+
+    def _memory_fields(self) -> tuple:
+        """The fields of :meth:`_memory`, in order (the tuple :func:`~.kernel.footholds_step`
+        takes)."""
+        return (self._phase.contact, self._phase._count, self.hold_p, self.hold_R,
+                self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
+                self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
+                self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
+                self._swing_age)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced

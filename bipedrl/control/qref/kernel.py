@@ -2,14 +2,15 @@
 
 The arguments are grouped into named records, read by field name:
 
-* ``st``: the settings (:data:`~bipedrl.control.qref.settings.SETTINGS`; the step takes the
-  (1,) array that holds it);
+* ``st``: the settings (:data:`~bipedrl.control.qref.settings.SETTINGS`);
 * ``plan`` (:class:`Plan`): the nominal gait, sampled every control step;
 * ``sensed`` (:class:`Sensed`): this step's measurements and the model's feet;
 * ``mem`` (:class:`Memory`): q_ref's state, updated in place;
 * ``start`` (:class:`Start`): the start pose blended into the pelvis target;
 * ``nominal`` (:class:`Nominal`): q0, q̇0, q̈0 of this step;
 * ``out`` (:class:`Out`): q_ref, q̇_ref, q̈_ref and the DCM error, 0_zmp and p_d, written.
+
+(:func:`footholds_step` takes them in the forms Numba's dispatcher types fastest, see there.)
 
 The numpy form of the same step is ``tests/reference_kernels.NumpyFootholdQRef``; each
 operation here is the numpy step's, in its order, the matrix products ``np.dot`` (the BLAS
@@ -165,17 +166,24 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
 
 
 @kernel
-def footholds_step(k, kk, settings, plan, sensed, mem, start, nominal, out, own_off,
-                   first):  # pragma: no cover - compiled
+def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f, out_f,
+                   own_off, first):  # pragma: no cover - compiled
     """One step of q_ref (module docstring): the contacts, the footholds, the DCM error and
     p_d, the legs, the ankle CoP loop, q̇_ref and the swing leg's q̈ feed-forward. ``k`` the
-    sample, ``kk`` = min(k, N − 2); ``settings``: the (1,) array holding the settings record
-    ``st`` (an array is typed by Numba's dispatcher in 0.3 µs, a record in 2 µs); ``own_off``:
-    the own CoP loop is off in single support (P2 takes it); ``first``: the first step of an
-    episode (the caller latched the feet and sensed the contacts; the foothold offset and the
-    pelvis error start at their targets, the rates at the nominal). Returns whether the
-    feed-forward acted (else q̈_ref = q̈0)."""
+    sample, ``kk`` = min(k, N − 2); ``own_off``: the own CoP loop is off in single support
+    (P2 takes it); ``first``: the first step of an episode (the caller latched the feet and
+    sensed the contacts; the foothold offset and the pelvis error start at their targets, the
+    rates at the nominal). Returns whether the feed-forward acted (else q̈_ref = q̈0).
+
+    The records come in as Numba's dispatcher types them fastest, and are named again here:
+    ``settings`` the (1,) array holding the settings record ``st`` (an array is typed in
+    0.3 µs, a record in 2), the others plain tuples of the fields of :class:`Plan`,
+    :class:`Sensed`, :class:`Memory`, :class:`Start`, :class:`Nominal`, :class:`Out`, in
+    their order (a NamedTuple costs the dispatcher ≈ 0.4 µs and 0.1 µs a field more than a
+    tuple: ≈ 6 µs a step for these 50 fields)."""
     st = settings[0]
+    plan, sensed, mem = Plan(*plan_f), Sensed(*sensed_f), Memory(*mem_f)
+    start, nominal, out = Start(*start_f), Nominal(*nominal_f), Out(*out_f)
     dt, omega = st.dt, st.omega
     if not first:
         sense_contacts(k, plan, sensed, mem, st)
