@@ -143,7 +143,7 @@ class ComputedTorque:
         tau = np.empty(18)  # new each step (the hybrid sum keeps it as P1's part)
         _p1_kernel(m.M, h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q,
                    state.dq, ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv,
-                   P1Out(self._Jtf, tau, self.qdd_cmd, self.a_base))
+                   (self._Jtf, tau, self.qdd_cmd, self.a_base))  # P1Out's fields
         if self.observer_tau > 0.0:  # this step's model, for the residual of the next
             np.copyto(self._M_prev, m.M)
             np.subtract(self._Jtf, m.h, out=self._rhs_prev)
@@ -188,14 +188,15 @@ class P1Out(NamedTuple):
 def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv,
                out):  # pragma: no cover - compiled
     """P1 (18,), q̈_cmd (18,), a_b (6,) of eq. 3 (the numpy form:
-    ``tests/reference_kernels.p1_torques``) into ``out`` (a :class:`P1Out`), with Ĵᵀ F.
+    ``tests/reference_kernels.p1_torques``) into ``out`` (the fields of a :class:`P1Out`, in
+    order; the law passes a plain tuple, which Numba's dispatcher types faster), with Ĵᵀ F.
     (Written into, not returned: each returned array costs ≈ 0.4 µs to box.)
 
     M (24, 24), h (24,) model; JL (2, 6, 24) foot Jacobians (LOCAL), Rf (2, 3, 3) foot
     rotations, W (6, 12) corner forces -> foot wrench; cf (2, 4, 3) measured corner forces,
     world. M_bb a_b = rhs is solved by Cholesky (M_bb is symmetric positive definite).
     """
-    Jtf, tau, qdd, a_b = out.Jtf, out.tau, out.qdd, out.a_b
+    Jtf, tau, qdd, a_b = out
     nj = q.shape[0]
     nb = M.shape[0] - nj
     for i in range(nj):

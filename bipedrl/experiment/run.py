@@ -296,9 +296,9 @@ class BipedAgent:
         finite = _record_step(
             self.rows[k - self.base], tau_sat, s.t, self.ep,
             PHASES.index(self.ref_src.phase_at(k)), SUPPORTS.index(s.support),
-            Measured(s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces,
-                     s.q, s.dq),
-            self.ctrl.signals(), tau, self.lim, Tracked(ref.q0, ref.dq0, ref.zmp0, ref0.q0),
+            (s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces, s.q,
+             s.dq),  # the fields of Measured, then those of Tracked (tuples: see _record_step)
+            self.ctrl.signals(), tau, self.lim, (ref.q0, ref.dq0, ref.zmp0, ref0.q0),
             self.perms[self.side], ref is not ref0)
         if self.qref is not None:
             self.rows[k - self.base, _ZD:_ZD + 2] = self.qref.p_d
@@ -406,13 +406,13 @@ class Tracked(NamedTuple):
 def _record_step(row, tau_sat, t, ep, phase, support, meas, signals, tau, lim, ref, perm,
                  modified):  # pragma: no cover - compiled
     """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as
-    ``tests/reference_kernels.fill_row`` does (with the saturated torques; ``meas`` a
-    :class:`Measured`, ``ref`` a :class:`Tracked`; ``modified``: q0 is a q_ref, its
-    modification q0 − q_nominal is recorded) and return whether every τ and q is finite.
-    (τ_sat is written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
-    base_pos, base_quat, sole_forces = meas.base_pos, meas.base_quat, meas.sole_forces
-    corners, corner_forces, q, dq = meas.corners, meas.corner_forces, meas.q, meas.dq
-    q0, dq0, zmp0, q_nominal = ref.q0, ref.dq0, ref.zmp0, ref.q_nominal
+    ``tests/reference_kernels.fill_row`` does (with the saturated torques; ``meas`` the fields
+    of a :class:`Measured`, ``ref`` those of a :class:`Tracked`, in order: the loop passes
+    plain tuples, which Numba's dispatcher types faster than NamedTuples; ``modified``: q0 is a
+    q_ref, its modification q0 − q_nominal is recorded) and return whether every τ and q is
+    finite. (τ_sat is written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
+    base_pos, base_quat, sole_forces, corners, corner_forces, q, dq = meas
+    q0, dq0, zmp0, q_nominal = ref
     n = tau.shape[0]
     nsat = 0
     finite = True
