@@ -24,8 +24,8 @@ last line gives the MuJoCo speed-up of :data:`SPEEDUP_CASE` (PyBullet µs / MuJo
 measured apart from the table: the two engines' loops alternate, :data:`REPEATS` pairs, each
 engine's minimum (:func:`_paired`). The table's rows of the two engines are minutes apart, and
 on a shared machine whose speed drifts over minutes their ratio measured the drift (issue 29:
-1.14× from the rows on a quiet machine, 2.01× under load, where loops alternating in the same
-minutes gave 1.44–1.64× by the wall clock and 1.54–1.64× by the loop thread's CPU time).
+the same code gave 1.14× from the rows on a quiet machine, 2.01× and 2.85× under load, where
+loops alternating in the same minutes gave 1.52× by the wall clock, 1.57× by CPU time).
 """
 
 from __future__ import annotations
