@@ -375,6 +375,14 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     # liftoff_swing; the own CoP loop beside P2
     ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.liftoff_swing=50",
      "controller.stabilizer.cop_with_p2=true"),
+    # the latch handover at the late landing of the 2 cm pit
+    ("experiment=flat_halfstep", "terrain.height_step.step=1",
+     "terrain.height_step.height=-0.02", "duration=1.0", "gait.halfstep_ds_tail=0.15",
+     "controller.stabilizer.latch_handover=0.03"),
+    ("experiment=flat_halfstep", "terrain.height_step.step=1",
+     "terrain.height_step.height=-0.02", "duration=1.0", "gait.halfstep_ds_tail=0.15",
+     "controller.stabilizer.latch_handover=0.03", "controller.stabilizer.latch_measured=true",
+     "controller.stabilizer.reland_support=true", "controller.stabilizer.early_foothold=true"),
     # phases by contact (the gait clock), through the landing of the 2 cm pit
     ("experiment=flat_halfstep", "terrain.height_step.height=-0.02", "duration=1.0",
      "gait.halfstep_ds_tail=0.15", "controller.stabilizer.clock.on=true"),
@@ -471,3 +479,73 @@ def test_a_foot_in_its_nominal_swing_lifts_off_below_liftoff_swing(tmp_path, lif
         qr.reference(s, b.reference.at(k))
     assert qr.contact[1 - i]
     assert qr.contact[i] == (liftoff == 0.0)
+
+
+def _late_landing(tmp_path, *over: str) -> tuple[np.ndarray, int, float]:
+    """A synthetic late landing on the flat walk's footholds q_ref (tracking): the first swing
+    (right foot) frozen in late swing at 4.38 s and the plan advanced by hand past its end
+    (4.40 s), so the foot descends late; at the end of the swing the measured body drops 5 mm
+    and moves 9 mm back (the pit of the 4th step: the body off its pelvis target), and 40 ms
+    later the right sole feels the load of the left (the foot lands, off its plan by more
+    than ``latch_tolerance``). Returns (the q_ref of each step (n, 18), the step at which the
+    foot was latched, the largest step of the right leg's q_ref between two steps before)."""
+    import dataclasses
+
+    from bipedrl.robot.joints import LEG_SLICES as LEGS
+
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true", *over)
+    qr = b.controller.qref
+    k0 = 4380
+    states = {}
+
+    def each(k, s, ctrl):
+        if k == k0:
+            states["s"] = s
+
+    _loop(cfg, b, k0 + 1, each)
+    s = states["s"]
+    assert qr.contact.tolist() == [True, False]
+    F = np.array(s.sole_forces, float)
+    F[1] = 0.0
+    q, latched = [], -1
+    for n, k in enumerate(range(k0, k0 + 260)):
+        base = np.asarray(s.base_pos, float)
+        if k > 4400:  # the body off its target from the end of the swing on
+            base = base + [-0.009, 0.0, -0.005]
+        if k >= 4440:
+            F[1] = F[0]
+        st = dataclasses.replace(s, t=k * cfg.dt, base_pos=base, sole_forces=F.copy())
+        qr.model.update(st)
+        q.append(np.asarray(qr.reference(st, b.reference.at(k)).q0, float).copy())
+        if latched < 0 and qr.contact[1]:
+            latched = n
+    q_arr = np.array(q)
+    assert latched > 0
+    steps = np.abs(np.diff(q_arr[:latched, LEGS[1]], axis=0)).max()
+    return q_arr, latched, float(steps)
+
+
+def test_the_legs_references_are_continuous_across_a_late_latch(tmp_path) -> None:
+    """``latch_handover``: at a late landing the latched leg's q_ref steps no more than twice
+    its largest step in the late descent before, and then goes over to the held leg's
+    references (within 1 % of that step after 5 time constants); without it the leg's
+    references jump by the body's offset from its pelvis target at the latch (in the pit: a
+    1.9 kN strike)."""
+    from bipedrl.robot.joints import LEG_SLICES as LEGS
+
+    runs = {}
+    for tau in (0.0, 0.03):
+        runs[tau] = _late_landing(tmp_path / str(tau),
+                                  f"controller.stabilizer.latch_handover={tau}")
+    (q_off, n_off, _), (q_on, n_on, before) = runs[0.0], runs[0.03]
+    assert n_on == n_off
+    n, leg = n_on, LEGS[1]
+    jump_off = float(np.abs(q_off[n, leg] - q_off[n - 1, leg]).max())
+    jump_on = float(np.abs(q_on[n, leg] - q_on[n - 1, leg]).max())
+    assert jump_off > 5e-3  # rad: the step of the held leg's references without it
+    assert jump_on <= 2.0 * before + 1e-9 and jump_on < 0.2 * jump_off
+    after = n + int(round(5 * 0.03 / 1e-3))
+    assert after < len(q_on)
+    assert np.abs(q_on[after, leg] - q_off[after, leg]).max() < 0.01 * jump_off
+    assert np.abs(q_on[after, leg] - q_off[after, leg]).max() > 0.0  # still decaying

@@ -41,6 +41,8 @@ class Plan(NamedTuple):
     F0: np.ndarray  # (N, 2, 4) nominal sole sensor forces, N
     F0_sum: np.ndarray  # (N, 2) nominal load of each foot, N
     hips: np.ndarray  # (2, 3) hip offsets in the pelvis frame, m
+    foot_held: np.ndarray  # (N, 2, 3) the planned sole of a held foot (``early_foothold``), m
+    swing_left: np.ndarray  # (N,) samples left in the nominal swing (0 outside swings)
 
 
 class Sensed(NamedTuple):
@@ -54,6 +56,7 @@ class Sensed(NamedTuple):
     base_quat: np.ndarray  # (4,) pelvis orientation (x, y, z, w)
     com: np.ndarray  # (3,) COM, m
     vcom: np.ndarray  # (3,) COM velocity, m/s
+    q: np.ndarray  # (18,) joint angles, URDF order, rad
 
 
 class Memory(NamedTuple):
@@ -79,6 +82,9 @@ class Memory(NamedTuple):
     qd_mod_prev: np.ndarray  # (18,) that of the previous step
     qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
+    hand: np.ndarray  # (2, 6) the latch handover: offsets of each leg's q_ref, rad
+    was_contact: np.ndarray  # (2,) the contacts of the step before
+    off_plan: np.ndarray  # (2,) the foot's last latch was off its plan (late or early)
 
 
 class Start(NamedTuple):
@@ -119,6 +125,33 @@ def qdd_filter(qd_mod, qd_mod_prev, qdd_mod, beta, dt, first):  # pragma: no cov
 
 
 @kernel
+def latch_handover(q, q0, q_meas, mem, st, first):  # pragma: no cover - compiled
+    """``latch_handover``, in place on q (18,): the leg of a foot latched off its plan this
+    step (``mem.off_plan``) keeps the previous step's q_ref − q0 (``mem.mod_prev``; with
+    ``latch_measured`` its measured angles ``q_meas``); the step to the held leg's references
+    is kept in ``mem.hand`` (2, 6) and decays by ``st.hand_a`` per step while the foot is
+    held (0 in the air, and after a latch on its plan)."""
+    contact, was_contact, hand, mod_prev = mem.contact, mem.was_contact, mem.hand, mem.mod_prev
+    for i in range(2):
+        if not contact[i] or (not was_contact[i] and (first or not mem.off_plan[i])):
+            for r in range(6):
+                hand[i, r] = 0.0
+        elif not was_contact[i]:  # latched this step, off its plan
+            for r in range(6):
+                j = 6 * i + r
+                if st.latch_measured:
+                    hand[i, r] = q_meas[j] - q[j]
+                else:
+                    hand[i, r] = mod_prev[j] - (q[j] - q0[j])
+        else:
+            for r in range(6):
+                hand[i, r] *= st.hand_a
+        for r in range(6):
+            q[6 * i + r] += hand[i, r]
+        was_contact[i] = contact[i]
+
+
+@kernel
 def pelvis_target(k, st, plan, mem, start, target):  # pragma: no cover - compiled
     """The foothold offset low-passed toward ``target`` (3,) and the pelvis target (p (3,),
     R (3, 3)): the nominal at the footholds, the start pose blended in."""
@@ -150,7 +183,7 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
         w[0], w[1] = 1.0, 0.0
     else:
         w[0], w[1] = 0.0, 1.0
-    target = np.dot(w, hold_p - plan.foot_pos[k])
+    target = np.dot(w, hold_p - plan.foot_held[k])
     x0 = plan.base_pos[k, 0] + target[0]
     x1 = plan.base_pos[k, 1] + target[1]
     z = 0.0
@@ -227,8 +260,10 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
     q[10] += ankle[1, 0]
     q[5] += ankle[0, 1]
     q[11] += ankle[1, 1]
-    beta = dt / (st.qd_filter + dt)
     q0, qd, qd_mod, mod_prev = nominal.q0, out.qd, mem.qd_mod, mem.mod_prev
+    if st.hand_on:
+        latch_handover(q, q0, sensed.q, mem, st, first)
+    beta = dt / (st.qd_filter + dt)
     for r in range(18):
         mod = q[r] - q0[r]
         if not first:
@@ -254,4 +289,4 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
 
 
 __all__ = ["Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "footholds_step",
-           "qdd_filter"]
+           "latch_handover", "qdd_filter"]
