@@ -326,13 +326,10 @@ class NumpyFootholdQRef(FootholdQRef):
                 f = 0.0  # in its nominal swing: it lifts off below liftoff_swing
             if self._phase.update_foot(i, f) and self.contact[i]:
                 self._latch(i, state, p, R)
-                # off its plan: late by more than latch_tolerance, or early (in its swing)
+                # late by more than latch_tolerance (its late descent longer)
                 c = self.cfg
-                late = bool(self._late_on[i]) and \
+                self._off_plan[i] = bool(self._late_on[i]) and \
                     self.descent[i] > c.descent_speed * c.latch_tolerance
-                early = self._swing_nom[k] == i and \
-                    self._plan.swing_left[k] > int(round(c.latch_tolerance / self.dt))
-                self._off_plan[i] = late or early
                 self._late_on[i] = False
                 self._swung[i] = False
 
@@ -349,11 +346,7 @@ class NumpyFootholdQRef(FootholdQRef):
         falling) that has lost its contact since it landed is sent back down: marked as past
         its swing, so this step's target is a descent along the ground normal until it lands
         (and is latched there)."""
-        sw = int(self._swing_nom[k])
-        if sw != -1:
-            if self.cfg.reland_support:  # the plan's support foot (the other one swings)
-                support = np.arange(2) == 1 - sw
-                self._swung |= support & ~self._swung & ~self.contact
+        if self._swing_nom[k] != -1:
             return
         F0, F0_prev = self._F0_sum[k], self._F0_sum[max(k - 1, 0)]
         loads = (F0 > self.cfg.reland_load) & (F0 >= F0_prev) & ~self._swung
@@ -424,7 +417,7 @@ class NumpyFootholdQRef(FootholdQRef):
         also takes the start pose); :meth:`_step_compiled` is the same step compiled."""
         c, g, dt = self.cfg, self.gait, self.dt
         assert self.hold_p is not None
-        fp = self._foot_held[k]  # (2, 3) nominal soles of held feet (flat ground)
+        fp = g.foot_pos[k]  # (2, 3) nominal soles (flat ground)
         # the nominal motion follows the held feet (by the nominal share of the load)
         if self.contact.all():
             wl = float(g.left_weight[k])
@@ -489,7 +482,7 @@ class NumpyFootholdQRef(FootholdQRef):
         q[list(ANKLE_PITCH)] += self.ankle[:, 0]
         q[list(ANKLE_ROLL)] += self.ankle[:, 1]
         if c.latch_handover > 0.0:
-            self._latch_handover(q, np.asarray(ref.q0, float), np.asarray(state.q, float), first)
+            self._latch_handover(q, np.asarray(ref.q0, float), first)
         # q̇_ref = q̇0 + d/dt (q_ref − q0), low-passed with qd_filter (2 ms: with 10 ms the lag
         # let the plan's joint rates through at the end of a swing); q̈_ref = q̈0
         mod = q - ref.q0
@@ -504,10 +497,9 @@ class NumpyFootholdQRef(FootholdQRef):
                          sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
 
-    def _latch_handover(self, q: np.ndarray, q0: np.ndarray, q_meas: np.ndarray,
-                        first: bool) -> None:
-        """``latch_handover``: the leg of a foot latched off its plan this step keeps the last
-        step's q_ref − q0; the step to the held leg's references decays while it is held."""
+    def _latch_handover(self, q: np.ndarray, q0: np.ndarray, first: bool) -> None:
+        """``latch_handover``: the leg of a foot latched late this step keeps the last step's
+        q_ref − q0; the step to the held leg's references decays while it is held."""
         a = math.exp(-self.dt / self.cfg.latch_handover)
         for i in (0, 1):
             sl = LEG_SLICES[i]
@@ -516,10 +508,7 @@ class NumpyFootholdQRef(FootholdQRef):
                 self._hand[i] = 0.0
             elif latched:
                 assert self._mod_prev is not None
-                if self.cfg.latch_measured:
-                    self._hand[i] = q_meas[sl] - q[sl]
-                else:
-                    self._hand[i] = self._mod_prev[sl] - (q[sl] - q0[sl])
+                self._hand[i] = self._mod_prev[sl] - (q[sl] - q0[sl])
             else:
                 self._hand[i] *= a
             q[sl] += self._hand[i]

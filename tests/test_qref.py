@@ -379,10 +379,6 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     ("experiment=flat_halfstep", "terrain.height_step.step=1",
      "terrain.height_step.height=-0.02", "duration=1.0", "gait.halfstep_ds_tail=0.15",
      "controller.stabilizer.latch_handover=0.03"),
-    ("experiment=flat_halfstep", "terrain.height_step.step=1",
-     "terrain.height_step.height=-0.02", "duration=1.0", "gait.halfstep_ds_tail=0.15",
-     "controller.stabilizer.latch_handover=0.03", "controller.stabilizer.latch_measured=true",
-     "controller.stabilizer.reland_support=true", "controller.stabilizer.early_foothold=true"),
     # phases by contact (the gait clock), through the landing of the 2 cm pit
     ("experiment=flat_halfstep", "terrain.height_step.height=-0.02", "duration=1.0",
      "gait.halfstep_ds_tail=0.15", "controller.stabilizer.clock.on=true"),

@@ -25,18 +25,13 @@ def pad_sink(F, k, t):  # pragma: no cover - compiled
 
 
 @kernel
-def plan_loads_foot(k, i, plan, swung, load, support):  # pragma: no cover - compiled
+def plan_loads_foot(k, i, plan, swung, load):  # pragma: no cover - compiled
     """Foot i is one the plan loads at sample k: in its double support, with a nominal load
     above ``load`` N (> 0; 0 = the rule is off: False), not falling (not unloading for a
-    lift-off), and landed since its last swing; with ``support`` (``reland_support``) also the
-    plan's support foot in single support (the other foot in its nominal swing)."""
+    lift-off), and landed since its last swing."""
     F0_sum = plan.F0_sum
-    if load <= 0.0 or swung[i]:
-        return False
-    if support and plan.swing_nom[k] == 1 - i:
-        return True
-    return (plan.swing_nom[k] == -1 and F0_sum[k, i] > load
-            and F0_sum[k, i] >= F0_sum[max(k - 1, 0), i])
+    return (load > 0.0 and plan.swing_nom[k] == -1 and F0_sum[k, i] > load
+            and F0_sum[k, i] >= F0_sum[max(k - 1, 0), i] and not swung[i])
 
 
 @kernel
@@ -74,13 +69,12 @@ def sense_contacts(k, plan, sensed, mem, st):  # pragma: no cover - compiled
                 for c in range(3):
                     hold_R[i, r, c] = hold_R[o, r, c] if contact[o] else foot_rot[i, r, c]
             mem.hold_delta[i] = pad_sink(F[i], st.pad_k, st.pad_thickness)
-            # off its plan: late by more than the tolerance, or early (in its swing)
-            mem.off_plan[i] = (mem.late_on[i] and mem.descent[i] > st.late_tol) or \
-                (swing_nom[k] == i and plan.swing_left[k] > st.early_tol)
+            # late by more than latch_tolerance (its late descent longer)
+            mem.off_plan[i] = mem.late_on[i] and mem.descent[i] > st.late_tol
             mem.late_on[i] = False
             swung[i] = False
     for i in range(2):  # reland_load: sent back down
-        if not contact[i] and plan_loads_foot(k, i, plan, swung, reland, st.reland_support):
+        if not contact[i] and plan_loads_foot(k, i, plan, swung, reland):
             swung[i] = True
 
 

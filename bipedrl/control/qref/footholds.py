@@ -68,39 +68,6 @@ from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.state import Reference, State
 
 
-def held_places(foot_pos: np.ndarray, swing_nom: np.ndarray) -> np.ndarray:
-    """(N, 2, 3) where the plan has each foot when it is held (``early_foothold``): its
-    planned sole ``foot_pos`` (N, 2, 3), m, except in the second half of its nominal swing
-    (``swing_nom`` (N,): 0 left, 1 right, −1 none), where a foot that is held landed early:
-    there it is the swing's landing place (the swing's last sample)."""
-    out = foot_pos.copy()
-    n = swing_nom.shape[0]
-    k = 0
-    while k < n:
-        i = int(swing_nom[k])
-        if i < 0:
-            k += 1
-            continue
-        end = k
-        while end + 1 < n and swing_nom[end + 1] == i:
-            end += 1
-        mid = (k + end + 1) // 2
-        out[mid:end + 1, i] = foot_pos[end, i]
-        k = end + 1
-    return out
-
-
-def swing_left(swing_nom: np.ndarray) -> np.ndarray:
-    """(N,) samples from each sample to the last of its nominal swing (0 outside swings;
-    ``swing_nom`` (N,): 0 left, 1 right, −1 none)."""
-    n = swing_nom.shape[0]
-    out = np.zeros(n, dtype=np.int64)
-    for k in range(n - 2, -1, -1):
-        if swing_nom[k] >= 0 and swing_nom[k + 1] == swing_nom[k]:
-            out[k] = out[k + 1] + 1
-    return out
-
-
 class FootholdQRef:
     """q_ref each control step (module docstring). Call :meth:`reference` after
     ``model.update(state)`` of this step."""
@@ -127,12 +94,9 @@ class FootholdQRef:
         # the nominal load of each foot, per sample (N, 2), N (numpy's sum of each sole's four
         # sensors: the same sums as gait.sole_forces0[k].sum(axis=1), taken once)
         self._F0_sum = np.asarray(gait.sole_forces0, float).sum(axis=2)
-        fp = np.asarray(gait.foot_pos, float)
-        self._foot_held = held_places(fp, self._swing_nom) if cfg.early_foothold else fp
         self._plan = Plan(gait.foot_pos, gait.left_weight, gait.base_pos, gait.com,
                           gait.zmp_model, self._R_feet, self._R_base, self._swing_nom,
-                          gait.sole_forces0, self._F0_sum, self.hips, self._foot_held,
-                          swing_left(self._swing_nom))
+                          gait.sole_forces0, self._F0_sum, self.hips)
         self.p2_in_mix = False
         """A P2 is in the mix (set by :class:`~bipedrl.control.hybrid.HybridController`): it
         takes the ankle loop in single support (:meth:`absorb_p2`)."""
@@ -183,7 +147,7 @@ class FootholdQRef:
         self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
         self._hand = np.zeros((2, 6))  # the latch handover's offsets of the legs, rad
         self._was_contact = np.zeros(2, dtype=np.bool_)  # the contacts of the step before
-        self._off_plan = np.zeros(2, dtype=np.bool_)  # the last latch was off the plan
+        self._off_plan = np.zeros(2, dtype=np.bool_)  # the last latch was late
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -240,7 +204,7 @@ class FootholdQRef:
         m = self.model
         com = pin.centerOfMass(m.model, m.data, pin.KinematicLevel.VELOCITY, False)
         sensed = Sensed(m.foot_pos, m.foot_rot, state.sole_forces, state.corner_points,
-                        state.base_pos, state.base_quat, com, m.vcom, np.asarray(state.q, float))
+                        state.base_pos, state.base_quat, com, m.vcom)
         first = not self._started
         if first:
             self._begin(state, k, sensed, st)
@@ -300,4 +264,4 @@ class FootholdQRef:
         return self.p2_in_mix and not self.cfg.cop_with_p2
 
 
-__all__ = ["FootholdQRef", "held_places", "swing_left"]
+__all__ = ["FootholdQRef"]

@@ -41,8 +41,6 @@ class Plan(NamedTuple):
     F0: np.ndarray  # (N, 2, 4) nominal sole sensor forces, N
     F0_sum: np.ndarray  # (N, 2) nominal load of each foot, N
     hips: np.ndarray  # (2, 3) hip offsets in the pelvis frame, m
-    foot_held: np.ndarray  # (N, 2, 3) the planned sole of a held foot (``early_foothold``), m
-    swing_left: np.ndarray  # (N,) samples left in the nominal swing (0 outside swings)
 
 
 class Sensed(NamedTuple):
@@ -56,7 +54,6 @@ class Sensed(NamedTuple):
     base_quat: np.ndarray  # (4,) pelvis orientation (x, y, z, w)
     com: np.ndarray  # (3,) COM, m
     vcom: np.ndarray  # (3,) COM velocity, m/s
-    q: np.ndarray  # (18,) joint angles, URDF order, rad
 
 
 class Memory(NamedTuple):
@@ -84,7 +81,7 @@ class Memory(NamedTuple):
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
     hand: np.ndarray  # (2, 6) the latch handover: offsets of each leg's q_ref, rad
     was_contact: np.ndarray  # (2,) the contacts of the step before
-    off_plan: np.ndarray  # (2,) the foot's last latch was off its plan (late or early)
+    off_plan: np.ndarray  # (2,) the foot's last latch was late (beyond latch_tolerance)
 
 
 class Start(NamedTuple):
@@ -125,24 +122,20 @@ def qdd_filter(qd_mod, qd_mod_prev, qdd_mod, beta, dt, first):  # pragma: no cov
 
 
 @kernel
-def latch_handover(q, q0, q_meas, mem, st, first):  # pragma: no cover - compiled
-    """``latch_handover``, in place on q (18,): the leg of a foot latched off its plan this
-    step (``mem.off_plan``) keeps the previous step's q_ref − q0 (``mem.mod_prev``; with
-    ``latch_measured`` its measured angles ``q_meas``); the step to the held leg's references
-    is kept in ``mem.hand`` (2, 6) and decays by ``st.hand_a`` per step while the foot is
-    held (0 in the air, and after a latch on its plan)."""
+def latch_handover(q, q0, mem, st, first):  # pragma: no cover - compiled
+    """``latch_handover``, in place on q (18,): the leg of a foot latched late this step
+    (``mem.off_plan``) keeps the previous step's q_ref − q0 (``mem.mod_prev``); the step to
+    the held leg's references is kept in ``mem.hand`` (2, 6) and decays by ``st.hand_a`` per
+    step while the foot is held (0 in the air, and after a latch on its plan)."""
     contact, was_contact, hand, mod_prev = mem.contact, mem.was_contact, mem.hand, mem.mod_prev
     for i in range(2):
         if not contact[i] or (not was_contact[i] and (first or not mem.off_plan[i])):
             for r in range(6):
                 hand[i, r] = 0.0
-        elif not was_contact[i]:  # latched this step, off its plan
+        elif not was_contact[i]:  # latched this step, late
             for r in range(6):
                 j = 6 * i + r
-                if st.latch_measured:
-                    hand[i, r] = q_meas[j] - q[j]
-                else:
-                    hand[i, r] = mod_prev[j] - (q[j] - q0[j])
+                hand[i, r] = mod_prev[j] - (q[j] - q0[j])
         else:
             for r in range(6):
                 hand[i, r] *= st.hand_a
@@ -183,7 +176,7 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
         w[0], w[1] = 1.0, 0.0
     else:
         w[0], w[1] = 0.0, 1.0
-    target = np.dot(w, hold_p - plan.foot_held[k])
+    target = np.dot(w, hold_p - plan.foot_pos[k])
     x0 = plan.base_pos[k, 0] + target[0]
     x1 = plan.base_pos[k, 1] + target[1]
     z = 0.0
@@ -262,7 +255,7 @@ def footholds_step(k, kk, st, plan, sensed, mem, start, nominal, out, own_off,
     q[11] += ankle[1, 1]
     q0, qd, qd_mod, mod_prev = nominal.q0, out.qd, mem.qd_mod, mem.mod_prev
     if st.hand_on:
-        latch_handover(q, q0, sensed.q, mem, st, first)
+        latch_handover(q, q0, mem, st, first)
     beta = dt / (st.qd_filter + dt)
     for r in range(18):
         mod = q[r] - q0[r]

@@ -91,18 +91,6 @@ class QRefConfig:
     10 N·s at mid-step, the 5 and 10 kg payloads). Measured with 100 N (hybrid 10-step walks):
     those walks stand; the slope sweep keeps 86 of 105 (the same 19 walks fall), the flat walk
     is unchanged to the bit."""
-    reland_support: bool = False
-    """``reland_load`` also for the plan's support foot in single support: one that lost its
-    contact while the other foot swings descends until it lands again. On the 2 cm block
-    under the flat walk's 4th step the early strike of the swing foot lifted the support foot
-    136 ms before its planned double support, and (aimed like a swing foot, relative to where
-    the plan has the other foot in mid-swing) it stayed in the air for 800 ms while the robot
-    stood on the heel of the early foot."""
-    early_foothold: bool = False
-    """A foot held in the second half of its nominal swing (it landed early) shifts the nominal
-    motion by its offset from the swing's landing place, not from where the plan has it in
-    mid-swing (there the shift ran 63 mm back within 0.1 s as the planned foot moved on, on the
-    2 cm block under the flat walk's 4th step)."""
     liftoff_swing: float = 0.0
     """A foot in sensed contact whose nominal swing has begun lifts off (debounced) once its
     normal force is below this, N (0 = off: ``liftoff_force`` alone). A trailing foot that kept
@@ -112,19 +100,25 @@ class QRefConfig:
     the 10 kg payload walk stands on 1 of 3 seeds (3 of 3 without); on in the learning
     experiments (``slope_learn``, ``slope_walk_learn``)."""
     latch_handover: float = 0.0
-    """A foot latched at its touch-down takes over its leg's references smoothly: the step of
-    the leg's q_ref − q0 at the latch (the swing leg hangs from the pelvis model of the swing,
-    the held one from the pelvis target) is added back and decays with this time constant, s
-    (0 = off: the held leg's references jump at the latch). In the 2 cm pit under the flat
-    walk's 4th step the body was 9 mm behind and 3 mm below its pelvis target when the late
-    foot landed, and the held leg's command jumped by that much toward the ground: a 1.9 kN
-    strike that lifted the support foot."""
+    """A foot latched late (``latch_tolerance``) takes over its leg's references smoothly: the
+    step of the leg's q_ref − q0 at the latch (the swing leg hangs from the pelvis model of the
+    swing, ``swing_pelvis_tau``, frozen in the late descent; the held one from the pelvis
+    target) is added back and decays with this time constant, s (0 = off: the held leg's
+    references jump at the latch). In the 2 cm pit under the flat walk's 4th step the body was
+    9 mm behind and 3 mm below its pelvis target when the late foot landed (160 ms late) and
+    the held leg's command stepped 4.6 mm into the ground (24–27 mrad of knee and ankle pitch):
+    a 1.9 kN strike. Measured with 0.03 (``hybrid``, seeds 0–2): that strike 1.87–1.92 →
+    0.87–0.91 kN and the pit walk falls 0.5 s later (7.86 / 7.94 / 7.76 s against 7.36 /
+    7.31 / 7.21 s), but it still falls: the foot lands after the plan's 150 ms double support,
+    when the plan already lifts the other foot, the weight transfer skipped. The 2 cm block
+    (an early landing: left as it is) falls earlier with it on all three seeds (7.47 / 7.67 /
+    7.54 s against 7.84 / 7.79 / 7.71 s: later landings of that walk, lost by then, are late).
+    ``flat_walk`` and ``slope_walk`` are unchanged to the bit (no landing there is late by
+    more than the tolerance). Off, therefore."""
     latch_tolerance: float = 0.02
-    """A latch is off its plan (``latch_handover`` acts) when the foot landed more than this
-    late (its late descent longer) or early (before the end of its nominal swing), s."""
-    latch_measured: bool = False
-    """With ``latch_handover``: the latched leg starts from its measured angles instead of the
-    swing leg's references (no position error of P1 at the latch)."""
+    """``latch_handover`` acts on a foot that landed more than this late (its late descent
+    longer than ``descent_speed`` · this), s; a latch on its plan, or an early one, is left as
+    it is."""
     cop_with_p2: bool = False
     """Keep the own CoP loop in single support beside an absorbed P2 (P2 then adds to it)."""
     p2_damping: list[float] = field(default_factory=lambda: [190.0, 48.0])
@@ -186,7 +180,6 @@ SETTINGS = np.dtype([
     ("debounce", np.int64),  # control steps
     ("liftoff_swing", np.float64),
     ("reland_load", np.float64),
-    ("reland_support", np.bool_),
     ("qdd_beta", np.float64),  # dt / (swing_qdd_filter + dt)
     ("qdd_settle", np.int64),  # swing_qdd_settle in control steps
     ("k_dcm_single", np.float64),
@@ -197,9 +190,7 @@ SETTINGS = np.dtype([
     ("swing_qdd", np.bool_),
     ("hand_a", np.float64),  # exp(−dt / latch_handover): the handover's decay per step
     ("hand_on", np.bool_),  # latch_handover > 0
-    ("latch_measured", np.bool_),
     ("late_tol", np.float64),  # descent_speed · latch_tolerance, m
-    ("early_tol", np.int64),  # latch_tolerance in control steps
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -220,15 +211,13 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["b_sole"] = dt / c.tau_sole
     r["on"], r["off"], r["debounce"] = contact
     r["liftoff_swing"], r["reland_load"] = c.liftoff_swing, c.reland_load
-    r["reland_support"] = c.reland_support
     r["qdd_beta"] = dt / (c.swing_qdd_filter + dt)
     r["qdd_settle"] = int(round(c.swing_qdd_settle / dt))
     r["k_dcm_single"], r["k_dcm_double"] = c.k_dcm_single, c.k_dcm_double
     r["k_cop_x"], r["k_cop_y"] = c.k_cop
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
-    r["hand_on"], r["latch_measured"] = c.latch_handover > 0.0, c.latch_measured
+    r["hand_on"] = c.latch_handover > 0.0
     r["late_tol"] = c.descent_speed * c.latch_tolerance
-    r["early_tol"] = int(round(c.latch_tolerance / dt))
     r["hand_a"] = math.exp(-dt / c.latch_handover) if c.latch_handover > 0.0 else 0.0
     return r
 
