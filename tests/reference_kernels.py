@@ -324,7 +324,11 @@ class NumpyFootholdQRef(FootholdQRef):
             f = fz[i]
             if lo > 0.0 and self.contact[i] and self._swing_nom[k] == i and f < lo:
                 f = 0.0  # in its nominal swing: it lifts off below liftoff_swing
-            if self._phase.update_foot(i, f) and self.contact[i]:
+            if not self._phase.update_foot(i, f):
+                continue
+            if not self.contact[i]:  # lifted off: its swing starts from its own level
+                self._lift_new[i] = True
+            else:
                 self._latch(i, state, p, R)
                 # late by more than latch_tolerance (its late descent longer)
                 c = self.cfg
@@ -526,8 +530,16 @@ class NumpyFootholdQRef(FootholdQRef):
         ground = self.sole_f[j] + self._deflection(state.sole_forces[j]) * Rg[:, 2]
         p = ground + Rg @ rel
         R = Rg @ R_rel
+        if self._lift_new[i]:  # lifted off: its level above the path, along the support normal
+            self._lift_new[i] = False
+            d = 0.0  # (in the compiled step's order)
+            for r in range(3):
+                d += float(Rg[r, 2]) * (float(self.hold_p[i, r]) - float(p[r]))
+            on = c.lift_level > 0.0 and abs(d) > c.lift_level and self._swing_nom[k] == i
+            self._lift_d[i] = d if on else 0.0
         if self._swing_nom[k] == i:
             self._swung[i] = True
+            p = p + (self._lift_d[i] * self._plan.swing_rest[k]) * Rg[:, 2]
         elif self._swung[i]:  # its nominal swing is over: descend until it lands
             if not self._late_on[i]:
                 self._late_on[i] = True

@@ -379,6 +379,11 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     ("experiment=flat_halfstep", "terrain.height_step.step=1",
      "terrain.height_step.height=-0.02", "duration=1.0", "gait.halfstep_ds_tail=0.15",
      "controller.stabilizer.latch_handover=0.03"),
+    # the latch handover and the lift-off from another level, through the 10-step walk's pit
+    # (to the left foot's lift-off from the plane beside the right one in the pit, 4.55 s)
+    ("experiment=flat_walk", "terrain.height_step.step=1", "terrain.height_step.height=-0.02",
+     "duration=4.8", "controller.stabilizer.latch_handover=0.03",
+     "controller.stabilizer.lift_level=0.005"),
     # phases by contact (the gait clock), through the landing of the 2 cm pit
     ("experiment=flat_halfstep", "terrain.height_step.height=-0.02", "duration=1.0",
      "gait.halfstep_ds_tail=0.15", "controller.stabilizer.clock.on=true"),
@@ -404,7 +409,7 @@ def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -
         _loop(cfg, b, int(round(cfg.duration / cfg.dt)), each)
         refs[compiled] = rows
     a, c = np.array(refs[False]), np.array(refs[True])
-    assert a.shape == c.shape and len(a) == 1000
+    assert a.shape == c.shape and len(a) == int(round(cfg.duration / cfg.dt))
     assert np.array_equal(a, c)  # bit for bit, not approximately
     assert np.abs(a[:, :18] - a[0, :18]).max() > 0.05  # the references moved (a step was taken)
 
@@ -545,3 +550,57 @@ def test_the_legs_references_are_continuous_across_a_late_latch(tmp_path) -> Non
     assert after < len(q_on)
     assert np.abs(q_on[after, leg] - q_off[after, leg]).max() < 0.01 * jump_off
     assert np.abs(q_on[after, leg] - q_off[after, leg]).max() > 0.0  # still decaying
+
+
+def _lift_from_above(tmp_path, lift_level: float) -> tuple[np.ndarray, int]:
+    """The flat walk's footholds q_ref (tracking) from 3.795 s, the right foot held 2 cm above
+    the plane (as on a block; the left, the support of the first swing, on the plane), its
+    sensors unloaded from the nominal lift-off (3.8 s) on: (the right leg's q_ref per step
+    through the swing to its last sample, 4.399 s (n, 6); the step at which it lifted off)."""
+    import dataclasses
+
+    from bipedrl.robot.joints import LEG_SLICES as LEGS
+
+    cfg, b = _built(tmp_path, "experiment=flat_walk", "controller=tracking",
+                    "controller.qref=true", f"controller.stabilizer.lift_level={lift_level}")
+    qr = b.controller.qref
+    k0 = 3795
+    states = {}
+
+    def each(k, s, ctrl):
+        if k == k0:
+            states["s"] = s
+
+    _loop(cfg, b, k0 + 1, each)
+    s = states["s"]
+    assert qr.contact.tolist() == [True, True]
+    qr.hold_p[1, 2] += 0.02
+    F = np.array(s.sole_forces, float)
+    q, lifted = [], -1
+    for n, k in enumerate(range(k0, 4400)):
+        if k >= 3800:
+            F[1] = 0.0
+        st = dataclasses.replace(s, t=k * cfg.dt, sole_forces=F.copy())
+        qr.model.update(st)
+        q.append(np.asarray(qr.reference(st, b.reference.at(k)).q0, float)[LEGS[1]].copy())
+        if lifted < 0 and not qr.contact[1]:
+            lifted = n
+    assert lifted > 0
+    return np.array(q), lifted
+
+
+def test_a_swing_from_another_level_starts_where_the_foot_stood(tmp_path) -> None:
+    """``lift_level``: a foot that lifts off 2 cm above the swing path's start (the path is
+    placed on the support sole) starts its swing from its own level — its leg's q_ref steps at
+    the lift-off by less than a quarter of the step without it — and is on the path again at
+    the swing's last sample (the same q_ref as without it, to the bit)."""
+    (q_off, n), (q_on, n_on) = _lift_from_above(tmp_path / "off", 0.0), \
+        _lift_from_above(tmp_path / "on", 0.005)
+    assert n == n_on
+    jump_off = np.abs(q_off[n] - q_off[n - 1]).max()
+    jump_on = np.abs(q_on[n] - q_on[n - 1]).max()
+    assert jump_off > 0.01  # rad: 2 cm at the knee of a 0.8 m leg
+    assert jump_on < 0.25 * jump_off
+    mid = (n + len(q_on)) // 2
+    assert np.abs(q_on[mid] - q_off[mid]).max() > 0.005  # half way: 1 cm above the path
+    assert np.array_equal(q_on[-1], q_off[-1])

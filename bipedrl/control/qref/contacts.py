@@ -73,6 +73,8 @@ def sense_contacts(k, plan, sensed, mem, st):  # pragma: no cover - compiled
             mem.off_plan[i] = mem.late_on[i] and mem.descent[i] > st.late_tol
             mem.late_on[i] = False
             swung[i] = False
+        else:  # lifted off: its swing starts from its own level (``lift_level``)
+            mem.lift_new[i] = True
     for i in range(2):  # reland_load: sent back down
         if not contact[i] and plan_loads_foot(k, i, plan, swung, reland):
             swung[i] = True

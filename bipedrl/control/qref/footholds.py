@@ -68,6 +68,25 @@ from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.state import Reference, State
 
 
+def swing_rest(swing_nom: np.ndarray) -> np.ndarray:
+    """(N,) the part of its nominal swing still to come at each sample: 1 at a swing's first
+    sample, 0 at its last (and outside swings); ``swing_nom`` (N,): 0 left, 1 right, −1 none."""
+    n = swing_nom.shape[0]
+    out = np.zeros(n)
+    k = 0
+    while k < n:
+        if swing_nom[k] < 0:
+            k += 1
+            continue
+        end = k
+        while end + 1 < n and swing_nom[end + 1] == swing_nom[k]:
+            end += 1
+        if end > k:
+            out[k:end + 1] = (end - np.arange(k, end + 1)) / (end - k)
+        k = end + 1
+    return out
+
+
 class FootholdQRef:
     """q_ref each control step (module docstring). Call :meth:`reference` after
     ``model.update(state)`` of this step."""
@@ -96,7 +115,8 @@ class FootholdQRef:
         self._F0_sum = np.asarray(gait.sole_forces0, float).sum(axis=2)
         self._plan = Plan(gait.foot_pos, gait.left_weight, gait.base_pos, gait.com,
                           gait.zmp_model, self._R_feet, self._R_base, self._swing_nom,
-                          gait.sole_forces0, self._F0_sum, self.hips)
+                          gait.sole_forces0, self._F0_sum, self.hips,
+                          swing_rest(self._swing_nom))
         self.p2_in_mix = False
         """A P2 is in the mix (set by :class:`~bipedrl.control.hybrid.HybridController`): it
         takes the ankle loop in single support (:meth:`absorb_p2`)."""
@@ -148,6 +168,8 @@ class FootholdQRef:
         self._hand = np.zeros((2, 6))  # the latch handover's offsets of the legs, rad
         self._was_contact = np.zeros(2, dtype=np.bool_)  # the contacts of the step before
         self._off_plan = np.zeros(2, dtype=np.bool_)  # the last latch was late
+        self._lift_new = np.zeros(2, dtype=np.bool_)  # lifted off this step
+        self._lift_d = np.zeros(2)  # its level above the swing path at the lift-off, m
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -246,7 +268,8 @@ class FootholdQRef:
                       self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                       self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                       self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                      self._swing_age, self._hand, self._was_contact, self._off_plan)
+                      self._swing_age, self._hand, self._was_contact, self._off_plan,
+                      self._lift_new, self._lift_d)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced
@@ -264,4 +287,4 @@ class FootholdQRef:
         return self.p2_in_mix and not self.cfg.cop_with_p2
 
 
-__all__ = ["FootholdQRef"]
+__all__ = ["FootholdQRef", "swing_rest"]

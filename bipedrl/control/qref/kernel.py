@@ -41,6 +41,7 @@ class Plan(NamedTuple):
     F0: np.ndarray  # (N, 2, 4) nominal sole sensor forces, N
     F0_sum: np.ndarray  # (N, 2) nominal load of each foot, N
     hips: np.ndarray  # (2, 3) hip offsets in the pelvis frame, m
+    swing_rest: np.ndarray  # (N,) the part of the nominal swing still to come, 1 → 0
 
 
 class Sensed(NamedTuple):
@@ -82,6 +83,8 @@ class Memory(NamedTuple):
     hand: np.ndarray  # (2, 6) the latch handover: offsets of each leg's q_ref, rad
     was_contact: np.ndarray  # (2,) the contacts of the step before
     off_plan: np.ndarray  # (2,) the foot's last latch was late (beyond latch_tolerance)
+    lift_new: np.ndarray  # (2,) the foot lifted off this step
+    lift_d: np.ndarray  # (2,) its level above the swing path at the lift-off, m
 
 
 class Start(NamedTuple):

@@ -119,6 +119,18 @@ class QRefConfig:
     """``latch_handover`` acts on a foot that landed more than this late (its late descent
     longer than ``descent_speed`` · this), s; a latch on its plan, or an early one, is left as
     it is."""
+    lift_level: float = 0.0
+    """A foot that lifts off more than this above or below the swing path at its start (along
+    the support sole's normal: the feet stand on different levels, the path is placed on the
+    support sole) starts its swing from its own level and goes over to the path's linearly
+    through the nominal swing, m (0 = off: it is aimed at the path at once). After the 2 cm pit
+    under the flat walk's 4th step the trailing foot, on the plane, lifted off 2 cm above the
+    path placed on the support sole in the pit: aimed into the ground, it touched down and
+    lifted again five times in 80 ms. Measured with 0.005 and ``latch_handover`` = 0.03
+    (``hybrid``, seeds 0–2): those touch-downs gone, the pit walk falls at 7.93 / 8.05 /
+    7.83 s (7.86 / 7.94 / 7.76 with the handover alone; alone, seed 0: 7.23 s against 7.36 on
+    main); the block 7.47 / 7.63 / 7.58 s (7.84 / 7.79 / 7.71 on main); ``flat_walk`` and
+    ``slope_walk`` unchanged to the bit (both feet on one plane). Off, therefore."""
     cop_with_p2: bool = False
     """Keep the own CoP loop in single support beside an absorbed P2 (P2 then adds to it)."""
     p2_damping: list[float] = field(default_factory=lambda: [190.0, 48.0])
@@ -147,7 +159,7 @@ class QRefConfig:
         if self.debounce < 1:
             raise ValueError("QRefConfig.debounce must be >= 1")
         for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau",
-                    "latch_handover", "latch_tolerance"):
+                    "latch_handover", "latch_tolerance", "lift_level"):
             if not getattr(self, key) >= 0.0:
                 raise ValueError(f"QRefConfig.{key} must be >= 0, got {getattr(self, key)}")
         if len(self.k_cop) != 2:
@@ -191,6 +203,7 @@ SETTINGS = np.dtype([
     ("hand_a", np.float64),  # exp(−dt / latch_handover): the handover's decay per step
     ("hand_on", np.bool_),  # latch_handover > 0
     ("late_tol", np.float64),  # descent_speed · latch_tolerance, m
+    ("lift_level", np.float64),
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -218,6 +231,7 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
     r["hand_on"] = c.latch_handover > 0.0
     r["late_tol"] = c.descent_speed * c.latch_tolerance
+    r["lift_level"] = c.lift_level
     r["hand_a"] = math.exp(-dt / c.latch_handover) if c.latch_handover > 0.0 else 0.0
     return r
 

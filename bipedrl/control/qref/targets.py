@@ -7,7 +7,9 @@
 * a **swing** foot follows its planned path relative to the support sole, in the ground frame
   under the support foot (the support sole's held orientation), raised by the support pad's
   measured deflection — the support sole sits that far below the ground surface (aimed at the
-  sole instead, the tangential landing of the plan arrived 46 ms early and bounced). A foot
+  sole instead, the tangential landing of the plan arrived 46 ms early and bounced); a foot
+  that lifts off from another level than the support's (``lift_level``) starts from its own
+  level and goes over to the path's linearly through its swing. A foot
   still in the air at the end of its nominal swing descends along the ground normal at
   ``descent_speed``; one that lands early stops (it is held);
 * the leg angles by the analytic leg IK (:func:`~bipedrl.gait.ik.leg_ik`) of a pelvis pose and
@@ -162,8 +164,18 @@ def swing_target(i, k, plan, sensed, mem, st):  # pragma: no cover - compiled
     dj = pad_sink(sensed.F[j], st.pad_k, st.pad_thickness)
     p_t = (mem.sole_f[j] + dj * Rg[:, 2]) + np.dot(Rg, rel)
     R_t = np.dot(Rg, R_rel)
+    if mem.lift_new[i]:  # lifted off: its level above the path (along the support normal)
+        mem.lift_new[i] = False
+        d = 0.0
+        for r in range(3):
+            d += Rg[r, 2] * (mem.hold_p[i, r] - p_t[r])
+        mem.lift_d[i] = d if st.lift_level > 0.0 and abs(d) > st.lift_level \
+            and plan.swing_nom[k] == i else 0.0
     if plan.swing_nom[k] == i:
         mem.swung[i] = True
+        w = mem.lift_d[i] * plan.swing_rest[k]  # from its own level to the path's, linearly
+        for r in range(3):
+            p_t[r] += w * Rg[r, 2]
     elif mem.swung[i]:  # its nominal swing is over: descend until it lands
         if not mem.late_on[i]:
             mem.late_on[i] = True
