@@ -6,7 +6,9 @@ measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
 
 * **contacts** (:mod:`.contacts`): a foot in contact is held where it touched down (latched
   at the measured, debounced touch-down); one that loses its contact after it landed, while
-  the plan loads it, descends until it lands again (``reland_load``);
+  the plan loads it, descends until it lands again (``reland_load``); off by default, a foot
+  latched late hands its leg's references over smoothly (``latch_handover``), and a swing from
+  another level than the support's starts at the foot's own level (``lift_level``);
 * **footholds**: the nominal motion follows the feet where they are: the pelvis, the COM and
   the nominal ZMP 0_zmp are shifted by the offset of the held feet from their planned places
   (by the nominal share of the load in double support, low-passed with ``tau_foothold``);
