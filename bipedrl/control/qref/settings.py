@@ -130,7 +130,10 @@ class QRefConfig:
     (``hybrid``, seeds 0–2): those touch-downs gone, the pit walk falls at 7.93 / 8.05 /
     7.83 s (7.86 / 7.94 / 7.76 with the handover alone; alone, seed 0: 7.23 s against 7.36 on
     main); the block 7.47 / 7.63 / 7.58 s (7.84 / 7.79 / 7.71 on main); ``flat_walk`` and
-    ``slope_walk`` unchanged to the bit (both feet on one plane). Off, therefore."""
+    ``slope_walk`` unchanged to the bit (both feet on one plane). With both on,
+    ``robust_slopes`` under ``hybrid`` keeps the same 86 of 105 walks standing, 81 of the 105
+    identical to the bit (the six (−3°, 3°) and (−5°, 3°) walks, whose 3rd touch-down is 39 ms
+    late, within ±4 mm of their ZMP error RMS). Off, therefore."""
     cop_with_p2: bool = False
     """Keep the own CoP loop in single support beside an absorbed P2 (P2 then adds to it)."""
     p2_damping: list[float] = field(default_factory=lambda: [190.0, 48.0])
