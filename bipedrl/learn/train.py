@@ -238,9 +238,10 @@ def train_garic(cfg: Config, out: Path) -> dict:
                 if bar is not None:
                     bar.update(1)
             if steps >= next_eval or steps >= tc.total_steps:
-                next_eval += tc.eval_every * max(1, (steps - next_eval) // tc.eval_every + 1)
+                while next_eval <= steps:  # the next multiple of eval_every past this episode
+                    next_eval += tc.eval_every
                 evaluation(steps)
-            if 0 < tc.checkpoint_every <= steps and steps >= next_checkpoint:
+            if tc.checkpoint_every > 0 and steps >= next_checkpoint:
                 next_checkpoint += tc.checkpoint_every
                 (out / "checkpoints").mkdir(exist_ok=True)
                 write_state_dict(out / "checkpoints" / f"garic_{steps}_steps.pt",

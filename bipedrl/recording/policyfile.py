@@ -60,7 +60,7 @@ class _Tensor:
         self.storage = storage
 
 
-class _Pickler(pickle._Pickler):  # the Python pickler: its save_global can be overridden
+class _Pickler(pickle._Pickler):  # the Python pickler: its save can be overridden
     def __init__(self, file):
         super().__init__(file, protocol=2)
         self.globals_memo: dict[tuple[str, str], int] = {}
@@ -78,21 +78,15 @@ class _Pickler(pickle._Pickler):  # the Python pickler: its save_global can be o
             return _REBUILD, (obj.storage, 0, a.shape, stride, False, collections.OrderedDict())
         return NotImplemented
 
-    def save_global(self, obj, name=None):
-        if isinstance(obj, _Global):
+    def save(self, obj, save_persistent_id=True):
+        if isinstance(obj, _Global):  # GLOBAL by module and name, never imported; once each
             key = (obj.module, obj.name)
-            if key in self.globals_memo:  # each global written once, then referred to
+            if key in self.globals_memo:
                 self.write(self.get(self.globals_memo[key]))
                 return
             self.write(pickle.GLOBAL + f"{obj.module}\n{obj.name}\n".encode("ascii"))
             self.memoize(obj)
             self.globals_memo[key] = self.memo[id(obj)][0]
-            return
-        super().save_global(obj, name)
-
-    def save(self, obj, save_persistent_id=True):
-        if isinstance(obj, _Global):  # a plain object to pickle: dispatch it as a global
-            self.save_global(obj)
             return
         super().save(obj, save_persistent_id)
 

@@ -17,7 +17,7 @@ Layers (the paper's five):
 Learnable: the MF centres (antecedents, kept ordered) and the
 consequents, numpy arrays that the learner in :mod:`.garic` updates in place with hand-derived
 gradients (:func:`fuzzify`, :func:`eval_rules`, the compiled :mod:`.kernels`); the tests check
-them against torch's autograd on a torch twin of this network (``tests/reference_kernels``)
+them against torch's autograd on a torch twin of this network (``tests/test_compensator.py``)
 and against finite differences. No torch here: a run never imports it.
 
 Expert rule base: P_dr,x = −torque_scale·g(ΔMx), P_dr,y = −torque_scale·g(ΔMy), with the grades
@@ -147,13 +147,6 @@ class Anfis:
         return {"centres": self.centres, "consequents": self.consequents,
                 "input_scale": np.array(self.input_scale),
                 "torque_scale": np.array(self.torque_scale)}
-
-    def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        """Copy saved arrays (:meth:`arrays`' names) into this network, in place."""
-        self.centres[:] = arrays["centres"]
-        self.consequents[:] = arrays["consequents"]
-        self.input_scale = float(arrays["input_scale"])
-        self.torque_scale = float(arrays["torque_scale"])
 
     def predict_np(self, dM: np.ndarray) -> np.ndarray:
         """Recommended P_dr (2,) N·m for one ΔM (2,) N·m."""
