@@ -216,9 +216,14 @@ def reset_experiment(b: Built) -> None:
     b.plant.reset(b.init, pivot=b.pivot, sink=b.sink, **kw)  # type: ignore[attr-defined]
 
 
+# The plants' URDFs of built() without an ``out``: one folder for the process, removed at its
+# exit (a mkdtemp per call left ~500 folders in /tmp over a few test sessions).
+_SCRATCH = tempfile.TemporaryDirectory(prefix="bipedrl_mp_")
+
+
 def built(*overrides: str, out: Path | None = None) -> Built:
     cfg = compose(*overrides)
-    return build(cfg, Path(out or tempfile.mkdtemp(prefix="bipedrl_mp_")))
+    return build(cfg, Path(out or tempfile.mkdtemp(dir=_SCRATCH.name)))
 
 
 def step_us(contact: str, steps: int = 2000) -> float:
