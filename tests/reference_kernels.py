@@ -381,9 +381,11 @@ class NumpyFootholdQRef(FootholdQRef):
         self._contacts(state, k, p_meas, R_meas)
         if c.reland_load > 0.0:
             self._reland(k)
+        self.pelvis_drop = self._drop_at(state.t)
         r = self._step_numpy(state, ref, k, kk, first)
         if c.swing_qdd:
             self._swing_feedforward(r, first, int(self._swing_nom[k]))
+        self._reach_update(state.t)
         return r
 
     def _swing_feedforward(self, r: Reference, first: bool, swing_nom: int) -> None:
@@ -448,6 +450,7 @@ class NumpyFootholdQRef(FootholdQRef):
             a = math.exp(-state.t / c.tau_start)
             p_pel = p_pel + a * self._start[0]
             R_pel = R_pel @ pin.exp3(a * self._start[1])
+        p_pel[2] -= self.pelvis_drop  # reach_ratio: lowered for the measured ground
         R_base = quat_matrix(state.base_quat)
         q = np.array(ref.q0, float)
         p_swing = p_pel

@@ -371,6 +371,8 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
      "terrain.height_step.height=-0.02", "duration=1.0", "gait.halfstep_ds_tail=0.15"),
     # the slope: the start pose blended in, the ground under each foot, weight transfers
     ("experiment=slope_3deg", "duration=1.0"),
+    # the pelvis lowered for the measured ground, along its ramp
+    ("experiment=slope_3deg", "duration=1.0", "controller.stabilizer.reach_ratio=0.98"),
     # the half-step with the contact rule that is off in hybrid: the lift-off below
     # liftoff_swing; the own CoP loop beside P2
     ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.liftoff_swing=50",

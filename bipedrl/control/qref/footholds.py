@@ -17,7 +17,9 @@ measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
 * **the ankle CoP loop with DCM feedback** (:mod:`.cop`): p_d = 0_zmp + k_dcm (ξ − ξ_0) is
   the desired ZMP q_ref asks of the ground (:attr:`FootholdQRef.p_d`);
 * the pelvis upright in the world with its planned yaw; a start pose other than the nominal
-  one (the robot standing perpendicular to a slope) is blended into it with ``tau_start``.
+  one (the robot standing perpendicular to a slope) is blended into it with ``tau_start``;
+  with ``reach_ratio`` it is lowered by the constant δ that keeps the plan's legs within
+  reach on the ground plane the latched feet measure (:mod:`.reach`).
 
 P1 tracks q_ref (eq. 3 with q_ref in place of q0); q̇_ref = q̇0 + d/dt (q_ref − q0)
 low-passed with ``qd_filter``, q̈_ref = q̈0 plus, on the swing leg from shortly after its
@@ -56,6 +58,7 @@ from bipedrl.control.qref.kernel import (
     foothold_target,
     footholds_step,
 )
+from bipedrl.control.qref.reach import leg_geometry, pelvis_drop, smoothstep
 from bipedrl.control.qref.settings import QRefConfig, kernel_settings
 from bipedrl.control.qref.targets import ANKLE_PITCH, ANKLE_ROLL, quat_matrix
 from bipedrl.gait.clock import PhaseClock, plan_events
@@ -108,6 +111,7 @@ class FootholdQRef:
                                          (self._phase.on, self._phase.off, self._phase.debounce))
         self._settings_array = np.array([self._settings])
         """(1,) the settings record in an array, as :func:`~.kernel.footholds_step` takes it."""
+        self._reach_geo = leg_geometry(gait, self.hips, self._L, self.ankle_h)
         self.reset_episode()
 
     @property
@@ -145,6 +149,10 @@ class FootholdQRef:
         self._qd_mod_prev = np.zeros(18)
         self._qdd_mod = np.zeros(18)
         self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
+        self.pelvis_drop = 0.0
+        """The pelvis lowered for the measured ground at this step (``reach_ratio``), m."""
+        self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
+        self._reach_n: np.ndarray | None = None  # the ground normal δ was solved for
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -211,11 +219,14 @@ class FootholdQRef:
         q, qd, qdd = q0.copy(), np.empty(18), np.empty(18)
         self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
         out = (q, qd, qdd, self.xi_err, self.zmp0, self.p_d)
-        start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1])
+        self.pelvis_drop = self._drop_at(state.t)
+        start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
+                 self.pelvis_drop)
         nominal = (q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
         swing_ff = footholds_step(k, kk, self._settings_array, self._plan_fields, sensed,
                                   self._memory_fields(), start, nominal, out, self._own_off(),
                                   first)
+        self._reach_update(state.t)
         return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
@@ -238,6 +249,32 @@ class FootholdQRef:
         R0 = quat_matrix(state.base_quat)
         self._start = (state.base_pos - p_pel, pin.log3(self._R_base[k].T @ R0))
         self._started = True
+
+    # --- the pelvis height for the measured ground (``reach_ratio``, :mod:`.reach`) ---------
+    def _drop_at(self, t: float) -> float:
+        """The pelvis lowering δ at time ``t`` s along its smoothstep ramp, m."""
+        d0, d1, t0 = self._drop_ramp
+        if d0 == d1:
+            return d1
+        return d0 + (d1 - d0) * smoothstep((t - t0) / self.cfg.reach_ramp)
+
+    def _reach_update(self, t: float) -> None:
+        """After a step: the ground plane of the held feet (their mean sole normal); where it
+        differs from the one δ was solved for (the start, a touch-down on another plane) δ is
+        solved again and ramped to from its present value, starting at ``t``."""
+        c = self.cfg
+        if c.reach_ratio <= 0.0:
+            return
+        held = [i for i in (0, 1) if self.contact[i]]
+        if not held:
+            return
+        n = sum(self.hold_R[i][:, 2] for i in held)
+        n = n / np.linalg.norm(n)
+        if self._reach_n is not None and float(np.max(np.abs(n - self._reach_n))) < 1e-6:
+            return  # the same plane (a latch copies the standing foot's ground)
+        self._reach_n = n
+        now = self._drop_at(t)
+        self._drop_ramp = (now, pelvis_drop(self._reach_geo, n, c.reach_ratio), t)
 
     def _memory(self) -> Memory:
         """q_ref's state arrays as the compiled kernels read them (the same arrays)."""

@@ -110,6 +110,14 @@ class QRefConfig:
     ground normal, N/m (> 0)."""
     zmp_to_p2: bool = True
     """P2 regulates the ZMP to the desired p_d (with the DCM feedback) instead of 0_zmp."""
+    reach_ratio: float = 0.0
+    """The pelvis lowered for the ground the latched feet measure (:mod:`.reach`): by the least
+    constant δ that keeps every leg of the plan, placed on that plane, within this fraction of
+    L1 + L2 (hip pitch to ankle pitch axis), 1 (0 = off; the flat plan's legs reach 0.976). On
+    flat ground δ = 0."""
+    reach_ramp: float = 1.0
+    """Time over which the pelvis moves to a new δ (a smoothstep, from the start or from the
+    touch-down that measured a new plane), s."""
     clock: PhaseClockConfig = field(default_factory=PhaseClockConfig)
     """Phases by contact (:mod:`bipedrl.gait.clock`): the plan's time τ waits for a late
     touch-down or lift-off and gains an early one, within bounds; q_ref and the nominal
@@ -118,7 +126,7 @@ class QRefConfig:
     def __post_init__(self) -> None:
         for key in ("com_height", "pad_k", "pad_thickness", "tau_ankle", "tau_ankle_swing",
                     "tau_foothold", "tau_sole", "tau_start", "qd_filter", "swing_qdd_filter",
-                    "p3_stiffness"):
+                    "p3_stiffness", "reach_ramp"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
         if not self.liftoff_force < self.touchdown_force:
@@ -128,6 +136,9 @@ class QRefConfig:
         for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau"):
             if not getattr(self, key) >= 0.0:
                 raise ValueError(f"QRefConfig.{key} must be >= 0, got {getattr(self, key)}")
+        if not (self.reach_ratio == 0.0 or 0.5 <= self.reach_ratio <= 1.0):
+            raise ValueError(f"QRefConfig.reach_ratio must be 0 (off) or in [0.5, 1], got "
+                             f"{self.reach_ratio}")
         if len(self.k_cop) != 2:
             raise ValueError(f"QRefConfig.k_cop must have 2 gains [x, y], got {self.k_cop}")
         if len(self.p2_damping) != 2:
