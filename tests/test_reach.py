@@ -117,26 +117,30 @@ def _walk(tmp_path, *over: str):
     def each(k, s, ctrl, drops=drops):
         drops.append(ctrl.qref.pelvis_drop)
 
+    qr = b.controller.qref
     _loop(cfg, b, 1400, each)
-    return cfg, np.array(drops)
+    return cfg, qr, np.array(drops)
 
 
 def test_q_ref_lowers_the_pelvis_on_the_uphill_only(tmp_path) -> None:
-    """In the walk, δ solved from the feet latched at the start: 0 on flat ground (and with
-    ``reach_ratio`` off), on the 5° uphill the least δ for the plane the soles measure,
-    reached along the ramp by its end (1 s) and held; the pelvis target moves at most
-    1.5 δ / T per second."""
-    _, flat = _walk(tmp_path / "flat", "experiment=flat_walk",
-                    "controller.stabilizer.reach_ratio=0.98")
+    """In the walk (``hybrid``), δ solved from the feet latched at the start: 0 on flat ground
+    and with ``reach_ratio`` off; on the 5° uphill the least δ for the plane the soles
+    measure (20–40 mm), reached along the ramp by its end and held, the pelvis target moving
+    at most 1.5 δ / T per second (the smoothstep's steepest)."""
+    _, _, flat = _walk(tmp_path / "flat", "experiment=flat_walk")
     assert np.all(flat == 0.0)
-    _, off = _walk(tmp_path / "off", "experiment=slope_walk", "terrain.slope_x_deg=5",
-                   "terrain.slope_y_deg=0")
+    _, _, off = _walk(tmp_path / "off", "experiment=slope_walk", "terrain.slope_x_deg=5",
+                      "terrain.slope_y_deg=0", "controller.stabilizer.reach_ratio=0")
     assert np.all(off == 0.0)
-    cfg, up = _walk(tmp_path / "up", "experiment=slope_walk", "terrain.slope_x_deg=5",
-                    "terrain.slope_y_deg=0", "controller.stabilizer.reach_ratio=0.98")
-    T = cfg.controller.stabilizer.reach_ramp
-    n_T = int(round(T / cfg.dt))
-    assert up[0] == 0.0 and 0.025 < up[n_T] < 0.04
+    cfg, qr, up = _walk(tmp_path / "up", "experiment=slope_walk", "terrain.slope_x_deg=5",
+                        "terrain.slope_y_deg=0")
+    c = cfg.controller.stabilizer
+    assert c.reach_ratio > 0.0  # on in hybrid
+    n = qr._reach_n
+    assert n is not None and np.degrees(np.arccos(n[2])) == pytest.approx(5.0, abs=0.3)
+    n_T = int(round(c.reach_ramp / cfg.dt))
+    assert up[0] == 0.0 and 0.02 < up[n_T] < 0.04
+    assert up[n_T] == pytest.approx(pelvis_drop(qr._reach_geo, n, c.reach_ratio), abs=1e-12)
     assert np.all(up[n_T:] == up[n_T])
     assert np.all(np.diff(up) >= 0.0)
-    assert np.abs(np.diff(up)).max() <= 1.5 * up[n_T] / T * cfg.dt * 1.001
+    assert np.abs(np.diff(up)).max() <= 1.5 * up[n_T] / c.reach_ramp * cfg.dt * 1.001
