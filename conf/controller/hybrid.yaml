@@ -7,7 +7,7 @@ impact: true
 qref: true
 stabilizer:
   # the pelvis lowered for the ground the latched feet measure (bipedrl/control/qref/reach.py):
-  # robust_slopes 86 -> 104 of 105 (every +5° and (3°, ±3°) walk but (5°, -3°) seed 2; none
-  # lost), slope_walk 29.4 / 19.8 -> 25.5 / 18.3 mm, flat ground unchanged to the bit;
-  # 0.98: 103 (the (-5°, 3°) seeds 0, 1 fell), 0.99: (3°, 3°) seed 0 fell at 12.27 s
-  reach_ratio: 0.985
+  # robust_slopes 86 -> 105 of 105, slope_walk 29.4 / 19.8 -> 25.1 / 16.8 mm, flat ground
+  # unchanged to the bit; a narrow optimum: 0.98 stood 103 (the (-5°, 3°) seeds 0, 1 fell),
+  # 0.985 104 ((5°, -3°) seed 2 fell at 8.81 s), 0.99 let (3°, 3°) seed 0 fall at 12.27 s
+  reach_ratio: 0.9825

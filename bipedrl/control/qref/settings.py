@@ -114,10 +114,11 @@ class QRefConfig:
     """The pelvis lowered for the ground the latched feet measure (:mod:`.reach`): by the least
     constant δ that keeps every leg of the plan, placed on that plane, within this fraction of
     L1 + L2 (hip pitch to ankle pitch axis), 1 (0 = off; the flat plan's legs reach 0.976). On
-    flat ground δ = 0. Measured on ``robust_slopes`` under ``hybrid`` (105 walks): 0.985
-    stands 104 (86 off; every walk that stands off stands with it), 0.98 stands 103 (the
-    (−5°, 3°) seeds 0 and 1 fell), 0.99 let (3°, 3°) seed 0 fall at 12.27 s; ``slope_walk``
-    29.4 / 19.8 → 25.5 / 18.3 mm of ZMP error. On in ``hybrid`` (0.985)."""
+    flat ground δ = 0. Measured on ``robust_slopes`` under ``hybrid`` (105 walks, 86 stand
+    off): 0.9825 stands 105; 0.98 103 (the (−5°, 3°) seeds 0 and 1 fell), 0.985 104
+    ((5°, −3°) seed 2 fell at 8.81 s), 0.99 let (3°, 3°) seed 0 fall at 12.27 s: a narrow
+    optimum, the walks at the grid's corners are marginal. ``slope_walk`` 29.4 / 19.8 →
+    25.1 / 16.8 mm of ZMP error. On in ``hybrid`` (0.9825)."""
     reach_ramp: float = 1.0
     """Time over which the pelvis moves to a new δ (a smoothstep, from the start or from the
     touch-down that measured a new plane), s."""
