@@ -153,6 +153,7 @@ class FootholdQRef:
         """The pelvis lowered for the measured ground at this step (``reach_ratio``), m."""
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
         self._reach_n: np.ndarray | None = None  # the ground normal δ was solved for
+        self._reach_contact: tuple[bool, bool] | None = None  # the contacts it was solved at
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -259,13 +260,18 @@ class FootholdQRef:
         return d0 + (d1 - d0) * smoothstep((t - t0) / self.cfg.reach_ramp)
 
     def _reach_update(self, t: float) -> None:
-        """After a step: the ground plane of the held feet (their mean sole normal); where it
-        differs from the one δ was solved for (the start, a touch-down on another plane) δ is
-        solved again and ramped to from its present value, starting at ``t``."""
+        """After a step whose contacts changed (and after the first): the ground plane of the
+        held feet (their mean sole normal); where it differs from the one δ was solved for
+        (the start, a touch-down on another plane) δ is solved again and ramped to from its
+        present value, starting at ``t``."""
         c = self.cfg
         if c.reach_ratio <= 0.0:
             return
-        held = [i for i in (0, 1) if self.contact[i]]
+        contact = (bool(self.contact[0]), bool(self.contact[1]))
+        if contact == self._reach_contact:
+            return  # no touch-down or lift-off: the held soles are as they were
+        self._reach_contact = contact
+        held = [i for i in (0, 1) if contact[i]]
         if not held:
             return
         n = sum(self.hold_R[i][:, 2] for i in held)
