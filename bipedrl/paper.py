@@ -121,7 +121,19 @@ def run_part(part: Part, runs: Path) -> Path:
     code = subprocess.run(cmd).returncode
     if code != 0:
         raise PaperError(f"{part.name}: `{shlex.join(cmd[3:])}` ended with exit status {code}")
+    (out / STAMP_FILE).write_text(commit_stamp() + "\n")
     return out
+
+
+STAMP_FILE = "paper_commit.txt"
+"""In each part's folder: the commit its runs were made at (what ``--keep`` says it reused)."""
+
+
+def part_commit(out: Path) -> str:
+    """The commit a part's folder was made at (:data:`STAMP_FILE`), or "an unrecorded commit"
+    for a folder made before the stamp was written."""
+    f = out / STAMP_FILE
+    return f.read_text().strip() if f.is_file() else "an unrecorded commit"
 
 
 def finished(part: Part, runs: Path) -> bool:
@@ -293,14 +305,14 @@ def engines_section(runs: dict[str, Path]) -> list[str]:
 
 def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: str,
                      wall_s: float, reused: Path | None = None,
-                     kept: tuple[str, ...] = ()) -> str:
+                     kept: tuple[tuple[str, str], ...] = ()) -> str:
     lines = ["# Results", "",
              f"Written by `{command}` at commit `{stamp}` on "
              f"{time.strftime('%Y-%m-%d %H:%M %Z')} ({wall_s / 60:.1f} min); every number and "
              "figure below comes from the run folders that command made (seed 0 unless said; "
              "units SI, lengths in mm where said)"
-             + (f"; the parts {', '.join(f'`{k}`' for k in kept)} were reused (`--keep`) from "
-                "an earlier run of it on the same runs folder" if kept else "")
+             + (f"; reused (`--keep`) from an earlier run of it on the same runs folder: "
+                f"{', '.join(f'`{k}` (made at `{c}`)' for k, c in kept)}" if kept else "")
              + ". Do not edit by hand: run it again.", ""]
     if "headline" in runs:
         lines += ["## The slope half-step (Fig. 8, 9)", "",
@@ -394,7 +406,7 @@ def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: P
     t0 = time.perf_counter()
     stamp = commit_stamp()
     made: dict[str, Path] = {}
-    kept: list[str] = []
+    kept: list[tuple[str, str]] = []  # (part, the commit its folder was made at)
     for part in PARTS:
         if only and part.name not in only:
             continue
@@ -403,7 +415,7 @@ def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: P
         elif keep and finished(part, runs):
             print(f"bipedrl paper: {part.name}: reusing {runs / part.name} (--keep)", flush=True)
             made[part.name] = runs / part.name
-            kept.append(part.name)
+            kept.append((part.name, part_commit(runs / part.name)))
         else:
             made[part.name] = run_part(part, runs)
         print(f"bipedrl paper: report {made[part.name]}", flush=True)

@@ -99,3 +99,20 @@ def test_curves_part_tables_each_algorithm_over_its_seeds(tmp_path: Path) -> Non
     garic, ppo = rows[2], rows[3]
     assert garic.startswith("| `garic` | 1 |") and "100.0 ± 0.0 | 0 ± 0 % → 100 ± 0 %" in garic
     assert ppo.startswith("| `ppo` | 2 |") and "| 17.0 ± 1.0 |" in ppo  # the end: 18 and 16 mm
+
+
+def test_kept_part_names_the_commit_it_was_made_at(tmp_path: Path) -> None:
+    """``bipedrl paper --keep`` says at which commit each reused part was made: the stamp
+    run_part leaves in the part's folder, or that none was recorded."""
+    from bipedrl.paper import STAMP_FILE, part_commit, results_markdown
+
+    old, new = tmp_path / "old", tmp_path / "new"
+    old.mkdir()
+    new.mkdir()
+    (new / STAMP_FILE).write_text("abc1234\n")
+    assert part_commit(old) == "an unrecorded commit"
+    assert part_commit(new) == "abc1234"
+    text = results_markdown({}, "def5678", "bipedrl paper --keep", "", 1.0,
+                            kept=(("curves", part_commit(new)), ("learn", part_commit(old))))
+    assert "`curves` (made at `abc1234`)" in text
+    assert "`learn` (made at `an unrecorded commit`)" in text
