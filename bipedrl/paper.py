@@ -118,10 +118,11 @@ def run_part(part: Part, runs: Path) -> Path:
     cmd = [sys.executable, "-m", "bipedrl.cli", part.command, *(["-m"] if part.sweep else []),
            *part.overrides, f"{key}={out}", "--overwrite"]
     print(f"bipedrl paper: {shlex.join(cmd[3:])}", flush=True)
+    stamp = commit_stamp()  # the checkout the runs start from (a commit during them is not)
     code = subprocess.run(cmd).returncode
     if code != 0:
         raise PaperError(f"{part.name}: `{shlex.join(cmd[3:])}` ended with exit status {code}")
-    (out / STAMP_FILE).write_text(commit_stamp() + "\n")
+    (out / STAMP_FILE).write_text(stamp + "\n")
     return out
 
 
