@@ -2,8 +2,18 @@
 
 The per-step work on the robot's tiny arrays (8 pad corners, a 6×6 base block, one metrics
 row) is dozens of numpy calls of about 1 µs each, most of it call overhead. The kernels
-marked with :func:`kernel` compile those loops to machine code once (cached on disk next to
-the module, so later processes load them in milliseconds).
+marked with :func:`kernel` compile those loops to machine code once (cached on disk, so later
+processes load them in milliseconds).
+
+Where the cache lives, and when it is thrown away: Numba keys a cached kernel by the
+modification stamp of the one file that defines it, so a helper inlined from another file
+(q_ref's ``footholds_step`` inlines ``targets.py``, ``contacts.py`` and ``cop.py``), or a
+constant imported from one, could be edited and the old machine code still loaded. Here the
+cache is a folder named by a hash of every bipedrl file that defines a kernel and of the
+bipedrl modules those import (:func:`kernel_source_key`), with Numba's and Python's versions:
+``$BIPEDRL_CACHE_DIR/numba/<key>`` (unset or empty: ``~/.cache/bipedrl/numba/<key>``), or
+``$NUMBA_CACHE_DIR/bipedrl-<key>`` where that is set. An edit of any of them compiles
+everything once, into a new folder; old folders can be deleted at any time (docs/cache.md).
 
 The kernel is the code. Where a kernel replaced numpy code that documents the same law more
 readably, that numpy form lives with the tests (``tests/reference_kernels.py``), which check
@@ -15,9 +25,14 @@ Results are IEEE double: no ``fastmath``, so a seed still fixes every number.
 
 from __future__ import annotations
 
+import hashlib
 import logging
+import os
+import re
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -104,10 +119,61 @@ def compile_seconds() -> tuple[int, float]:
     return (0, 0.0) if _FIRST is None else (_FIRST.count, _FIRST.seconds)
 
 
-def kernel(fn: F) -> F:
-    """``numba.njit(cache=True)``: compiled on first call, cached on disk."""
+_KERNEL_MARK = re.compile(r"^@(?:inline_)?kernel\b", re.M)
+_IMPORT = re.compile(r"^\s*(?:from|import)\s+(bipedrl(?:\.\w+)*)", re.M)
+
+
+def kernel_source_key(root: Path) -> str:
+    """16 hex digits of SHA-256 over the package under ``root`` (the folder of ``bipedrl``):
+    every file that defines a kernel (a line ``@kernel`` or ``@inline_kernel``), every
+    bipedrl module such a file imports, their paths and bytes, and the Numba and Python
+    versions. What a compiled kernel can depend on is in it; an edit anywhere else (a report,
+    the CLI) leaves the key, and the cache, as they are."""
     import numba
 
+    text = {f.relative_to(root).as_posix(): f.read_bytes()
+            for f in (root / "bipedrl").rglob("*.py")}
+    files = {f for f, b in text.items() if b"@kernel" in b or b"@inline_kernel" in b}
+    files = {f for f in files if _KERNEL_MARK.search(text[f].decode())}
+    for f in list(files):
+        for name in _IMPORT.findall(text[f].decode()):
+            stem = name.replace(".", "/")
+            files.update(c for c in (f"{stem}.py", f"{stem}/__init__.py") if c in text)
+    h = hashlib.sha256(f"numba {numba.__version__}; python {sys.version}".encode())
+    for f in sorted(files):
+        h.update(f.encode() + b"\0" + text[f] + b"\0")
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """The folder of this checkout's compiled kernels (module docstring)."""
+    key = kernel_source_key(Path(__file__).resolve().parents[1])
+    numba_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if numba_dir:
+        return Path(numba_dir) / f"bipedrl-{key}"
+    root = os.environ.get("BIPEDRL_CACHE_DIR") or str(Path.home() / ".cache" / "bipedrl")
+    return Path(root) / "numba" / key
+
+
+def _use_cache_dir() -> None:
+    """Point Numba's cache at :func:`cache_dir` before the first kernel is made (Numba picks
+    a kernel's cache folder when it is decorated)."""
+    global _CACHE_SET
+    if not _CACHE_SET:
+        import numba
+
+        numba.config.CACHE_DIR = str(cache_dir())
+        _CACHE_SET = True
+
+
+_CACHE_SET = False
+
+
+def kernel(fn: F) -> F:
+    """``numba.njit(cache=True)``: compiled on first call, cached on disk (:func:`cache_dir`)."""
+    import numba
+
+    _use_cache_dir()
     _listen()
     d = numba.njit(cache=True, nogil=True)(fn)
     _KERNELS.append(d)
@@ -120,8 +186,10 @@ def inline_kernel(fn: F) -> F:
     itself takes a few (the recorder's number formatting, called 167 times a row)."""
     import numba
 
+    _use_cache_dir()
     _listen()
     return cast(F, numba.njit(cache=True, nogil=True, inline="always")(fn))
 
 
-__all__ = ["compile_seconds", "inline_kernel", "kernel", "kernel_seconds"]
+__all__ = ["cache_dir", "compile_seconds", "inline_kernel", "kernel", "kernel_seconds",
+           "kernel_source_key"]

@@ -1,0 +1,63 @@
+"""The compiled kernels' cache folder is named by what they are compiled from (bipedrl.jit).
+
+Numba alone keys a cached kernel by the stamp of the file that defines it: q_ref's compiled
+step inlines helpers from three other files, and an edit of one of them kept loading the old
+machine code (seen: a measurement lost to it). The key must move with every file a kernel can
+depend on, and stay put for an edit elsewhere."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+import bipedrl
+from bipedrl.jit import cache_dir, kernel_source_key
+
+PACKAGE = Path(bipedrl.__file__).resolve().parent
+
+
+@pytest.fixture
+def tree(tmp_path: Path) -> Path:
+    shutil.copytree(PACKAGE, tmp_path / "bipedrl", ignore=shutil.ignore_patterns("__pycache__"))
+    return tmp_path
+
+
+def _append(path: Path, text: str) -> None:
+    path.write_text(path.read_text() + text)
+
+
+def test_same_sources_same_key(tree: Path) -> None:
+    assert kernel_source_key(tree) == kernel_source_key(tree)
+    assert kernel_source_key(tree) == kernel_source_key(PACKAGE.parent)  # the path is not in it
+
+
+@pytest.mark.parametrize("edited", [
+    "control/qref/targets.py",   # a helper inlined into q_ref's footholds_step
+    "control/qref/kernel.py",    # the kernel's own file
+    "robot/joints.py",           # a module a kernel file imports (its constants are frozen)
+])
+def test_an_edit_a_kernel_depends_on_moves_the_key(tree: Path, edited: str) -> None:
+    before = kernel_source_key(tree)
+    _append(tree / "bipedrl" / edited, "\n# edited\n")
+    assert kernel_source_key(tree) != before
+
+
+def test_an_edit_elsewhere_keeps_the_key(tree: Path) -> None:
+    before = kernel_source_key(tree)
+    _append(tree / "bipedrl" / "report" / "figures.py", "\n# edited\n")
+    _append(tree / "bipedrl" / "cli.py", "\n# edited\n")
+    assert kernel_source_key(tree) == before
+
+
+def test_cache_dir_follows_the_environment(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    key = kernel_source_key(PACKAGE.parent)
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("BIPEDRL_CACHE_DIR", str(tmp_path))
+    assert cache_dir() == tmp_path / "numba" / key
+    monkeypatch.setenv("BIPEDRL_CACHE_DIR", "")  # empty: the default, never the current folder
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert cache_dir() == tmp_path / "home" / ".cache" / "bipedrl" / "numba" / key
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "nb"))
+    assert cache_dir() == tmp_path / "nb" / f"bipedrl-{key}"
