@@ -155,15 +155,33 @@ def cache_dir() -> Path:
     return Path(root) / "numba" / key
 
 
+def _writable(d: Path) -> bool:
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / f".probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
+
+
 def _use_cache_dir() -> None:
     """Point Numba's cache at :func:`cache_dir` before the first kernel is made (Numba picks
-    a kernel's cache folder when it is decorated)."""
+    a kernel's cache folder when it is decorated). A folder that cannot be written (a
+    ``BIPEDRL_CACHE_DIR`` on a read-only place, a file) falls back to the default under the
+    home folder, and failing that to Numba's own place; the gait cache says what is wrong
+    with the folder (docs/cache.md)."""
     global _CACHE_SET
     if not _CACHE_SET:
         import numba
 
-        numba.config.CACHE_DIR = str(cache_dir())
         _CACHE_SET = True
+        key = kernel_source_key(Path(__file__).resolve().parents[1])
+        for d in (cache_dir(), Path.home() / ".cache" / "bipedrl" / "numba" / key):
+            if _writable(d):
+                numba.config.CACHE_DIR = str(d)  # type: ignore[attr-defined]
+                return
 
 
 _CACHE_SET = False

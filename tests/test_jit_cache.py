@@ -61,3 +61,22 @@ def test_cache_dir_follows_the_environment(monkeypatch: pytest.MonkeyPatch, tmp_
     assert cache_dir() == tmp_path / "home" / ".cache" / "bipedrl" / "numba" / key
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "nb"))
     assert cache_dir() == tmp_path / "nb" / f"bipedrl-{key}"
+
+
+def test_an_unwritable_cache_place_falls_back(tmp_path: Path) -> None:
+    """A BIPEDRL_CACHE_DIR that is a file (the gait cache's test of an unusable folder): the
+    kernels still load, from a folder that can be written (no import error, no traceback)."""
+    import os
+    import subprocess
+    import sys
+
+    a_file = tmp_path / "not_a_folder"
+    a_file.write_text("x")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["BIPEDRL_CACHE_DIR"] = str(a_file)
+    code = ("import numba, bipedrl.jit as j; from bipedrl.sim.footpad import pad_forces; "
+            "print(numba.config.CACHE_DIR)")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert not r.stdout.strip().startswith(str(a_file))
