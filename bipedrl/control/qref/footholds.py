@@ -65,6 +65,24 @@ from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.state import Reference, State
 
 
+def swing_bounds(swing_nom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((N,), (N,)) int64: for each sample of a nominal swing, its first sample and the sample
+    after its last (the nominal touch-down); -1 outside the swings."""
+    n = len(swing_nom)
+    lo, td = np.full(n, -1, np.int64), np.full(n, -1, np.int64)
+    k = 0
+    while k < n:
+        if swing_nom[k] < 0:
+            k += 1
+            continue
+        e = k
+        while e < n and swing_nom[e] == swing_nom[k]:
+            e += 1
+        lo[k:e], td[k:e] = k, e
+        k = e
+    return lo, td
+
+
 class FootholdQRef:
     """q_ref each control step (module docstring). Call :meth:`reference` after
     ``model.update(state)`` of this step."""
@@ -91,9 +109,11 @@ class FootholdQRef:
         # the nominal load of each foot, per sample (N, 2), N (numpy's sum of each sole's four
         # sensors: the same sums as gait.sole_forces0[k].sum(axis=1), taken once)
         self._F0_sum = np.asarray(gait.sole_forces0, float).sum(axis=2)
+        self._swing_lo, self._swing_td = swing_bounds(self._swing_nom)
         self._plan = Plan(gait.foot_pos, gait.left_weight, gait.base_pos, gait.com,
                           gait.zmp_model, self._R_feet, self._R_base, self._swing_nom,
-                          gait.sole_forces0, self._F0_sum, self.hips)
+                          gait.sole_forces0, self._F0_sum, self.hips, self._swing_lo,
+                          self._swing_td)
         self._plan_fields = tuple(self._plan)  # as footholds_step takes it
         self.p2_in_mix = False
         """A P2 is in the mix (set by :class:`~bipedrl.control.hybrid.HybridController`): it
@@ -145,6 +165,10 @@ class FootholdQRef:
         self._qd_mod_prev = np.zeros(18)
         self._qdd_mod = np.zeros(18)
         self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
+        self.step_adj = np.zeros((2, 4))
+        """(2, 4) the capture step's move of each foot's landing, [x, y] in the support sole's
+        ground frame low-passed, then the same rate-limited before the low-pass, m (0 while
+        the foot is held)."""
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -250,7 +274,7 @@ class FootholdQRef:
                 self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                 self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                 self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                self._swing_age)
+                self._swing_age, self.step_adj)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced
@@ -269,4 +293,4 @@ class FootholdQRef:
         return self.p2_in_mix and not self.cfg.cop_with_p2
 
 
-__all__ = ["FootholdQRef"]
+__all__ = ["FootholdQRef", "swing_bounds"]

@@ -43,6 +43,8 @@ class Plan(NamedTuple):
     F0: np.ndarray  # (N, 2, 4) nominal sole sensor forces, N
     F0_sum: np.ndarray  # (N, 2) nominal load of each foot, N
     hips: np.ndarray  # (2, 3) hip offsets in the pelvis frame, m
+    swing_lo: np.ndarray  # (N,) int: the first sample of the nominal swing at k (-1: none)
+    swing_td: np.ndarray  # (N,) int: the sample after its end, the nominal touch-down
 
 
 class Sensed(NamedTuple):
@@ -81,6 +83,8 @@ class Memory(NamedTuple):
     qd_mod_prev: np.ndarray  # (18,) that of the previous step
     qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
+    step_adj: np.ndarray  # (2, 4) the capture step's move of each landing [x, y] low-passed,
+    # [x, y] rate-limited (before the low-pass), m
 
 
 class Start(NamedTuple):
@@ -226,8 +230,10 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
         if contact[i]:
             p_t, R_t = held_target(i, k, plan, mem, st)
             pp, Rp = p_pel, R_pel
+            for r in range(4):
+                mem.step_adj[i, r] = 0.0
         else:  # hung from the measured pelvis orientation
-            p_t, R_t = swing_target(i, k, plan, sensed, mem, st)
+            p_t, R_t = swing_target(i, k, plan, sensed, mem, st, xi_err)
             pp, Rp = p_swing, R_base
         ank = p_t + st.ankle_h * R_t[:, 2]
         if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg):
