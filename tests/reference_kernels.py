@@ -295,11 +295,6 @@ def cop_control(qr: FootholdQRef, state: State, k: int, single: bool) -> None:
     np.clip(qr.ankle, -c.ankle_max, c.ankle_max, out=qr.ankle)
 
 
-def _beyond(x: float, reach: float) -> float:
-    """The part of x beyond ±reach (:func:`.targets.dead_zone`)."""
-    return x - reach if x > reach else (x + reach if x < -reach else 0.0)
-
-
 class NumpyFootholdQRef(FootholdQRef):
     """:class:`~bipedrl.control.qref.FootholdQRef` with its step in numpy: the readable form of
     ``bipedrl.control.qref.kernel.footholds_step``, which runs it to the bit (tested)."""
@@ -502,62 +497,28 @@ class NumpyFootholdQRef(FootholdQRef):
         g, c = self.gait, self.cfg
         j = 1 - i
         Rg = self.hold_R[j]  # the support sole lies on the ground
-        in_swing = self._swing_nom[k] == i
-        ks = k
-        if in_swing and c.capture.on and c.capture.early_max > 0.0:
-            ks = self._warped_sample(i, k, Rg)
-        fp = g.foot_pos[ks]
-        Rj = self._R_feet[ks, j]
+        fp = g.foot_pos[k]
+        Rj = self._R_feet[k, j]
         rel = Rj.T @ (fp[i] - fp[j])  # in the nominal support sole's frame
-        R_rel = Rj.T @ self._R_feet[ks, i]
+        R_rel = Rj.T @ self._R_feet[k, i]
         ground = self.sole_f[j] + self._deflection(state.sole_forces[j]) * Rg[:, 2]
         p = ground + Rg @ rel
         R = Rg @ R_rel
-        early_end = in_swing and ks != k and ks >= self._swing_td[k] - 1
-        if in_swing:
+        if self._swing_nom[k] == i:
             self._swung[i] = True
-            if c.capture.on and not self._late_on[i]:
-                p = p + self._capture_shift(i, ks, Rg)
-        if (early_end or not in_swing) and self._swung[i]:
-            # its (nominal or faster) swing is over: descend until it lands
+            if c.capture.on:
+                p = p + self._capture_shift(i, k, Rg)
+        elif self._swung[i]:  # its nominal swing is over: descend until it lands
             if not self._late_on[i]:
                 self._late_on[i] = True
                 self._late_p[i] = p
-                if c.capture.on and not in_swing:  # from the capture step's last place
+                if c.capture.on:  # from the capture step's last place
                     a = self.step_adj[i]
                     self._late_p[i] = p + (a[0] * Rg[:, 0] + a[1] * Rg[:, 1])
                 self.descent[i] = 0.0
             self.descent[i] += c.descent_speed * self.dt
             p = self._late_p[i] - self.descent[i] * Rg[:, 2]
         return p, R
-
-    def _warped_sample(self, i: int, k: int, Rg: np.ndarray) -> int:
-        """The plan sample of the faster swing path (:func:`.targets.warped_sample` in Python
-        floats)."""
-        cap, dt = self.cfg.capture, self.dt
-        lo, td = int(self._swing_lo[k]), int(self._swing_td[k])
-        if self.swing_k[i] < lo:  # the first step of this swing in the air: the plan's sample
-            self.swing_k[i] = float(k)
-            self._swing_rate[i] = 1.0
-            return k
-        rem = (td - float(self.swing_k[i])) * dt
-        e = [float(x) for x in self.xi_err]
-        ex = float(Rg[0, 0]) * e[0] + float(Rg[1, 0]) * e[1]
-        ey = float(Rg[0, 1]) * e[0] + float(Rg[1, 1]) * e[1]
-        bx = cap.gain * abs(_beyond(ex, cap.ankle_reach[0]))
-        by = cap.gain * abs(_beyond(ey, cap.ankle_reach[1]))
-        t_need = rem
-        if bx > 0.0:
-            t_need = min(t_need, math.log(max(cap.max_dx / bx, 1.0)) / self.omega)
-        if by > 0.0:
-            t_need = min(t_need, math.log(max(cap.max_dy / by, 1.0)) / self.omega)
-        rate = 1.0
-        if rem > 0.0:
-            rate = min(cap.early_rate, rem / max(t_need, dt))
-        self._swing_rate[i] += (dt / cap.tau) * (rate - self._swing_rate[i])
-        self.swing_k[i] = min(self.swing_k[i] + self._swing_rate[i], k + cap.early_max / dt,
-                              td - 1.0)
-        return int(self.swing_k[i])
 
     def _capture_shift(self, i: int, k: int, Rg: np.ndarray) -> np.ndarray:
         """The capture step's move of swing foot i's target (:func:`.targets.capture_shift`
@@ -572,8 +533,12 @@ class NumpyFootholdQRef(FootholdQRef):
         e = [float(x) for x in self.xi_err]
         ex = float(Rg[0, 0]) * e[0] + float(Rg[1, 0]) * e[1]
         ey = float(Rg[0, 1]) * e[0] + float(Rg[1, 1]) * e[1]
-        dx = cap.gain * (grow * _beyond(ex, cap.ankle_reach[0]))
-        dy = cap.gain * (grow * _beyond(ey, cap.ankle_reach[1]))
+
+        def beyond(x: float, reach: float) -> float:
+            return x - reach if x > reach else (x + reach if x < -reach else 0.0)
+
+        dx = cap.gain * (grow * beyond(ex, cap.ankle_reach[0]))
+        dy = cap.gain * (grow * beyond(ey, cap.ankle_reach[1]))
         dx = min(cap.max_dx, max(-cap.max_dx, dx))
         dy = min(cap.max_dy, max(-cap.max_dy, dy))
         Rj, fp = self._R_feet[kt, j], self.gait.foot_pos[kt]

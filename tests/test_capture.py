@@ -13,7 +13,7 @@ from reference_kernels import NumpyFootholdQRef
 
 from bipedrl.control.qref.footholds import swing_bounds
 from bipedrl.control.qref.settings import CaptureConfig
-from bipedrl.control.qref.targets import capture_shift, warped_sample
+from bipedrl.control.qref.targets import capture_shift
 
 
 def _qref(tmp_path, **capture):
@@ -101,62 +101,32 @@ def test_the_move_follows_its_aim_at_the_bounded_speed(tmp_path) -> None:
     assert qr.step_adj[i, 2] == pytest.approx(10 * 0.5 * qr.dt)
 
 
-def test_the_swing_path_runs_faster_only_where_the_bound_is_short(tmp_path) -> None:
-    """``early_max``: with no DCM error the swing path is read at the plan's own sample; with
-    an error whose grown value exceeds ``max_dx`` it runs ahead, at most ``early_rate`` times
-    as fast and ``early_max`` ahead of the plan."""
-    qr, st, k, i = _qref(tmp_path, early_max=0.05, early_rate=1.5)
-    lo, td = int(qr._swing_lo[k]), int(qr._swing_td[k])
-    mem = qr._memory()
-
-    def run(xi_err, until):
-        xi = np.asarray(xi_err, float)
-        out = []
-        for kk in range(lo, until):
-            out.append(warped_sample(i, kk, qr._plan, mem, st, xi, np.eye(3)))
-        return np.array(out)
-
-    qr.swing_k[:] = 0.0
-    assert np.array_equal(run([0.0, 0.0], td), np.arange(lo, td))
-    qr.swing_k[:] = 0.0
-    ahead = run([0.3, 0.0], lo + 200)
-    lead = ahead - np.arange(lo, lo + 200)
-    assert lead[-1] > 0 and lead.max() <= 0.05 / qr.dt
-    assert np.diff(ahead).max() <= 2  # ≤ 1.5 samples a step, read as an integer sample
-
-
 def test_compiled_step_with_the_capture_step_is_the_numpy_step_bit_for_bit(tmp_path) -> None:
-    """The flat walk's first steps with the capture step on, the ankle's reach set to 0 and
-    the step bound to 2 mm (so that the walk's own DCM error moves its landings and runs its
-    swing faster): the compiled step and its numpy form give the same q_ref and the same run,
-    to the bit, and the capture step moved the landings and ran the swing ahead."""
+    """The flat walk's first steps with the capture step on and the ankle's reach set to 0
+    (so that the walk's own DCM error moves its landings): the compiled step and its numpy
+    form give the same q_ref and the same run, to the bit, and the capture step moved the
+    landings."""
     from test_qref import _built, _loop
 
     over = ("experiment=flat_walk", "controller=hybrid", "controller.stabilizer.capture.on=true",
-            "controller.stabilizer.capture.ankle_reach=[0.0,0.0]",
-            "controller.stabilizer.capture.max_dx=0.002",
-            "controller.stabilizer.capture.early_max=0.03")
+            "controller.stabilizer.capture.ankle_reach=[0.0,0.0]")
     refs: dict[bool, np.ndarray] = {}
-    moved: dict[bool, tuple[float, float]] = {}
+    moved = {}
     for compiled in (False, True):
         cfg, b = _built(tmp_path / str(compiled), *over)
         if not compiled:
             b.controller.qref.__class__ = NumpyFootholdQRef
         rows: list[np.ndarray] = []
         adj: list[float] = []
-        lead: list[float] = []
 
-        def each(k, s, ctrl, rows=rows, adj=adj, lead=lead):
+        def each(k, s, ctrl, rows=rows, adj=adj):
             r, qr = ctrl.ref, ctrl.qref
             rows.append(np.concatenate([r.q0, r.dq0, r.zmp0, qr.p_d, qr.xi_err,
-                                        qr.step_adj.ravel(), qr.swing_k, qr.offset, s.q,
-                                        s.base_pos]))
+                                        qr.step_adj.ravel(), qr.offset, s.q, s.base_pos]))
             adj.append(float(np.abs(qr.step_adj).max()))
-            if qr._swing_nom[k] >= 0:
-                lead.append(float(qr.swing_k[qr._swing_nom[k]] - k))
 
         _loop(cfg, b, 4400, each)
         refs[compiled] = np.array(rows)
-        moved[compiled] = (max(adj), max(lead))
+        moved[compiled] = max(adj)
     assert np.array_equal(refs[False], refs[True])
-    assert moved[True][0] > 0.001 and moved[True][1] > 5
+    assert moved[True] > 0.002

@@ -169,10 +169,6 @@ class FootholdQRef:
         """(2, 4) the capture step's move of each foot's landing, [x, y] in the support sole's
         ground frame low-passed, then the same rate-limited before the low-pass, m (0 while
         the foot is held)."""
-        self.swing_k = np.zeros(2)
-        """(2,) the plan sample each foot's swing path is read at (the capture step's earlier
-        touch-down, ``capture.early_max``; the plan's own sample without it)."""
-        self._swing_rate = np.ones(2)  # its low-passed rate, samples per control step
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -278,7 +274,7 @@ class FootholdQRef:
                 self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                 self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                 self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                self._swing_age, self.step_adj, self.swing_k, self._swing_rate)
+                self._swing_age, self.step_adj)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced

@@ -85,8 +85,6 @@ class Memory(NamedTuple):
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
     step_adj: np.ndarray  # (2, 4) the capture step's move of each landing [x, y] low-passed,
     # [x, y] rate-limited (before the low-pass), m
-    swing_k: np.ndarray  # (2,) the plan sample each swing path is read at (capture.early_max)
-    swing_rate: np.ndarray  # (2,) its low-passed rate, samples per control step
 
 
 class Start(NamedTuple):

@@ -46,16 +46,7 @@ class CaptureConfig:
     without a horizontal velocity of its own: a move that still changed at the touch-down
     scuffed the landing and the walk fell a step later)."""
 
-    early_max: float = 0.0
-    """The touch-down may come at most this much before the plan's, s (0 = off): where the
-    grown DCM error would ask more than ``max_dx`` / ``max_dy``, the rest of the swing path is
-    run faster, so that the foot lands when the error asks just the bound."""
-    early_rate: float = 1.5
-    """At most this many times as fast as the plan the swing path is run, 1 (≥ 1)."""
-
     def __post_init__(self) -> None:
-        if not self.early_rate >= 1.0:
-            raise ValueError(f"CaptureConfig.early_rate must be >= 1, got {self.early_rate}")
         if len(self.ankle_reach) != 2:
             raise ValueError(f"CaptureConfig.ankle_reach must have 2 values [x, y], got "
                              f"{self.ankle_reach}")
@@ -233,8 +224,6 @@ SETTINGS = np.dtype([
     ("cap_beta", np.float64),  # dt / capture.tau
     ("cap_speed", np.float64),
     ("cap_freeze", np.float64),
-    ("cap_early_max", np.float64),
-    ("cap_early_rate", np.float64),
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -265,7 +254,6 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["cap_reach_x"], r["cap_reach_y"] = cap.ankle_reach
     r["cap_max_dx"], r["cap_max_dy"], r["cap_min_width"] = cap.max_dx, cap.max_dy, cap.min_width
     r["cap_beta"], r["cap_speed"], r["cap_freeze"] = dt / cap.tau, cap.speed, cap.freeze
-    r["cap_early_max"], r["cap_early_rate"] = cap.early_max, cap.early_rate
     return r
 
 

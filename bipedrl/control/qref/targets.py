@@ -209,67 +209,28 @@ def capture_shift(i, k, plan, mem, st, xi_err, Rg):  # pragma: no cover - compil
 
 
 @kernel
-def warped_sample(i, k, plan, mem, st, xi_err, Rg):  # pragma: no cover - compiled
-    """The capture step's earlier touch-down (``capture.early_max`` > 0): the plan sample
-    (int) foot i's swing path is read at. ``mem.swing_k[i]`` runs through the swing at a rate
-    ≥ 1 sample a step: where the DCM error beyond the ankle's reach, grown to the touch-down,
-    would ask more than ``max_dx`` / ``max_dy``, the rest of the path is run in the time T' at
-    which it would ask just that, T' = ln(max / e) / ω, at most ``early_rate`` times as fast,
-    the rate low-passed (``tau``), the lead on the plan at most ``early_max``."""
-    lo, td = plan.swing_lo[k], plan.swing_td[k]
-    if mem.swing_k[i] < lo:  # the first step of this swing in the air: the plan's sample
-        mem.swing_k[i] = float(k)
-        mem.swing_rate[i] = 1.0
-        return k
-    rem = (td - mem.swing_k[i]) * st.dt  # the path's time to its touch-down, s
-    ex = Rg[0, 0] * xi_err[0] + Rg[1, 0] * xi_err[1]
-    ey = Rg[0, 1] * xi_err[0] + Rg[1, 1] * xi_err[1]
-    bx = st.cap_gain * abs(dead_zone(ex, st.cap_reach_x))
-    by = st.cap_gain * abs(dead_zone(ey, st.cap_reach_y))
-    t_need = rem
-    if bx > 0.0:
-        t_need = min(t_need, math.log(max(st.cap_max_dx / bx, 1.0)) / st.omega)
-    if by > 0.0:
-        t_need = min(t_need, math.log(max(st.cap_max_dy / by, 1.0)) / st.omega)
-    rate = 1.0
-    if rem > 0.0:
-        rate = min(st.cap_early_rate, rem / max(t_need, st.dt))
-    mem.swing_rate[i] += st.cap_beta * (rate - mem.swing_rate[i])
-    mem.swing_k[i] = min(mem.swing_k[i] + mem.swing_rate[i],
-                         k + st.cap_early_max / st.dt, td - 1.0)
-    return int(mem.swing_k[i])
-
-
-@kernel
 def swing_target(i, k, plan, sensed, mem, st, xi_err):  # pragma: no cover - compiled
     """(p (3,), R (3, 3)) world sole pose of swing foot i at sample k (module docstring); marks
     the foot as swung in its nominal swing (there moved by the capture step, ``xi_err`` (2,)
-    the measured DCM − ξ_0, m, and its path run faster for an earlier touch-down), and runs its
-    late descent past it (past the faster path's end too)."""
+    the measured DCM − ξ_0, m), and runs its late descent past it."""
     j = 1 - i
     Rg = mem.hold_R[j]  # the support sole lies on the ground
-    in_swing = plan.swing_nom[k] == i
-    ks = k
-    if in_swing and st.cap_on and st.cap_early_max > 0.0:
-        ks = warped_sample(i, k, plan, mem, st, xi_err, Rg)
-    fp = plan.foot_pos[ks]
-    Rj = plan.R_feet[ks, j]
+    fp = plan.foot_pos[k]
+    Rj = plan.R_feet[k, j]
     rel = np.dot(Rj.T, fp[i] - fp[j])  # in the nominal support sole's frame
-    R_rel = np.dot(Rj.T, plan.R_feet[ks, i])
+    R_rel = np.dot(Rj.T, plan.R_feet[k, i])
     dj = pad_sink(sensed.F[j], st.pad_k, st.pad_thickness)
     p_t = (mem.sole_f[j] + dj * Rg[:, 2]) + np.dot(Rg, rel)
     R_t = np.dot(Rg, R_rel)
-    early_end = in_swing and ks != k and ks >= plan.swing_td[k] - 1
-    if in_swing:
+    if plan.swing_nom[k] == i:
         mem.swung[i] = True
-        if st.cap_on and not mem.late_on[i]:
-            p_t = p_t + capture_shift(i, ks, plan, mem, st, xi_err, Rg)
-    if (early_end or not in_swing) and mem.swung[i]:
-        # its (nominal or faster) swing is over: descend until it lands
+        if st.cap_on:
+            p_t = p_t + capture_shift(i, k, plan, mem, st, xi_err, Rg)
+    elif mem.swung[i]:  # its nominal swing is over: descend until it lands
         if not mem.late_on[i]:
             mem.late_on[i] = True
             mem.late_p[i] = p_t
-            if st.cap_on and not in_swing:  # from the capture step's last place
+            if st.cap_on:  # from the capture step's last place
                 a = mem.step_adj[i]
                 for r in range(3):
                     mem.late_p[i, r] += a[0] * Rg[r, 0] + a[1] * Rg[r, 1]
@@ -280,4 +241,4 @@ def swing_target(i, k, plan, sensed, mem, st, xi_err):  # pragma: no cover - com
 
 
 __all__ = ["ANKLE_PITCH", "ANKLE_ROLL", "capture_shift", "dead_zone", "exp3", "held_target",
-           "ik_kernel", "leg_kernel", "quat_matrix", "quat_rot", "swing_target", "warped_sample"]
+           "ik_kernel", "leg_kernel", "quat_matrix", "quat_rot", "swing_target"]
