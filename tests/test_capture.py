@@ -24,6 +24,7 @@ def _qref(tmp_path, **capture):
 
     cfg = compose(["experiment=flat_walk", "controller=hybrid"]).validate()
     qr = build(cfg, tmp_path).controller.qref
+    capture.setdefault("gain", 1.0)
     qr.cfg = dataclasses.replace(qr.cfg, capture=CaptureConfig(on=True, **capture))
     st = qr._kernel_record()
     swings = np.flatnonzero(qr._swing_nom >= 0)

@@ -14,6 +14,10 @@ measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
   the swing foot aimed at the ground under the support foot, solved from the *measured* pelvis
   orientation and the pelvis target moved by its low-passed position error
   (``swing_pelvis_tau``);
+* **the capture step** (``capture.*``, off; :func:`.targets.capture_shift`): in single
+  support the swing foot's landing moves by the DCM error the support ankle cannot hold,
+  grown to the nominal touch-down (ξ_td ≈ p + (ξ − p) e^{ω T}), bounded, no leg crossing; the
+  footholds then carry the plan (pelvis, COM, ξ_0, 0_zmp) to where the foot landed;
 * **the ankle CoP loop with DCM feedback** (:mod:`.cop`): p_d = 0_zmp + k_dcm (ξ − ξ_0) is
   the desired ZMP q_ref asks of the ground (:attr:`FootholdQRef.p_d`);
 * the pelvis upright in the world with its planned yaw; a start pose other than the nominal

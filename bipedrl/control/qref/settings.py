@@ -22,9 +22,22 @@ class CaptureConfig:
     0_zmp of the next steps to the moved foot. Lengths in m, times in s."""
 
     on: bool = False
-    """Move the swing foot's landing target by the capture step (off: the plan's place)."""
-    gain: float = 1.0
-    """Share of the grown DCM error the landing is moved by, 1."""
+    """Move the swing foot's landing target by the capture step (off: the plan's place). Off in
+    every mix, measured (``hybrid``, seed 0 unless said): with it on (``gain`` 0.25) 6 of the
+    16 pushes of issue 27 item 4 (20 N·s sagittal, 10 N·s lateral, both signs, phases 0–0.75
+    of the flat walk's 4th single support) stand against 5 without it; every 20 N·s sagittal
+    push but the forward one at phase 0 still falls. ``flat_walk`` and ``slope_walk`` are
+    byte-identical at any gain (their DCM error never leaves ``ankle_reach``); with ``gain``
+    0.5 ``robust_slopes`` keeps 86 of 105 (the same 19 fall, 83 walks byte-identical) and the
+    2 cm pit and block under footstep 4 fall on every seed as without it. A forward push puts
+    the CoP on the support toe at once; the foot tips up on it, and the swing foot aimed from
+    its sole lands late or, moved forward, strikes at 2.8–4.6 kN on a near-straight leg: the
+    landing, not its place, throws these walks."""
+    gain: float = 0.25
+    """Share of the grown DCM error the landing is moved by, 1. Measured (``hybrid``, the 16
+    pushes of issue 27 item 4 on the flat walk's 4th single support; without the capture step
+    5 of 16 stand): 1.0 stood 1 of 16, 0.5 stood 5 (other cells), 0.25 stood 6 (those 5 and the
+    10 N·s lateral push at phase 0.5)."""
     ankle_reach: list[float] = field(default_factory=lambda: [0.03, 0.02])
     """[x, y] DCM error (ground frame of the support sole) the support ankle holds by its CoP
     alone: only the error beyond it moves the foot, m."""
