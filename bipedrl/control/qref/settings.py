@@ -27,9 +27,12 @@ class CaptureConfig:
     16 pushes of issue 27 item 4 (20 N·s sagittal, 10 N·s lateral, both signs, phases 0–0.75
     of the flat walk's 4th single support) stand against 5 without it; every 20 N·s sagittal
     push but the forward one at phase 0 still falls. ``flat_walk`` and ``slope_walk`` are
-    byte-identical at any gain (their DCM error never leaves ``ankle_reach``); with ``gain``
-    0.5 ``robust_slopes`` keeps 86 of 105 (the same 19 fall, 83 walks byte-identical) and the
-    2 cm pit and block under footstep 4 fall on every seed as without it. A forward push puts
+    byte-identical at any gain (their DCM error never leaves ``ankle_reach``);
+    ``robust_slopes`` keeps 86 of 105 (0.25 and 0.5: the same 19 fall, 83 walks
+    byte-identical); the 2 cm pit and block under footstep 4 fall on every seed as without it
+    (seeds 0–2, 0.25: pit 7.44 / 7.27 / 7.27 s against 7.36 / 7.31 / 7.21 s, block 7.66 / 7.69
+    / 7.58 s against 7.84 / 7.79 / 7.71 s: the wait of a late foot is past the swing, where
+    the capture step does not act). A forward push puts
     the CoP on the support toe at once; the foot tips up on it, and the swing foot aimed from
     its sole lands late or, moved forward, strikes at 2.8–4.6 kN on a near-straight leg: the
     landing, not its place, throws these walks."""
