@@ -222,8 +222,8 @@ def learning_table(run: Path) -> str:
 
 
 def curves_table(sweep: Path) -> str:
-    """Per algorithm, mean ± std over its seeds of the evaluation's ZMP error RMS and fallen
-    fraction: at the start (0 env steps), best over the curve, at the end."""
+    """Per algorithm, mean ± std over its seeds of the evaluation's return, ZMP error RMS and
+    fallen fraction: at the start (0 env steps), best over the curve (ZMP error), at the end."""
     by: dict[str, list[pd.DataFrame]] = {}
     for job in _jobs(sweep):
         by.setdefault(str(_summary(job)["algo"]), []).append(pd.read_csv(job / "learning.csv"))
@@ -232,16 +232,20 @@ def curves_table(sweep: Path) -> str:
         m, sd = k * float(pd.Series(x).mean()), k * float(pd.Series(x).std(ddof=0))
         return f"{m:{fmt}} ± {sd:{fmt}}"
 
-    rows = ["| algorithm | seeds | env steps | ZMP error RMS at 0 [mm] | best [mm] | at the end "
-            "[mm] | fell at 0 → at the end |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    rows = ["| algorithm | seeds | env steps | return at 0 → at the end | ZMP error RMS at 0 [mm] "
+            "| best [mm] | at the end [mm] | fell at 0 → at the end |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for algo, curves in sorted(by.items()):
         first = [float(c["zmp_err_rms"].iloc[0]) for c in curves]
         best = [float(c["zmp_err_rms"].min()) for c in curves]
         last = [float(c["zmp_err_rms"].iloc[-1]) for c in curves]
         f0 = [float(c["fell_fraction"].iloc[0]) for c in curves]
         f1 = [float(c["fell_fraction"].iloc[-1]) for c in curves]
+        r0 = [float(c["return_mean"].iloc[0]) for c in curves]
+        r1 = [float(c["return_mean"].iloc[-1]) for c in curves]
         steps = int(min(int(c["env_steps"].iloc[-1]) for c in curves))
-        rows.append(f"| `{algo}` | {len(curves)} | ≥ {steps:,} | {ms(first)} | {ms(best)} | "
+        rows.append(f"| `{algo}` | {len(curves)} | ≥ {steps:,} | {ms(r0, 1.0, '.0f')} → "
+                    f"{ms(r1, 1.0, '.0f')} | {ms(first)} | {ms(best)} | "
                     f"{ms(last)} | {ms(f0, 100, '.0f')} % → {ms(f1, 100, '.0f')} % |")
     return "\n".join(rows)
 

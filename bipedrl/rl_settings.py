@@ -92,6 +92,10 @@ class EpisodeConditions:
     direction (sagittal / lateral, either sign) and phase 0–1 are drawn too."""
     push_steps: list[int] = field(default_factory=lambda: [1, 8])
     """[first, last] gait step (0-based) the push falls in."""
+    push_directions: list[str] = field(default_factory=lambda: ["sagittal", "lateral"])
+    """The directions a push's is drawn from (``sagittal``, ``lateral``), either sign each."""
+    push_phase: list[float] = field(default_factory=lambda: [0.0, 1.0])
+    """Range of the push's phase within its step's single support, 0..1."""
     model_mass_scale: list[float] = field(default_factory=list)
     """Range of the controller model's mass factor (``robot.model_mass_scale``), 1."""
     sensor_noise: list[float] = field(default_factory=list)
@@ -101,6 +105,14 @@ class EpisodeConditions:
         for key in ("slope_x_deg", "slope_y_deg", "push_impulse", "model_mass_scale",
                     "sensor_noise"):
             _range(key, getattr(self, key))
+        _range("push_phase", self.push_phase)
+        if not self.push_phase or not 0.0 <= self.push_phase[0] <= self.push_phase[1] <= 1.0:
+            raise ValueError(f"EpisodeConditions.push_phase must be [lo, hi] within [0, 1], "
+                             f"got {self.push_phase}")
+        bad = [d for d in self.push_directions if d not in ("sagittal", "lateral")]
+        if not self.push_directions or bad:
+            raise ValueError(f"EpisodeConditions.push_directions must name sagittal and/or "
+                             f"lateral, got {self.push_directions}")
         if len(self.push_steps) != 2 or not 0 <= self.push_steps[0] <= self.push_steps[1]:
             raise ValueError(f"EpisodeConditions.push_steps must be [first, last], got "
                              f"{self.push_steps}")

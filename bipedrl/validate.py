@@ -190,6 +190,7 @@ RANGES.update({  # the residual on q_ref, bipedrl train and its env (issue 28)
     "env.conditions.slope_y_deg": (-30, 30, "[]", "deg (each)"),
     "env.conditions.push_impulse": (0, 1000, "[]", "N·s (each)"),
     "env.conditions.push_steps": (0, 1000, "[]", "gait steps (each)"),
+    "env.conditions.push_phase": (0, 1, "[]", "of the single support (each)"),
     "env.conditions.model_mass_scale": (0, 10, "(]", "(factor, each)"),
     "env.conditions.sensor_noise": (0, 1000, "[]", "N (each)"),
     "env.reward.alive": (-1000, 1000, "[]", ""),

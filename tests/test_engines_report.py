@@ -90,8 +90,9 @@ def test_curves_part_tables_each_algorithm_over_its_seeds(tmp_path: Path) -> Non
                                             ("garic", [0.02, 0.1], [0, 1]))):
         d = tmp_path / "curves" / str(i)
         (d / ".hydra").mkdir(parents=True)
-        pd.DataFrame({"env_steps": [0, 5000], "zmp_err_rms": errs,
-                      "fell_fraction": fell}).to_csv(d / "learning.csv", index=False)
+        pd.DataFrame({"env_steps": [0, 5000], "return_mean": [100.0, 200.0 + 100 * i],
+                      "zmp_err_rms": errs, "fell_fraction": fell}).to_csv(
+            d / "learning.csv", index=False)
         pd.DataFrame([{"experiment": "train_residual", "algo": algo, "seed": i}]).to_csv(
             d / "summary.csv", index=False)
     assert finished(part, tmp_path)
@@ -99,3 +100,4 @@ def test_curves_part_tables_each_algorithm_over_its_seeds(tmp_path: Path) -> Non
     garic, ppo = rows[2], rows[3]
     assert garic.startswith("| `garic` | 1 |") and "100.0 ± 0.0 | 0 ± 0 % → 100 ± 0 %" in garic
     assert ppo.startswith("| `ppo` | 2 |") and "| 17.0 ± 1.0 |" in ppo  # the end: 18 and 16 mm
+    assert "| 100 ± 0 → 250 ± 50 |" in ppo  # the return: 100 → 200 and 300

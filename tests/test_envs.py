@@ -26,7 +26,8 @@ from bipedrl.control.residual import (  # noqa: E402
     OBS_SCALES,
     _offsets_kernel,
 )
-from bipedrl.envs.biped_walk import BipedWalkEnv  # noqa: E402
+from bipedrl.envs.biped_walk import BipedWalkEnv, episode_config  # noqa: E402
+from bipedrl.errors import ConfigError  # noqa: E402
 
 SHORT = ["duration=2.5", "recording.mcap=false"]
 RANDOM = ["env.conditions.slope_x_deg=[-2,2]", "env.conditions.slope_y_deg=[-1,1]",
@@ -90,6 +91,24 @@ def test_same_seed_same_episode() -> None:
     assert cfg_a == cfg_b and np.array_equal(a, b)
     assert cfg_c.terrain.slope_x_deg != cfg_a.terrain.slope_x_deg
     assert not np.array_equal(a[: len(c)], c[: len(a)])
+
+
+def test_push_conditions_are_drawn_from_their_ranges() -> None:
+    cfg = compose(["experiment=train_residual", "env.conditions.push_impulse=[8,16]",
+                   "env.conditions.push_directions=[sagittal]",
+                   "env.conditions.push_phase=[0.25,0.5]"])
+    rng = np.random.default_rng(0)
+    pushes = [episode_config(cfg, rng).disturbance.test_push for _ in range(40)]
+    assert {p.direction for p in pushes} == {"sagittal"}
+    assert all(0.25 <= p.phase <= 0.5 and 8.0 <= abs(p.impulse) <= 16.0 for p in pushes)
+    assert {np.sign(p.impulse) for p in pushes} == {-1.0, 1.0}
+    both = compose(["experiment=train_residual",
+                    "env.conditions.push_directions=[sagittal,lateral]"])
+    assert {episode_config(both, rng).disturbance.test_push.direction
+            for _ in range(40)} == {"sagittal", "lateral"}
+    for bad in ("env.conditions.push_directions=[up]", "env.conditions.push_phase=[0.5,1.5]"):
+        with pytest.raises(ConfigError):
+            compose(["experiment=train_residual", bad])
 
 
 def test_zero_action_is_hybrid_to_the_byte(tmp_path: Path) -> None:

@@ -80,7 +80,8 @@ def episode_config(cfg: Config, rng: np.random.Generator) -> Config:
         push = dataclasses.replace(
             dist.test_push, impulse=float(rng.uniform(c.push_impulse[0], c.push_impulse[1])
                           * rng.choice([-1, 1])),
-            direction=str(rng.choice(["sagittal", "lateral"])), phase=float(rng.uniform()),
+            direction=str(rng.choice(list(c.push_directions))),
+            phase=float(rng.uniform(c.push_phase[0], c.push_phase[1])),
             step=int(rng.integers(c.push_steps[0], c.push_steps[1] + 1)))
         dist = dataclasses.replace(dist, test_push=push)
     return dataclasses.replace(cfg, terrain=terrain, robot=robot, contact=contact,
