@@ -24,7 +24,7 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
 * ``slopes_mujoco`` — ``robust_slopes`` under ``hybrid`` on MuJoCo, matched job by job with
   ``slopes``;
 * ``curves`` — ``bipedrl train`` of a PPO residual and of GARIC (``algo=garic``: the paper's
-  learner) on the same env episodes, seeds 0–2, 30,000 env steps each: the learning curves
+  learner) on the same env episodes, seeds 0–2, 60,000 env steps each: the learning curves
   on one plot.
 
 ``--keep`` reuses the parts already finished in the runs folder (every job with its
@@ -57,8 +57,10 @@ class Part:
     """The bipedrl command that makes it (``run`` or ``train``)."""
 
 
-CURVE_STEPS = 30_000
-"""Env steps of each training of the ``curves`` part (50 Hz: 600 s of walking)."""
+CURVE_STEPS = 60_000
+"""Env steps of each training of the ``curves`` part (50 Hz: 1,200 s of walking)."""
+CURVE_EVAL = (12_000, 8)
+"""The ``curves`` part's evaluations: every so many env steps, so many fixed draws each."""
 
 PARTS = (
     Part("headline", ("experiment=slope_3deg", "controller=tracking,hybrid"), True),
@@ -73,8 +75,9 @@ PARTS = (
     Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
                            "hydra/launcher=joblib"), True),
     Part("curves", ("experiment=train_residual", "algo=ppo,garic", "seed=0,1,2",
-                    f"train.total_steps={CURVE_STEPS}", "train.eval_every=5000",
-                    "train.eval_episodes=2", "train.checkpoint_every=0", "train.progress=false",
+                    f"train.total_steps={CURVE_STEPS}", f"train.eval_every={CURVE_EVAL[0]}",
+                    f"train.eval_episodes={CURVE_EVAL[1]}", "train.checkpoint_every=0",
+                    "train.progress=false",
                     "hydra/launcher=joblib"), True, "train"),
 )
 ENGINE_RUNS = (("headline", "slope_3deg", "tracking"), ("headline", "slope_3deg", "hybrid"),
@@ -357,11 +360,16 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                   f"{CURVE_STEPS:,} env steps (50 Hz) each: every episode the 10-step slope walk "
                   "under `hybrid` on ground, model mass and sensor noise drawn from the ranges "
                   "of `conf/experiment/train_residual.yaml` (γ1 ∈ [−3, 3]°, γ2 ∈ [−2, 2]°, one "
-                  "push of up to 10 N·s), the same sequence for both learners. `ppo`: a "
-                  "residual policy (stable-baselines3) on q_ref's desired ZMP and ankle "
-                  "references; `garic`: the residual held at zero and the controller's own "
-                  "GARIC learner (P2) kept from episode to episode. Each evaluation runs 2 "
-                  "fixed draws of the conditions, the policy deterministic, GARIC frozen.", "",
+                  "sagittal push of 10–14 N·s, either sign, in one of steps 1–8: the band where "
+                  "`hybrid` falls and a residual on its inputs can stand, "
+                  "`scripts/residual_probe.py --pushes`), the same sequence for both learners. "
+                  "`ppo`: a residual policy (stable-baselines3) on q_ref's desired ZMP and "
+                  "ankle references; `garic`: the residual held at zero and the controller's "
+                  "own GARIC learner (P2) kept from episode to episode. Each evaluation runs "
+                  f"{CURVE_EVAL[1]} fixed draws of the conditions every {CURVE_EVAL[0]:,} env "
+                  "steps, the policy deterministic, GARIC frozen; the return is "
+                  "`env.reward`'s (1 per env step standing, less the squared ZMP error, a fall "
+                  "ends it).", "",
                   curves_table(runs["curves"]), "",
                   "![learning curves](figures/learning_curves_ppo_garic.png)", ""]
     if "engines" in runs:

@@ -132,16 +132,29 @@ class RewardConfig:
 
     alive: float = 1.0
     """Reward per env step standing, 1."""
-    w_zmp: float = 1.0
-    """Weight of the squared ZMP error, 1."""
-    zmp_scale: float = 0.03
+    w_zmp: float = 0.5
+    """Weight of the squared ZMP error, 1. With w_zmp · zmp_clip < alive every env step
+    standing pays, so no policy gains by ending the walk (with the earlier 1.0, 0.03 m and 4.0,
+    21 % of the env steps of ``hybrid``'s slope_walk had a negative reward, measured)."""
+    zmp_scale: float = 0.05
     """ZMP error that costs w_zmp, m."""
-    zmp_clip: float = 4.0
-    """Bound on (|e_zmp| / zmp_scale)² per control step, 1."""
+    zmp_clip: float = 1.6
+    """Bound on (|e_zmp| / zmp_scale)² per control step, 1 (1.6: 63 mm)."""
     w_action: float = 0.05
     """Weight of the squared action, 1."""
     fall_penalty: float = 20.0
-    """Subtracted on a fall (or a diverged state), 1."""
+    """Subtracted on a fall (or a diverged state), 1 (the rewards of the walk's remaining env
+    steps are lost too).
+
+    The reward must not pay for ending the walk: ``__post_init__`` checks w_zmp · zmp_clip +
+    w_action < alive."""
+
+    def __post_init__(self) -> None:
+        if not self.w_zmp * self.zmp_clip + self.w_action < self.alive:
+            raise ValueError(f"RewardConfig: w_zmp · zmp_clip + w_action = "
+                             f"{self.w_zmp * self.zmp_clip + self.w_action:g} must be < alive = "
+                             f"{self.alive:g} (else a step standing can cost more than a fall "
+                             "saves)")
 
 
 @dataclass

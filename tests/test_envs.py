@@ -111,6 +111,15 @@ def test_push_conditions_are_drawn_from_their_ranges() -> None:
             compose(["experiment=train_residual", bad])
 
 
+def test_a_reward_that_pays_for_falling_is_refused() -> None:
+    """Every env step standing must earn more than it can cost (w_zmp · zmp_clip + w_action <
+    alive), else ending the walk early pays."""
+    r = compose(["experiment=train_residual"]).env.reward
+    assert r.w_zmp * r.zmp_clip + r.w_action < r.alive
+    with pytest.raises(ConfigError):
+        compose(["experiment=train_residual", "env.reward.w_zmp=1", "env.reward.zmp_clip=4"])
+
+
 def test_zero_action_is_hybrid_to_the_byte(tmp_path: Path) -> None:
     """slope_walk under hybrid: the env's recorded zero-action episode writes the same
     metrics.csv as ``bipedrl run``."""

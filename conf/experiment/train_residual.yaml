@@ -3,6 +3,10 @@
 # algo=ppo seed=0 total_steps=200000`): the 10-step walk under hybrid, each episode on ground,
 # model and sensors drawn from the ranges below (bipedrl/rl_settings.py); evaluation
 # (learning.csv) on its own fixed draws. Under `bipedrl run` it is the slope walk itself.
+# The push: sagittal, 10-14 N·s, the band where hybrid falls and a residual on its inputs can
+# stand (scripts/residual_probe.py --pushes: at 12 N·s hybrid falls at phases 0.25/0.5/0.75 of
+# the 4th single support and a DCM feedback on the ankle pitches stands all three; at 20 N·s no
+# residual tried stands). Up to 10 N·s hybrid never fell: nothing for a residual to learn.
 defaults:
   - override /gait: walk
   - override /contact: footpad
@@ -19,8 +23,9 @@ env:
   conditions:
     slope_x_deg: [-3.0, 3.0]
     slope_y_deg: [-2.0, 2.0]
-    push_impulse: [0.0, 10.0]
+    push_impulse: [10.0, 14.0]
     push_steps: [1, 8]
+    push_directions: [sagittal]
     model_mass_scale: [0.9, 1.1]
     sensor_noise: [0.0, 2.0]
 train:
