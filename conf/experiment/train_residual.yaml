@@ -6,7 +6,7 @@
 # The push: sagittal, 10-14 N·s, the band where hybrid falls and a residual on its inputs can
 # stand (scripts/residual_probe.py --pushes: at 12 N·s hybrid falls at phases 0.25/0.5/0.75 of
 # the 4th single support and a DCM feedback on the ankle pitches stands all three; at 20 N·s no
-# residual tried stands). Up to 10 N·s hybrid never fell: nothing for a residual to learn.
+# residual tried stands). Up to 10 N·s hybrid never fell: no fall for a residual to prevent.
 defaults:
   - override /gait: walk
   - override /contact: footpad
