@@ -92,6 +92,10 @@ class EpisodeConditions:
     direction (sagittal / lateral, either sign) and phase 0–1 are drawn too."""
     push_steps: list[int] = field(default_factory=lambda: [1, 8])
     """[first, last] gait step (0-based) the push falls in."""
+    push_directions: list[str] = field(default_factory=lambda: ["sagittal", "lateral"])
+    """The directions a push's is drawn from (``sagittal``, ``lateral``), either sign each."""
+    push_phase: list[float] = field(default_factory=lambda: [0.0, 1.0])
+    """Range of the push's phase within its step's single support, 0..1."""
     model_mass_scale: list[float] = field(default_factory=list)
     """Range of the controller model's mass factor (``robot.model_mass_scale``), 1."""
     sensor_noise: list[float] = field(default_factory=list)
@@ -101,6 +105,14 @@ class EpisodeConditions:
         for key in ("slope_x_deg", "slope_y_deg", "push_impulse", "model_mass_scale",
                     "sensor_noise"):
             _range(key, getattr(self, key))
+        _range("push_phase", self.push_phase)
+        if not self.push_phase or not 0.0 <= self.push_phase[0] <= self.push_phase[1] <= 1.0:
+            raise ValueError(f"EpisodeConditions.push_phase must be [lo, hi] within [0, 1], "
+                             f"got {self.push_phase}")
+        bad = [d for d in self.push_directions if d not in ("sagittal", "lateral")]
+        if not self.push_directions or bad:
+            raise ValueError(f"EpisodeConditions.push_directions must name sagittal and/or "
+                             f"lateral, got {self.push_directions}")
         if len(self.push_steps) != 2 or not 0 <= self.push_steps[0] <= self.push_steps[1]:
             raise ValueError(f"EpisodeConditions.push_steps must be [first, last], got "
                              f"{self.push_steps}")
@@ -120,16 +132,29 @@ class RewardConfig:
 
     alive: float = 1.0
     """Reward per env step standing, 1."""
-    w_zmp: float = 1.0
-    """Weight of the squared ZMP error, 1."""
-    zmp_scale: float = 0.03
+    w_zmp: float = 0.5
+    """Weight of the squared ZMP error, 1. With w_zmp · zmp_clip < alive every env step
+    standing pays, so no policy gains by ending the walk (with the earlier 1.0, 0.03 m and 4.0,
+    21 % of the env steps of ``hybrid``'s slope_walk had a negative reward, measured)."""
+    zmp_scale: float = 0.05
     """ZMP error that costs w_zmp, m."""
-    zmp_clip: float = 4.0
-    """Bound on (|e_zmp| / zmp_scale)² per control step, 1."""
+    zmp_clip: float = 1.6
+    """Bound on (|e_zmp| / zmp_scale)² per control step, 1 (1.6: 63 mm)."""
     w_action: float = 0.05
     """Weight of the squared action, 1."""
     fall_penalty: float = 20.0
-    """Subtracted on a fall (or a diverged state), 1."""
+    """Subtracted on a fall (or a diverged state), 1 (the rewards of the walk's remaining env
+    steps are lost too).
+
+    The reward must not pay for ending the walk: ``__post_init__`` checks w_zmp · zmp_clip +
+    w_action < alive."""
+
+    def __post_init__(self) -> None:
+        if not self.w_zmp * self.zmp_clip + self.w_action < self.alive:
+            raise ValueError(f"RewardConfig: w_zmp · zmp_clip + w_action = "
+                             f"{self.w_zmp * self.zmp_clip + self.w_action:g} must be < alive = "
+                             f"{self.alive:g} (else a step standing can cost more than a fall "
+                             "saves)")
 
 
 @dataclass
