@@ -58,7 +58,10 @@ class Part:
 
 
 CURVE_STEPS = 30_000
-"""Env steps of each training of the ``curves`` part (50 Hz: 600 s of walking)."""
+"""Env steps of each training of the ``curves`` part (50 Hz: 600 s of walking; the 60,000 of
+the issue-28 measurement take twice as long and stayed as flat, CHANGELOG)."""
+CURVE_EVAL = (6_000, 8)
+"""The ``curves`` part's evaluations: every so many env steps, so many fixed draws each."""
 
 PARTS = (
     Part("headline", ("experiment=slope_3deg", "controller=tracking,hybrid"), True),
@@ -73,8 +76,9 @@ PARTS = (
     Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
                            "hydra/launcher=joblib"), True),
     Part("curves", ("experiment=train_residual", "algo=ppo,garic", "seed=0,1,2",
-                    f"train.total_steps={CURVE_STEPS}", "train.eval_every=5000",
-                    "train.eval_episodes=2", "train.checkpoint_every=0", "train.progress=false",
+                    f"train.total_steps={CURVE_STEPS}", f"train.eval_every={CURVE_EVAL[0]}",
+                    f"train.eval_episodes={CURVE_EVAL[1]}", "train.checkpoint_every=0",
+                    "train.progress=false",
                     "hydra/launcher=joblib"), True, "train"),
 )
 ENGINE_RUNS = (("headline", "slope_3deg", "tracking"), ("headline", "slope_3deg", "hybrid"),
@@ -118,10 +122,11 @@ def run_part(part: Part, runs: Path) -> Path:
     cmd = [sys.executable, "-m", "bipedrl.cli", part.command, *(["-m"] if part.sweep else []),
            *part.overrides, f"{key}={out}", "--overwrite"]
     print(f"bipedrl paper: {shlex.join(cmd[3:])}", flush=True)
+    stamp = commit_stamp()  # the checkout the runs start from (a commit during them is not)
     code = subprocess.run(cmd).returncode
     if code != 0:
         raise PaperError(f"{part.name}: `{shlex.join(cmd[3:])}` ended with exit status {code}")
-    (out / STAMP_FILE).write_text(commit_stamp() + "\n")
+    (out / STAMP_FILE).write_text(stamp + "\n")
     return out
 
 
@@ -234,8 +239,8 @@ def learning_table(run: Path) -> str:
 
 
 def curves_table(sweep: Path) -> str:
-    """Per algorithm, mean ± std over its seeds of the evaluation's ZMP error RMS and fallen
-    fraction: at the start (0 env steps), best over the curve, at the end."""
+    """Per algorithm, mean ± std over its seeds of the evaluation's return, ZMP error RMS and
+    fallen fraction: at the start (0 env steps), best over the curve (ZMP error), at the end."""
     by: dict[str, list[pd.DataFrame]] = {}
     for job in _jobs(sweep):
         by.setdefault(str(_summary(job)["algo"]), []).append(pd.read_csv(job / "learning.csv"))
@@ -244,16 +249,20 @@ def curves_table(sweep: Path) -> str:
         m, sd = k * float(pd.Series(x).mean()), k * float(pd.Series(x).std(ddof=0))
         return f"{m:{fmt}} ± {sd:{fmt}}"
 
-    rows = ["| algorithm | seeds | env steps | ZMP error RMS at 0 [mm] | best [mm] | at the end "
-            "[mm] | fell at 0 → at the end |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    rows = ["| algorithm | seeds | env steps | return at 0 → at the end | ZMP error RMS at 0 [mm] "
+            "| best [mm] | at the end [mm] | fell at 0 → at the end |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for algo, curves in sorted(by.items()):
         first = [float(c["zmp_err_rms"].iloc[0]) for c in curves]
         best = [float(c["zmp_err_rms"].min()) for c in curves]
         last = [float(c["zmp_err_rms"].iloc[-1]) for c in curves]
         f0 = [float(c["fell_fraction"].iloc[0]) for c in curves]
         f1 = [float(c["fell_fraction"].iloc[-1]) for c in curves]
+        r0 = [float(c["return_mean"].iloc[0]) for c in curves]
+        r1 = [float(c["return_mean"].iloc[-1]) for c in curves]
         steps = int(min(int(c["env_steps"].iloc[-1]) for c in curves))
-        rows.append(f"| `{algo}` | {len(curves)} | ≥ {steps:,} | {ms(first)} | {ms(best)} | "
+        rows.append(f"| `{algo}` | {len(curves)} | ≥ {steps:,} | {ms(r0, 1.0, '.0f')} → "
+                    f"{ms(r1, 1.0, '.0f')} | {ms(first)} | {ms(best)} | "
                     f"{ms(last)} | {ms(f0, 100, '.0f')} % → {ms(f1, 100, '.0f')} % |")
     return "\n".join(rows)
 
@@ -365,11 +374,16 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                   f"{CURVE_STEPS:,} env steps (50 Hz) each: every episode the 10-step slope walk "
                   "under `hybrid` on ground, model mass and sensor noise drawn from the ranges "
                   "of `conf/experiment/train_residual.yaml` (γ1 ∈ [−3, 3]°, γ2 ∈ [−2, 2]°, one "
-                  "push of up to 10 N·s), the same sequence for both learners. `ppo`: a "
-                  "residual policy (stable-baselines3) on q_ref's desired ZMP and ankle "
-                  "references; `garic`: the residual held at zero and the controller's own "
-                  "GARIC learner (P2) kept from episode to episode. Each evaluation runs 2 "
-                  "fixed draws of the conditions, the policy deterministic, GARIC frozen.", "",
+                  "sagittal push of 10–14 N·s, either sign, in one of steps 1–8: the band where "
+                  "`hybrid` falls and a residual on its inputs can stand, "
+                  "`scripts/residual_probe.py --pushes`), the same sequence for both learners. "
+                  "`ppo`: a residual policy (stable-baselines3) on q_ref's desired ZMP and "
+                  "ankle references; `garic`: the residual held at zero and the controller's "
+                  "own GARIC learner (P2) kept from episode to episode. Each evaluation runs "
+                  f"{CURVE_EVAL[1]} fixed draws of the conditions every {CURVE_EVAL[0]:,} env "
+                  "steps, the policy deterministic, GARIC frozen; the return is "
+                  "`env.reward`'s (1 per env step standing, less the squared ZMP error, a fall "
+                  "ends it).", "",
                   curves_table(runs["curves"]), "",
                   "![learning curves](figures/learning_curves_ppo_garic.png)", ""]
     if "engines" in runs:
