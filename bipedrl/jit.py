@@ -145,14 +145,15 @@ def kernel_source_key(root: Path) -> str:
     return h.hexdigest()[:16]
 
 
-def cache_dir() -> Path:
-    """The folder of this checkout's compiled kernels (module docstring)."""
-    key = kernel_source_key(Path(__file__).resolve().parents[1])
+def cache_dir(key: str | None = None) -> Path:
+    """The folder of this checkout's compiled kernels (module docstring); ``key``: its
+    :func:`kernel_source_key`, when the caller has it already."""
+    key = key or kernel_source_key(Path(__file__).resolve().parents[1])
     numba_dir = os.environ.get("NUMBA_CACHE_DIR")
     if numba_dir:
-        return Path(numba_dir) / f"bipedrl-{key}"
+        return Path(numba_dir).expanduser() / f"bipedrl-{key}"
     root = os.environ.get("BIPEDRL_CACHE_DIR") or str(Path.home() / ".cache" / "bipedrl")
-    return Path(root) / "numba" / key
+    return Path(root).expanduser() / "numba" / key  # as the gait cache reads it
 
 
 def _writable(d: Path) -> bool:
@@ -178,7 +179,7 @@ def _use_cache_dir() -> None:
 
         _CACHE_SET = True
         key = kernel_source_key(Path(__file__).resolve().parents[1])
-        for d in (cache_dir(), Path.home() / ".cache" / "bipedrl" / "numba" / key):
+        for d in (cache_dir(key), Path.home() / ".cache" / "bipedrl" / "numba" / key):
             if _writable(d):
                 numba.config.CACHE_DIR = str(d)  # type: ignore[attr-defined]
                 return

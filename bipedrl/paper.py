@@ -451,9 +451,8 @@ def paper(runs: Path, docs: Path, readme: Path | None, only: list[str], sweep: P
     results.write_text(results_markdown(made, stamp, command, text, time.perf_counter() - t0,
                                         sweep if "slopes" in made else None, tuple(kept)))
     if readme is not None and "walks" in made:
-        walks = made["walks"]  # the table's runs: stamped with the commit they were made at
-        splice_readme(readme, readme_table(made, stamp if "walks" not in dict(kept)
-                                           else part_commit(walks)))
+        # the table's runs, stamped with the commit they were made at (reused: their own)
+        splice_readme(readme, readme_table(made, dict(kept).get("walks", stamp)))
     return results
 
 
