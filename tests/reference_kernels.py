@@ -14,18 +14,26 @@ law each kernel implements, which only the tests call (they check the kernel aga
 * :class:`NumpyFootholdQRef` — q_ref's step (``bipedrl.control.qref.kernel.footholds_step``);
 * :func:`pad_forces_vectorised` — the elastic pads' law (``bipedrl.sim.footpad._pad_kernel``);
 * :func:`corner_kinematics_reference` — the sole corners' kinematics
-  (``bipedrl.sim.biped._corner_kernel``).
+  (``bipedrl.sim.biped._corner_kernel``);
+* :func:`classify`, :func:`foot_cop`, :func:`moment_deviation`, :func:`support_polygon`,
+  :func:`in_zone`, :func:`zone_level`, :func:`ground_moment_change`, :func:`sole_corners`,
+  :func:`spring_force`, :func:`standing_pelvis_height`, :func:`read_config_yaml` — the
+  one-sample numpy forms of what the loop computes in batches or kernels (support, CoP,
+  ΔM, polygon zones, eq. 9/10's adjoint, the pad spring), and small readers the tests use.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from bipedrl.balance.polygon import _PAIRS
+from bipedrl.balance.polygon import _PAIRS, SafetyZones, convex_hull, signed_distance
+from bipedrl.balance.zmp import _EPS_F
 from bipedrl.control.compensator.anfis import MIN_GAP, N_OUT, eval_rules
+from bipedrl.control.compensator.distribute import Mode, distribution_matrix
 from bipedrl.control.compensator.garic import GaricCompensator
 from bipedrl.control.qref import FootholdQRef
 from bipedrl.control.qref.cop import ankle_cop_loop
@@ -37,6 +45,7 @@ from bipedrl.model.dynamics import N_BASE
 from bipedrl.recording.columns import COL, PHASES, SUPPORTS
 from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.robot.joints import LEG_SLICES
+from bipedrl.robot.params import RobotParams
 from bipedrl.sim.footpad import _FLIP, _KNEE, FootpadParams, PadState
 from bipedrl.state import Reference, State
 
@@ -614,3 +623,117 @@ def residual_offsets(o, u, beta, dt, q0, dq0, p_d):
     q[list(ANKLES)] += o[2:]
     qd[list(ANKLES)] += do[2:]
     return q, qd, p_d + o[:2]
+
+
+def classify(contact: np.ndarray) -> str:
+    left, right = bool(contact[0]), bool(contact[1])
+    if left and right:
+        return "double"
+    if left:
+        return "left"
+    if right:
+        return "right"
+    return "none"
+
+
+def foot_cop(F: np.ndarray, sensor_xy: np.ndarray) -> np.ndarray:
+    """(2,) centre of pressure of one sole in its own frame, m: Σ F_i·(x_i, y_i) / Σ F_i.
+
+    F: (4,) sensor forces, N; sensor_xy: (4, 2) (or (4, 3)) sensor positions, m. nan if ΣF ≤ 0.
+    """
+    F = np.asarray(F, dtype=float)
+    xy = np.asarray(sensor_xy, dtype=float)[:, :2]
+    s = F.sum()
+    if s <= _EPS_F:
+        return np.full(2, np.nan)
+    return (F @ xy) / s
+
+
+def moment_deviation(sole_forces: np.ndarray, corner_points: np.ndarray,
+                     zmp0: np.ndarray) -> np.ndarray:
+    """ΔM (2,) N·m: moment of the measured sole forces (2, 4) at the corners (2, 4, 3) about
+    the nominal ZMP 0_zmp (2,), about +x and +y (the nominal moment there is zero by
+    definition of 0_zmp): ΔM_x = Σ F_i (y_i − y0), ΔM_y = −Σ F_i (x_i − x0)."""
+    f = sole_forces.reshape(-1)  # (8,)
+    r = corner_points.reshape(-1, 3)[:, :2] - zmp0  # (8, 2)
+    return np.array([f @ r[:, 1], -(f @ r[:, 0])])
+
+
+def support_polygon(corner_points: np.ndarray, in_contact: np.ndarray) -> np.ndarray:
+    """(m, 2) support polygon: hull of the world (x, y) of the corners in contact.
+
+    corner_points: (2, 4, 3) or (2, 4, 2) world corner positions, m; in_contact: (2, 4) bool
+    per corner or (2,) per foot. Empty (0, 2) when nothing touches.
+    """
+    P = np.asarray(corner_points, dtype=float)[..., :2].reshape(-1, 2)  # (8, 2)
+    c = np.asarray(in_contact, dtype=bool)
+    if c.ndim == 1:
+        c = np.repeat(c[:, None], P.shape[0] // c.shape[0], axis=1)
+    P = P[c.reshape(-1)]
+    if len(P) == 0:
+        return np.zeros((0, 2))
+    return convex_hull(P)
+
+
+def in_zone(point: np.ndarray, polygon: np.ndarray, margin: float) -> bool:
+    """True when ``point`` lies inside ``polygon`` shrunk inwards by ``margin`` (m)."""
+    d = signed_distance(point, polygon)
+    return bool(np.isfinite(d) and d >= margin)
+
+
+def zone_level(point: np.ndarray, polygon: np.ndarray, zones: SafetyZones) -> int:
+    """Innermost zone holding the point: 0 (Z0), 1 (Z1), 2 (Z2), 3 (inside the polygon but
+    outside Z2), 4 (outside the support polygon, or no ZMP)."""
+    d = signed_distance(point, polygon)
+    if not np.isfinite(d):
+        return 4
+    for i, m in enumerate(zones.margins()):
+        if d >= m:
+            return i
+    return 3 if d >= 0.0 else 4
+
+
+def ground_moment_change(tau: np.ndarray, mode: Mode, support: str) -> np.ndarray:
+    """(2,) quasi-static change of the ground-reaction moment produced by torques τ (18,).
+
+    The adjoint of the sign convention above: for τ = distribute(P, …) it returns P.
+    """
+    D = distribution_matrix(mode, support)
+    signs = np.sign(D)  # (18, 2) −1 leg, +1 waist, 0 unused
+    return signs.T @ np.asarray(tau, dtype=float)
+
+
+def sole_corners(foot_pos: np.ndarray, sensors: np.ndarray) -> np.ndarray:
+    """(..., 4, 2) world x, y of the sole corners of flat feet at ``foot_pos`` (..., 3)."""
+    return foot_pos[..., None, :2] + sensors[:, :2]
+
+
+def read_config_yaml(path: str | Path) -> str:
+    """The resolved config stored in the file's metadata."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        for md in make_reader(f).iter_metadata():
+            if md.name == "config":
+                return md.metadata["yaml"]
+    raise KeyError(f"{path}: no 'config' metadata")
+
+
+def standing_pelvis_height(params: RobotParams) -> float:
+    """Height of the pelvis frame above the sole at q = 0, m."""
+    L, g = params.links, params.geometry
+    return float(
+        g.ankle_height + L["ankle"].length + L["shin"].length + L["thigh"].length
+        + L["lower_trunk"].length / 2
+    )
+
+
+def spring_force(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
+    """Stiffening vertical spring F_s(δ) = k·δ / (1 − min(δ, 0.9 t)/t), N; 0 for δ ≤ 0.
+
+    Past 0.9 t the law is the straight line F = 10 k·δ (continuous, monotone), a guard for a
+    discrete step that overshoots: the sole bottoms through only above 10·k·t per corner.
+    """
+    t = params.thickness
+    d = np.maximum(delta, 0.0)
+    return params.k * d / (1.0 - np.minimum(d, _KNEE * t) / t)

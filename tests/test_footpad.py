@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_kernels import spring_force
 
 from bipedrl.robot.params import RobotParams
 from bipedrl.sim.footpad import (
@@ -16,7 +17,6 @@ from bipedrl.sim.footpad import (
     pad_energy,
     pad_forces,
     rocking_stiffness,
-    spring_force,
     static_deflection,
 )
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from reference_kernels import sole_corners
 
 from bipedrl.balance.polygon import convex_hull, signed_distance
 from bipedrl.gait import GaitConfig, link_positions, plan
-from bipedrl.gait.footsteps import sole_corners
 from bipedrl.gait.preview import preview_gains, preview_track
 from bipedrl.gait.reactions import spring_distribution
 from bipedrl.model.kinematics import BodyModel

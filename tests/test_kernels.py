@@ -11,9 +11,9 @@ import functools
 import numpy as np
 import pytest
 import reference_kernels
-from reference_kernels import corner_kinematics_reference
+from reference_kernels import classify, corner_kinematics_reference, moment_deviation
 
-from bipedrl.balance.support import SupportDetector, classify
+from bipedrl.balance.support import SupportDetector
 from bipedrl.control.tracking import ComputedTorque
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.recording.columns import COL, N_METRICS, PHASES, SUPPORTS
@@ -156,7 +156,7 @@ def test_support_detector_hysteresis() -> None:
 
 
 def test_compensator_inputs_match_numpy() -> None:
-    from bipedrl.balance.zmp import moment_deviation, zmp_world
+    from bipedrl.balance.zmp import zmp_world
     from bipedrl.control.compensator.term import _inputs
 
     s, ref = _random_state(), _reference()

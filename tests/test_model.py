@@ -16,11 +16,12 @@ import numpy as np
 import pinocchio as pin
 import pybullet as p
 import pytest
+from reference_kernels import standing_pelvis_height
 
 from bipedrl.model.dynamics import NV, RobotModel
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
-from bipedrl.robot.urdf import standing_pelvis_height, write_urdf
+from bipedrl.robot.urdf import write_urdf
 from bipedrl.state import State
 
 TOL = 1e-9  # relative agreement asked of model vs plant

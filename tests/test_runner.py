@@ -12,11 +12,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from reference_kernels import read_config_yaml
 
 from bipedrl.config import Config
 from bipedrl.experiment.run import run
 from bipedrl.recording.columns import METRIC_COLUMNS, SUMMARY_COLUMNS, TIMING_COLUMNS
-from bipedrl.recording.reader import read_config_yaml, read_topic, topics
+from bipedrl.recording.reader import read_topic, topics
 from bipedrl.sim.footpad import ContactConfig
 
 ROOT = Path(__file__).resolve().parents[1]

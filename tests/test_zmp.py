@@ -4,16 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_kernels import foot_cop, in_zone, support_polygon, zone_level
 
-from bipedrl.balance.polygon import (
-    SafetyZones,
-    convex_hull,
-    in_zone,
-    signed_distance,
-    support_polygon,
-    zone_level,
-)
-from bipedrl.balance.zmp import corner_forces_from_wrench, foot_cop, zmp_deviation, zmp_world
+from bipedrl.balance.polygon import SafetyZones, convex_hull, signed_distance
+from bipedrl.balance.zmp import corner_forces_from_wrench, zmp_deviation, zmp_world
 from bipedrl.robot.params import RobotParams
 
 GEO = RobotParams().geometry

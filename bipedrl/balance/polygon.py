@@ -64,22 +64,6 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     return np.array(lower[:-1] + upper[:-1])
 
 
-def support_polygon(corner_points: np.ndarray, in_contact: np.ndarray) -> np.ndarray:
-    """(m, 2) support polygon: hull of the world (x, y) of the corners in contact.
-
-    corner_points: (2, 4, 3) or (2, 4, 2) world corner positions, m; in_contact: (2, 4) bool
-    per corner or (2,) per foot. Empty (0, 2) when nothing touches.
-    """
-    P = np.asarray(corner_points, dtype=float)[..., :2].reshape(-1, 2)  # (8, 2)
-    c = np.asarray(in_contact, dtype=bool)
-    if c.ndim == 1:
-        c = np.repeat(c[:, None], P.shape[0] // c.shape[0], axis=1)
-    P = P[c.reshape(-1)]
-    if len(P) == 0:
-        return np.zeros((0, 2))
-    return convex_hull(P)
-
-
 def _dist_to_segments(q: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     """Distance from q (2,) to the nearest of the segments a[i]→b[i], (k, 2) each."""
     ab = b - a
@@ -111,24 +95,6 @@ def signed_distance(point: np.ndarray, polygon: np.ndarray) -> float:
     if np.all(left >= 0.0):
         return float(left.min())
     return -_dist_to_segments(q, V, W)
-
-
-def in_zone(point: np.ndarray, polygon: np.ndarray, margin: float) -> bool:
-    """True when ``point`` lies inside ``polygon`` shrunk inwards by ``margin`` (m)."""
-    d = signed_distance(point, polygon)
-    return bool(np.isfinite(d) and d >= margin)
-
-
-def zone_level(point: np.ndarray, polygon: np.ndarray, zones: SafetyZones) -> int:
-    """Innermost zone holding the point: 0 (Z0), 1 (Z1), 2 (Z2), 3 (inside the polygon but
-    outside Z2), 4 (outside the support polygon, or no ZMP)."""
-    d = signed_distance(point, polygon)
-    if not np.isfinite(d):
-        return 4
-    for i, m in enumerate(zones.margins()):
-        if d >= m:
-            return i
-    return 3 if d >= 0.0 else 4
 
 
 _PAIRS = np.array([(i, j) for i in range(8) for j in range(i + 1, 8)])  # (28, 2) of 8 corners

@@ -81,12 +81,3 @@ class DebouncedContact:
         return landed, lifted
 
 
-def classify(contact: np.ndarray) -> Support:
-    left, right = bool(contact[0]), bool(contact[1])
-    if left and right:
-        return "double"
-    if left:
-        return "left"
-    if right:
-        return "right"
-    return "none"

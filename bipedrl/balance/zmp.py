@@ -45,19 +45,6 @@ def zmp_deviation(
     return float(dMx), float(dMy), Fr, float(-dMy / Fr), float(dMx / Fr)
 
 
-def foot_cop(F: np.ndarray, sensor_xy: np.ndarray) -> np.ndarray:
-    """(2,) centre of pressure of one sole in its own frame, m: Σ F_i·(x_i, y_i) / Σ F_i.
-
-    F: (4,) sensor forces, N; sensor_xy: (4, 2) (or (4, 3)) sensor positions, m. nan if ΣF ≤ 0.
-    """
-    F = np.asarray(F, dtype=float)
-    xy = np.asarray(sensor_xy, dtype=float)[:, :2]
-    s = F.sum()
-    if s <= _EPS_F:
-        return np.full(2, np.nan)
-    return (F @ xy) / s
-
-
 def zmp_world(
     corner_points: np.ndarray, f_normal: np.ndarray, normal: np.ndarray | None = None
 ) -> np.ndarray:
@@ -97,16 +84,6 @@ def zmp_batch(F: np.ndarray, P: np.ndarray) -> np.ndarray:
         zmp = np.einsum("nc,nck->nk", F, P) / Fz[:, None]
     zmp[Fz <= 0.0] = np.nan
     return zmp
-
-
-def moment_deviation(sole_forces: np.ndarray, corner_points: np.ndarray,
-                     zmp0: np.ndarray) -> np.ndarray:
-    """ΔM (2,) N·m: moment of the measured sole forces (2, 4) at the corners (2, 4, 3) about
-    the nominal ZMP 0_zmp (2,), about +x and +y (the nominal moment there is zero by
-    definition of 0_zmp): ΔM_x = Σ F_i (y_i − y0), ΔM_y = −Σ F_i (x_i − x0)."""
-    f = sole_forces.reshape(-1)  # (8,)
-    r = corner_points.reshape(-1, 3)[:, :2] - zmp0  # (8, 2)
-    return np.array([f @ r[:, 1], -(f @ r[:, 0])])
 
 
 def corner_forces_from_wrench(

@@ -177,6 +177,3 @@ def walk_plan(cfg: GaitConfig, n_steps: int, first_swing: str) -> FootstepPlan:
     return FootstepPlan(cfg, tuple(segs), (half, -half))
 
 
-def sole_corners(foot_pos: np.ndarray, sensors: np.ndarray) -> np.ndarray:
-    """(..., 4, 2) world x, y of the sole corners of flat feet at ``foot_pos`` (..., 3)."""
-    return foot_pos[..., None, :2] + sensors[:, :2]

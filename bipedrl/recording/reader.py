@@ -82,12 +82,3 @@ def topics(path: str | Path) -> dict[str, str]:
     return {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
 
 
-def read_config_yaml(path: str | Path) -> str:
-    """The resolved config stored in the file's metadata."""
-    from mcap.reader import make_reader
-
-    with open(path, "rb") as f:
-        for md in make_reader(f).iter_metadata():
-            if md.name == "config":
-                return md.metadata["yaml"]
-    raise KeyError(f"{path}: no 'config' metadata")

@@ -165,15 +165,6 @@ def write_urdf(params: RobotParams, path: str | Path) -> Path:
     return path
 
 
-def standing_pelvis_height(params: RobotParams) -> float:
-    """Height of the pelvis frame above the sole at q = 0, m."""
-    L, g = params.links, params.geometry
-    return float(
-        g.ankle_height + L["ankle"].length + L["shin"].length + L["thigh"].length
-        + L["lower_trunk"].length / 2
-    )
-
-
 def foot_sole_offset(params: RobotParams) -> np.ndarray:
     """(3,) position of the sole origin in the foot frame, m."""
     return np.array([0.0, 0.0, -params.geometry.ankle_height])

@@ -129,17 +129,6 @@ class PadState:
     """(2, 4) pad deflection δ at the last call, m (0 out of contact)."""
 
 
-def spring_force(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
-    """Stiffening vertical spring F_s(δ) = k·δ / (1 − min(δ, 0.9 t)/t), N; 0 for δ ≤ 0.
-
-    Past 0.9 t the law is the straight line F = 10 k·δ (continuous, monotone), a guard for a
-    discrete step that overshoots: the sole bottoms through only above 10·k·t per corner.
-    """
-    t = params.thickness
-    d = np.maximum(delta, 0.0)
-    return params.k * d / (1.0 - np.minimum(d, _KNEE * t) / t)
-
-
 def spring_energy(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
     """Energy in the vertical spring, J: ∫₀^δ F_s = k·t²·(−ln(1 − δ/t) − δ/t) up to 0.9 t,
     plus 5 k·(δ² − (0.9 t)²) beyond."""

@@ -87,11 +87,3 @@ def distribute(P_dr: np.ndarray, mode: Mode, support: str) -> np.ndarray:
     return distribution_matrix(mode, support) @ np.asarray(P_dr, dtype=float)
 
 
-def ground_moment_change(tau: np.ndarray, mode: Mode, support: str) -> np.ndarray:
-    """(2,) quasi-static change of the ground-reaction moment produced by torques τ (18,).
-
-    The adjoint of the sign convention above: for τ = distribute(P, …) it returns P.
-    """
-    D = distribution_matrix(mode, support)
-    signs = np.sign(D)  # (18, 2) −1 leg, +1 waist, 0 unused
-    return signs.T @ np.asarray(tau, dtype=float)

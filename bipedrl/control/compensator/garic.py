@@ -47,7 +47,7 @@ dP_dr/dΔM is a feedback gain on a non-minimum-phase plant, and steep learnt slo
 toy oscillate and fall), the graded reinforcement, and |ZMP error| as the AEN's tracking error.
 
 Forward passes and gradients are hand-written numpy/python and compiled kernels on the
-learner's numpy arrays, updated in place, so one step costs tens of µs (:func:`bench_step`).
+learner's numpy arrays, updated in place, so one step costs tens of µs (`bipedrl bench`).
 :meth:`GaricCompensator.state_dict` names them as a torch module would, so ``policy.pt``
 (:mod:`bipedrl.recording.policyfile`) is a torch state dict; the learner never imports torch.
 """
@@ -55,7 +55,6 @@ learner's numpy arrays, updated in place, so one step costs tens of µs (:func:`
 from __future__ import annotations
 
 import math
-import time
 from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import asdict
@@ -381,16 +380,3 @@ class _Run:
         self.mu = (0.0, 0.0)
 
 
-def bench_step(n: int = 5000, update_every: int = 1, seed: int = 0) -> float:
-    """Mean wall time of :meth:`GaricCompensator.step` in µs over n learning steps."""
-    comp = GaricCompensator(GaricConfig(update_every=update_every), seed=seed)
-    rng = np.random.default_rng(seed)
-    dM = rng.normal(0.0, 15.0, (n, 2))
-    e = np.abs(rng.normal(0.0, 0.05, (n, len(comp.config.error_scale))))
-    R = (np.abs(dM[:, 0]) > 15.0).astype(float)
-    for k in range(min(200, n)):  # warm-up
-        comp.step(dM[k], e[k], R[k])
-    t0 = time.perf_counter()
-    for k in range(n):
-        comp.step(dM[k], e[k], R[k])
-    return (time.perf_counter() - t0) / n * 1e6

@@ -24,8 +24,8 @@ from bipedrl.state import Reference, State
 def _inputs(f, corners, zmp0, q, q0, dq, dq0, dM, track):  # pragma: no cover - compiled
     """|ZMP − 0_zmp| (nan without contact), returned; ΔM into ``dM`` (2,) and
     [rms(q − q0), rms(q̇ − q̇0)] into ``track`` (2,): :func:`~bipedrl.balance.zmp.zmp_world`,
-    :func:`~bipedrl.balance.zmp.moment_deviation` and the tracking errors in one compiled
-    pass (the arrays written into, not returned: a returned array costs ≈ 0.4 µs to box)."""
+    ΔM of eq. 9 (``tests/reference_kernels.moment_deviation``) and the tracking errors in one
+    compiled pass (the arrays written into, not returned: boxing one costs ≈ 0.4 µs)."""
     F = 0.0
     zx = zy = 0.0
     mx = my = 0.0
