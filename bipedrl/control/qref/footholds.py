@@ -50,6 +50,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.balance.support import DebouncedContact
+from bipedrl.control.qref.admittance import ZmpAdmittance
 from bipedrl.control.qref.contacts import pad_sink, sense_contacts
 from bipedrl.control.qref.kernel import (
     Memory,
@@ -65,6 +66,7 @@ from bipedrl.gait.clock import PhaseClock, plan_events
 from bipedrl.gait.ik import hip_offsets
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.frames import quat_to_matrix
+from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
 
@@ -112,6 +114,9 @@ class FootholdQRef:
         self._settings_array = np.array([self._settings])
         """(1,) the settings record in an array, as :func:`~.kernel.footholds_step` takes it."""
         self._reach_geo = leg_geometry(gait, self.hips, self._L, self.ankle_h)
+        self._adm = ZmpAdmittance(cfg.zmp_adm_gain, self.omega, cfg.zmp_adm_omega,
+                                  cfg.zmp_adm_tau, cfg.zmp_adm_max, dt, cfg.zmp_adm_delay)
+        """The ZMP admittance of the pelvis in double support (``zmp_adm_gain``)."""
         self.reset_episode()
 
     @property
@@ -154,6 +159,11 @@ class FootholdQRef:
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
         self._reach_n: np.ndarray | None = None  # the ground normal δ was solved for
         self._reach_contact: tuple[bool, bool] | None = None  # the contacts it was solved at
+        self._adm.reset()
+        # control steps each foot has been latched (0: in the air; a foot standing at the start
+        # counts as latched long ago)
+        self._land_age = np.full(2, 10 ** 9, dtype=np.int64)
+        self._qref_prev = np.zeros(18)  # q_ref of the last step (``land_stop_tau``), rad
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -216,18 +226,23 @@ class FootholdQRef:
         if first:
             self._begin(state, k, Sensed(*sensed), st)
         assert self._start is not None
+        shift = self.zmp_shift(state, first)
         q0 = np.asarray(ref.q0, float)
         q, qd, qdd = q0.copy(), np.empty(18), np.empty(18)
         self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
         out = (q, qd, qdd, self.xi_err, self.zmp0, self.p_d)
         self.pelvis_drop = self._drop_at(state.t)
         start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
-                 self.pelvis_drop)
+                 self.pelvis_drop, shift)
         nominal = (q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
         swing_ff = footholds_step(k, kk, self._settings_array, self._plan_fields, sensed,
                                   self._memory_fields(), start, nominal, out, self._own_off(),
                                   first)
         self._reach_update(state.t)
+        if c.land_stop_tau > 0.0:
+            if not swing_ff:
+                qdd = np.array(ref.ddq0, float)
+            swing_ff = self.landing_stop(state, q, nominal[1], qdd) or swing_ff
         return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
@@ -250,6 +265,43 @@ class FootholdQRef:
         R0 = quat_matrix(state.base_quat)
         self._start = (state.base_pos - p_pel, pin.log3(self._R_base[k].T @ R0))
         self._started = True
+
+    def landing_stop(self, state: State, q_ref: np.ndarray, qd0: np.ndarray,
+                     qdd: np.ndarray) -> bool:
+        """``land_stop_tau``: the leg of a foot latched at most ``land_stop_time`` ago gets
+        −(q̇ − v*) / ``land_stop_tau`` added to its q̈_ref (``qdd`` (18,), in place), v* the
+        rate of its q_ref (``q_ref`` (18,) of this step against the last; at the latch itself,
+        where the references jump from the swing to the held ones, the nominal ``qd0``); at
+        its last step the foot is latched again where it stopped (held there, with its pad's
+        present sink, from the next step on). Whether it acted. Call after this step's
+        contacts."""
+        c, age, prev = self.cfg, self._land_age, self._qref_prev
+        n = int(round(c.land_stop_time / self.dt))
+        acted = False
+        for i in (0, 1):
+            age[i] = min(age[i] + 1, 10 ** 9) if self.contact[i] else 0
+            if 0 < age[i] <= n:
+                legs = LEG_SLICES[i]
+                v = qd0[legs] if age[i] == 1 else (q_ref[legs] - prev[legs]) / self.dt
+                qdd[legs] -= (state.dq[legs] - v) / c.land_stop_tau
+                acted = True
+                if age[i] == n:  # the stop is over: the foot is held where it stopped
+                    p_meas, _ = self.soles()
+                    self.hold_p[i] = p_meas[i]
+                    self.hold_delta[i] = pad_sink(state.sole_forces[i], c.pad_k,
+                                                  c.pad_thickness)
+        prev[:] = q_ref
+        return acted
+
+    def zmp_shift(self, state: State, first: bool) -> np.ndarray:
+        """(3,) the pelvis target's move by the ZMP admittance this step (:mod:`.admittance`;
+        zeros when ``zmp_adm_gain`` is 0), from the contacts and p_d of the step before
+        (call before this step's q_ref)."""
+        adm = self._adm
+        if self.cfg.zmp_adm_gain <= 0.0 or first:
+            return adm.shift
+        double = bool(self.contact[0]) and bool(self.contact[1])
+        return adm.step(double, state.corner_points, state.sole_forces, self.p_d)
 
     # --- the pelvis height for the measured ground (``reach_ratio``, :mod:`.reach`) ---------
     def _drop_at(self, t: float) -> float:
