@@ -377,8 +377,6 @@ class NumpyFootholdQRef(FootholdQRef):
             self.hold_delta = np.array([self._deflection(state.sole_forces[i]) for i in (0, 1)])
             self.sole_f = p_meas.copy()
         assert self.hold_p is not None
-        # the ZMP admittance from the contacts and p_d of the step before (as the compiled form)
-        self._shift = self.zmp_shift(state, first)
         self.sole_f += (dt / c.tau_sole) * (p_meas - self.sole_f)
         self._contacts(state, k, p_meas, R_meas)
         if c.reland_load > 0.0:
@@ -456,7 +454,6 @@ class NumpyFootholdQRef(FootholdQRef):
             a = math.exp(-state.t / c.tau_start)
             p_pel = p_pel + a * self._start[0]
             R_pel = R_pel @ pin.exp3(a * self._start[1])
-        p_pel = p_pel + self._shift  # zmp_adm_gain: the ZMP admittance of the pelvis
         p_pel[2] -= self.pelvis_drop  # reach_ratio: lowered for the measured ground
         R_base = quat_matrix(state.base_quat)
         q = np.array(ref.q0, float)

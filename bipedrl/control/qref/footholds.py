@@ -50,7 +50,6 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.balance.support import DebouncedContact
-from bipedrl.control.qref.admittance import ZmpAdmittance
 from bipedrl.control.qref.contacts import pad_sink, sense_contacts
 from bipedrl.control.qref.kernel import (
     Memory,
@@ -114,9 +113,6 @@ class FootholdQRef:
         self._settings_array = np.array([self._settings])
         """(1,) the settings record in an array, as :func:`~.kernel.footholds_step` takes it."""
         self._reach_geo = leg_geometry(gait, self.hips, self._L, self.ankle_h)
-        self._adm = ZmpAdmittance(cfg.zmp_adm_gain, self.omega, cfg.zmp_adm_omega,
-                                  cfg.zmp_adm_tau, cfg.zmp_adm_max, dt, cfg.zmp_adm_delay)
-        """The ZMP admittance of the pelvis in double support (``zmp_adm_gain``)."""
         self.reset_episode()
 
     @property
@@ -159,7 +155,6 @@ class FootholdQRef:
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
         self._reach_n: np.ndarray | None = None  # the ground normal δ was solved for
         self._reach_contact: tuple[bool, bool] | None = None  # the contacts it was solved at
-        self._adm.reset()
         # control steps each foot has been latched (0: in the air; a foot standing at the start
         # counts as latched long ago)
         self._land_age = np.full(2, 10 ** 9, dtype=np.int64)
@@ -226,14 +221,13 @@ class FootholdQRef:
         if first:
             self._begin(state, k, Sensed(*sensed), st)
         assert self._start is not None
-        shift = self.zmp_shift(state, first)
         q0 = np.asarray(ref.q0, float)
         q, qd, qdd = q0.copy(), np.empty(18), np.empty(18)
         self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
         out = (q, qd, qdd, self.xi_err, self.zmp0, self.p_d)
         self.pelvis_drop = self._drop_at(state.t)
         start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
-                 self.pelvis_drop, shift)
+                 self.pelvis_drop)
         nominal = (q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
         swing_ff = footholds_step(k, kk, self._settings_array, self._plan_fields, sensed,
                                   self._memory_fields(), start, nominal, out, self._own_off(),
@@ -292,16 +286,6 @@ class FootholdQRef:
                                                   c.pad_thickness)
         prev[:] = q_ref
         return acted
-
-    def zmp_shift(self, state: State, first: bool) -> np.ndarray:
-        """(3,) the pelvis target's move by the ZMP admittance this step (:mod:`.admittance`;
-        zeros when ``zmp_adm_gain`` is 0), from the contacts and p_d of the step before
-        (call before this step's q_ref)."""
-        adm = self._adm
-        if self.cfg.zmp_adm_gain <= 0.0 or first:
-            return adm.shift
-        double = bool(self.contact[0]) and bool(self.contact[1])
-        return adm.step(double, state.corner_points, state.sole_forces, self.p_d)
 
     # --- the pelvis height for the measured ground (``reach_ratio``, :mod:`.reach`) ---------
     def _drop_at(self, t: float) -> float:

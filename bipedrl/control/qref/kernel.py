@@ -90,7 +90,6 @@ class Start(NamedTuple):
     p: np.ndarray  # (3,) position offset, m
     R: np.ndarray  # (3,) rotation offset (log), rad
     dz: float  # the pelvis lowered for the measured ground (``reach_ratio``), m
-    shift: np.ndarray  # (3,) the pelvis moved by the ZMP admittance (``zmp_adm_gain``), m
 
 
 class Nominal(NamedTuple):
@@ -126,7 +125,7 @@ def qdd_filter(qd_mod, qd_mod_prev, qdd_mod, beta, dt, first):  # pragma: no cov
 def pelvis_target(k, st, plan, mem, start, target):  # pragma: no cover - compiled
     """The foothold offset low-passed toward ``target`` (3,) and the pelvis target (p (3,),
     R (3, 3)): the nominal at the footholds, the start pose blended in, lowered by
-    ``start.dz`` and moved by ``start.shift``."""
+    ``start.dz``."""
     b = st.dt / st.tau_foothold
     offset = mem.offset
     for r in range(3):
@@ -137,7 +136,7 @@ def pelvis_target(k, st, plan, mem, start, target):  # pragma: no cover - compil
     R_pel = np.dot(plan.R_base[k], exp3(w_start))
     p_pel = np.empty(3)
     for r in range(3):
-        p_pel[r] = ((plan.base_pos[k, r] + offset[r]) + start.a * start.p[r]) + start.shift[r]
+        p_pel[r] = (plan.base_pos[k, r] + offset[r]) + start.a * start.p[r]
     p_pel[2] -= start.dz
     return p_pel, R_pel
 

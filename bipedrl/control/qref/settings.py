@@ -127,21 +127,6 @@ class QRefConfig:
     lands ≈ half the body on the stiff pad (the strike ≈ 6000 N·s/m × v)."""
     land_stop_time: float = 0.01
     """How long after a latch the landing leg's stop acts, s."""
-    zmp_adm_gain: float = 0.0
-    """The ZMP admittance of the pelvis in measured double support (:mod:`.admittance`), K,
-    1 (0 = off): the pelvis target moved horizontally by Δ with
-    Δ̈ = K ω² e − 2 ``zmp_adm_omega`` Δ̇ − ``zmp_adm_omega``² Δ, e the measured ZMP − p_d
-    low-passed with ``zmp_adm_tau`` (LIPM: a COM acceleration a moves the ZMP by −a / ω², so K
-    cancels K / (1 + K) of a slow error); outside double support e = 0 and Δ decays."""
-    zmp_adm_omega: float = 10.0
-    """Natural frequency of Δ's return to the nominal pelvis (critically damped), rad/s."""
-    zmp_adm_tau: float = 0.01
-    """Low-pass of the ZMP error the admittance reads, s (the pads ring at ≈ 160 rad/s)."""
-    zmp_adm_delay: float = 0.0
-    """The admittance reads the ZMP error only once double support has lasted this long, s
-    (the landing bounce left out)."""
-    zmp_adm_max: float = 0.02
-    """Bound on each horizontal component of Δ, m."""
     reach_ramp: float = 1.0
     """Time over which the pelvis moves to a new δ (a smoothstep, from the start or from the
     touch-down that measured a new plane), s."""
@@ -160,11 +145,11 @@ class QRefConfig:
             raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
         if self.debounce < 1:
             raise ValueError("QRefConfig.debounce must be >= 1")
-        for key in ("zmp_adm_omega", "zmp_adm_tau", "land_stop_time"):
+        for key in ("land_stop_time",):
             if not getattr(self, key) > 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
         for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau",
-                    "zmp_adm_gain", "zmp_adm_max", "zmp_adm_delay", "land_stop_tau"):
+                    "land_stop_tau"):
             if not getattr(self, key) >= 0.0:
                 raise ValueError(f"QRefConfig.{key} must be >= 0, got {getattr(self, key)}")
         if not (self.reach_ratio == 0.0 or 0.5 <= self.reach_ratio <= 1.0):
