@@ -386,10 +386,6 @@ class NumpyFootholdQRef(FootholdQRef):
         if c.swing_qdd:
             self._swing_feedforward(r, first, int(self._swing_nom[k]))
         self._reach_update(state.t)
-        if c.land_stop_tau > 0.0:  # the landing leg stopped at its latch
-            qdd = np.array(r.ddq0, float)
-            if self.landing_stop(state, np.asarray(r.q0, float), np.asarray(ref.dq0, float), qdd):
-                r.ddq0 = qdd
         return r
 
     def _swing_feedforward(self, r: Reference, first: bool, swing_nom: int) -> None:

@@ -377,8 +377,6 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     # liftoff_swing; the own CoP loop beside P2
     ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.liftoff_swing=50",
      "controller.stabilizer.cop_with_p2=true"),
-    # the landing leg stopped at its latch, and the foot latched again where it stopped
-    ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.land_stop_tau=0.01"),
     # phases by contact (the gait clock), through the landing of the 2 cm pit
     ("experiment=flat_halfstep", "terrain.height_step.height=-0.02", "duration=1.0",
      "gait.halfstep_ds_tail=0.15", "controller.stabilizer.clock.on=true"),
@@ -475,43 +473,3 @@ def test_a_foot_in_its_nominal_swing_lifts_off_below_liftoff_swing(tmp_path, lif
         qr.reference(s, b.reference.at(k))
     assert qr.contact[1 - i]
     assert qr.contact[i] == (liftoff == 0.0)
-
-
-def test_the_landing_stop_brakes_only_the_landed_leg_and_only_after_its_latch(tmp_path) -> None:
-    """``land_stop_tau``: standing, the left sole is unloaded until its contact drops, then
-    loaded again (a touch-down): for ``land_stop_time`` after the latch (and never before it)
-    the left leg's q̈_ref gets −(q̇ − v*) / τ — with the leg moving at +2 rad/s (v*, the rate of
-    its q_ref, is far smaller standing) every left-leg joint is braked, no other joint's q̈_ref
-    moves; at the stop's last step the foot is latched where it is."""
-    from bipedrl.robot.joints import LEG_SLICES as LEGS
-
-    cfg, b, qr, s, ref = _standing(tmp_path, "controller.stabilizer.land_stop_tau=0.01",
-                                   "controller.stabilizer.land_stop_time=0.005")
-    n = round(0.005 / cfg.dt)
-    loaded = np.array(s.sole_forces, float)
-    s.dq = np.array(s.dq, float)
-    s.dq[LEGS[0]] += 2.0
-    others = np.ones(18, dtype=bool)
-    others[LEGS[0]] = False
-    base = np.asarray(ref.ddq0, float)
-    s.sole_forces = loaded.copy()
-    s.sole_forces[0] = 0.0
-    for _ in range(cfg.controller.stabilizer.debounce + 2):  # the left contact drops
-        r = qr.reference(s, ref)
-        assert np.array_equal(np.asarray(r.ddq0), base)  # no stop in the air
-    assert not qr.contact[0]
-    s.sole_forces = loaded
-    braked = []
-    for _ in range(cfg.controller.stabilizer.debounce + n + 3):
-        r = qr.reference(s, ref)
-        dd = np.asarray(r.ddq0, float) - base
-        assert np.all(dd[others] == 0.0)
-        braked.append(bool(np.all(dd[LEGS[0]] < 0.0)))
-        if sum(braked) == n:
-            p_meas, _ = qr.soles()
-            assert np.array_equal(qr.hold_p[0], p_meas[0])  # latched where it stopped
-    assert qr.contact[0]
-    assert sum(braked) == n  # exactly land_stop_time of steps, all of them after the latch
-    first = braked.index(True)
-    assert braked[first:first + n] == [True] * n and not any(braked[first + n:])
-

@@ -65,7 +65,6 @@ from bipedrl.gait.clock import PhaseClock, plan_events
 from bipedrl.gait.ik import hip_offsets
 from bipedrl.model.dynamics import RobotModel
 from bipedrl.robot.frames import quat_to_matrix
-from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
 
@@ -155,10 +154,6 @@ class FootholdQRef:
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
         self._reach_n: np.ndarray | None = None  # the ground normal δ was solved for
         self._reach_contact: tuple[bool, bool] | None = None  # the contacts it was solved at
-        # control steps each foot has been latched (0: in the air; a foot standing at the start
-        # counts as latched long ago)
-        self._land_age = np.full(2, 10 ** 9, dtype=np.int64)
-        self._qref_prev = np.zeros(18)  # q_ref of the last step (``land_stop_tau``), rad
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -233,10 +228,6 @@ class FootholdQRef:
                                   self._memory_fields(), start, nominal, out, self._own_off(),
                                   first)
         self._reach_update(state.t)
-        if c.land_stop_tau > 0.0:
-            if not swing_ff:
-                qdd = np.array(ref.ddq0, float)
-            swing_ff = self.landing_stop(state, q, nominal[1], qdd) or swing_ff
         return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
@@ -259,33 +250,6 @@ class FootholdQRef:
         R0 = quat_matrix(state.base_quat)
         self._start = (state.base_pos - p_pel, pin.log3(self._R_base[k].T @ R0))
         self._started = True
-
-    def landing_stop(self, state: State, q_ref: np.ndarray, qd0: np.ndarray,
-                     qdd: np.ndarray) -> bool:
-        """``land_stop_tau``: the leg of a foot latched at most ``land_stop_time`` ago gets
-        −(q̇ − v*) / ``land_stop_tau`` added to its q̈_ref (``qdd`` (18,), in place), v* the
-        rate of its q_ref (``q_ref`` (18,) of this step against the last; at the latch itself,
-        where the references jump from the swing to the held ones, the nominal ``qd0``); at
-        its last step the foot is latched again where it stopped (held there, with its pad's
-        present sink, from the next step on). Whether it acted. Call after this step's
-        contacts."""
-        c, age, prev = self.cfg, self._land_age, self._qref_prev
-        n = int(round(c.land_stop_time / self.dt))
-        acted = False
-        for i in (0, 1):
-            age[i] = min(age[i] + 1, 10 ** 9) if self.contact[i] else 0
-            if 0 < age[i] <= n:
-                legs = LEG_SLICES[i]
-                v = qd0[legs] if age[i] == 1 else (q_ref[legs] - prev[legs]) / self.dt
-                qdd[legs] -= (state.dq[legs] - v) / c.land_stop_tau
-                acted = True
-                if age[i] == n:  # the stop is over: the foot is held where it stopped
-                    p_meas, _ = self.soles()
-                    self.hold_p[i] = p_meas[i]
-                    self.hold_delta[i] = pad_sink(state.sole_forces[i], c.pad_k,
-                                                  c.pad_thickness)
-        prev[:] = q_ref
-        return acted
 
     # --- the pelvis height for the measured ground (``reach_ratio``, :mod:`.reach`) ---------
     def _drop_at(self, t: float) -> float:

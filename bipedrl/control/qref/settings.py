@@ -119,14 +119,6 @@ class QRefConfig:
     ((5°, −3°) seed 2 fell at 8.81 s), 0.99 let (3°, 3°) seed 0 fall at 12.27 s: a narrow
     optimum, the walks at the grid's corners are marginal. ``slope_walk`` 29.4 / 19.8 →
     25.1 / 16.8 mm of ZMP error. On in ``hybrid`` (0.9825)."""
-    land_stop_tau: float = 0.0
-    """The landing leg stopped at its latch (:meth:`~.footholds.FootholdQRef.landing_stop`):
-    for ``land_stop_time`` after a foot is latched, its leg's q̈_ref gets
-    −(q̇ − q̇_ref) / this time constant, s (0 = off). P1's own Kv = 2 ζ ω_n = 40 s⁻¹ takes
-    ≈ 25 ms to stop the leg's 0.05 m/s landing velocity, and the leg's extension in that time
-    lands ≈ half the body on the stiff pad (the strike ≈ 6000 N·s/m × v)."""
-    land_stop_time: float = 0.01
-    """How long after a latch the landing leg's stop acts, s."""
     reach_ramp: float = 1.0
     """Time over which the pelvis moves to a new δ (a smoothstep, from the start or from the
     touch-down that measured a new plane), s."""
@@ -145,11 +137,7 @@ class QRefConfig:
             raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
         if self.debounce < 1:
             raise ValueError("QRefConfig.debounce must be >= 1")
-        for key in ("land_stop_time",):
-            if not getattr(self, key) > 0:
-                raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
-        for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau",
-                    "land_stop_tau"):
+        for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau"):
             if not getattr(self, key) >= 0.0:
                 raise ValueError(f"QRefConfig.{key} must be >= 0, got {getattr(self, key)}")
         if not (self.reach_ratio == 0.0 or 0.5 <= self.reach_ratio <= 1.0):
