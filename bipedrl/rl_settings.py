@@ -87,6 +87,10 @@ class EpisodeConditions:
     """Range of the longitudinal slope γ1, degrees."""
     slope_y_deg: list[float] = field(default_factory=list)
     """Range of the lateral slope γ2, degrees."""
+    slope_holdout_deg: list[float] = field(default_factory=list)
+    """[γ1, γ2, r], degrees: slopes within r of (γ1, γ2) are held out of the draws (drawn
+    again), so that an evaluation there (``slope_walk``: 3°, 2°) is on ground never trained
+    on; [] = none."""
     push_impulse: list[float] = field(default_factory=list)
     """Range of the magnitude of one trunk push (``disturbance.test_push``), N·s; its
     direction (sagittal / lateral, either sign) and phase 0–1 are drawn too."""
@@ -106,6 +110,10 @@ class EpisodeConditions:
                     "sensor_noise"):
             _range(key, getattr(self, key))
         _range("push_phase", self.push_phase)
+        if self.slope_holdout_deg and (len(self.slope_holdout_deg) != 3
+                                       or not self.slope_holdout_deg[2] > 0.0):
+            raise ValueError(f"EpisodeConditions.slope_holdout_deg must be [] or [γ1, γ2, r] "
+                             f"with r > 0, got {self.slope_holdout_deg}")
         if not self.push_phase or not 0.0 <= self.push_phase[0] <= self.push_phase[1] <= 1.0:
             raise ValueError(f"EpisodeConditions.push_phase must be [lo, hi] within [0, 1], "
                              f"got {self.push_phase}")

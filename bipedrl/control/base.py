@@ -58,6 +58,9 @@ class QRef(Protocol):
     """(2,) the measured DCM − ξ_0, m (p_d = 0_zmp + k_dcm (ξ − ξ_0))."""
     ankle: np.ndarray
     """(2, 2) [pitch, roll] corrections of each ankle reference [left, right], rad."""
+    hold_R: np.ndarray
+    """(2, 3, 3) the held sole orientations [left, right], world (the ground under each foot
+    as q_ref latched it)."""
 
     @property
     def contact(self) -> np.ndarray:

@@ -57,11 +57,13 @@ OBS_NAMES = (
     "ankle_pitch_left", "ankle_roll_left",   # q_ref's ankle corrections (rad)
     "ankle_pitch_right", "ankle_roll_right",
     *(f"offset_{n}" for n in ACTION_NAMES),  # the residual's own low-passed offsets (÷ bound)
+    "ground_normal_x", "ground_normal_y",    # q_ref's held ground under the loaded feet (1)
 )
-"""The observation's entries, in order."""
+"""The observation's entries, in order. Entries are only ever appended: a policy trained on
+the first n reads those (:class:`NumpyPolicy`), so an older policy file keeps working."""
 
 OBS_SCALES = np.array([0.05] * 6 + [0.1] * 2 + [1.0] * 4 + [800.0] * 2 + [1.0] * 6
-                      + [0.1] * 4 + [1.0] * 6)
+                      + [0.1] * 4 + [1.0] * 6 + [0.1] * 2)
 """Each entry is divided by this (units as :data:`OBS_NAMES`: m, rad, rad/s, m/s, N, 1)."""
 
 OBS_CLIP = 10.0
@@ -127,8 +129,10 @@ def observe(state: State, ref: Reference, qref: QRef, k: int,
             phase: tuple[np.ndarray, np.ndarray], offsets: np.ndarray) -> np.ndarray:
     """The observation (:data:`OBS_NAMES`, scaled and clipped) at control step ``k``: from
     ``state``, q_ref's Reference ``ref`` and its own quantities (``qref``: p_d, zmp0, xi_err,
-    contact, ankle), the nominal phase table of :func:`phase_table` and ``offsets`` (6,) ÷
-    their bounds."""
+    contact, ankle, hold_R), the nominal phase table of :func:`phase_table` and ``offsets``
+    (6,) ÷ their bounds. The ground normal is the mean of the held soles' z axes (world) of
+    the feet in contact (of both when neither is): the slope as q_ref latched it, −sin γ1 and
+    ≈ −sin γ2 · cos γ1 on a slope γ1, γ2 (its x, y components)."""
     zmp = zmp_of(state)
     e_pd = np.zeros(2) if zmp is None else zmp - qref.p_d
     e_0 = np.zeros(2) if zmp is None else zmp - qref.zmp0
@@ -138,11 +142,13 @@ def observe(state: State, ref: Reference, qref: QRef, k: int,
     start, length = phase
     kk = min(k, len(start) - 1)
     sup = ref.support
+    held = np.asarray(qref.contact, bool)
+    n = qref.hold_R[held if held.any() else slice(None), :, 2].mean(axis=0)
     o = np.concatenate([
         e_pd, e_0, qref.xi_err, (roll, pitch), state.base_ang_vel[:2], state.base_lin_vel[:2],
         state.foot_normal_force(), np.asarray(qref.contact, float),
         (sup == "left", sup == "right", sup == "double"),
-        ((k - start[kk]) / length[kk],), qref.ankle.ravel(), offsets])
+        ((k - start[kk]) / length[kk],), qref.ankle.ravel(), offsets, n[:2]])
     return np.clip(o / OBS_SCALES, -OBS_CLIP, OBS_CLIP)
 
 
@@ -166,11 +172,18 @@ class NumpyPolicy:
     """A stable-baselines3 MLP actor in numpy (loaded once with torch, evaluated without):
     PPO's ``mlp_extractor.policy_net`` (tanh) + ``action_net``, the action clipped to ±1; or
     SAC's ``actor.latent_pi`` (ReLU) + ``actor.mu``, squashed by tanh. The deterministic action
-    (the mean), as ``model.predict(obs, deterministic=True)``."""
+    (the mean), as ``model.predict(obs, deterministic=True)``. A policy trained on fewer
+    observation entries than :data:`OBS_NAMES` has reads the first ones (entries are appended
+    only)."""
 
     def __init__(self, layers: list[tuple[np.ndarray, np.ndarray]], activation: str,
                  squash: bool):
         self.layers = layers
+        self.n_in = layers[0][0].shape[1]
+        """The observation entries the policy was trained on (the first n of OBS_NAMES)."""
+        if self.n_in > len(OBS_NAMES):
+            raise ValueError(f"the policy reads {self.n_in} observation entries, the residual "
+                             f"has {len(OBS_NAMES)}")
         self.activation = activation
         self.squash = squash
 
@@ -195,7 +208,7 @@ class NumpyPolicy:
         return cls(layers, act, squash=sac)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        h = obs
+        h = obs[:self.n_in]
         for W, b in self.layers[:-1]:
             h = W @ h + b
             h = np.tanh(h) if self.activation == "tanh" else np.maximum(h, 0.0)

@@ -15,7 +15,7 @@ episodes there, as ``bipedrl run`` does).
   (:data:`~bipedrl.control.residual.ACTION_NAMES`: offsets of q_ref's desired ZMP p_d, ±
   ``pd_max`` m, and of the four ankle references, ± ``ankle_max`` rad, low-passed). Zero
   action is ``hybrid`` to the bit (tests/test_envs.py compares metrics.csv).
-* **Observation** (30,): :data:`~bipedrl.control.residual.OBS_NAMES`, from State and q_ref
+* **Observation** (32,): :data:`~bipedrl.control.residual.OBS_NAMES`, from State and q_ref
   only (:func:`~bipedrl.control.residual.observe`), taken at the last control step of each
   env step. :meth:`reset` runs the first env step with zero action (the robot stands) to have
   one.
@@ -25,7 +25,8 @@ episodes there, as ``bipedrl run`` does).
   non-finite state. **Truncation**: the end of the walk (the gait's length, or ``duration``).
 * **Episodes**: each :meth:`reset` builds the run anew from the config with the conditions
   of ``env.conditions`` drawn from the env's generator (slopes, one push, model mass error,
-  sensor noise, and the run's seed); without ranges, the experiment itself every episode.
+  sensor noise, and the run's seed; slopes within ``slope_holdout_deg`` of a held-out one
+  drawn again); without ranges, the experiment itself every episode.
   Same seed → same episode.
 * **P2's learner across episodes** (``carry_learner=True``, for GARIC's curve beside a
   policy's, ``bipedrl train algo=garic``): each episode's end keeps the learner's state in
@@ -68,9 +69,16 @@ def episode_config(cfg: Config, rng: np.random.Generator) -> Config:
     def draw(r: list[float], default: float) -> float:
         return float(rng.uniform(r[0], r[1])) if r else default
 
-    terrain = dataclasses.replace(cfg.terrain,
-                                  slope_x_deg=draw(c.slope_x_deg, cfg.terrain.slope_x_deg),
-                                  slope_y_deg=draw(c.slope_y_deg, cfg.terrain.slope_y_deg))
+    gx, gy = draw(c.slope_x_deg, cfg.terrain.slope_x_deg), draw(c.slope_y_deg,
+                                                                 cfg.terrain.slope_y_deg)
+    hold, tries = c.slope_holdout_deg, 0
+    while hold and math.hypot(gx - hold[0], gy - hold[1]) < hold[2]:  # held out: draw again
+        tries += 1
+        if tries > 1000:
+            raise ConfigError(f"env.conditions.slope_holdout_deg={hold} holds out (nearly) "
+                              "the whole slope range")
+        gx, gy = draw(c.slope_x_deg, gx), draw(c.slope_y_deg, gy)
+    terrain = dataclasses.replace(cfg.terrain, slope_x_deg=gx, slope_y_deg=gy)
     robot = dataclasses.replace(cfg.robot, model_mass_scale=draw(c.model_mass_scale,
                                                                  cfg.robot.model_mass_scale))
     contact = dataclasses.replace(cfg.contact, sensor_noise=draw(c.sensor_noise,
