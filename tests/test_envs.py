@@ -111,6 +111,60 @@ def test_push_conditions_are_drawn_from_their_ranges() -> None:
             compose(["experiment=train_residual", bad])
 
 
+def test_held_out_slopes_are_never_drawn_and_the_rest_as_before() -> None:
+    """``slope_holdout_deg``: no draw within r of the held-out slope; without it the draws are
+    those of the plain ranges (the same generator, the same order)."""
+    ranges = ["experiment=train_residual_slopes"]
+    cfg = compose(ranges)
+    hx, hy, r = cfg.env.conditions.slope_holdout_deg
+    rng = np.random.default_rng(0)
+    slopes = np.array([[t.slope_x_deg, t.slope_y_deg] for t in
+                       (episode_config(cfg, rng).terrain for _ in range(500))])
+    assert np.hypot(slopes[:, 0] - hx, slopes[:, 1] - hy).min() >= r
+    assert slopes.min(axis=0) == pytest.approx([-4, -3], abs=0.1)
+    assert slopes.max(axis=0) == pytest.approx([4, 3], abs=0.1)
+    plain = compose([*ranges, "env.conditions.slope_holdout_deg=[]"])
+    a, b = np.random.default_rng(5), np.random.default_rng(5)
+    for _ in range(20):
+        ca, cb = episode_config(cfg, a), episode_config(plain, b)
+        if np.hypot(cb.terrain.slope_x_deg - hx, cb.terrain.slope_y_deg - hy) < r:
+            break  # a held-out draw: the two generators part here
+        assert ca == cb
+    with pytest.raises(ConfigError):  # the whole range held out
+        episode_config(compose([*ranges, "env.conditions.slope_holdout_deg=[0,0,20]"]), a)
+    with pytest.raises(ConfigError):
+        compose([*ranges, "env.conditions.slope_holdout_deg=[3,2]"])
+
+
+def test_the_observed_ground_is_the_slope() -> None:
+    """The ground normal q_ref latched at the start (the feet flat on the slope) is the
+    slope's: (−sin γ1, −cos γ1 sin γ2) in world x, y (ground_rotation's third column)."""
+    from bipedrl.robot.frames import ground_rotation
+
+    i = OBS_NAMES.index("ground_normal_x")
+    for g1, g2 in ((3.0, 2.0), (-2.0, 1.0)):
+        env = BipedWalkEnv(overrides=[*SHORT, f"terrain.slope_x_deg={g1}",
+                                      f"terrain.slope_y_deg={g2}"])
+        obs, _ = env.reset(seed=0)
+        env.close()
+        n = ground_rotation(g1, g2)[:, 2]
+        np.testing.assert_allclose(obs[i:i + 2] * OBS_SCALES[i:i + 2], n[:2], atol=2e-3)
+
+
+def test_an_older_policy_reads_its_first_entries() -> None:
+    """The shipped policy was trained on the first 30 entries: it reads those of today's
+    observation (entries are only appended), the same action as on them alone."""
+    from bipedrl.control.residual import NumpyPolicy, policy_path
+
+    pol = NumpyPolicy.load(policy_path("residual_ppo"))
+    assert pol.n_in == 30 < len(OBS_NAMES)
+    X = np.random.default_rng(1).normal(0.0, 1.0, (10, len(OBS_NAMES)))
+    for x in X:
+        short = x[:30]
+        np.testing.assert_array_equal(pol(x), pol(short))
+    assert np.abs([pol(x) for x in X]).max() > 0.0
+
+
 def test_a_reward_that_pays_for_falling_is_refused() -> None:
     """Every env step standing must earn more than it can cost (w_zmp · zmp_clip + w_action <
     alive), else ending the walk early pays."""
