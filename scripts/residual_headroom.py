@@ -23,16 +23,20 @@ import math
 import numpy as np
 
 from bipedrl.config import compose
+from bipedrl.control.residual import OBS_NAMES
 from bipedrl.envs.biped_walk import BipedWalkEnv
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL
 
 
 def walk(slope: tuple[float, float], mrad: tuple[float, float], mm: tuple[float, float],
-         window: tuple[float, float], extra: list[str]) -> dict:
+         window: tuple[float, float], extra: list[str],
+         feedback: tuple[float, float] = (0.0, 0.0)) -> dict:
     """One walk on ``slope`` with the constant residual (ankle pitch, roll in mrad; p_d x, y in
     mm) within ``window`` (s: from, until): the status and the ZMP error RMS (mm) of the whole
-    walk, of t ≥ 0.3 s and of t < 0.3 s."""
+    walk, of t ≥ 0.3 s and of t < 0.3 s. ``feedback`` (k_x, k_y) adds to both ankle pitches
+    k_x and to both rolls k_y times the observed ZMP error (measured − 0_zmp) ÷ 50 mm, in units
+    of the bound (the default 5 mrad): a policy of the observation at its simplest."""
     ankle = max(1e-3, *(abs(v) for v in mrad)) * 1e-3
     pd = max(1e-3, *(abs(v) for v in mm)) * 1e-3
     cfg = compose(["experiment=slope_walk", "controller=hybrid", "recording.mcap=false",
@@ -41,11 +45,20 @@ def walk(slope: tuple[float, float], mrad: tuple[float, float], mm: tuple[float,
                    f"controller.residual.pd_max={pd}", *extra])
     a = np.array([mm[0] * 1e-3 / pd, mm[1] * 1e-3 / pd, mrad[0] * 1e-3 / ankle,
                   mrad[1] * 1e-3 / ankle, mrad[0] * 1e-3 / ankle, mrad[1] * 1e-3 / ankle])
+    if any(feedback):
+        cfg = compose(["experiment=slope_walk", "controller=hybrid", "recording.mcap=false",
+                       "recording.progress=off", f"terrain.slope_x_deg={slope[0]}",
+                       f"terrain.slope_y_deg={slope[1]}", *extra])
     env = BipedWalkEnv(config=cfg)
-    env.reset(seed=0)
+    obs, _ = env.reset(seed=0)
     t = 0.0
+    ix = OBS_NAMES.index("zmp_err_x")
     while True:
-        _, _, term, trunc, info = env.step(a if window[0] <= t < window[1] else np.zeros(6))
+        act = a if window[0] <= t < window[1] else np.zeros(6)
+        if any(feedback):
+            fb = np.clip(np.array(feedback) * obs[ix:ix + 2], -1.0, 1.0)
+            act = np.array([0.0, 0.0, fb[0], fb[1], fb[0], fb[1]])
+        obs, _, term, trunc, info = env.step(act)
         t = info["t"]
         if term or trunc:
             break
@@ -78,6 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--combos", default="", help="pitch,roll,pd_x,pd_y;... (mrad, mrad, mm, mm)")
     p.add_argument("--from-t", type=float, default=0.0, help="s: zero action before")
     p.add_argument("--until-t", type=float, default=math.inf, help="s: zero action after")
+    p.add_argument("--feedback", default="", help="k_x,k_y;... (the walk() docstring): runs "
+                   "these feedbacks in place of the constant grid")
     p.add_argument("--csv", default="")
     p.add_argument("overrides", nargs="*")
     a = p.parse_args(argv)
@@ -89,20 +104,26 @@ def main(argv: list[str] | None = None) -> int:
                 c[i] = v
                 grid.append(tuple(c))
     grid += [tuple(floats(c)) for c in a.combos.split(";") if c]
+    fbs = [tuple(floats(f)) for f in a.feedback.split(";") if f]
+    none = (0.0, 0.0)
+    runs = [(grid[0], none), *((grid[0], fb) for fb in fbs)] if fbs else \
+        [(g, none) for g in grid]
     out = []
-    print("| γ1, γ2 ° | pitch mrad | roll mrad | p_d x mm | p_d y mm | status | x / y mm | "
+    print("| γ1, γ2 ° | pitch mrad | roll mrad | p_d x mm | p_d y mm | feedback k_x, k_y | "
+          "status | x / y mm | "
           "ratio | from 0.3 s x / y mm | ratio | before 0.3 s x / y mm |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for s in a.slopes.split(";"):
         slope = tuple(floats(s))
         zero = None
-        for g in grid:
-            r = walk(slope, (g[0], g[1]), (g[2], g[3]), (a.from_t, a.until_t), a.overrides)
+        for g, fb in runs:
+            r = walk(slope, (g[0], g[1]), (g[2], g[3]), (a.from_t, a.until_t), a.overrides, fb)
             zero = zero or r
             r.update(slope_x=slope[0], slope_y=slope[1], pitch=g[0], roll=g[1], pd_x=g[2],
-                     pd_y=g[3])
+                     pd_y=g[3], k_x=fb[0], k_y=fb[1])
             out.append(r)
             print(f"| {slope[0]:g}, {slope[1]:g} | {g[0]:g} | {g[1]:g} | {g[2]:g} | {g[3]:g} | "
+                  f"{fb[0]:g}, {fb[1]:g} | "
                   f"{r['status']} {r['t_end']:.2f} | {r['x']:.1f} / {r['y']:.1f} | "
                   f"{r['x'] / zero['x']:.2f} / {r['y'] / zero['y']:.2f} | "
                   f"{r['x_late']:.1f} / {r['y_late']:.1f} | {r['x_late'] / zero['x_late']:.2f} / "
