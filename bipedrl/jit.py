@@ -188,13 +188,48 @@ def _use_cache_dir() -> None:
 _CACHE_SET = False
 
 
+_LOADER: Any = None
+
+
+def _loading_cache(py_func: Callable[..., Any]) -> Any:
+    """Numba's disk cache of ``py_func`` that loads a cached kernel without first readying the
+    compiler (issue 26: start-up).
+
+    Numba's ``FunctionCache.load_overload`` refreshes the target context before it loads:
+    it imports and installs every lowering registry (``numba.np.arraymath`` imports
+    ``scipy.linalg`` to see whether BLAS is there), ≈ 0.3 s of CPU, ≈ 0.2 s of it scipy's
+    import, although a cached kernel is machine code that is only linked in. What loading
+    needs is done here instead: the runtime (NRT) initialised and the hash secret's symbols
+    put in LLVM's table (``numba.cpython.hashing`` does it at import). A kernel that is not in
+    the cache is compiled as before: Numba's compiler refreshes the context itself
+    (``CompilerBase.__init__``). The loaded machine code is the same, so are the numbers."""
+    global _LOADER
+    if _LOADER is None:
+        from numba.core.caching import FunctionCache
+        from numba.core.runtime import rtsys
+
+        class KernelCache(FunctionCache):
+            def load_overload(self, sig: Any, target_context: Any) -> Any:
+                import numba.cpython.hashing  # noqa: F401 - its symbols, at import
+
+                rtsys.initialize(target_context)
+                with self._guard_against_spurious_io_errors():
+                    return self._load_overload(sig, target_context)
+
+        _LOADER = KernelCache
+    return _LOADER(py_func)
+
+
 def kernel(fn: F) -> F:
-    """``numba.njit(cache=True)``: compiled on first call, cached on disk (:func:`cache_dir`)."""
+    """``numba.njit(cache=True)``: compiled on first call, cached on disk (:func:`cache_dir`),
+    loaded from there without readying Numba's compiler (:func:`_loading_cache`)."""
     import numba
 
     _use_cache_dir()
     _listen()
     d = numba.njit(cache=True, nogil=True)(fn)
+    # njit(cache=True) set Numba's FunctionCache; the same cache, loading lighter:
+    d._cache = _loading_cache(d.py_func)  # type: ignore[attr-defined]
     _KERNELS.append(d)
     return cast(F, d)
 

@@ -80,3 +80,28 @@ def test_an_unwritable_cache_place_falls_back(tmp_path: Path) -> None:
                        timeout=120)
     assert r.returncode == 0, r.stderr
     assert not r.stdout.strip().startswith(str(a_file))
+
+
+def test_a_cached_kernel_loads_without_readying_the_compiler() -> None:
+    """A kernel loaded from the disk cache is linked in without Numba's context refresh, which
+    imports scipy.linalg among every lowering registry (≈ 0.3 s of a run's start, issue 26):
+    the loaded kernel computes, scipy.linalg stays out, and a kernel compiled afterwards still
+    compiles (the compiler readies the context itself)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np, numba\n"
+            "from bipedrl.model.linalg import cholesky_solve\n"
+            "S, b = np.array([[4.0, 1.0], [1.0, 3.0]]), np.array([1.0, 2.0])\n"
+            "x = cholesky_solve(S, b)\n"
+            "print(sum(cholesky_solve.stats.cache_hits.values()), 'scipy.linalg' in sys.modules,"
+            " bool(np.allclose(S @ x, b)))\n"
+            "f = numba.njit(lambda a: np.ones(3) * a.sum())\n"
+            "print(f(np.arange(3.0)).tolist())\n")
+    env = {**os.environ, "PYTHONPATH": str(PACKAGE.parent)}
+    for _ in range(2):  # the first may compile into an empty cache; the second loads
+        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300)
+        assert r.returncode == 0, r.stderr
+    assert r.stdout.split("\n")[:2] == ["1 False True", "[3.0, 3.0, 3.0]"], r.stdout
