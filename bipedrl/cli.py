@@ -225,7 +225,8 @@ def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
     first value of each sweep. ``resolved``: a dict that receives the first combination's
     config with its ``hydra`` node (key ``"cfg"``; composed with the ``hydra…`` arguments), so
     that the output folder is resolved from this one composition
-    (:func:`bipedrl.rundir.claim_output`) instead of another (issue 26: start-up)."""
+    (:func:`bipedrl.rundir.claim_output`) instead of another, and its typed config (key
+    ``"typed"``), which a single run then runs (:func:`_compose_once`; issue 26: start-up)."""
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -285,9 +286,10 @@ def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
                                    return_hydra_config=True)
                     resolved["cfg"] = full
                     cfg = OmegaConf.masked_copy(full, [str(k) for k in full if k != "hydra"])
+                    resolved["typed"] = to_typed(cfg)
                 else:
                     cfg = compose(config_name="config", overrides=[*combo, *search])
-                to_typed(cfg)
+                    to_typed(cfg)
             except ConfigError as e:
                 raise OverrideError(str(e)) from None
             except Exception as e:
@@ -340,14 +342,18 @@ def _run(argv: list[str]) -> int:
         print(RUN_HELP)
     # --cfg / --info print the config instead of running: checked, but no folder is claimed
     printing = any(a in ("--info", "-c") or a.startswith("--cfg") for a in argv)
+    once: dict | None = None  # the composition checked here, handed to Hydra's run
     if not helping:
         try:
             resolved: dict = {}
             base = check_overrides(argv, resolved)
             if not printing:
                 _, search = user_config_dirs(argv, given=False)
+                given = argv
                 argv, folder = rundir.claim_output(argv, [*base, *search], multirun,
                                                    overwrite, conf_dir(), resolved.get("cfg"))
+                if not multirun:
+                    once = _compose_once(given, argv, base, resolved)
         except (OverrideError, rundir.RunDirError) as e:
             print(f"bipedrl run: error: {e}", file=sys.stderr)
             return 2
@@ -365,7 +371,7 @@ def _run(argv: list[str]) -> int:
         from bipedrl.recording.summary import write_setup_summary
 
         hc = HydraConfig.get()
-        typed = to_typed(cfg)
+        typed = once["typed"] if once is not None and once["used"] else to_typed(cfg)
         multirun = hc.mode == RunMode.MULTIRUN
         out = Path(hc.runtime.output_dir)
         logging.getLogger("bipedrl").info("run folder: %s", out)
@@ -390,7 +396,10 @@ def _run(argv: list[str]) -> int:
             raise KeyboardInterrupt
 
     sys.argv = ["bipedrl", *argv]
-    app()
+    try:
+        app()
+    finally:
+        _PREPARED.clear()  # taken, or not asked for: never left for another run
     if folder is None:
         return 0
     failed = rundir.failed_jobs(folder, multirun)
@@ -478,6 +487,91 @@ def _known_mode(argv: list[str]) -> None:
         return None  # what Hydra's own finds when no config sets hydra.mode
 
     Hydra.get_mode = get_mode  # type: ignore[method-assign]  # _run_app: -m decides, as before
+
+
+_PREPARED: list[dict] = []
+"""The composition :func:`_compose_once` prepared for Hydra's next run (at most one)."""
+
+
+def _compose_once(given: list[str], final: list[str], base: list[str],
+                  resolved: dict) -> dict | None:
+    """Hand the config :func:`check_overrides` composed (and typed) to Hydra's run, which would
+    compose it again (issue 26: start-up; a composition and its typing ≈ 0.15 s of CPU).
+
+    Only for a plain single run: every argument of ``given`` (the command line) a ``key=value``
+    that Hydra's composition reads as :func:`check_overrides` passed it (no flag, no
+    ``hydra.searchpath`` or ``hydra.mode``, the task overrides as given). What Hydra's own
+    composition of ``final`` (the arguments :func:`bipedrl.rundir.claim_output` made) adds is
+    put in as it would: the claimed folder as ``hydra.run.dir``, ``hydra.mode`` RUN (the mode
+    ``_run_app`` appends), and the list of ``hydra…`` overrides in their order. Hydra's run
+    then takes it (:func:`_take_prepared`) only if its overrides are exactly ``final`` and that
+    mode, else composes as before. Returns the record (its ``typed`` config; ``used`` once
+    Hydra took it), or None."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.types import RunMode
+
+    cfg = resolved.get("cfg")
+    if cfg is None or "typed" not in resolved or any(
+            a.startswith("-") or "=" not in a for a in given):
+        return None
+
+    def key_of(a: str) -> str:
+        return a.split("=", 1)[0]
+
+    hydra_given = [a for a in given if key_of(a).lstrip("+~").startswith(("hydra.", "hydra/"))]
+    task = [a for a in given if not key_of(a).lstrip("+~").startswith(("hydra.", "hydra/"))]
+    if task != base or any(key_of(a).lstrip("+~") in ("hydra.searchpath", "hydra.mode")
+                           or key_of(a) != key_of(a).lstrip("+~") for a in hydra_given):
+        return None
+    claimed = final[-1]
+    assert key_of(claimed) == "hydra.run.dir"  # claim_output puts the folder last
+    cfg.hydra.run.dir = OverridesParser.create().parse_override(claimed).value()
+    cfg.hydra.mode = RunMode.RUN
+    cfg.hydra.overrides.hydra = [*(a for a in hydra_given if key_of(a) != "hydra.run.dir"),
+                                 claimed, "hydra.mode=RUN"]
+    record = {"cfg": cfg, "overrides": [*final, "hydra.mode=RUN"], "typed": resolved["typed"],
+              "used": False}
+    _PREPARED[:] = [record]
+    _install_take()
+    return record
+
+
+_REAL_COMPOSE: list = []
+
+
+def _install_take() -> None:
+    """Route Hydra's ``compose_config`` through :func:`_take_prepared` (once a process)."""
+    from hydra._internal.hydra import Hydra
+
+    if not _REAL_COMPOSE:
+        _REAL_COMPOSE.append(Hydra.compose_config)
+        Hydra.compose_config = _take_prepared  # type: ignore[method-assign]
+
+
+def _take_prepared(self, config_name, overrides, run_mode, with_log_configuration=False,  # noqa: ANN001 - Hydra's signature
+                   from_shell=True, validate_sweep_overrides=True):  # noqa: ANN001
+    """Hydra's ``Hydra.compose_config``, returning the prepared composition (and configuring
+    logging as Hydra's does) when the run asks for exactly the one prepared."""
+    import logging
+
+    from hydra.types import RunMode
+
+    record = _PREPARED[0] if _PREPARED else None
+    if (record is None or run_mode != RunMode.RUN or config_name != "config"
+            or list(overrides) != record["overrides"]):
+        return _REAL_COMPOSE[0](self, config_name, overrides, run_mode, with_log_configuration,
+                                from_shell, validate_sweep_overrides)
+    _PREPARED.clear()
+    record["used"] = True
+    cfg = record["cfg"]
+    if with_log_configuration:  # as Hydra.compose_config does
+        import hydra._internal.hydra as hydra_module
+        from hydra.core.utils import configure_log
+
+        configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        hydra_module.log = logging.getLogger(hydra_module.__name__)
+        self._print_debug_info(config_name, overrides, run_mode)
+    return cfg
 
 
 def _log_failure(out: Path, e: BaseException) -> None:

@@ -395,8 +395,12 @@ def compose(overrides: list[str]) -> Config:
 
 
 def register() -> None:
-    """Register the schema in Hydra's ConfigStore (idempotent)."""
-    ConfigStore.instance().store(name="schema", node=Config)
+    """Register the schema in Hydra's ConfigStore (idempotent: once a process, since storing
+    builds the schema's OmegaConf tree, ≈ 40 ms, and ``bipedrl run`` asks twice; Hydra hands
+    out deep copies of what is stored)."""
+    store = ConfigStore.instance()
+    if "schema.yaml" not in store.repo:
+        store.store(name="schema", node=Config)
 
 
 def to_typed(cfg: Any) -> Config:

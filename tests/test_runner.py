@@ -283,3 +283,36 @@ def test_outputs_column_tables_are_current() -> None:
     doc = (ROOT / "docs" / "outputs.md").read_text()
     assert markdown_table(METRIC_DOC) in doc
     assert markdown_table(SUMMARY_DOC) in doc
+
+
+def test_a_single_run_composes_its_config_once(tmp_path: Path, monkeypatch) -> None:
+    """A plain single run is composed once (issue 26: start-up): Hydra's run takes the
+    composition the override check made, and writes the same .hydra files as with its own
+    composition (``--config-name config``, a flag: the run composes again)."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
+    from bipedrl.cli import main
+
+    calls: list[list[str]] = []
+    real = ConfigLoaderImpl.load_configuration
+
+    def counted(self, config_name, overrides, *args, **kwargs):  # noqa: ANN001
+        calls.append(list(overrides))
+        return real(self, config_name, overrides, *args, **kwargs)
+
+    monkeypatch.setattr(ConfigLoaderImpl, "load_configuration", counted)
+    monkeypatch.setattr(sys, "argv", list(sys.argv))
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "run"
+    args = ["hydra.job.chdir=false", "experiment=stand", "duration=0.01", "seed=3",
+            f"hydra.run.dir={out}", "hydra.verbose=false"]
+    files, counts = [], []
+    for flags in ([], ["--config-name", "config"]):
+        calls.clear()
+        assert main(["run", *flags, *args, "--overwrite"]) == 0
+        counts.append(len(calls))
+        files.append({n: (out / ".hydra" / n).read_text()
+                      for n in ("config.yaml", "hydra.yaml", "overrides.yaml")})
+    assert counts == [1, 2]
+    assert files[0] == files[1]
+    assert f"hydra.run.dir='{out}'" in files[0]["hydra.yaml"]
