@@ -227,10 +227,12 @@ def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
     that the output folder is resolved from this one composition
     (:func:`bipedrl.rundir.claim_output`) instead of another, and its typed config (key
     ``"typed"``), which a single run then runs (:func:`_compose_once`; issue 26: start-up)."""
+    import copy
+
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from omegaconf import OmegaConf
+    from omegaconf import open_dict, read_write
 
     from bipedrl.config import ConfigError, conf_dir, group_options, register, to_typed
 
@@ -285,7 +287,9 @@ def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
                                    overrides=[*combo, *hydra_args, *search],
                                    return_hydra_config=True)
                     resolved["cfg"] = full
-                    cfg = OmegaConf.masked_copy(full, [str(k) for k in full if k != "hydra"])
+                    cfg = copy.deepcopy(full)  # the task's part, still of the schema's type
+                    with read_write(cfg), open_dict(cfg):  # (a masked copy is a plain dict,
+                        del cfg["hydra"]  # which to_typed merges into the schema: ≈ 70 ms)
                     resolved["typed"] = to_typed(cfg)
                 else:
                     cfg = compose(config_name="config", overrides=[*combo, *search])

@@ -403,6 +403,44 @@ def register() -> None:
         store.store(name="schema", node=Config)
 
 
+def to_yaml(cfg: Any) -> str:
+    """The YAML of the config dataclass ``cfg`` exactly as
+    ``OmegaConf.to_yaml(OmegaConf.structured(cfg))`` writes it (the run's config in log.mcap),
+    made from the dataclasses: ≈ 8 ms, where building the OmegaConf tree first took ≈ 50–100
+    (issue 26: start-up). As OmegaConf makes it, a float field (or list item) holding an int
+    is written as that float."""
+    import yaml
+    from omegaconf._utils import get_omega_conf_dumper
+
+    return yaml.dump(_plain(cfg, type(cfg)), default_flow_style=False, allow_unicode=True,
+                     sort_keys=False, Dumper=get_omega_conf_dumper())
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    import typing
+
+    return typing.get_type_hints(cls)
+
+
+def _plain(value: Any, hint: Any) -> Any:
+    """``value`` (of the annotation ``hint``) as the plain dicts, lists and scalars of
+    :func:`to_yaml`."""
+    import typing
+
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        hints = _hints(type(value))
+        return {f.name: _plain(getattr(value, f.name), hints[f.name])
+                for f in dataclasses.fields(value)}
+    if isinstance(value, list | tuple):
+        args = typing.get_args(hint)
+        return [_plain(v, args[0] if args else Any) for v in value]
+    if isinstance(value, int) and not isinstance(value, bool) and (
+            hint is float or float in typing.get_args(hint)):
+        return float(value)
+    return value
+
+
 def to_typed(cfg: Any) -> Config:
     """DictConfig -> validated :class:`Config` (the only place a DictConfig is read)."""
     from bipedrl.validate import check_values

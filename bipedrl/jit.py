@@ -199,19 +199,28 @@ def _loading_cache(py_func: Callable[..., Any]) -> Any:
     it imports and installs every lowering registry (``numba.np.arraymath`` imports
     ``scipy.linalg`` to see whether BLAS is there), ≈ 0.3 s of CPU, ≈ 0.2 s of it scipy's
     import, although a cached kernel is machine code that is only linked in. What loading
-    needs is done here instead: the runtime (NRT) initialised and the hash secret's symbols
-    put in LLVM's table (``numba.cpython.hashing`` does it at import). A kernel that is not in
-    the cache is compiled as before: Numba's compiler refreshes the context itself
-    (``CompilerBase.__init__``). The loaded machine code is the same, so are the numbers."""
+    needs is done here instead: the runtime (NRT) initialised, and the hash secret's symbols
+    put in LLVM's table (``numba.cpython.hashing`` does it at import, ≈ 35 ms) for a kernel
+    whose machine code names them (one that hashes a string or a tuple; none of bipedrl's
+    does). A kernel that is not in the cache is compiled as before: Numba's compiler
+    refreshes the context itself (``CompilerBase.__init__``). The loaded machine code is the
+    same, so are the numbers."""
     global _LOADER
     if _LOADER is None:
-        from numba.core.caching import FunctionCache
+        from numba.core.caching import CompileResultCacheImpl, FunctionCache
         from numba.core.runtime import rtsys
 
-        class KernelCache(FunctionCache):
-            def load_overload(self, sig: Any, target_context: Any) -> Any:
-                import numba.cpython.hashing  # noqa: F401 - its symbols, at import
+        class KernelImpl(CompileResultCacheImpl):
+            def rebuild(self, target_context: Any, payload: Any) -> Any:
+                _, kind, data = payload[0]  # the library: name, "object", (object code, bitcode)
+                if b"_numba_hashsecret_" in (data[0] if kind == "object" else data):
+                    import numba.cpython.hashing  # noqa: F401 - its symbols, at import
+                return super().rebuild(target_context, payload)
 
+        class KernelCache(FunctionCache):
+            _impl_class = KernelImpl
+
+            def load_overload(self, sig: Any, target_context: Any) -> Any:
                 rtsys.initialize(target_context)
                 with self._guard_against_spurious_io_errors():
                     return self._load_overload(sig, target_context)

@@ -167,3 +167,26 @@ def test_accepted_values_run_to_completed_or_fell(base, accepted, tmp_path_facto
     if s["status"] == "completed":  # a robot that fell off its feet may have no ZMP: empty
         for col in ("zmp_err_rms_x", "zmp_err_rms_y", "zmp_err_max", "dq_rms_final"):
             assert math.isfinite(row[col]), (key, value, col)
+
+
+def test_the_run_yaml_is_omegaconfs() -> None:
+    """:func:`~bipedrl.config.to_yaml` (the config in log.mcap, made from the dataclasses for
+    start-up, issue 26) writes what ``OmegaConf.to_yaml(OmegaConf.structured(cfg))`` writes:
+    every experiment's config, and one whose float fields and float lists hold ints, whose
+    optional float is None, with a push and odd strings."""
+    from omegaconf import OmegaConf
+
+    from bipedrl.config import Push, compose, conf_dir, to_yaml
+
+    cfgs = [compose([f"experiment={p.stem}"]) for p in sorted((conf_dir() / "experiment")
+                                                               .glob("*.yaml"))]
+    odd = Config(name="yes", duration=3, dt=1)  # type: ignore[arg-type]
+    odd.disturbance.pushes = [Push(force=[1, 0, 2], start=1)]  # type: ignore[list-item, arg-type]
+    odd.disturbance.dq0_paper = [0, 1]  # type: ignore[list-item]
+    odd.recording.progress = "1.5"
+    odd.gait.halfstep_ds_tail = 1  # type: ignore[assignment]  # float | None
+    cfgs.append(odd)
+    for cfg in cfgs:
+        assert to_yaml(cfg) == OmegaConf.to_yaml(OmegaConf.structured(cfg)), cfg.name
+    assert "duration: 3.0" in to_yaml(odd) and "progress: '1.5'" in to_yaml(odd)
+    assert "halfstep_ds_tail: 1.0" in to_yaml(odd)

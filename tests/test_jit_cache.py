@@ -105,3 +105,31 @@ def test_a_cached_kernel_loads_without_readying_the_compiler() -> None:
                            text=True, timeout=300)
         assert r.returncode == 0, r.stderr
     assert r.stdout.split("\n")[:2] == ["1 False True", "[3.0, 3.0, 3.0]"], r.stdout
+
+
+def test_a_cached_kernel_that_hashes_gets_the_hash_secret(tmp_path: Path) -> None:
+    """The lighter load puts in the hash secret's symbols (``numba.cpython.hashing``) only for
+    a kernel whose machine code names them: a cached kernel hashing a string loads and hashes
+    as Python does; one that does not leaves that module unimported."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "hashing_kernels.py").write_text(
+        "from bipedrl.jit import kernel\n\n\n"
+        "@kernel\ndef hashed(s):\n    return hash(s)\n\n\n"
+        "@kernel\ndef plain(x):\n    return x + 1.0\n")
+    code = ("import sys\nimport hashing_kernels as k\n"
+            "print(k.plain(1.0), 'numba.cpython.hashing' in sys.modules)\n"
+            "print(k.hashed('abc') == hash('abc'), 'numba.cpython.hashing' in sys.modules,"
+            " sum(k.hashed.stats.cache_hits.values()))\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(BIPEDRL_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=f"{tmp_path}{os.pathsep}{PACKAGE.parent}")
+    outs = []
+    for _ in range(2):  # compiled into the empty cache, then loaded from it
+        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        outs.append(r.stdout.split("\n")[:2])
+    assert outs[1] == ["2.0 False", "True True 1"], outs

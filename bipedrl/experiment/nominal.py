@@ -26,9 +26,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pinocchio as pin
-from omegaconf import OmegaConf
 
-from bipedrl.config import Config
+from bipedrl.config import Config, to_yaml
 from bipedrl.experiment.gaitcache import plan_cached
 from bipedrl.gait.config import gait_for_run
 from bipedrl.gait.nominal import NominalGait
@@ -157,7 +156,7 @@ def run_nominal(cfg: Config, out_dir: str | Path) -> dict:
     tau, _ = nominal_torques(body, gait)
     rows = metric_rows(gait, tau, params.sole_sensor_positions())
     names = urdf_link_names(params)
-    writer = RunWriter(out, OmegaConf.to_yaml(OmegaConf.structured(cfg)), names,
+    writer = RunWriter(out, to_yaml(cfg), names,
                        scene_update(params, np.array([0.0, 0.0, 0.0, 1.0])),
                        write_mcap=cfg.recording.mcap, in_process=True,
                        z1_margin=cfg.balance.z1_margin, dt=cfg.dt,

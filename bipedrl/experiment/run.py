@@ -23,10 +23,9 @@ from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 
 from bipedrl.balance.support import SupportDetector
-from bipedrl.config import Config
+from bipedrl.config import Config, to_yaml
 from bipedrl.control.hybrid import HybridController
 from bipedrl.experiment.build import Built, build, torque_limits
 from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop
@@ -70,7 +69,7 @@ def run(cfg: Config, out_dir: str | Path, multirun: bool = False,
     out.mkdir(parents=True, exist_ok=True)
     t_wall0 = time.perf_counter()
     compiled0 = compile_seconds()
-    yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    yaml_text = to_yaml(cfg)
     stop = StopOnce().install()  # a 2nd Ctrl-C / SIGTERM waits for summary.csv (issue 14)
     try:
         built = build(cfg, out)
@@ -171,7 +170,7 @@ def open_writer(cfg: Config, out: Path, built: Built, in_process_writer: bool = 
     its close): also the Gymnasium env's, when it records (:mod:`bipedrl.envs`)."""
     plant = built.plant
     if yaml_text is None:
-        yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+        yaml_text = to_yaml(cfg)
     return RunWriter(out, yaml_text, plant.link_names,
                      scene_update(plant.params, matrix_to_quat(plant.R_gw), _drawn_step(plant)),
                      write_mcap=cfg.recording.mcap, in_process=in_process_writer,

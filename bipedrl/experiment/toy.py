@@ -36,12 +36,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from omegaconf import OmegaConf
 
 from bipedrl.balance.polygon import convex_hull, signed_distance
 from bipedrl.balance.reinforcement import reinforcement
 from bipedrl.balance.zmp import zmp_deviation, zmp_world
-from bipedrl.config import Config
+from bipedrl.config import Config, to_yaml
 from bipedrl.control.pd import posture_pd
 from bipedrl.experiment.build import make_learner
 from bipedrl.experiment.loop import EpisodeEnd, Loop
@@ -212,7 +211,7 @@ def run_toy(cfg: Config, out_dir: Path | str, in_process_writer: bool = False,
     t_wall0 = time.perf_counter()
     plant = ToyPlant(cfg.toy, cfg.contact, cfg.terrain, cfg.dt)
     comp = make_compensator(cfg)
-    yaml_text = OmegaConf.to_yaml(OmegaConf.structured(cfg))
+    yaml_text = to_yaml(cfg)
     writer = RunWriter(out, yaml_text, plant.link_names, None, write_mcap=cfg.recording.mcap,
                        in_process=in_process_writer)
     agent = ToyAgent(cfg, plant, comp, writer)
