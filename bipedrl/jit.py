@@ -199,12 +199,21 @@ def _loading_cache(py_func: Callable[..., Any]) -> Any:
     it imports and installs every lowering registry (``numba.np.arraymath`` imports
     ``scipy.linalg`` to see whether BLAS is there), ≈ 0.3 s of CPU, ≈ 0.2 s of it scipy's
     import, although a cached kernel is machine code that is only linked in. What loading
-    needs is done here instead: the runtime (NRT) initialised, and the hash secret's symbols
-    put in LLVM's table (``numba.cpython.hashing`` does it at import, ≈ 35 ms) for a kernel
-    whose machine code names them (one that hashes a string or a tuple; none of bipedrl's
-    does). A kernel that is not in the cache is compiled as before: Numba's compiler
+    needs is done here instead: the runtime (NRT) initialised, and ``numba.np.arrayobj``
+    imported (below; with it ``numba.cpython.hashing``, which puts the hash secret's symbols
+    in LLVM's table, for a kernel that hashes). A kernel that is not in the cache is compiled
+    as before: Numba's compiler
     refreshes the context itself (``CompilerBase.__init__``). The loaded machine code is the
-    same, so are the numbers."""
+    same, so are the numbers. A kernel that calls BLAS (q_ref's ``np.dot``) gets
+    ``scipy.linalg.cython_blas`` loaded by itself (:func:`_load_cython_blas`).
+
+    ``numba.np.arrayobj`` (≈ 70 ms of CPU with what it imports) is imported at the first load:
+    the environment of a kernel that makes an array (nearly every one) imports it when it is
+    unpickled, and where that first happened in the loop (the model's kernel), the recorder's
+    child, forked before, imported it once more for its own kernels. Imported at the first
+    load (the pads' preload), it is the child's by the fork. (It imports
+    ``numba.cpython.hashing``, so importing that only for a kernel whose machine code names
+    the hash secret, tried, saved nothing.)"""
     global _LOADER
     if _LOADER is None:
         from numba.core.caching import CompileResultCacheImpl, FunctionCache
@@ -213,8 +222,9 @@ def _loading_cache(py_func: Callable[..., Any]) -> Any:
         class KernelImpl(CompileResultCacheImpl):
             def rebuild(self, target_context: Any, payload: Any) -> Any:
                 _, kind, data = payload[0]  # the library: name, "object", (object code, bitcode)
-                if b"_numba_hashsecret_" in (data[0] if kind == "object" else data):
-                    import numba.cpython.hashing  # noqa: F401 - its symbols, at import
+                code = data[0] if kind == "object" else data
+                if any(f in code for f in _BLAS_HELPERS):
+                    _load_cython_blas()
                 return super().rebuild(target_context, payload)
 
         class KernelCache(FunctionCache):
@@ -222,11 +232,48 @@ def _loading_cache(py_func: Callable[..., Any]) -> Any:
 
             def load_overload(self, sig: Any, target_context: Any) -> Any:
                 rtsys.initialize(target_context)
+                import numba.np.arrayobj  # noqa: F401 - at the first load: see above
                 with self._guard_against_spurious_io_errors():
                     return self._load_overload(sig, target_context)
 
         _LOADER = KernelCache
     return _LOADER(py_func)
+
+
+_BLAS_HELPERS = (b"numba_xxgemm", b"numba_xxgemv", b"numba_xxdot")
+"""Numba's C helpers of ``np.dot`` and ``@``: they take BLAS from ``scipy.linalg.cython_blas``."""
+_CYTHON_BLAS = "scipy.linalg.cython_blas"
+
+
+def _load_cython_blas() -> None:
+    """Load ``scipy.linalg.cython_blas``, the extension module whose BLAS Numba's ``np.dot``
+    calls (its helpers import it by name at their first call), by itself: ≈ 3 ms, where the
+    import through its package runs ``scipy.linalg``'s ``__init__`` (all of scipy.linalg,
+    scipy's array-API layer, numpy.f2py: ≈ 0.3 s of CPU, issue 26: start-up). The same file,
+    so the same BLAS and the same numbers. Nothing is done where ``scipy.linalg`` is already
+    imported or the file is not found (the helpers then import it as before). A later
+    ``import scipy.linalg`` runs as usual and ``from scipy.linalg import cython_blas`` finds
+    this module; only the attribute ``scipy.linalg.cython_blas`` is not set on the package."""
+    if _CYTHON_BLAS in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    import importlib.machinery as machinery
+    import importlib.util
+
+    import scipy
+
+    folder = Path(scipy.__file__).resolve().parent / "linalg"
+    finder = machinery.FileFinder(str(folder), (machinery.ExtensionFileLoader,
+                                                machinery.EXTENSION_SUFFIXES))
+    spec = finder.find_spec(_CYTHON_BLAS)
+    if spec is None or spec.loader is None:
+        return
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[_CYTHON_BLAS] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[_CYTHON_BLAS]
+        raise
 
 
 def kernel(fn: F) -> F:

@@ -108,21 +108,18 @@ def test_a_cached_kernel_loads_without_readying_the_compiler() -> None:
 
 
 def test_a_cached_kernel_that_hashes_gets_the_hash_secret(tmp_path: Path) -> None:
-    """The lighter load puts in the hash secret's symbols (``numba.cpython.hashing``) only for
-    a kernel whose machine code names them: a cached kernel hashing a string loads and hashes
-    as Python does; one that does not leaves that module unimported."""
+    """The lighter load links a kernel whose machine code names the hash secret (a string's
+    hash; its symbols come with ``numba.cpython.hashing``): loaded from the cache, it hashes as
+    Python does."""
     import os
     import subprocess
     import sys
 
     (tmp_path / "hashing_kernels.py").write_text(
         "from bipedrl.jit import kernel\n\n\n"
-        "@kernel\ndef hashed(s):\n    return hash(s)\n\n\n"
-        "@kernel\ndef plain(x):\n    return x + 1.0\n")
-    code = ("import sys\nimport hashing_kernels as k\n"
-            "print(k.plain(1.0), 'numba.cpython.hashing' in sys.modules)\n"
-            "print(k.hashed('abc') == hash('abc'), 'numba.cpython.hashing' in sys.modules,"
-            " sum(k.hashed.stats.cache_hits.values()))\n")
+        "@kernel\ndef hashed(s):\n    return hash(s)\n")
+    code = ("import hashing_kernels as k\n"
+            "print(k.hashed('abc') == hash('abc'), sum(k.hashed.stats.cache_hits.values()))\n")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env.update(BIPEDRL_CACHE_DIR=str(tmp_path / "cache"),
                PYTHONPATH=f"{tmp_path}{os.pathsep}{PACKAGE.parent}")
@@ -131,5 +128,37 @@ def test_a_cached_kernel_that_hashes_gets_the_hash_secret(tmp_path: Path) -> Non
         r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, timeout=300, cwd=tmp_path)
         assert r.returncode == 0, r.stderr
-        outs.append(r.stdout.split("\n")[:2])
-    assert outs[1] == ["2.0 False", "True True 1"], outs
+        outs.append(r.stdout.strip())
+    assert outs == ["True 0", "True 1"], outs
+
+
+def test_a_cached_kernel_calling_blas_loads_cython_blas_alone(tmp_path: Path) -> None:
+    """A cached kernel with ``np.dot`` (q_ref's) gets the BLAS module Numba's helpers call,
+    scipy.linalg.cython_blas, loaded by itself, without scipy.linalg's package (≈ 0.3 s,
+    issue 26): the product is bit for bit the one of the process that compiled it (which
+    imported scipy.linalg as Numba does), and scipy.linalg still imports afterwards."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "blas_kernels.py").write_text(
+        "import numpy as np\n\nfrom bipedrl.jit import kernel\n\n\n"
+        "@kernel\ndef product(a, b):\n    return np.dot(a, b)\n")
+    code = ("import sys\nimport numpy as np\nimport blas_kernels as k\n"
+            "a = np.sin(np.arange(9.0)).reshape(3, 3); b = np.cos(np.arange(3.0))\n"
+            "print([float(x).hex() for x in k.product(a, b)])\n"
+            "print('scipy.linalg' in sys.modules, 'scipy.linalg.cython_blas' in sys.modules,"
+            " sum(k.product.stats.cache_hits.values()))\n"
+            "import scipy.linalg\nfrom scipy.linalg import cython_blas\n"
+            "print(cython_blas is sys.modules['scipy.linalg.cython_blas'])\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(BIPEDRL_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=f"{tmp_path}{os.pathsep}{PACKAGE.parent}")
+    outs = []
+    for _ in range(2):  # compiled into the empty cache, then loaded from it
+        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        outs.append(r.stdout.split("\n")[:3])
+    assert outs[0][0] == outs[1][0]
+    assert outs[0][1] == "True True 0" and outs[1][1:] == ["False True 1", "True"], outs
