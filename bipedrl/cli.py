@@ -331,6 +331,40 @@ def _one_line(e: BaseException, combo: list[str]) -> str:
 
 
 def _run(argv: list[str]) -> int:
+    """``bipedrl run``; a single run's set-up runs without the cyclic garbage collector
+    (:func:`_collect_from_here`)."""
+    import gc
+
+    collecting = gc.isenabled()
+    if not any(a in ("-m", "--multirun") for a in argv):
+        gc.disable()
+    try:
+        return _run_app(argv, collecting)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _collect_from_here(collecting: bool) -> None:
+    """End of a single run's set-up (the run is built, the recorder not yet forked): freeze
+    what the set-up made and turn the collector back on (issue 26: start-up).
+
+    The set-up makes ≈ 130 000 objects that live to the end (modules, Numba's types, the
+    model, the gait); Python's collector went through all of them at each full collection
+    (three during the set-up, one at exit), ≈ 0.3 s of CPU by its own count and ≈ 0.5 s of
+    the run's CPU measured on the loaded two-core machine (the collections' cache misses).
+    Frozen (``gc.freeze``), they are left out of every later collection, the exit's and the
+    recorder child's (forked next, it inherits the frozen set). The set-up's own cyclic
+    garbage (OmegaConf's nodes) stays with them: ≈ 2.5 MB of resident memory. Not for a
+    sweep, whose jobs would each add theirs."""
+    import gc
+
+    if collecting:
+        gc.freeze()
+        gc.enable()
+
+
+def _run_app(argv: list[str], collecting: bool) -> int:
     import hydra
     from omegaconf import DictConfig
 
@@ -389,7 +423,8 @@ def _run(argv: list[str]) -> int:
             write_setup_summary(typed, out, "interrupted", 0.0)  # every run folder has one
             raise
         try:
-            summary = run(typed, out, multirun=multirun)
+            summary = run(typed, out, multirun=multirun, on_built=None if multirun else (
+                lambda _: _collect_from_here(collecting)))
         except Exception as e:  # summary.csv says error; one line here, the traceback in the log
             _log_failure(out, e)
             return
