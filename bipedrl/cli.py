@@ -339,7 +339,7 @@ def _run(argv: list[str]) -> int:
     if not any(a in ("-m", "--multirun") for a in argv):
         gc.disable()
     try:
-        return _run_app(argv, collecting)
+        return _run_command(argv, collecting)
     finally:
         if collecting:
             gc.enable()
@@ -351,8 +351,8 @@ def _collect_from_here(collecting: bool) -> None:
 
     The set-up makes ≈ 130 000 objects that live to the end (modules, Numba's types, the
     model, the gait); Python's collector went through all of them at each full collection
-    (three during the set-up, one at exit), ≈ 0.3 s of CPU by its own count and ≈ 0.5 s of
-    the run's CPU measured on the loaded two-core machine (the collections' cache misses).
+    (three during the set-up, one at exit), ≈ 0.3 s of CPU by its own count, 0.7–0.8 s of
+    the run's CPU measured in alternating runs on the loaded two-core machine.
     Frozen (``gc.freeze``), they are left out of every later collection, the exit's and the
     recorder child's (forked next, it inherits the frozen set). The set-up's own cyclic
     garbage (OmegaConf's nodes) stays with them: ≈ 2.5 MB of resident memory. Not for a
@@ -364,7 +364,7 @@ def _collect_from_here(collecting: bool) -> None:
         gc.enable()
 
 
-def _run_app(argv: list[str], collecting: bool) -> int:
+def _run_command(argv: list[str], collecting: bool) -> int:
     import hydra
     from omegaconf import DictConfig
 
@@ -542,10 +542,10 @@ def _compose_once(given: list[str], final: list[str], base: list[str],
     ``hydra.searchpath`` or ``hydra.mode``, the task overrides as given). What Hydra's own
     composition of ``final`` (the arguments :func:`bipedrl.rundir.claim_output` made) adds is
     put in as it would: the claimed folder as ``hydra.run.dir``, ``hydra.mode`` RUN (the mode
-    ``_run_app`` appends), and the list of ``hydra…`` overrides in their order. Hydra's run
-    then takes it (:func:`_take_prepared`) only if its overrides are exactly ``final`` and that
-    mode, else composes as before. Returns the record (its ``typed`` config; ``used`` once
-    Hydra took it), or None."""
+    Hydra's ``_run_app`` appends), and the list of ``hydra…`` overrides in their order.
+    Hydra's run then takes it (:func:`_take_prepared`) only if its overrides are exactly
+    ``final`` and that mode, else composes as before. Returns the record (its ``typed``
+    config; ``used`` once Hydra took it), or None."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.types import RunMode
 
@@ -587,8 +587,9 @@ def _install_take() -> None:
         Hydra.compose_config = _take_prepared  # type: ignore[method-assign]
 
 
-def _take_prepared(self, config_name, overrides, run_mode, with_log_configuration=False,  # noqa: ANN001 - Hydra's signature
-                   from_shell=True, validate_sweep_overrides=True):  # noqa: ANN001
+def _take_prepared(self, config_name, overrides, run_mode,  # noqa: ANN001 - Hydra's signature
+                   with_log_configuration=False, from_shell=True,  # noqa: ANN001
+                   validate_sweep_overrides=True):  # noqa: ANN001
     """Hydra's ``Hydra.compose_config``, returning the prepared composition (and configuring
     logging as Hydra's does) when the run asks for exactly the one prepared."""
     import logging
