@@ -225,11 +225,14 @@ def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
     first value of each sweep. ``resolved``: a dict that receives the first combination's
     config with its ``hydra`` node (key ``"cfg"``; composed with the ``hydra…`` arguments), so
     that the output folder is resolved from this one composition
-    (:func:`bipedrl.rundir.claim_output`) instead of another (issue 26: start-up)."""
+    (:func:`bipedrl.rundir.claim_output`) instead of another, and its typed config (key
+    ``"typed"``), which a single run then runs (:func:`_compose_once`; issue 26: start-up)."""
+    import copy
+
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.core.override_parser.overrides_parser import OverridesParser
-    from omegaconf import OmegaConf
+    from omegaconf import open_dict, read_write
 
     from bipedrl.config import ConfigError, conf_dir, group_options, register, to_typed
 
@@ -284,10 +287,13 @@ def check_overrides(args: list[str], resolved: dict | None = None) -> list[str]:
                                    overrides=[*combo, *hydra_args, *search],
                                    return_hydra_config=True)
                     resolved["cfg"] = full
-                    cfg = OmegaConf.masked_copy(full, [str(k) for k in full if k != "hydra"])
+                    cfg = copy.deepcopy(full)  # the task's part, still of the schema's type
+                    with read_write(cfg), open_dict(cfg):  # (a masked copy is a plain dict,
+                        del cfg["hydra"]  # which to_typed merges into the schema: ≈ 70 ms)
+                    resolved["typed"] = to_typed(cfg)
                 else:
                     cfg = compose(config_name="config", overrides=[*combo, *search])
-                to_typed(cfg)
+                    to_typed(cfg)
             except ConfigError as e:
                 raise OverrideError(str(e)) from None
             except Exception as e:
@@ -325,6 +331,40 @@ def _one_line(e: BaseException, combo: list[str]) -> str:
 
 
 def _run(argv: list[str]) -> int:
+    """``bipedrl run``; a single run's set-up runs without the cyclic garbage collector
+    (:func:`_collect_from_here`)."""
+    import gc
+
+    collecting = gc.isenabled()
+    if not any(a in ("-m", "--multirun") for a in argv):
+        gc.disable()
+    try:
+        return _run_command(argv, collecting)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _collect_from_here(collecting: bool) -> None:
+    """End of a single run's set-up (the run is built, the recorder not yet forked): freeze
+    what the set-up made and turn the collector back on (issue 26: start-up).
+
+    The set-up makes ≈ 130 000 objects that live to the end (modules, Numba's types, the
+    model, the gait); Python's collector went through all of them at each full collection
+    (three during the set-up, one at exit), ≈ 0.3 s of CPU by its own count, 0.7–0.8 s of
+    the run's CPU measured in alternating runs on the loaded two-core machine.
+    Frozen (``gc.freeze``), they are left out of every later collection, the exit's and the
+    recorder child's (forked next, it inherits the frozen set). The set-up's own cyclic
+    garbage (OmegaConf's nodes) stays with them: ≈ 2.5 MB of resident memory. Not for a
+    sweep, whose jobs would each add theirs."""
+    import gc
+
+    if collecting:
+        gc.freeze()
+        gc.enable()
+
+
+def _run_command(argv: list[str], collecting: bool) -> int:
     import hydra
     from omegaconf import DictConfig
 
@@ -340,14 +380,18 @@ def _run(argv: list[str]) -> int:
         print(RUN_HELP)
     # --cfg / --info print the config instead of running: checked, but no folder is claimed
     printing = any(a in ("--info", "-c") or a.startswith("--cfg") for a in argv)
+    once: dict | None = None  # the composition checked here, handed to Hydra's run
     if not helping:
         try:
             resolved: dict = {}
             base = check_overrides(argv, resolved)
             if not printing:
                 _, search = user_config_dirs(argv, given=False)
+                given = argv
                 argv, folder = rundir.claim_output(argv, [*base, *search], multirun,
                                                    overwrite, conf_dir(), resolved.get("cfg"))
+                if not multirun:
+                    once = _compose_once(given, argv, base, resolved)
         except (OverrideError, rundir.RunDirError) as e:
             print(f"bipedrl run: error: {e}", file=sys.stderr)
             return 2
@@ -365,7 +409,7 @@ def _run(argv: list[str]) -> int:
         from bipedrl.recording.summary import write_setup_summary
 
         hc = HydraConfig.get()
-        typed = to_typed(cfg)
+        typed = once["typed"] if once is not None and once["used"] else to_typed(cfg)
         multirun = hc.mode == RunMode.MULTIRUN
         out = Path(hc.runtime.output_dir)
         logging.getLogger("bipedrl").info("run folder: %s", out)
@@ -379,7 +423,8 @@ def _run(argv: list[str]) -> int:
             write_setup_summary(typed, out, "interrupted", 0.0)  # every run folder has one
             raise
         try:
-            summary = run(typed, out, multirun=multirun)
+            summary = run(typed, out, multirun=multirun, on_built=None if multirun else (
+                lambda _: _collect_from_here(collecting)))
         except Exception as e:  # summary.csv says error; one line here, the traceback in the log
             _log_failure(out, e)
             return
@@ -390,7 +435,10 @@ def _run(argv: list[str]) -> int:
             raise KeyboardInterrupt
 
     sys.argv = ["bipedrl", *argv]
-    app()
+    try:
+        app()
+    finally:
+        _PREPARED.clear()  # taken, or not asked for: never left for another run
     if folder is None:
         return 0
     failed = rundir.failed_jobs(folder, multirun)
@@ -478,6 +526,92 @@ def _known_mode(argv: list[str]) -> None:
         return None  # what Hydra's own finds when no config sets hydra.mode
 
     Hydra.get_mode = get_mode  # type: ignore[method-assign]  # _run_app: -m decides, as before
+
+
+_PREPARED: list[dict] = []
+"""The composition :func:`_compose_once` prepared for Hydra's next run (at most one)."""
+
+
+def _compose_once(given: list[str], final: list[str], base: list[str],
+                  resolved: dict) -> dict | None:
+    """Hand the config :func:`check_overrides` composed (and typed) to Hydra's run, which would
+    compose it again (issue 26: start-up; a composition and its typing ≈ 0.15 s of CPU).
+
+    Only for a plain single run: every argument of ``given`` (the command line) a ``key=value``
+    that Hydra's composition reads as :func:`check_overrides` passed it (no flag, no
+    ``hydra.searchpath`` or ``hydra.mode``, the task overrides as given). What Hydra's own
+    composition of ``final`` (the arguments :func:`bipedrl.rundir.claim_output` made) adds is
+    put in as it would: the claimed folder as ``hydra.run.dir``, ``hydra.mode`` RUN (the mode
+    Hydra's ``_run_app`` appends), and the list of ``hydra…`` overrides in their order.
+    Hydra's run then takes it (:func:`_take_prepared`) only if its overrides are exactly
+    ``final`` and that mode, else composes as before. Returns the record (its ``typed``
+    config; ``used`` once Hydra took it), or None."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.types import RunMode
+
+    cfg = resolved.get("cfg")
+    if cfg is None or "typed" not in resolved or any(
+            a.startswith("-") or "=" not in a for a in given):
+        return None
+
+    def key_of(a: str) -> str:
+        return a.split("=", 1)[0]
+
+    hydra_given = [a for a in given if key_of(a).lstrip("+~").startswith(("hydra.", "hydra/"))]
+    task = [a for a in given if not key_of(a).lstrip("+~").startswith(("hydra.", "hydra/"))]
+    if task != base or any(key_of(a).lstrip("+~") in ("hydra.searchpath", "hydra.mode")
+                           or key_of(a) != key_of(a).lstrip("+~") for a in hydra_given):
+        return None
+    claimed = final[-1]
+    assert key_of(claimed) == "hydra.run.dir"  # claim_output puts the folder last
+    cfg.hydra.run.dir = OverridesParser.create().parse_override(claimed).value()
+    cfg.hydra.mode = RunMode.RUN
+    cfg.hydra.overrides.hydra = [*(a for a in hydra_given if key_of(a) != "hydra.run.dir"),
+                                 claimed, "hydra.mode=RUN"]
+    record = {"cfg": cfg, "overrides": [*final, "hydra.mode=RUN"], "typed": resolved["typed"],
+              "used": False}
+    _PREPARED[:] = [record]
+    _install_take()
+    return record
+
+
+_REAL_COMPOSE: list = []
+
+
+def _install_take() -> None:
+    """Route Hydra's ``compose_config`` through :func:`_take_prepared` (once a process)."""
+    from hydra._internal.hydra import Hydra
+
+    if not _REAL_COMPOSE:
+        _REAL_COMPOSE.append(Hydra.compose_config)
+        Hydra.compose_config = _take_prepared  # type: ignore[method-assign]
+
+
+def _take_prepared(self, config_name, overrides, run_mode,  # noqa: ANN001 - Hydra's signature
+                   with_log_configuration=False, from_shell=True,  # noqa: ANN001
+                   validate_sweep_overrides=True):  # noqa: ANN001
+    """Hydra's ``Hydra.compose_config``, returning the prepared composition (and configuring
+    logging as Hydra's does) when the run asks for exactly the one prepared."""
+    import logging
+
+    from hydra.types import RunMode
+
+    record = _PREPARED[0] if _PREPARED else None
+    if (record is None or run_mode != RunMode.RUN or config_name != "config"
+            or list(overrides) != record["overrides"]):
+        return _REAL_COMPOSE[0](self, config_name, overrides, run_mode, with_log_configuration,
+                                from_shell, validate_sweep_overrides)
+    _PREPARED.clear()
+    record["used"] = True
+    cfg = record["cfg"]
+    if with_log_configuration:  # as Hydra.compose_config does
+        import hydra._internal.hydra as hydra_module
+        from hydra.core.utils import configure_log
+
+        configure_log(cfg.hydra.hydra_logging, cfg.hydra.verbose)
+        hydra_module.log = logging.getLogger(hydra_module.__name__)
+        self._print_debug_info(config_name, overrides, run_mode)
+    return cfg
 
 
 def _log_failure(out: Path, e: BaseException) -> None:

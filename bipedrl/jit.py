@@ -188,13 +188,104 @@ def _use_cache_dir() -> None:
 _CACHE_SET = False
 
 
+_LOADER: Any = None
+
+
+def _loading_cache(py_func: Callable[..., Any]) -> Any:
+    """Numba's disk cache of ``py_func`` that loads a cached kernel without first readying the
+    compiler (issue 26: start-up).
+
+    Numba's ``FunctionCache.load_overload`` refreshes the target context before it loads:
+    it imports and installs every lowering registry (``numba.np.arraymath`` imports
+    ``scipy.linalg`` to see whether BLAS is there), ≈ 0.3 s of CPU, ≈ 0.2 s of it scipy's
+    import, although a cached kernel is machine code that is only linked in. What loading
+    needs is done here instead: the runtime (NRT) initialised, and ``numba.np.arrayobj``
+    imported (below; with it ``numba.cpython.hashing``, which puts the hash secret's symbols
+    in LLVM's table, for a kernel that hashes). A kernel that is not in the cache is compiled
+    as before: Numba's compiler
+    refreshes the context itself (``CompilerBase.__init__``). The loaded machine code is the
+    same, so are the numbers. A kernel that calls BLAS (q_ref's ``np.dot``) gets
+    ``scipy.linalg.cython_blas`` loaded by itself (:func:`_load_cython_blas`).
+
+    ``numba.np.arrayobj`` (≈ 70 ms of CPU with what it imports) is imported at the first load:
+    the environment of a kernel that makes an array (nearly every one) imports it when it is
+    unpickled, and where that first happened in the loop (the model's kernel), the recorder's
+    child, forked before, imported it once more for its own kernels. Imported at the first
+    load (the pads' preload), it is the child's by the fork. (It imports
+    ``numba.cpython.hashing``, so importing that only for a kernel whose machine code names
+    the hash secret, tried, saved nothing.)"""
+    global _LOADER
+    if _LOADER is None:
+        from numba.core.caching import CompileResultCacheImpl, FunctionCache
+        from numba.core.runtime import rtsys
+
+        class KernelImpl(CompileResultCacheImpl):
+            def rebuild(self, target_context: Any, payload: Any) -> Any:
+                _, kind, data = payload[0]  # the library: name, "object", (object code, bitcode)
+                code = data[0] if kind == "object" else data
+                if any(f in code for f in _BLAS_HELPERS):
+                    _load_cython_blas()
+                return super().rebuild(target_context, payload)
+
+        class KernelCache(FunctionCache):
+            _impl_class = KernelImpl
+
+            def load_overload(self, sig: Any, target_context: Any) -> Any:
+                rtsys.initialize(target_context)
+                import numba.np.arrayobj  # noqa: F401 - at the first load: see above
+                with self._guard_against_spurious_io_errors():
+                    return self._load_overload(sig, target_context)
+
+        _LOADER = KernelCache
+    return _LOADER(py_func)
+
+
+_BLAS_HELPERS = (b"numba_xxgemm", b"numba_xxgemv", b"numba_xxdot")
+"""Numba's C helpers of ``np.dot`` and ``@``: they take BLAS from ``scipy.linalg.cython_blas``."""
+_CYTHON_BLAS = "scipy.linalg.cython_blas"
+
+
+def _load_cython_blas() -> None:
+    """Load ``scipy.linalg.cython_blas``, the extension module whose BLAS Numba's ``np.dot``
+    calls (its helpers import it by name at their first call), by itself: ≈ 3 ms, where the
+    import through its package runs ``scipy.linalg``'s ``__init__`` (all of scipy.linalg,
+    scipy's array-API layer, numpy.f2py: ≈ 0.3 s of CPU, issue 26: start-up). The same file,
+    so the same BLAS and the same numbers. Nothing is done where ``scipy.linalg`` is already
+    imported or the file is not found (the helpers then import it as before). A later
+    ``import scipy.linalg`` runs as usual and ``from scipy.linalg import cython_blas`` finds
+    this module; only the attribute ``scipy.linalg.cython_blas`` is not set on the package."""
+    if _CYTHON_BLAS in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    import importlib.machinery as machinery
+    import importlib.util
+
+    import scipy
+
+    folder = Path(scipy.__file__).resolve().parent / "linalg"
+    finder = machinery.FileFinder(str(folder), (machinery.ExtensionFileLoader,
+                                                machinery.EXTENSION_SUFFIXES))
+    spec = finder.find_spec(_CYTHON_BLAS)
+    if spec is None or spec.loader is None:
+        return
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[_CYTHON_BLAS] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[_CYTHON_BLAS]
+        raise
+
+
 def kernel(fn: F) -> F:
-    """``numba.njit(cache=True)``: compiled on first call, cached on disk (:func:`cache_dir`)."""
+    """``numba.njit(cache=True)``: compiled on first call, cached on disk (:func:`cache_dir`),
+    loaded from there without readying Numba's compiler (:func:`_loading_cache`)."""
     import numba
 
     _use_cache_dir()
     _listen()
     d = numba.njit(cache=True, nogil=True)(fn)
+    # njit(cache=True) set Numba's FunctionCache; the same cache, loading lighter:
+    d._cache = _loading_cache(d.py_func)  # type: ignore[attr-defined]
     _KERNELS.append(d)
     return cast(F, d)
 
