@@ -62,18 +62,14 @@ import numpy as np
 from bipedrl.jit import kernel
 from bipedrl.model.dynamics import N_BASE, RobotModel
 from bipedrl.model.linalg import cholesky_solve
-from bipedrl.robot.joints import LEG_SLICES, URDF_JOINTS
+from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
-OBSERVER_ROWS = ("all", "weight", "limbs", "base")
-"""What the model-error observer observes: every row of the generalized force, the weight
-(the base's vertical row, :data:`BASE_VERTICAL`), or the weight and the limbs' joint rows
-(:data:`LIMB_JOINTS`)."""
+OBSERVER_ROWS = ("all", "weight")
+"""What the model-error observer observes: every row of the generalized force, or the weight
+(the base's vertical row, :data:`BASE_VERTICAL`)."""
 BASE_VERTICAL = 2
 """The base's vertical force row of the generalized force (the z of its linear part)."""
-LIMB_JOINTS = tuple(i for i, name in enumerate(URDF_JOINTS) if not name.startswith("waist"))
-"""The legs' and arms' joints (URDF order): a push on the upper trunk acts on the base and
-the waist rows only (it is J_pᵀ F, and the trunk hangs on the base through the waist)."""
 
 
 class ComputedTorque:
@@ -111,14 +107,9 @@ class ComputedTorque:
         # the rows it observes: all, or the base's vertical force (its local z axis, the
         # pelvis upright; Pinocchio's free-flyer velocity is [v; ω] in the base frame)
         self._rows = np.ones(n, dtype=np.bool_)
-        if observer_rows in ("weight", "limbs"):
+        if observer_rows == "weight":
             self._rows[:] = False
             self._rows[BASE_VERTICAL] = True
-        if observer_rows == "limbs":
-            self._rows[[N_BASE + i for i in LIMB_JOINTS]] = True
-        if observer_rows == "base":
-            self._rows[:] = False
-            self._rows[:N_BASE] = True
         self._h = np.zeros(n)  # ĥ + d̂ of this step
         self._Jtf = np.zeros(n)  # Ĵᵀ F of this step
         self._M_prev = np.zeros((n, n))
