@@ -341,11 +341,11 @@ def test_forces_one_step_old_do_not_converge_on_pad(tmp_path):
 
 
 def test_the_no_push_observer_drops_a_trunk_push_and_keeps_the_weight(tmp_path):
-    """``observer_rows="no_push"``: d̂ less its dynamically consistent part that is a
-    horizontal force or a moment on the upper trunk. A push there (J_pᵀ F at a point 0.3 m
-    above the trunk's frame, F horizontal) is removed to rounding, what is left does not
-    accelerate the trunk along the removed axes, and the trunk's extra weight (a 20 % heavy
-    trunk in the model, standing upright) stays on the base's vertical row."""
+    """``observer_rows="no_push"``: d̂ less the horizontal force and the moments of the
+    upper trunk's wrench that d̂ is dynamically equivalent to. A push there (J_pᵀ F at a point
+    0.3 m above the trunk's frame, F horizontal) is removed to rounding; what is left is, as a
+    wrench on the trunk, vertical; the trunk's extra weight (a 20 % heavy trunk in the model,
+    standing) stays on the base's vertical row."""
     import pinocchio as pin
 
     from bipedrl.control.tracking import BASE_VERTICAL, PUSH_AXES, PUSH_BODY, remove_push
@@ -356,7 +356,6 @@ def test_the_no_push_observer_drops_a_trunk_push_and_keeps_the_weight(tmp_path):
     model.update(h["state"])
     axes = list(PUSH_AXES["no_push"])
     J = model.J_joint_world(PUSH_BODY)
-    Jr = J[axes]
     jid = model.model.getJointId(PUSH_BODY)
     frame = model.model.addFrame(pin.Frame("push_point", jid, 0, pin.SE3(
         np.eye(3), np.array([0.0, 0.0, 0.3])), pin.FrameType.OP_FRAME))
@@ -366,9 +365,11 @@ def test_the_no_push_observer_drops_a_trunk_push_and_keeps_the_weight(tmp_path):
     Jp = pin.getFrameJacobian(model.model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
     push = Jp[:3].T @ np.array([400.0, -200.0, 0.0])  # N, a horizontal push's generalized force
     out = np.zeros(24)
-    remove_push(model.M, Jr, push, out)
+    remove_push(model.M, J, axes, push, out)
     assert np.abs(push).max() > 100.0 and np.abs(out).max() < 1e-9 * np.abs(push).max()
-    remove_push(model.M, Jr, h["d_hat"], out)
-    assert np.abs(Jr @ np.linalg.solve(model.M, out)).max() < 1e-9
+    remove_push(model.M, J, axes, h["d_hat"], out)
+    MiJt = np.linalg.solve(model.M, J.T)
+    w = np.linalg.solve(J @ MiJt, MiJt.T @ out)  # the trunk wrench of what is left
+    assert np.abs(w[axes]).max() < 1e-9 * np.abs(h["d_hat"]).max()
     assert abs(h["d_hat"][BASE_VERTICAL]) > 50.0  # N, the trunk's extra weight...
     np.testing.assert_allclose(out[BASE_VERTICAL], h["d_hat"][BASE_VERTICAL], rtol=0.05)

@@ -144,7 +144,7 @@ class ComputedTorque:
                 _observe(self._M_prev, self._rhs_prev, self._tau_applied, self._v_prev, m.v_pin,
                          self.dt, min(1.0, self.dt / self.observer_tau), self._rows, self.d_hat)
             if self.push_axes:
-                remove_push(m.M, m.J_joint_world(PUSH_BODY)[self.push_axes], self.d_hat,
+                remove_push(m.M, m.J_joint_world(PUSH_BODY), self.push_axes, self.d_hat,
                             self._d_used)
                 np.add(m.h, self._d_used, out=self._h)
             else:
@@ -265,13 +265,16 @@ def _observe(M, rhs, tau, v_prev, v, dt, alpha, rows, d):  # pragma: no cover
         d[i] += alpha * (r - d[i])
 
 
-def remove_push(M: np.ndarray, J: np.ndarray, d: np.ndarray, out: np.ndarray) -> None:
-    """``out`` = d − Jᵀ w with w = (J M⁻¹ Jᵀ)⁻¹ J M⁻¹ d: the generalized force d (24,) less the
-    wrench w on the body of J (k, 24) that gives that body the acceleration d gives it (the
-    dynamically consistent split: what is left, d − Jᵀ w, does not accelerate the body)."""
-    MiJt = np.linalg.solve(M, J.T)  # (24, k)
+def remove_push(M: np.ndarray, J: np.ndarray, axes: list[int], d: np.ndarray,
+                out: np.ndarray) -> None:
+    """``out`` = d − J_aᵀ w_a: the generalized force d (24,) less the components ``axes`` of
+    the wrench w = (J M⁻¹ Jᵀ)⁻¹ J M⁻¹ d on the body of J (6, 24) [force; moment], world axes,
+    that gives that body the acceleration d gives it (the dynamically consistent fit). A weight
+    on the body (w vertical) is left whole; a horizontal push on it (w = [F; r × F]) is
+    removed whole when ``axes`` are the horizontal force and the moments."""
+    MiJt = np.linalg.solve(M, J.T)  # (24, 6)
     w = np.linalg.solve(J @ MiJt, MiJt.T @ d)  # M symmetric: (M⁻¹ Jᵀ)ᵀ d = J M⁻¹ d
-    np.subtract(d, J.T @ w, out=out)
+    np.subtract(d, J[axes].T @ w[axes], out=out)
 
 
 def saturate(tau: np.ndarray, limits: np.ndarray | float) -> tuple[np.ndarray, int]:
