@@ -338,38 +338,3 @@ def test_forces_one_step_old_do_not_converge_on_pad(tmp_path):
     converge on the pad (seen: errors ~1e-2 rad, a fall at about 2.5 s)."""
     h = run_stand(tmp_path, "pad", T=1.0, lag=True)
     assert h["err"][-200:].max() > 1e-3
-
-
-def test_the_no_push_observer_drops_a_trunk_push_and_keeps_the_weight(tmp_path):
-    """``observer_rows="no_push"``: d̂ less the horizontal force and the moments of the
-    upper trunk's wrench that d̂ is dynamically equivalent to. A push there (J_pᵀ F at a point
-    0.3 m above the trunk's frame, F horizontal) is removed to rounding; what is left is, as a
-    wrench on the trunk, vertical; the trunk's extra weight (a 20 % heavy trunk in the model,
-    standing) stays on the base's vertical row."""
-    import pinocchio as pin
-
-    from bipedrl.control.tracking import BASE_VERTICAL, PUSH_AXES, PUSH_BODY, remove_push
-
-    trunk = {"lower_trunk": 1.2, "upper_trunk": 1.2}
-    h = run_stand(tmp_path, "pad", T=1.0, per_link=trunk, observer_tau=0.05)
-    model = RobotModel(RobotParams())
-    model.update(h["state"])
-    axes = list(PUSH_AXES["no_push"])
-    J = model.J_joint_world(PUSH_BODY)
-    jid = model.model.getJointId(PUSH_BODY)
-    frame = model.model.addFrame(pin.Frame("push_point", jid, 0, pin.SE3(
-        np.eye(3), np.array([0.0, 0.0, 0.3])), pin.FrameType.OP_FRAME))
-    data = model.model.createData()
-    pin.computeJointJacobians(model.model, data, model.q_pin)
-    pin.updateFramePlacements(model.model, data)
-    Jp = pin.getFrameJacobian(model.model, data, frame, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    push = Jp[:3].T @ np.array([400.0, -200.0, 0.0])  # N, a horizontal push's generalized force
-    out = np.zeros(24)
-    remove_push(model.M, J, axes, push, out)
-    assert np.abs(push).max() > 100.0 and np.abs(out).max() < 1e-9 * np.abs(push).max()
-    remove_push(model.M, J, axes, h["d_hat"], out)
-    MiJt = np.linalg.solve(model.M, J.T)
-    w = np.linalg.solve(J @ MiJt, MiJt.T @ out)  # the trunk wrench of what is left
-    assert np.abs(w[axes]).max() < 1e-9 * np.abs(h["d_hat"]).max()
-    assert abs(h["d_hat"][BASE_VERTICAL]) > 50.0  # N, the trunk's extra weight...
-    np.testing.assert_allclose(out[BASE_VERTICAL], h["d_hat"][BASE_VERTICAL], rtol=0.05)

@@ -65,16 +65,9 @@ from bipedrl.model.linalg import cholesky_solve
 from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
-OBSERVER_ROWS = ("all", "weight", "no_push", "no_push_force")
-"""What the model-error observer observes: every row of the generalized force, the weight
-(the base's vertical row, :data:`BASE_VERTICAL`), or every row less what a horizontal push on
-the upper trunk could be (:data:`PUSH_BODY`, :func:`remove_push`)."""
-PUSH_BODY = "waist_roll"
-"""The joint the upper trunk hangs on: its frame's Jacobian spans the generalized forces of a
-wrench on the upper trunk."""
-PUSH_AXES = {"no_push": (0, 1, 3, 4, 5), "no_push_force": (0, 1)}
-"""The wrench components a push on the trunk has and a trunk's weight has not: the horizontal
-force (world x, y) and the moments (``no_push_force``: the horizontal force alone)."""
+OBSERVER_ROWS = ("all", "weight")
+"""What the model-error observer observes: every row of the generalized force, or the weight
+(the base's vertical row, :data:`BASE_VERTICAL`)."""
 BASE_VERTICAL = 2
 """The base's vertical force row of the generalized force (the z of its linear part)."""
 
@@ -117,8 +110,6 @@ class ComputedTorque:
         if observer_rows == "weight":
             self._rows[:] = False
             self._rows[BASE_VERTICAL] = True
-        self.push_axes = list(PUSH_AXES.get(observer_rows, ()))
-        self._d_used = np.zeros(n)  # d̂ less its push part (no_push)
         self._h = np.zeros(n)  # ĥ + d̂ of this step
         self._Jtf = np.zeros(n)  # Ĵᵀ F of this step
         self._M_prev = np.zeros((n, n))
@@ -143,12 +134,7 @@ class ComputedTorque:
             if self._has_prev:  # d̂ row by row
                 _observe(self._M_prev, self._rhs_prev, self._tau_applied, self._v_prev, m.v_pin,
                          self.dt, min(1.0, self.dt / self.observer_tau), self._rows, self.d_hat)
-            if self.push_axes:
-                remove_push(m.M, m.J_joint_world(PUSH_BODY), self.push_axes, self.d_hat,
-                            self._d_used)
-                np.add(m.h, self._d_used, out=self._h)
-            else:
-                np.add(m.h, self.d_hat, out=self._h)
+            np.add(m.h, self.d_hat, out=self._h)
             h = self._h
         else:
             h = m.h
@@ -263,18 +249,6 @@ def _observe(M, rhs, tau, v_prev, v, dt, alpha, rows, d):  # pragma: no cover
         for j in range(n):
             r -= M[i, j] * dv[j] / dt
         d[i] += alpha * (r - d[i])
-
-
-def remove_push(M: np.ndarray, J: np.ndarray, axes: list[int], d: np.ndarray,
-                out: np.ndarray) -> None:
-    """``out`` = d − J_aᵀ w_a: the generalized force d (24,) less the components ``axes`` of
-    the wrench w = (J M⁻¹ Jᵀ)⁻¹ J M⁻¹ d on the body of J (6, 24) [force; moment], world axes,
-    that gives that body the acceleration d gives it (the dynamically consistent fit). A weight
-    on the body (w vertical) is left whole; a horizontal push on it (w = [F; r × F]) is
-    removed whole when ``axes`` are the horizontal force and the moments."""
-    MiJt = np.linalg.solve(M, J.T)  # (24, 6)
-    w = np.linalg.solve(J @ MiJt, MiJt.T @ d)  # M symmetric: (M⁻¹ Jᵀ)ᵀ d = J M⁻¹ d
-    np.subtract(d, J[axes].T @ w[axes], out=out)
 
 
 def saturate(tau: np.ndarray, limits: np.ndarray | float) -> tuple[np.ndarray, int]:

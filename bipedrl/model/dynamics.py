@@ -189,12 +189,6 @@ class RobotModel:
                     pin.getJointJacobian(model, data, j1, LOCAL), self.foot_pos, self.foot_rot,
                     self.J_feet_local)
 
-    def J_joint_world(self, name: str) -> np.ndarray:
-        """(6, 24) Jacobian [v_origin; ω] of joint ``name``'s frame in world axes
-        (LOCAL_WORLD_ALIGNED), of the last :meth:`update` (its ``crba`` filled them)."""
-        return pin.getJointJacobian(self.model, self.data, self.model.getJointId(name),
-                                    pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-
     @property
     def J_feet(self) -> np.ndarray:
         """(2, 6, 24) foot-frame Jacobians [v_origin; ω] in world axes (LOCAL_WORLD_ALIGNED)."""
