@@ -23,6 +23,12 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
   on MuJoCo (``sim=mujoco``), set beside the same runs of ``headline`` and ``walks`` on PyBullet;
 * ``slopes_mujoco`` — ``robust_slopes`` under ``hybrid`` on MuJoCo, matched job by job with
   ``slopes``;
+* ``model``, ``payloads``, ``pushes`` — the flat walk under ``hybrid`` with P1's model-error
+  observer off (as shipped) and on (``controller.observer_tau=0.05``, ``hybrid_observer``):
+  each link group's model 20 % light and heavy and 10 / 15 kg on the trunk, with 5 N of sensor
+  noise, seeds 0–2 (``robust_model``, ``robust_payload``), and 20 N·s sagittal / 10 N·s lateral
+  pushes of both signs in the 4th single support (``robust_push_signs``): stands, fall times,
+  the largest summed sole force and landing strike in body weights (issue 27, items 3–5);
 * ``curves`` — ``bipedrl train`` of a PPO residual and of GARIC (``algo=garic``: the paper's
   learner) on the same env episodes, seeds 0–2, 30,000 env steps each: the learning curves
   on one plot.
@@ -35,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import shlex
 import shutil
 import subprocess
@@ -63,6 +70,10 @@ the issue-28 measurement take twice as long and stayed as flat, CHANGELOG)."""
 CURVE_EVAL = (6_000, 8)
 """The ``curves`` part's evaluations: every so many env steps, so many fixed draws each."""
 
+MODEL_ERRORS = ",".join(f"{{{g}:{{mass:{f}}}}}" for g in ("trunk", "legs", "arms")
+                        for f in (0.8, 1.2))
+"""The ``model`` part's cells: each link group's mass in the controller's model ×0.8 and ×1.2."""
+
 PARTS = (
     Part("headline", ("experiment=slope_3deg", "controller=tracking,hybrid"), True),
     Part("walks", ("experiment=flat_walk,slope_walk", "controller=tracking,tracking_pi,hybrid",
@@ -75,6 +86,15 @@ PARTS = (
                      "sim=mujoco", "hydra/launcher=joblib"), True),
     Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
                            "hydra/launcher=joblib"), True),
+    Part("model", ("experiment=robust_model", "controller=hybrid", "contact.sensor_noise=5",
+                   "controller.observer_tau=0,0.05", f"robot.model_error={MODEL_ERRORS}",
+                   "seed=0,1,2", "recording.mcap=false", "hydra/launcher=joblib"), True),
+    Part("payloads", ("experiment=robust_payload", "controller=hybrid",
+                      "controller.observer_tau=0,0.05", "recording.mcap=false",
+                      "hydra/launcher=joblib"), True),
+    Part("pushes", ("experiment=robust_push_signs", "controller=hybrid",
+                    "controller.observer_tau=0,0.05", "recording.mcap=false",
+                    "hydra/launcher=joblib"), True),
     Part("curves", ("experiment=train_residual", "algo=ppo,garic", "seed=0,1,2",
                     f"train.total_steps={CURVE_STEPS}", f"train.eval_every={CURVE_EVAL[0]}",
                     f"train.eval_episodes={CURVE_EVAL[1]}", "train.checkpoint_every=0",
@@ -267,6 +287,78 @@ def curves_table(sweep: Path) -> str:
     return "\n".join(rows)
 
 
+def _cell(job: Path) -> tuple[str, str]:
+    """(the cell, the mix) of a job of the ``model`` / ``payloads`` / ``pushes`` parts, read
+    from its overrides: a link group's model error, a payload or a push; the mix is the
+    controller with the observer named when it is on."""
+    from bipedrl.report import saved
+
+    cell, mix = "", str(_summary(job)["controller"])
+    for o in (str(x) for x in saved.overrides(job)):
+        key, _, val = o.partition("=")
+        if key == "robot.model_error":
+            m = re.fullmatch(r"\{(\w+):\{mass:([\d.]+)\}\}", val)
+            cell = f"{m.group(1)} model ×{m.group(2)}" if m else val
+        elif key == "disturbance.payload_kg":
+            cell = f"payload {float(val):g} kg"
+        elif key == "disturbance.impulses":
+            ph = re.search(r"phase:([\d.]+)", val)
+            imp = re.search(r"impulse:\[([-\d.]+),([-\d.]+),", val)
+            if ph and imp:
+                ix, iy = float(imp.group(1)), float(imp.group(2))
+                axis, v = ("x", ix) if ix else ("y", iy)
+                cell = f"{'+' if v > 0 else '−'}{axis} {abs(v):g} N·s at {float(ph.group(1)):g}"
+        elif key == "controller.observer_tau" and float(val) > 0:
+            mix += f" + observer ({float(val):g} s)"
+    return cell, mix
+
+
+def _forces(job: Path, weight: float) -> tuple[float, float]:
+    """The largest summed sole force over the walk and the largest landing strike, in body
+    weights (m·g): metrics.csv's fz_left + fz_right, steps.csv's peak_fz."""
+    m = pd.read_csv(job / "metrics.csv", usecols=["fz_left", "fz_right"])
+    total = float((m["fz_left"] + m["fz_right"]).max())
+    st = job / "steps.csv"
+    strike = float(pd.read_csv(st)["peak_fz"].max()) if st.is_file() else math.nan
+    return total / weight, strike / weight
+
+
+def cells_table(sweep: Path) -> str:
+    """Per cell (rows) and mix (columns): walks standing of those run, the fall times, and for
+    the walks that stand the largest summed sole force and landing strike in m·g (each the
+    largest over the seeds)."""
+    by: dict[tuple[str, str], list[tuple[str, float, float, float]]] = {}
+    for job in _jobs(sweep):
+        s = _summary(job)
+        f, strike = _forces(job, float(s["robot_mass_kg"]) * 9.81)
+        fall = float(s["fall_time_s"]) if s["status"] == "fell" else math.nan
+        by.setdefault(_cell(job), []).append((str(s["status"]), fall, f, strike))
+    cells = sorted({c for c, _ in by})
+    mixes = sorted({m for _, m in by})
+    rows = ["| cell | " + " | ".join(f"`{m}`" for m in mixes) + " |",
+            "| --- |" + " --- |" * len(mixes)]
+    totals = dict.fromkeys(mixes, 0)
+    runs = dict.fromkeys(mixes, 0)
+    for c in cells:
+        out = []
+        for m in mixes:
+            jobs = by.get((c, m), [])
+            ok = [j for j in jobs if j[0] == "completed"]
+            falls = [f"{j[1]:.2f}" for j in jobs if j[0] == "fell"]
+            totals[m] += len(ok)
+            runs[m] += len(jobs)
+            txt = f"{len(ok)}/{len(jobs)}"
+            if falls:
+                txt += f" (fell {', '.join(falls)} s)"
+            if ok:
+                txt += (f"; ΣF {max(j[2] for j in ok):.2f}, strike "
+                        f"{max(j[3] for j in ok):.2f} m·g")
+            out.append(txt)
+        rows.append(f"| {c} | " + " | ".join(out) + " |")
+    rows.append("| **stand** | " + " | ".join(f"**{totals[m]}/{runs[m]}**" for m in mixes) + " |")
+    return "\n".join(rows)
+
+
 def slopes_table(sweep: Path) -> str:
     from bipedrl.report import robustness
 
@@ -368,6 +460,24 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                   "`bipedrl/policies/README.md`) adding bounded offsets to q_ref's desired ZMP "
                   "and ankle references at 50 Hz; `bipedrl/BipedWalk-v0` is the environment it "
                   "was trained in.", "", "\n".join(rows), ""]
+    robust = [(k, t) for k, t in (
+        ("model", "each link group's mass in the controller's model 20 % light (×0.8) or heavy "
+                  "(×1.2), the plant as Table 1, 5 N of noise on every sole sensor, seeds 0–2 "
+                  "(`robust_model`)"),
+        ("payloads", "10 or 15 kg on the plant's upper trunk, unknown to the model, 5 N of "
+                     "sensor noise, seeds 0–2 (`robust_payload`)"),
+        ("pushes", "an impulse on the trunk (0.3 m above its frame, over 50 ms) at phase 0, "
+                   "0.25, 0.5, 0.75 of the 4th single support, 20 N·s sagittal and 10 N·s "
+                   "lateral, each sign, seed 0 (`robust_push_signs`)")) if k in runs]
+    if robust:
+        lines += ["## Model error, payloads and pushes", "",
+                  "The 10-step flat walk under `hybrid` as shipped (P1's model-error observer "
+                  "off) and with the observer on (`controller.observer_tau=0.05`, the mix "
+                  "`hybrid_observer`). Each cell: walks standing of those run, the fall times, "
+                  "and for the walks that stand the largest summed sole force (ΣF) and landing "
+                  "strike over the walk in body weights.", ""]
+        for k, text in robust:
+            lines += [f"{text[0].upper()}{text[1:]}:", "", cells_table(runs[k]), ""]
     if "curves" in runs:
         lines += ["## Learning curves: a PPO residual and GARIC on the same episodes", "",
                   "`bipedrl train experiment=train_residual`, seeds 0–2, "

@@ -118,3 +118,33 @@ def test_kept_part_names_the_commit_it_was_made_at(tmp_path: Path) -> None:
                             kept=(("curves", part_commit(new)), ("learn", part_commit(old))))
     assert "`curves` (made at `abc1234`)" in text
     assert "`learn` (made at `an unrecorded commit`)" in text
+
+
+def test_robustness_cells_count_stands_and_forces_in_body_weights(tmp_path: Path) -> None:
+    """The ``pushes`` / ``model`` / ``payloads`` parts' table: a cell per push (or model error,
+    payload), a column per mix (the observer named when on); a walk that stands gives its
+    largest summed sole force and strike in m·g, a fall its time, and the totals count both."""
+    import yaml
+
+    from bipedrl.paper import cells_table
+
+    m, g = 78.66, 9.81
+    push = "disturbance.impulses=[{step:3,phase:0.25,impulse:[-20,0,0],point:[0,0,0.3]}]"
+    jobs = ((push, "0", "completed", 2.0 * m * g, 1.0 * m * g),
+            (push, "0.05", "fell", 4.0 * m * g, 3.0 * m * g),
+            ("robot.model_error={legs:{mass:0.8}}", "0", "completed", m * g, 0.5 * m * g))
+    for i, (cell, tau, status, fz, peak) in enumerate(jobs):
+        d = _run(tmp_path / "sweep" / str(i), status=status, fall=7.5 if status == "fell"
+                 else math.nan)
+        s = pd.read_csv(d / "summary.csv").assign(controller="hybrid", robot_mass_kg=m)
+        s.to_csv(d / "summary.csv", index=False)
+        mt = pd.read_csv(d / "metrics.csv").assign(fz_left=fz / 2, fz_right=fz / 2)
+        mt.to_csv(d / "metrics.csv", index=False)
+        pd.DataFrame({"peak_fz": [peak / 2, peak]}).to_csv(d / "steps.csv", index=False)
+        (d / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(
+            ["controller=hybrid", cell, f"controller.observer_tau={tau}", "seed=0"]))
+    rows = cells_table(tmp_path / "sweep").splitlines()
+    assert rows[0] == "| cell | `hybrid` | `hybrid + observer (0.05 s)` |"
+    assert rows[2] == "| legs model ×0.8 | 1/1; ΣF 1.00, strike 0.50 m·g | 0/0 |"
+    assert rows[3] == "| −x 20 N·s at 0.25 | 1/1; ΣF 2.00, strike 1.00 m·g | 0/1 (fell 7.50 s) |"
+    assert rows[-1] == "| **stand** | **2/2** | **0/1** |"
