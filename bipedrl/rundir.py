@@ -151,7 +151,11 @@ def claim_output(argv: list[str], base: list[str], multirun: bool, overwrite: bo
     claimed = (claim_named(key, folder, multirun, overwrite) if named
                else claim_default(key, folder, multirun))
     rest = [a for a in argv if not ("=" in a and key_of(a) == key)]
-    return [*rest, f"{key}={quote(claimed)}"], claimed
+    # right after the last override: Hydra's overrides are one run of positional arguments,
+    # and one put after a flag's value (``--config-name config``) would not be read
+    at = max((i + 1 for i, a in enumerate(rest) if "=" in a and not a.startswith("-")),
+             default=len(rest))
+    return [*rest[:at], f"{key}={quote(claimed)}", *rest[at:]], claimed
 
 
 def quote(path: Path | str) -> str:

@@ -281,6 +281,26 @@ def test_existing_folder_refused_unless_overwrite(tmp_path: Path, capsys) -> Non
     assert not list(tmp_path.glob(".run.replaced-*"))
 
 
+def test_claimed_folder_goes_among_the_overrides_not_after_a_flag(tmp_path: Path) -> None:
+    """Seen: ``bipedrl run experiment=x --config-name config`` failed with "unrecognized
+    arguments": the claimed folder was appended after the flag's value, outside Hydra's run of
+    positional overrides. It now follows the last override; without flags it stays last."""
+    from bipedrl import rundir
+    from bipedrl.config import conf_dir
+
+    out = tmp_path / "r"
+    for argv, want in (
+            (["experiment=stand", "--config-name", "config", f"hydra.run.dir={out}1"],
+             ["experiment=stand", "<dir>", "--config-name", "config"]),
+            (["experiment=stand", f"hydra.run.dir={out}2"], ["experiment=stand", "<dir>"]),
+            (["--config-name", "config", f"hydra.run.dir={out}3"],
+             ["--config-name", "config", "<dir>"])):
+        args, folder = rundir.claim_output(argv, ["experiment=stand"], False, False,
+                                            conf_dir())
+        assert [a if not a.startswith("hydra.run.dir=") else "<dir>" for a in args] == want
+        assert folder.is_dir() and f"hydra.run.dir='{folder}'" in args
+
+
 def test_overwrite_deletes_only_bipedrl_folders(tmp_path: Path) -> None:
     from bipedrl.cli import main
 
