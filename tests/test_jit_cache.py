@@ -107,28 +107,36 @@ def test_a_cached_kernel_loads_without_readying_the_compiler() -> None:
     assert r.stdout.split("\n")[:2] == ["1 False True", "[3.0, 3.0, 3.0]"], r.stdout
 
 
+def _compiled_then_loaded(tmp_path: Path, code: str) -> list[str]:
+    """The output of ``code`` run twice in fresh processes with an empty kernel cache in
+    ``tmp_path``: compiled into it, then loaded from it."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env.update(BIPEDRL_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=f"{tmp_path}{os.pathsep}{PACKAGE.parent}")
+    outs = []
+    for _ in range(2):
+        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=300, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        outs.append(r.stdout)
+    return outs
+
+
 def test_a_cached_kernel_that_hashes_gets_the_hash_secret(tmp_path: Path) -> None:
     """The lighter load links a kernel whose machine code names the hash secret (a string's
     hash; its symbols come with ``numba.cpython.hashing``): loaded from the cache, it hashes as
     Python does."""
-    import os
-    import subprocess
-    import sys
 
     (tmp_path / "hashing_kernels.py").write_text(
         "from bipedrl.jit import kernel\n\n\n"
         "@kernel\ndef hashed(s):\n    return hash(s)\n")
     code = ("import hashing_kernels as k\n"
             "print(k.hashed('abc') == hash('abc'), sum(k.hashed.stats.cache_hits.values()))\n")
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    env.update(BIPEDRL_CACHE_DIR=str(tmp_path / "cache"),
-               PYTHONPATH=f"{tmp_path}{os.pathsep}{PACKAGE.parent}")
-    outs = []
-    for _ in range(2):  # compiled into the empty cache, then loaded from it
-        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                           text=True, timeout=300, cwd=tmp_path)
-        assert r.returncode == 0, r.stderr
-        outs.append(r.stdout.strip())
+    outs = [out.strip() for out in _compiled_then_loaded(tmp_path, code)]
     assert outs == ["True 0", "True 1"], outs
 
 
@@ -137,9 +145,6 @@ def test_a_cached_kernel_calling_blas_loads_cython_blas_alone(tmp_path: Path) ->
     scipy.linalg.cython_blas, loaded by itself, without scipy.linalg's package (≈ 0.3 s,
     issue 26): the product is bit for bit the one of the process that compiled it (which
     imported scipy.linalg as Numba does), and scipy.linalg still imports afterwards."""
-    import os
-    import subprocess
-    import sys
 
     (tmp_path / "blas_kernels.py").write_text(
         "import numpy as np\n\nfrom bipedrl.jit import kernel\n\n\n"
@@ -151,14 +156,6 @@ def test_a_cached_kernel_calling_blas_loads_cython_blas_alone(tmp_path: Path) ->
             " sum(k.product.stats.cache_hits.values()))\n"
             "import scipy.linalg\nfrom scipy.linalg import cython_blas\n"
             "print(cython_blas is sys.modules['scipy.linalg.cython_blas'])\n")
-    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    env.update(BIPEDRL_CACHE_DIR=str(tmp_path / "cache"),
-               PYTHONPATH=f"{tmp_path}{os.pathsep}{PACKAGE.parent}")
-    outs = []
-    for _ in range(2):  # compiled into the empty cache, then loaded from it
-        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                           text=True, timeout=300, cwd=tmp_path)
-        assert r.returncode == 0, r.stderr
-        outs.append(r.stdout.split("\n")[:3])
+    outs = [out.split("\n")[:3] for out in _compiled_then_loaded(tmp_path, code)]
     assert outs[0][0] == outs[1][0]
     assert outs[0][1] == "True True 0" and outs[1][1:] == ["False True 1", "True"], outs
