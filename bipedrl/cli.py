@@ -563,7 +563,7 @@ def _compose_once(given: list[str], final: list[str], base: list[str],
                            or key_of(a) != key_of(a).lstrip("+~") for a in hydra_given):
         return None
     claimed = final[-1]
-    assert key_of(claimed) == "hydra.run.dir"  # claim_output puts the folder last
+    assert key_of(claimed) == "hydra.run.dir"  # after the last override: with no flag, last
     cfg.hydra.run.dir = OverridesParser.create().parse_override(claimed).value()
     cfg.hydra.mode = RunMode.RUN
     cfg.hydra.overrides.hydra = [*(a for a in hydra_given if key_of(a) != "hydra.run.dir"),

@@ -145,6 +145,16 @@ def kernel_source_key(root: Path) -> str:
     return h.hexdigest()[:16]
 
 
+def _home_cache() -> Path:
+    return Path.home() / ".cache" / "bipedrl"
+
+
+def cache_root() -> Path:
+    """``$BIPEDRL_CACHE_DIR`` (unset or empty: ``~/.cache/bipedrl``): the folder of bipedrl's
+    caches, the compiled kernels' (``numba/``) and the planned gaits' (``gait/``)."""
+    return Path(os.environ.get("BIPEDRL_CACHE_DIR") or _home_cache()).expanduser()
+
+
 def cache_dir(key: str | None = None) -> Path:
     """The folder of this checkout's compiled kernels (module docstring); ``key``: its
     :func:`kernel_source_key`, when the caller has it already."""
@@ -152,8 +162,7 @@ def cache_dir(key: str | None = None) -> Path:
     numba_dir = os.environ.get("NUMBA_CACHE_DIR")
     if numba_dir:
         return Path(numba_dir).expanduser() / f"bipedrl-{key}"
-    root = os.environ.get("BIPEDRL_CACHE_DIR") or str(Path.home() / ".cache" / "bipedrl")
-    return Path(root).expanduser() / "numba" / key  # as the gait cache reads it
+    return cache_root() / "numba" / key
 
 
 def _writable(d: Path) -> bool:
@@ -179,7 +188,7 @@ def _use_cache_dir() -> None:
 
         _CACHE_SET = True
         key = kernel_source_key(Path(__file__).resolve().parents[1])
-        for d in (cache_dir(key), Path.home() / ".cache" / "bipedrl" / "numba" / key):
+        for d in (cache_dir(key), _home_cache() / "numba" / key):
             if _writable(d):
                 numba.config.CACHE_DIR = str(d)  # type: ignore[attr-defined]
                 return
@@ -301,5 +310,5 @@ def inline_kernel(fn: F) -> F:
     return cast(F, numba.njit(cache=True, nogil=True, inline="always")(fn))
 
 
-__all__ = ["cache_dir", "compile_seconds", "inline_kernel", "kernel", "kernel_seconds",
-           "kernel_source_key"]
+__all__ = ["cache_dir", "cache_root", "compile_seconds", "inline_kernel", "kernel",
+           "kernel_seconds", "kernel_source_key"]

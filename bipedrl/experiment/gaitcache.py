@@ -30,6 +30,7 @@ import numpy as np
 
 from bipedrl.gait.config import GaitConfig
 from bipedrl.gait.nominal import NominalGait, plan
+from bipedrl.jit import cache_root
 from bipedrl.recording.gaitfile import load_gait, save_gait
 from bipedrl.robot.params import RobotParams
 
@@ -163,8 +164,7 @@ def cache_dir() -> Path | None:
     """The gait cache folder, or None when ``BIPEDRL_CACHE=0``."""
     if os.environ.get("BIPEDRL_CACHE", "1") == "0":
         return None
-    root = os.environ.get("BIPEDRL_CACHE_DIR") or str(Path.home() / ".cache" / "bipedrl")
-    return Path(root).expanduser() / "gait"
+    return cache_root() / "gait"
 
 
 def gait_digest(gait: NominalGait) -> str:
