@@ -287,13 +287,13 @@ def curves_table(sweep: Path) -> str:
     return "\n".join(rows)
 
 
-def _cell(job: Path) -> tuple[str, str]:
+def _cell(job: Path, summary: pd.Series) -> tuple[str, str]:
     """(the cell, the mix) of a job of the ``model`` / ``payloads`` / ``pushes`` parts, read
     from its overrides: a link group's model error, a payload or a push; the mix is the
-    controller with the observer named when it is on."""
+    controller (of its ``summary``) with the observer named when it is on."""
     from bipedrl.report import saved
 
-    cell, mix = "", str(_summary(job)["controller"])
+    cell, mix = "", str(summary["controller"])
     for o in (str(x) for x in saved.overrides(job)):
         key, _, val = o.partition("=")
         if key == "robot.model_error":
@@ -332,7 +332,7 @@ def cells_table(sweep: Path) -> str:
         s = _summary(job)
         f, strike = _forces(job, float(s["robot_mass_kg"]) * 9.81)
         fall = float(s["fall_time_s"]) if s["status"] == "fell" else math.nan
-        by.setdefault(_cell(job), []).append((str(s["status"]), fall, f, strike))
+        by.setdefault(_cell(job, s), []).append((str(s["status"]), fall, f, strike))
     cells = sorted({c for c, _ in by})
     mixes = sorted({m for _, m in by})
     rows = ["| cell | " + " | ".join(f"`{m}`" for m in mixes) + " |",
