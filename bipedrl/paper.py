@@ -427,7 +427,10 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
     if "walks" in runs:
         lines += ["## Walks: the controllers compared", "",
                   "10-step walks (`gait=walk`: 0.40 m steps of 0.75 s) on flat ground and on "
-                  "the 3° / 2° slope. The touch-downs are those of `steps.csv` (a sole's force "
+                  "the 3° / 2° slope, where the robot stands upright at t = 0 with its soles "
+                  "on the slope (`terrain.start=upright`; the half-step above starts "
+                  "perpendicular to it, as the paper's). The touch-downs are those of "
+                  "`steps.csv` (a sole's force "
                   "above 10 N after ≥ 5 ms below it), the landing peak the largest strike of "
                   "the walk.", "", walks_table(runs["walks"]), "",
                   "![slope walk](figures/slope_walk_stick.png)", ""]
@@ -435,7 +438,8 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
         n = len(_jobs(runs["slopes"]))
         lines += ["## Robustness over slopes", "",
                   f"`robust_slopes` under `hybrid`: the 10-step walk on γ1 ∈ {{−5, −3, −1, 0, 1, "
-                  f"3, 5}}° × γ2 ∈ {{−3, −2, 0, 2, 3}}° × seeds 0–2 ({n} walks)"
+                  f"3, 5}}° × γ2 ∈ {{−3, −2, 0, 2, 3}}° × seeds 0–2 ({n} walks), each "
+                  "starting upright on its slope"
                   + (f"; this sweep was reused from `{reused}` (`--sweep`), not run by the "
                      "command above" if reused is not None else "") + ".", "",
                   slopes_table(runs["slopes"]), "",

@@ -130,9 +130,11 @@ def build(cfg: Config, out_dir: Path) -> Built:
                                base_ang_vel=gait.base_ang_vel[0])
         reference = GaitReference(gait, plant.R_gw, _support_sole(gait, support0))
     paper_side = support0 if support0 in ("left", "right") else "left"
+    pivot = _sole_world(plant, nominal, paper_side)
+    if cfg.terrain.start == "upright" and gait is not None:
+        nominal = _upright(plant, nominal, pivot, gait.left_weight[0])
     init = _anchored(plant, nominal, nominal.q + from_paper(dq_paper, paper_side),  # type: ignore[arg-type]
                      paper_side)
-    pivot = _sole_world(plant, nominal, paper_side)
     target = None if isinstance(reference, StandReference) else reference.gait.sole_forces0[0]
     sink, tilt = plant.preload(init, pivot, target)
     gait_ref = reference.gait if isinstance(reference, GaitReference) else None
@@ -217,6 +219,67 @@ def _anchored(plant: Biped, nominal: InitialState, q: np.ndarray, side: str) -> 
     pw = nominal.base_pos + Rb0 @ p0
     Rb = Rw @ R1.T
     return dataclasses.replace(nominal, q=q, base_pos=pw - Rb @ p1, base_quat=matrix_to_quat(Rb))
+
+
+def _upright(plant: Biped, nominal: InitialState, pivot: np.ndarray, w_left: float,
+             iterations: int = 8) -> InitialState:
+    """``nominal`` (planned on flat ground) as the robot stands upright on the inclined ground
+    (``terrain.start=upright``), in the ground frame :meth:`Biped.reset` rotates by R_gw.
+
+    Each sole is where the reset would put it (rotated with the ground about ``pivot`` onto
+    the plane); the pelvis keeps its planned (world) orientation, and its position is the
+    planned one moved by the soles' offsets from their planned places weighted by the
+    nominal load share (``w_left`` of the left foot): the pelvis target of q_ref's footholds
+    at t = 0, so q_ref starts on its own reference, where the perpendicular start blends the
+    pelvis from the slope's normal to the vertical over its first second. The legs' six
+    joints each are solved by Newton's method on the plant's forward kinematics (sole
+    position and orientation)."""
+    R = plant.R_gw
+    n = R[:, 2]
+    Rb = quat_to_matrix(nominal.base_quat)
+    soles = plant.sole_pose_in_base(nominal.q)
+
+    def on_plane(p: np.ndarray) -> np.ndarray:  # Biped.reset's map of a flat-ground point
+        return pivot + R @ (p - pivot) - float(n @ pivot) * n
+
+    flat = [nominal.base_pos + Rb @ p for p, _ in soles]
+    offset = w_left * (on_plane(flat[0]) - flat[0]) + (1.0 - w_left) * (on_plane(flat[1])
+                                                                      - flat[1])
+    p_pel = nominal.base_pos + offset  # world, the pelvis orientation Rb unchanged
+    # each sole's target in the pelvis frame
+    want = [(Rb.T @ (on_plane(f) - p_pel), Rb.T @ R @ Rb @ Rs) for f, (_, Rs) in
+            zip(flat, soles, strict=True)]
+    q = nominal.q.copy()
+    h = 1e-4  # rad: central differences (the engine's link poses are single precision)
+    for _ in range(iterations):
+        err = _sole_errors(plant, q, want)
+        if max(float(np.abs(e).max()) for e in err) < 1e-7:
+            break
+        for i, e in enumerate(err):
+            J = np.empty((6, 6))
+            for j in range(6):
+                dq = np.zeros_like(q)
+                dq[6 * i + j] = h
+                J[:, j] = (_sole_errors(plant, q + dq, want)[i]
+                           - _sole_errors(plant, q - dq, want)[i]) / (2 * h)
+            q[6 * i:6 * i + 6] -= np.linalg.solve(J, e)
+    # the world pose (p_pel, Rb) in the ground frame that Biped.reset rotates by R about pivot
+    base_pos = pivot + R.T @ (p_pel - pivot + float(n @ pivot) * n)
+    return dataclasses.replace(nominal, q=q, base_pos=base_pos,
+                               base_quat=matrix_to_quat(R.T @ Rb),
+                               base_lin_vel=R.T @ nominal.base_lin_vel,
+                               base_ang_vel=R.T @ nominal.base_ang_vel)
+
+
+def _sole_errors(plant: Biped, q: np.ndarray, want) -> list[np.ndarray]:
+    """(6,) error of each sole's pose in the pelvis frame at ``q`` from ``want`` (position, m;
+    orientation, the rotation vector of R_wantᵀ R, rad)."""
+    import pinocchio as pin
+
+    out = []
+    for (p, Rs), (pw, Rw) in zip(plant.sole_pose_in_base(q), want, strict=True):
+        out.append(np.concatenate([p - pw, pin.log3(Rw.T @ Rs)]))
+    return out
 
 
 def make_controller(cfg: Config, model, gait=None) -> HybridController:

@@ -37,6 +37,10 @@ class HeightStep:
     0 = off), within ±0.1."""
 
 
+START_POSES = ("perpendicular", "upright")
+"""The start poses of a walk on an inclined ground (``terrain.start``)."""
+
+
 @dataclass
 class TerrainConfig:
     """The ground plane. The nominal gait is planned for flat ground; a slope is the unknown
@@ -46,11 +50,20 @@ class TerrainConfig:
     """γ1, longitudinal inclination (positive: uphill in +x), degrees, within ±20."""
     slope_y_deg: float = 0.0
     """γ2, lateral inclination (positive: the ground rises towards +y), degrees, within ±20."""
+    start: str = "perpendicular"
+    """How a gait's walk starts on an inclined ground: ``perpendicular`` (the flat-ground start
+    pose rotated with the ground, the body perpendicular to the slope, as the paper's slope
+    experiments) or ``upright`` (the soles on the slope, the pelvis upright with its planned
+    orientation and where q_ref's footholds put it, the legs solved for both: q_ref's own
+    reference at t = 0). The same on flat ground."""
     height_step: HeightStep = field(default_factory=HeightStep)
     """A block or pit under one footstep, e.g. ``terrain.height_step.height=0.02`` (2 cm up
     under footstep ``terrain.height_step.step``)."""
 
     def validate(self) -> None:
+        if self.start not in START_POSES:
+            raise ValueError(f"TerrainConfig.start must be one of {', '.join(START_POSES)}, "
+                             f"got {self.start!r}")
         for key in ("slope_x_deg", "slope_y_deg"):
             if not abs(getattr(self, key)) <= 20.0:
                 raise ValueError(f"TerrainConfig.{key} must be within ±20 degrees, "

@@ -9,6 +9,8 @@ defaults:
   - override /controller: tracking
 name: robust_slopes
 duration: 0.0
+terrain:
+  start: upright  # standing upright on the slope at t = 0, as slope_walk
 hydra:
   sweeper:
     params:

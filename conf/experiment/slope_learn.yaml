@@ -13,6 +13,8 @@ defaults:
   - override /terrain: slope
 name: slope_learn
 duration: 0.0
+terrain:
+  start: upright  # standing upright on the slope at t = 0, as slope_walk
 episodes: 20
 gait:
   t_stand: 1.6

@@ -9,5 +9,8 @@ defaults:
   - override /terrain: slope
 name: slope_walk
 duration: 0.0
+# standing upright on the slope at t = 0 (q_ref's own reference), not perpendicular to it
+terrain:
+  start: upright
 gait:
   t_stand: 1.6

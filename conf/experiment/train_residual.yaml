@@ -15,6 +15,8 @@ defaults:
   - override /algo: ppo
 name: train_residual
 duration: 0.0
+terrain:
+  start: upright  # standing upright on the slope at t = 0, as slope_walk
 gait:
   t_stand: 1.6
 recording:
