@@ -122,9 +122,13 @@ class _Timing:
             ctrl.P1.torques = p1
         else:  # the stand-in PD updates the model inside P1
             ctrl.P1.torques = self.timed("P1", ctrl.P1.torques)
-        for term in (ctrl.P2, ctrl.P3):
-            if term is not None:
-                term.torques = self.timed("P2_P3", term.torques)
+        if ctrl.P2 is not None:
+            ctrl.P2.torques = self.timed("P2_P3", ctrl.P2.torques)
+        if ctrl.P3 is not None:  # through q_ref P3 computes its wrench only
+            if qref is not None:
+                ctrl.P3.update = self.timed("P2_P3", ctrl.P3.update)
+            else:
+                ctrl.P3.torques = self.timed("P2_P3", ctrl.P3.torques)
         if ctrl.residual is not None:  # the policy (observe + MLP + offsets)
             ctrl.residual.apply = self.timed("residual", ctrl.residual.apply)
 

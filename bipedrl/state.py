@@ -58,8 +58,11 @@ class State(BodyState):
     """Which foot supports the robot (from the sole sensors, with hysteresis)."""
 
     def foot_normal_force(self) -> np.ndarray:
-        """(2,) total sole-normal force of each foot [left, right], N."""
-        return self.sole_forces.sum(axis=1)
+        """(2,) total sole-normal force of each foot [left, right], N: numpy's
+        ``sole_forces.sum(axis=1)`` to the bit (its order, from +0.0), in Python floats (the
+        loop asks it every step; numpy's reduction is ≈ 2 µs of call)."""
+        (a0, a1, a2, a3), (b0, b1, b2, b3) = self.sole_forces.tolist()
+        return np.array((0.0 + a0 + a1 + a2 + a3, 0.0 + b0 + b1 + b2 + b3))
 
     def foot_wrench(self, origin: np.ndarray | None = None) -> np.ndarray:
         """(2, 6) ground-reaction wrench [F; M] on each foot, world axes, N and N·m, the moment

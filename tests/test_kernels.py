@@ -78,6 +78,37 @@ def test_model_update_glue(model: RobotModel) -> None:
     assert np.all(np.linalg.eigvalsh(model.M) > 0)
 
 
+def test_model_store_is_pinocchio_s_results(model: RobotModel) -> None:
+    """The model update's one compiled copy (``_store``): M the symmetric form of crba's upper
+    triangle, h = nonLinearEffects, the feet's placements and LOCAL Jacobians, all bit for
+    bit the arrays Pinocchio returns (computed again here on the same data)."""
+    import pinocchio as pin
+
+    s = _random_state()
+    model.update(s)
+    m, d = model.model, pin.Data(model.model)
+    q, v = model.q_pin, model.v_pin
+    upper = np.triu(pin.crba(m, d, q, pin.Convention.WORLD))
+    assert np.array_equal(model.M, upper + np.triu(upper, 1).T)
+    assert np.array_equal(model.h, pin.nonLinearEffects(m, d, q, v))
+    for k, jid in enumerate(model.foot_joint_ids):
+        assert np.array_equal(model.foot_pos[k], d.oMi[jid].translation)
+        assert np.array_equal(model.foot_rot[k], d.oMi[jid].rotation)
+        assert np.array_equal(model.J_feet_local[k],
+                              pin.getJointJacobian(m, d, jid, pin.ReferenceFrame.LOCAL))
+
+
+def test_foot_normal_force_is_numpy_s_sum_bit_for_bit() -> None:
+    """``State.foot_normal_force`` in Python floats = ``sole_forces.sum(axis=1)`` to the bit,
+    signed zeros included."""
+    s = _random_state()
+    for trial in range(2000):
+        f = RNG.normal(0, 1, (2, 4)) * 10.0 ** RNG.uniform(-3, 4, (2, 4))
+        f[RNG.random((2, 4)) < 0.2 * (trial % 3)] = -0.0 if trial % 2 else 0.0
+        s.sole_forces = f
+        assert s.foot_normal_force().tobytes() == f.sum(axis=1).tobytes()
+
+
 def test_model_live_views(model: RobotModel) -> None:
     """The feet's placements and the COM velocity read through the views kept at construction
     are this update's, not the first one's."""

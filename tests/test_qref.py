@@ -308,6 +308,24 @@ def test_compiled_cop_loop_matches_numpy(tmp_path, single: bool) -> None:
         assert np.allclose(fast, qr.ankle, atol=1e-15)
 
 
+def test_packed_plan_and_outputs_are_the_plan_s_arrays(tmp_path) -> None:
+    """The plan as q_ref's step takes it (one float array, ``pack_plan``) reads back as the
+    plan's arrays (``plan_views``), and the step's outputs are consecutive views of one array
+    (``out_views``)."""
+    from bipedrl.control.qref.kernel import OUT_SIZE, out_views, plan_views
+
+    _, b = _built(tmp_path, "experiment=flat_halfstep", "controller=hybrid")
+    qr = b.controller.qref
+    b.plant.close()
+    back = plan_views(*qr._plan_fields)
+    for name, a, c in zip(qr._plan._fields, qr._plan, back, strict=True):
+        assert np.asarray(a).shape == c.shape and np.array_equal(a, c), name
+    buf = np.arange(OUT_SIZE, dtype=float)
+    out = out_views(buf)
+    assert np.array_equal(np.concatenate(out), buf)
+    assert [len(x) for x in out] == [18, 18, 18, 2, 2, 2]
+
+
 def test_debounced_contact_changes_after_the_debounce_only() -> None:
     """The q_ref generators' contact: a foot lands after ``debounce`` steps above ``on`` and
     lifts after as many below ``off``; a shorter spike or dip changes nothing."""

@@ -84,11 +84,11 @@ class HybridController:
             else:
                 tau = tau + t2
         if self.P3 is not None:
-            t3 = self.P3.torques(state, ref)
-            if qref is not None:
-                qref.absorb_p3(self.P3.foot, self.P3.F_c)  # into the landing foot's target
+            if qref is not None:  # its wrench into the landing foot's target (no torques)
+                self.P3.update(state, ref)
+                qref.absorb_p3(self.P3.foot, self.P3.F_c)
             else:
-                tau = tau + t3
+                tau = tau + self.P3.torques(state, ref)
         return tau
 
     def signals(self) -> tuple[float, float, float, float]:

@@ -187,6 +187,20 @@ class ImpactController:
         return _wrench(r, f)  # [Σ f; Σ r × f]
 
     def torques(self, state: State, ref: Reference) -> np.ndarray:
+        """P̂3 (18,) N·m of this step (:meth:`update`, then eq. 14)."""
+        if not self.update(state, ref):
+            return np.zeros(18)
+        i = self.foot
+        f, mo = self.F_c[:3], self.F_c[3:]
+        m = self.model
+        o_to_s = m.foot_rot[i] @ self.sole_offset  # sole origin − foot origin, world
+        at_foot = np.concatenate([f, mo + _cross(o_to_s.tolist(), f.tolist())])  # about o
+        return -(m.J_foot(i)[:, 6:].T @ at_foot)  # eq. 14: P̂3 = −Ĵ_jᵀ F_c
+
+    def update(self, state: State, ref: Reference) -> bool:
+        """This step's switch K and corrective wrench :attr:`F_c` on :attr:`foot` (eq. 11–13),
+        without the joint torques (q_ref takes the wrench itself:
+        :meth:`~bipedrl.control.qref.FootholdQRef.absorb_p3`); whether P3 acts (K = 1)."""
         sup = state.support
         contact = (sup in ("left", "double"), sup in ("right", "double"))
         for i in (0, 1):
@@ -201,7 +215,7 @@ class ImpactController:
             self.foot = -1
             self.dF[:] = 0.0
             self.F_c[:] = 0.0
-            return np.zeros(18)
+            return False
         g, dt = self.g, self.dt
         self.dF = self.sole_wrench(state, i) - ref.F0_landing  # ΔF = F − F0 (eq. 11)
         self.I_dF += self.dF * dt
@@ -212,11 +226,7 @@ class ImpactController:
         if age > 1.0 - g.fade:  # K ramps back to 0 over the last ``fade`` of the window
             F_c = F_c * ((1.0 - age) / g.fade)
         self.F_c = clamp_wrench(F_c, g.f_max, g.m_max)
-        f, mo = self.F_c[:3], self.F_c[3:]
-        m = self.model
-        o_to_s = m.foot_rot[i] @ self.sole_offset  # sole origin − foot origin, world
-        at_foot = np.concatenate([f, mo + _cross(o_to_s.tolist(), f.tolist())])  # about o
-        return -(m.J_foot(i)[:, 6:].T @ at_foot)  # eq. 14: P̂3 = −Ĵ_jᵀ F_c
+        return True
 
 
 __all__ = ["AXES", "ImpactController", "ImpactGains", "impact_gains"]

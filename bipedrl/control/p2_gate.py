@@ -16,7 +16,6 @@ handed over to q_ref's own ankle loop through the weight transfer:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -24,10 +23,6 @@ import numpy as np
 from bipedrl.control.compensator.term import Compensator
 from bipedrl.control.qref import FootholdQRef
 from bipedrl.state import Reference, State
-
-# the gate builds P2's Reference field by field (faster than dataclasses.replace): every field
-assert [f.name for f in dataclasses.fields(Reference)] == [
-    "q0", "dq0", "ddq0", "zmp0", "sole_forces0", "support", "F0_landing"]
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -83,12 +78,8 @@ class GatedCompensator:
         if self.k <= 0.0:
             self.P2.R = math.nan
             return np.zeros(18)
-        ref2 = ref
-        if qref.cfg.zmp_to_p2:  # the ZMP to p_d
-            ref2 = Reference(q0=ref.q0, dq0=ref.dq0, ddq0=ref.ddq0, zmp0=qref.p_d,
-                             sole_forces0=ref.sole_forces0, support=ref.support,
-                             F0_landing=ref.F0_landing)
-        self.tau = self.P2.torques(state, ref2)
+        # the ZMP to p_d (``zmp_to_p2``), else to the reference's 0_zmp
+        self.tau = self.P2.torques(state, ref, qref.p_d if qref.cfg.zmp_to_p2 else None)
         return self.k * self.tau
 
 

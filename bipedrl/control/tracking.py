@@ -166,8 +166,9 @@ class ComputedTorque:
 
     def applied(self, tau: np.ndarray) -> None:
         """The torques (18,) the plant received this step (P1 + P2 + P3, saturated): the
-        observer's S τ."""
-        np.copyto(self._tau_applied, tau)
+        observer's S τ (only it reads them)."""
+        if self.observer_tau > 0.0:
+            np.copyto(self._tau_applied, tau)
 
     def reset_episode(self) -> None:
         """A new episode: the observer starts from d̂ = 0."""

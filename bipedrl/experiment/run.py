@@ -295,16 +295,17 @@ class BipedAgent:
         ref = self.ctrl.ref or ref0  # q_ref where the controller made one
         # dq_<i> = q − q_ref where the controller made one, the modification q_ref − q0 beside it
         tau_sat = np.empty(18)
+        row = self.rows[k - self.base]
         finite = _record_step(
-            self.rows[k - self.base], tau_sat, s.t, self.ep,
+            row, tau_sat, s.t, self.ep,
             PHASES.index(self.ref_src.phase_at(self.k_plan)), SUPPORTS.index(s.support),
             (s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces, s.q,
              s.dq),  # the fields of Measured, then those of Tracked (tuples: see _record_step)
             self.ctrl.signals(), tau, self.lim, (ref.q0, ref.dq0, ref.zmp0, ref0.q0),
             self.perms[self.side], ref is not ref0)
         if self.qref is not None:
-            self.rows[k - self.base, _ZD:_ZD + 2] = self.qref.p_d
-        self.rows[k - self.base, _TP] = self.k_plan * self.dt
+            row[_ZD:_ZD + 2] = self.qref.p_d
+        row[_TP] = self.k_plan * self.dt
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)

@@ -85,21 +85,19 @@ def _configure(p, quat, qj, lin, ang, dq, q_out, v_out):  # pragma: no cover - c
 
 
 @kernel
-def _symmetrize(out, upper):  # pragma: no cover - compiled
-    """out = the symmetric matrix whose upper triangle is that of ``upper`` (crba fills only
-    the upper triangle)."""
-    n = upper.shape[0]
+def _store(M_upper, nle, H0, H1, J0, J1, M, h, foot_pos, foot_rot,
+           J_local):  # pragma: no cover - compiled
+    """Pinocchio's results of a step into the model's arrays, in one call (copies; three calls
+    were 1.5 µs a step more): ``M`` the symmetric matrix whose upper triangle is that of
+    ``M_upper`` (crba fills only the upper triangle), ``h`` = ``nle``, the feet's placements
+    H0, H1 (4, 4, homogeneous, world) into ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3),
+    their LOCAL Jacobians J0, J1 (6, nv) into ``J_local`` (2, 6, nv)."""
+    n = M_upper.shape[0]
     for i in range(n):
+        h[i] = nle[i]
         for j in range(i, n):
-            out[i, j] = upper[i, j]
-            out[j, i] = upper[i, j]
-
-
-@kernel
-def _store_feet(H0, H1, J0, J1, foot_pos, foot_rot, J_local):  # pragma: no cover - compiled
-    """The feet's placements H0, H1 (4, 4, homogeneous, world) into ``foot_pos`` (2, 3) and
-    ``foot_rot`` (2, 3, 3), their LOCAL Jacobians J0, J1 (6, nv) into ``J_local`` (2, 6, nv):
-    copies (six numpy assignments were 2.2 µs a step more than this one call)."""
+            M[i, j] = M_upper[i, j]
+            M[j, i] = M_upper[i, j]
     for r in range(3):
         foot_pos[0, r] = H0[r, 3]
         foot_pos[1, r] = H1[r, 3]
@@ -176,18 +174,19 @@ class RobotModel:
 
         One ``crba`` in the WORLD convention (which also fills the joint Jacobians and the
         forward kinematics) and one ``nonLinearEffects``; the glue (configuration, Rᵀ of the
-        base twist, symmetrizing M) is compiled (:func:`_configure`, :func:`_symmetrize`).
+        base twist, symmetrizing M, the copies) is compiled (:func:`_configure`, :func:`_store`).
         :attr:`data` is left with the forward kinematics of (q, v) (``nonLinearEffects``'
         pass: the footholds q_ref reads the measured COM from it).
         """
         model, data = self.model, self.data
         q, v = self.configuration(state)
-        _symmetrize(self.M, pin.crba(model, data, q, pin.Convention.WORLD))
-        self.h[:] = pin.nonLinearEffects(model, data, q, v)
+        M_upper = pin.crba(model, data, q, pin.Convention.WORLD)
+        nle = pin.nonLinearEffects(model, data, q, v)
         (j0, j1), (o0, o1) = self.foot_joint_ids, self._foot_oMi
-        _store_feet(o0.homogeneous, o1.homogeneous, pin.getJointJacobian(model, data, j0, LOCAL),
-                    pin.getJointJacobian(model, data, j1, LOCAL), self.foot_pos, self.foot_rot,
-                    self.J_feet_local)
+        _store(M_upper, nle, o0.homogeneous, o1.homogeneous,
+               pin.getJointJacobian(model, data, j0, LOCAL),
+               pin.getJointJacobian(model, data, j1, LOCAL), self.M, self.h, self.foot_pos,
+               self.foot_rot, self.J_feet_local)
 
     @property
     def J_feet(self) -> np.ndarray:

@@ -194,11 +194,11 @@ class Biped(PadBiped):
         pad, and the base pose. The other links are read only on demand (:meth:`com`,
         :meth:`link_frames`): the recorder derives the COM and /tf from the base pose and the
         joint angles with the plant's URDF, off the control step."""
-        pb = self.pb
-        ls = pb.getLinkStates(self.robot, self.foot_ids, computeLinkVelocity=1,
-                              computeForwardKinematics=1, physicsClientId=self.cid)
-        self._feet = ls
-        self._base = pb.getBasePositionAndOrientation(self.robot, physicsClientId=self.cid)
+        pb, r, c = self.pb, self.robot, self.cid  # (per-step calls: arguments by position,
+        # computeLinkVelocity=1, computeForwardKinematics=1, physicsClientId: parsing the
+        # keywords took 0.2 µs a call)
+        self._feet = pb.getLinkStates(r, self.foot_ids, 1, 1, c)
+        self._base = pb.getBasePositionAndOrientation(r, c)
 
     def _read_all_links(self) -> list:
         return self.pb.getLinkStates(self.robot, self._all_links, computeForwardKinematics=1,
@@ -212,20 +212,20 @@ class Biped(PadBiped):
         load; forces one step old made the computed-torque law fall, see issue 5). On rigid
         contact they are PyBullet's contact forces of the last step."""
         pb, c, r = self.pb, self.cid, self.robot
-        js = zip(*pb.getJointStates(r, self.joint_ids, physicsClientId=c), strict=True)
+        js = zip(*pb.getJointStates(r, self.joint_ids, c), strict=True)  # (c: physicsClientId)
         qdq = np.empty((len(self.joint_ids), 2))  # (18, 2): the angles, the velocities
         qdq[:, 0] = next(js)
         qdq[:, 1] = next(js)  # (filled from the two tuples: half the time of a nested list)
-        lin, ang = pb.getBaseVelocity(r, physicsClientId=c)
+        lin, ang = pb.getBaseVelocity(r, c)
         self._read_links()
         points, vel = self.corner_kinematics()
         normal = self._sole_sensors(points, vel)
-        base = np.array([self._base[0], lin, ang])  # (3, 3) position, velocities
+        pos, quat = self._base
+        base = np.array(pos + quat + lin + ang)  # (13,) position, orientation, velocities
         # the force arrays are fresh each step (pad_forces / contact read), no copy needed
-        return State(t=self.t, q=qdq[:, 0], dq=qdq[:, 1], base_pos=base[0],
-                     base_quat=np.array(self._base[1]), base_lin_vel=base[1],
-                     base_ang_vel=base[2], sole_forces=normal, corner_points=points,
-                     corner_forces=self._corner_f)
+        return State(t=self.t, q=qdq[:, 0], dq=qdq[:, 1], base_pos=base[0:3],
+                     base_quat=base[3:7], base_lin_vel=base[7:10], base_ang_vel=base[10:13],
+                     sole_forces=normal, corner_points=points, corner_forces=self._corner_f)
 
     def corner_kinematics(self) -> tuple[np.ndarray, np.ndarray]:
         """World positions and velocities (2, 4, 3) of the sole corners, from the link states
@@ -257,7 +257,7 @@ class Biped(PadBiped):
     def advance(self) -> None:
         """One PyBullet step of dt (with the inputs :meth:`send` gave); reads the rigid
         contact forces after it."""
-        self.pb.stepSimulation(physicsClientId=self.cid)
+        self.pb.stepSimulation(self.cid)  # (physicsClientId)
         if self.pad is None:
             self._read_rigid_contacts()
         self._k += 1

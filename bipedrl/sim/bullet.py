@@ -48,9 +48,8 @@ def apply_corner_forces(pb, cid: int, body: int, links: list[int], f: np.ndarray
                         p: np.ndarray, on: np.ndarray) -> None:
     """Apply the corner forces ``f`` (feet, 4, 3) at the corners ``p`` (feet, 4, 3), world
     frame, to the ``links`` of ``body`` (one per foot), where ``on`` (feet, 4) is true."""
-    F, P, ON = f.tolist(), p.tolist(), on.tolist()
-    for i, link in enumerate(links):
-        for k in range(4):
-            if ON[i][k]:
-                pb.applyExternalForce(body, link, F[i][k], P[i][k], pb.WORLD_FRAME,
-                                      physicsClientId=cid)
+    frame = pb.WORLD_FRAME  # (the client id passed by position: 0.25 µs a call less)
+    for link, F, P, ON in zip(links, f.tolist(), p.tolist(), on.tolist(), strict=True):
+        for Fk, Pk, ONk in zip(F, P, ON, strict=True):
+            if ONk:
+                pb.applyExternalForce(body, link, Fk, Pk, frame, cid)

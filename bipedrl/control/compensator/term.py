@@ -70,7 +70,10 @@ class Compensator:
         self.learns = bool(learner.has_critic)
         """The learner has a critic: R̂, v, σ to record (GARIC; the PI has none)."""
 
-    def torques(self, state: State, ref: Reference) -> np.ndarray:
+    def torques(self, state: State, ref: Reference,
+                zmp0: np.ndarray | None = None) -> np.ndarray:
+        """P̂2 (18,) N·m; ΔM and the ZMP error about ``zmp0`` (2,) (None: ``ref.zmp0``; the
+        gate of :mod:`bipedrl.control.p2_gate` passes q_ref's p_d)."""
         if state.support == "none" or (self.pause_nominal_double and ref.support == "double"
                                         and state.support != "double"):
             # No contact, or the nominal weight transfer to a foot that has not landed yet:
@@ -81,7 +84,8 @@ class Compensator:
             self.R = math.nan
             return np.zeros(18)
         dM, track = np.empty(2), np.empty(2)  # new each step (the learner keeps them)
-        err = _inputs(state.sole_forces, state.corner_points, ref.zmp0, state.q, ref.q0,
+        err = _inputs(state.sole_forces, state.corner_points,
+                      ref.zmp0 if zmp0 is None else zmp0, state.q, ref.q0,
                       state.dq, ref.dq0, dM, track)
         self.R = reinforcement(err, self.limit, self.graded)
         self._e = track

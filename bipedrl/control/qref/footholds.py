@@ -52,11 +52,13 @@ import pinocchio as pin
 from bipedrl.balance.support import DebouncedContact
 from bipedrl.control.qref.contacts import pad_sink, sense_contacts
 from bipedrl.control.qref.kernel import (
+    OUT_SIZE,
     Memory,
     Plan,
     Sensed,
     foothold_target,
     footholds_step,
+    pack_plan,
 )
 from bipedrl.control.qref.reach import leg_geometry, pelvis_drop, smoothstep
 from bipedrl.control.qref.settings import QRefConfig, kernel_settings
@@ -97,7 +99,8 @@ class FootholdQRef:
         self._plan = Plan(gait.foot_pos, gait.left_weight, gait.base_pos, gait.com,
                           gait.zmp_model, self._R_feet, self._R_base, self._swing_nom,
                           gait.sole_forces0, self._F0_sum, self.hips)
-        self._plan_fields = tuple(self._plan)  # as footholds_step takes it
+        self._plan_fields = pack_plan(self._plan)  # as footholds_step takes it
+        self._n = len(gait.t)  # plan samples
         self.p2_in_mix = False
         """A P2 is in the mix (set by :class:`~bipedrl.control.hybrid.HybridController`): it
         takes the ankle loop in single support (:meth:`absorb_p2`)."""
@@ -160,7 +163,8 @@ class FootholdQRef:
         """Take P2's torques (18,) N·m as rates of the ankle references (next step's q_ref),
         Δθ̇ = P̂2 / ``p2_damping``, in single support only (double support is the own loop's:
         the gate holds P2's torque there, it would drift)."""
-        if bool(self.contact[0]) == bool(self.contact[1]):
+        c0, c1 = self._phase.contact.tolist()
+        if c0 == c1:
             return
         d_pitch, d_roll = self.cfg.p2_damping
         dt, a = self.dt, self.ankle
@@ -174,7 +178,7 @@ class FootholdQRef:
     def absorb_p3(self, foot: int, F_c: np.ndarray) -> None:
         """P3's corrective wrench F_c (6,) on ``foot`` (−1: none) as the landing foot's target
         displacement −F_c,n / ``p3_stiffness`` along the ground normal (next step's q_ref)."""
-        self.p3_dz[:] = 0.0
+        self.p3_dz.fill(0.0)
         if foot >= 0:
             n = self.hold_R[foot][:, 2]
             self.p3_dz[foot] = -float(n @ F_c[:3]) / self.cfg.p3_stiffness
@@ -198,8 +202,7 @@ class FootholdQRef:
         """q_ref, q̇_ref, q̈_ref (a :class:`~bipedrl.state.Reference` with 0_zmp at the
         footholds) in place of q0, q̇0, q̈0 of ``ref`` at this step, in one compiled pass
         (:func:`~.kernel.footholds_step`)."""
-        c, g, dt = self.cfg, self.gait, self.dt
-        n = len(g.t)
+        c, dt, n = self.cfg, self.dt, self._n
         k_t = int(round(state.t / dt)) if not c.clock.on else self._k_plan  # the plan's sample
         k = min(k_t, n - 1)
         kk = min(k, n - 2)
@@ -215,18 +218,20 @@ class FootholdQRef:
         first = not self._started
         if first:
             self._begin(state, k, Sensed(*sensed), st)
+            # the state arrays as the step takes them: the same arrays until the next episode
+            # (the steps write into them; only the start of an episode replaces them)
+            self._mem_fields = self._memory_fields()
         assert self._start is not None
-        q0 = np.asarray(ref.q0, float)
-        q, qd, qdd = q0.copy(), np.empty(18), np.empty(18)
-        self.xi_err, self.zmp0, self.p_d = np.empty(2), np.empty(2), np.empty(2)
-        out = (q, qd, qdd, self.xi_err, self.zmp0, self.p_d)
+        q0 = ref.q0
+        out = np.empty(OUT_SIZE)  # the step's outputs, new each step (views of it, in order):
+        q, qd, qdd = out[0:18], out[18:36], out[36:54]  # q_ref, q̇_ref, q̈_ref
+        self.xi_err, self.zmp0, self.p_d = out[54:56], out[56:58], out[58:60]
         self.pelvis_drop = self._drop_at(state.t)
         start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
                  self.pelvis_drop)
-        nominal = (q0, np.asarray(ref.dq0, float), np.asarray(ref.ddq0, float))
         swing_ff = footholds_step(k, kk, self._settings_array, self._plan_fields, sensed,
-                                  self._memory_fields(), start, nominal, out, self._own_off(),
-                                  first)
+                                  self._mem_fields, start, (q0, ref.dq0, ref.ddq0), out,
+                                  self._own_off(), first)
         self._reach_update(state.t)
         return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
@@ -267,7 +272,8 @@ class FootholdQRef:
         c = self.cfg
         if c.reach_ratio <= 0.0:
             return
-        contact = (bool(self.contact[0]), bool(self.contact[1]))
+        c0, c1 = self._phase.contact.tolist()  # (Python bools)
+        contact = (c0, c1)
         if contact == self._reach_contact:
             return  # no touch-down or lift-off: the held soles are as they were
         self._reach_contact = contact

@@ -10,7 +10,8 @@ The arguments are grouped into named records, read by field name:
 * ``nominal`` (:class:`Nominal`): q0, q̇0, q̈0 of this step;
 * ``out`` (:class:`Out`): q_ref, q̇_ref, q̈_ref and the DCM error, 0_zmp and p_d, written.
 
-(:func:`footholds_step` takes them in the forms Numba's dispatcher types fastest, see there.)
+(:func:`footholds_step` takes them in the forms Numba's dispatcher types and unboxes fastest,
+see there.)
 
 The numpy form of the same step is ``tests/reference_kernels.NumpyFootholdQRef``; each
 operation here is the numpy step's, in its order, the matrix products ``np.dot`` (the BLAS
@@ -101,14 +102,55 @@ class Nominal(NamedTuple):
 
 
 class Out(NamedTuple):
-    """What the step writes."""
+    """What the step writes (views of one (60,) array, :data:`OUT_SIZE`, in this order)."""
 
-    q: np.ndarray  # (18,) enters as a copy of q0, leaves as q_ref, rad
+    q: np.ndarray  # (18,) q_ref, rad
     qd: np.ndarray  # (18,) q̇_ref, rad/s
     qdd: np.ndarray  # (18,) q̈_ref when the swing feed-forward acts, rad/s²
     xi_err: np.ndarray  # (2,) the measured DCM − ξ_0, m
     zmp0: np.ndarray  # (2,) 0_zmp at the footholds, m
     p_d: np.ndarray  # (2,) the desired ZMP, m
+
+
+OUT_SIZE = 60
+"""Floats of :class:`Out`'s fields together (18 + 18 + 18 + 2 + 2 + 2)."""
+
+
+@kernel
+def out_views(buf):  # pragma: no cover - compiled
+    """:class:`Out` as views of ``buf`` (:data:`OUT_SIZE`,): q, q̇, q̈, ξ error, 0_zmp, p_d."""
+    return Out(buf[0:18], buf[18:36], buf[36:54], buf[54:56], buf[56:58], buf[58:60])
+
+
+def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(floats, swing_nom, hips) of ``plan`` as :func:`footholds_step` takes it: the N samples
+    of each float field but ``hips``, in the order of :class:`Plan`, end to end in one
+    C-ordered float64 array (read back by :func:`plan_views`; three arrays to unbox a step
+    instead of eleven, ≈ 0.1 µs each)."""
+    fields = (plan.foot_pos, plan.left_weight, plan.base_pos, plan.com, plan.zmp, plan.R_feet,
+              plan.R_base, plan.F0, plan.F0_sum)
+    parts = [np.ascontiguousarray(f, np.float64).reshape(-1) for f in fields]
+    return (np.concatenate(parts), np.ascontiguousarray(plan.swing_nom),
+            np.ascontiguousarray(plan.hips, np.float64))
+
+
+@kernel
+def plan_views(buf, swing_nom, hips):  # pragma: no cover - compiled
+    """:class:`Plan` of :func:`pack_plan`'s arrays (views of ``buf``)."""
+    n = swing_nom.shape[0]
+    o1 = 6 * n
+    o2 = o1 + n
+    o3 = o2 + 3 * n
+    o4 = o3 + 3 * n
+    o5 = o4 + 2 * n
+    o6 = o5 + 18 * n
+    o7 = o6 + 9 * n
+    o8 = o7 + 8 * n
+    o9 = o8 + 2 * n
+    return Plan(buf[0:o1].reshape((n, 2, 3)), buf[o1:o2], buf[o2:o3].reshape((n, 3)),
+                buf[o3:o4].reshape((n, 3)), buf[o4:o5].reshape((n, 2)),
+                buf[o5:o6].reshape((n, 2, 3, 3)), buf[o6:o7].reshape((n, 3, 3)), swing_nom,
+                buf[o7:o8].reshape((n, 2, 4)), buf[o8:o9].reshape((n, 2)), hips)
 
 
 @kernel
@@ -169,7 +211,7 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
 
 
 @kernel
-def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f, out_f,
+def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f, out_buf,
                    own_off, first):  # pragma: no cover - compiled
     """One step of q_ref (module docstring): the contacts, the footholds, the DCM error and
     p_d, the legs, the ankle CoP loop, q̇_ref and the swing leg's q̈ feed-forward. ``k`` the
@@ -180,13 +222,16 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
 
     The records come in as Numba's dispatcher types them fastest, and are named again here:
     ``settings`` the (1,) array holding the settings record ``st`` (an array is typed in
-    0.3 µs, a record in 2), the others plain tuples of the fields of :class:`Plan`,
-    :class:`Sensed`, :class:`Memory`, :class:`Start`, :class:`Nominal`, :class:`Out`, in
-    their order (a NamedTuple costs the dispatcher ≈ 0.4 µs and 0.1 µs a field more than a
-    tuple: ≈ 6 µs a step for these 50 fields)."""
+    0.3 µs, a record in 2), ``plan_f`` the arrays of :func:`pack_plan`, ``out_buf`` the
+    (:data:`OUT_SIZE`,) array of :func:`out_views` (each array argument costs ≈ 0.1 µs to
+    unbox), the others plain tuples of the fields of :class:`Sensed`, :class:`Memory`,
+    :class:`Start`, :class:`Nominal`, in their order (a NamedTuple costs the dispatcher ≈ 0.4
+    µs and 0.1 µs a field more than a tuple). ``out.q`` starts as a copy of q0."""
     st = settings[0]
-    plan, sensed, mem = Plan(*plan_f), Sensed(*sensed_f), Memory(*mem_f)
-    start, nominal, out = Start(*start_f), Nominal(*nominal_f), Out(*out_f)
+    plan, sensed, mem = plan_views(*plan_f), Sensed(*sensed_f), Memory(*mem_f)
+    start, nominal, out = Start(*start_f), Nominal(*nominal_f), out_views(out_buf)
+    for r in range(18):
+        out.q[r] = nominal.q0[r]
     dt, omega = st.dt, st.omega
     if not first:
         sense_contacts(k, plan, sensed, mem, st)
@@ -268,5 +313,5 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
     return acted
 
 
-__all__ = ["Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "footholds_step",
-           "qdd_filter"]
+__all__ = ["OUT_SIZE", "Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "footholds_step",
+           "out_views", "pack_plan", "plan_views", "qdd_filter"]
