@@ -33,8 +33,10 @@ class SupportDetector:
     def update(self, fz: np.ndarray) -> Support:
         """``fz`` (2,) normal force of [left, right], N -> the support."""
         c = self.contact  # in Python floats: this runs every control step
-        left = float(fz[0]) > (self.off if c[0] else self.on)
-        right = float(fz[1]) > (self.off if c[1] else self.on)
+        f0, f1 = fz.tolist()
+        c0, c1 = c.tolist()
+        left = f0 > (self.off if c0 else self.on)
+        right = f1 > (self.off if c1 else self.on)
         c[0], c[1] = left, right
         if left:
             return "double" if right else "left"

@@ -317,15 +317,16 @@ class GaricCompensator:
         if not r.has_prev or r.since >= self.config.update_every:
             self._tick(np.asarray(e, dtype=float), learn)
         acc = bool(learn and r.explored)  # the SAM explores: accumulate ∂μ for the actor
-        y0, y1 = self._act(float(dM[0]) / w.s_in, float(dM[1]) / w.s_in, acc)
+        d0, d1 = dM.tolist()  # (Python floats, the same doubles: cheaper arithmetic below)
+        y0, y1 = self._act(d0 / w.s_in, d1 / w.s_in, acc)
         if acc:
             r.n_g += 1
         s = w.s_out
         r.mu = (s * y0, s * y1)
         lim = self.config.p_max
         if r.explored:
-            n = w.noise
-            P = (r.mu[0] + r.sigma * n[0], r.mu[1] + r.sigma * n[1])
+            n0, n1 = w.noise.tolist()
+            P = (r.mu[0] + r.sigma * n0, r.mu[1] + r.sigma * n1)
         else:
             P = r.mu
         return np.array((min(max(P[0], -lim), lim), min(max(P[1], -lim), lim)))
