@@ -32,7 +32,7 @@ def test_upright_start_stands_upright_with_its_soles_on_the_plane(tmp_path, slop
     g1, g2 = slope
     over = (f"terrain.slope_x_deg={g1}", f"terrain.slope_y_deg={g2}")
     cfg_u, up = _built(tmp_path / "u", "terrain.start=upright", *over)
-    _, perp = _built(tmp_path / "p", *over)
+    _, perp = _built(tmp_path / "p", "terrain.start=perpendicular", *over)
     R_gw = up.plant.R_gw
     n = R_gw[:, 2]
     Rb_u, corners_u, feet_u = _placed(up)
@@ -62,7 +62,8 @@ def test_upright_start_stands_upright_with_its_soles_on_the_plane(tmp_path, slop
 def test_upright_start_on_flat_ground_is_the_nominal(tmp_path) -> None:
     _, up = _built(tmp_path / "u", "terrain.start=upright", "terrain.slope_x_deg=0",
                    "terrain.slope_y_deg=0")
-    _, perp = _built(tmp_path / "p", "terrain.slope_x_deg=0", "terrain.slope_y_deg=0")
+    _, perp = _built(tmp_path / "p", "terrain.start=perpendicular", "terrain.slope_x_deg=0",
+                     "terrain.slope_y_deg=0")
     assert np.abs(up.init.q - perp.init.q).max() < 1e-8
     assert np.abs(up.init.base_pos - perp.init.base_pos).max() < 1e-9
     assert np.abs(up.init.base_quat - perp.init.base_quat).max() < 1e-12
@@ -85,3 +86,13 @@ def test_q_ref_starts_on_its_own_reference_when_upright(tmp_path) -> None:
     assert offsets["perpendicular"][1] == pytest.approx(tilt, rel=0.05)
     assert offsets["upright"][1] < 0.1 * tilt
     assert offsets["upright"][0] < 0.1 * offsets["perpendicular"][0]
+
+
+def test_the_slope_walks_start_upright_and_the_papers_half_steps_perpendicular() -> None:
+    from bipedrl.config import compose
+
+    for name, start in (("slope_walk", "upright"), ("robust_slopes", "upright"),
+                        ("slope_learn", "upright"), ("slope_walk_learn", "upright"),
+                        ("train_residual", "upright"), ("slope_3deg", "perpendicular"),
+                        ("slope_ssp_learn", "perpendicular"), ("flat_walk", "perpendicular")):
+        assert compose([f"experiment={name}"]).terrain.start == start, name
