@@ -207,3 +207,29 @@ def test_figures(halfstep, tmp_path):
     p7 = fig07_nominal(halfstep.t, to_paper(halfstep.q0, "left"),
                        to_paper(halfstep.dq0, "left"), tmp_path / "fig07_nominal.png")
     assert p6.stat().st_size > 10_000 and p7.stat().st_size > 10_000
+
+
+def test_stick_figure_draws_the_inclined_ground_under_each_snapshot(halfstep, tmp_path,
+                                                                    monkeypatch):
+    """On a slope the side view's ground segments lie on the plane n·p = 0 (z = x·tan γ1 at
+    y = 0 for a longitudinal slope), one under each snapshot; on flat ground it is z = 0."""
+    import matplotlib.pyplot as plt
+
+    from bipedrl.report import gait_figures
+    from bipedrl.robot.frames import ground_rotation
+
+    links = link_positions(PARAMS, halfstep)
+    figs = []
+    monkeypatch.setattr(gait_figures, "save_figure", lambda fig, path: figs.append(fig) or path)
+    n = ground_rotation(3.0, 0.0)[:, 2]
+    gait_figures.fig06_stick(links, halfstep.t, tmp_path / "s.png", n_frames=5, spread=0.5,
+                             normal=n)
+    ax_s = figs[0].axes[0]
+    grey = [ln for ln in ax_s.get_lines() if ln.get_color() == "0.5"]
+    assert len(grey) == 5
+    for i, ln in enumerate(grey):
+        x, z = ln.get_xdata() - i * 0.5, ln.get_ydata()
+        y = links["pelvis"][np.linspace(0, len(halfstep.t) - 1, 5).round().astype(int)[i], 1]
+        assert np.allclose(n[0] * x + n[1] * y + n[2] * z, 0.0, atol=1e-12)
+    assert np.tan(np.radians(3.0)) == pytest.approx((z[1] - z[0]) / (x[1] - x[0]), rel=1e-9)
+    plt.close("all")

@@ -221,9 +221,14 @@ def real_stick_figure(folder: Path, label: str) -> Path | None:
         return None
     if len(t) < 2:
         return None
+    from bipedrl.robot.frames import ground_rotation
+
     links = with_extras(P, Q, RobotParams())
+    terrain = _config(folder).get("terrain", {})
+    normal = ground_rotation(float(terrain.get("slope_x_deg", 0.0)),
+                             float(terrain.get("slope_y_deg", 0.0)))[:, 2]
     return fig06_stick(links, t, folder / "figures" / "stick_real.png", n_frames=7, spread=0.5,
-                       title=f"Simulated motion from /tf: {label}")
+                       title=f"Simulated motion from /tf: {label}", normal=normal)
 
 
 def _curves(folder: Path, m: pd.DataFrame, label: str) -> RunCurves:

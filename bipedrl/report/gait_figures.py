@@ -54,12 +54,14 @@ def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str 
                 gif_path: str | Path | None = None, n_frames: int = 7,
                 spread: float = 0.5,
                 title: str = "Fig. 6: nominal half-step (left limbs blue, right red)",
-                by_distance: bool = False) -> Path:
+                by_distance: bool = False, normal: np.ndarray | None = None) -> Path:
     """Stick figure of the half-step at ``n_frames`` instants: side (x–z) and front (y–z)
     views, as Fig. 6. ``link_positions``: name -> (N, 3) world positions, m; ``t`` (N,) s.
     In the side view snapshot i is drawn ``i·spread`` m further right (legibility) on top
-    of its real forward motion. Left limbs blue, right red. Writes ``path`` (PNG) and, if
-    pillow is importable, an animated GIF at ``gif_path``."""
+    of its real forward motion. Left limbs blue, right red. ``normal``: the ground plane's
+    normal (world; the plane through the origin), drawn under each snapshot where it is not
+    horizontal (default: the ground z = 0). Writes ``path`` (PNG) and, if pillow is
+    importable, an animated GIF at ``gif_path``."""
     path = Path(path)
     t = np.asarray(t)
     idx = np.linspace(0, len(t) - 1, n_frames).round().astype(int)
@@ -71,16 +73,30 @@ def fig06_stick(link_positions: dict[str, np.ndarray], t: np.ndarray, path: str 
         n_frames = len(idx)
     fig, (ax_s, ax_f) = plt.subplots(1, 2, figsize=(13, 5),
                                      gridspec_kw={"width_ratios": [3.5, 1]})
+    n = None if normal is None else np.asarray(normal, float) / np.linalg.norm(normal)
+    inclined = n is not None and abs(n[2]) < 1.0 - 1e-12
+
+    def ground_z(x, y):  # the plane n·p = 0 at (x, y)
+        return 0.0 if not inclined else -(n[0] * x + n[1] * y) / n[2]  # type: ignore[index]
+
+    z_low = 0.0
     for i, k in enumerate(idx):
         alpha = 0.25 + 0.75 * i / max(1, n_frames - 1)
         _draw(ax_s, link_positions, k, (0, 2), alpha, dx=i * spread)
         _draw(ax_f, link_positions, k, (1, 2), alpha)
-        x_label = link_positions["pelvis"][k, 0] + i * spread
-        ax_s.text(x_label, -0.12, f"{t[k]:.3f} s", ha="center", fontsize=8)
-    ax_s.set_ylim(-0.2, None)
+        px, py = link_positions["pelvis"][k, :2]
+        z0 = ground_z(px, py)
+        z_low = min(z_low, z0)
+        if inclined:  # the ground under this snapshot, in both views
+            xs, ys = px + np.array([-0.35, 0.35]), py + np.array([-0.3, 0.3])
+            ax_s.plot(xs + i * spread, ground_z(xs, py), color="0.5", lw=0.8)
+            ax_f.plot(ys, ground_z(px, ys), color="0.5", lw=0.8, alpha=alpha)
+        ax_s.text(px + i * spread, z0 - 0.12, f"{t[k]:.3f} s", ha="center", fontsize=8)
+    ax_s.set_ylim(z_low - 0.2, None)
     side = f"side view (snapshot i drawn i·{spread} m further right)" if spread else "side view"
     for ax, sub, xl in ((ax_s, side, "x [m]"), (ax_f, "front view", "y [m]")):
-        ax.axhline(0.0, color="0.5", lw=0.8)
+        if not inclined:
+            ax.axhline(0.0, color="0.5", lw=0.8)
         ax.set_aspect("equal")
         ax.set_title(sub)
         ax.set_xlabel(xl)
