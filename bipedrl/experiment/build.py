@@ -234,14 +234,10 @@ def _upright(plant: Biped, nominal: InitialState, pivot: np.ndarray, w_left: flo
     pelvis from the slope's normal to the vertical over its first second. The legs' six
     joints each are solved by Newton's method on the plant's forward kinematics (sole
     position and orientation)."""
-    R = plant.R_gw
+    R, on_plane = plant.placement(pivot)  # Biped.reset's map of a flat-ground point
     n = R[:, 2]
     Rb = quat_to_matrix(nominal.base_quat)
     soles = plant.sole_pose_in_base(nominal.q)
-
-    def on_plane(p: np.ndarray) -> np.ndarray:  # Biped.reset's map of a flat-ground point
-        return pivot + R @ (p - pivot) - float(n @ pivot) * n
-
     flat = [nominal.base_pos + Rb @ p for p, _ in soles]
     offset = w_left * (on_plane(flat[0]) - flat[0]) + (1.0 - w_left) * (on_plane(flat[1])
                                                                       - flat[1])

@@ -146,16 +146,8 @@ class Biped(PadBiped):
         inclined plane, pushed ``sink`` m into it and tilted by ``tilt`` (rad about the ground's
         x and y axes, the pad's rocking at equilibrium, see :meth:`preload`)."""
         pb, c = self.pb, self.cid
-        pivot = np.zeros(3) if pivot is None else np.asarray(pivot, float)
-        tx, ty = tilt
-        rx = np.array([[1, 0, 0], [0, np.cos(tx), -np.sin(tx)], [0, np.sin(tx), np.cos(tx)]])
-        ry = np.array([[np.cos(ty), 0, np.sin(ty)], [0, 1, 0], [-np.sin(ty), 0, np.cos(ty)]])
-        R = self.R_gw @ rx @ ry
-        n = self.R_gw[:, 2]
-        # rotate about the pivot, then move the pivot onto the inclined plane (which passes
-        # through the world origin): without the last term a pivot off the x axis (the left
-        # sole at y = +0.1 m) put every sole point n·pivot off the plane (3.5 mm at γ2 = 2°)
-        pos = pivot + R @ (init.base_pos - pivot) - (sink + float(n @ pivot)) * R[:, 2]
+        R, place = self.placement(pivot, sink, tilt)
+        pos = place(init.base_pos)
         rot = R @ quat_to_matrix(init.base_quat)
         pb.resetBasePositionAndOrientation(self.robot, pos.tolist(), matrix_to_quat(rot).tolist(),
                                            physicsClientId=c)

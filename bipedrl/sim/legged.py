@@ -62,6 +62,26 @@ class PadBiped:
 
     # -------------------------------------------------------- shared
 
+    def placement(self, pivot: np.ndarray | None = None, sink: float = 0.0,
+                  tilt: tuple[float, float] = (0.0, 0.0)):
+        """How :meth:`reset` places a flat-ground pose on the inclined plane: the rotation R
+        (R_gw, then ``tilt`` rad about the ground's x and y axes) and the map of a flat-ground
+        point p (world) to pivot + R (p − pivot) − (sink + n·pivot) R e_z, i.e. rotated about
+        ``pivot`` (default the origin) and moved with it onto the plane through the origin
+        (without the last term a pivot off the x axis, the left sole at y = +0.1 m, put every
+        sole point n·pivot off the plane: 3.5 mm at γ2 = 2°), pushed ``sink`` m into it."""
+        pivot = np.zeros(3) if pivot is None else np.asarray(pivot, float)
+        tx, ty = tilt
+        rx = np.array([[1, 0, 0], [0, np.cos(tx), -np.sin(tx)], [0, np.sin(tx), np.cos(tx)]])
+        ry = np.array([[np.cos(ty), 0, np.sin(ty)], [0, 1, 0], [-np.sin(ty), 0, np.cos(ty)]])
+        R = self.R_gw @ rx @ ry
+        shift = (sink + float(self.R_gw[:, 2] @ pivot)) * R[:, 2]
+
+        def place(p: np.ndarray) -> np.ndarray:
+            return pivot + R @ (p - pivot) - shift
+
+        return R, place
+
     def preload(self, init: InitialState, pivot: np.ndarray, target: np.ndarray | None,
                 iterations: int = 6) -> tuple[float, tuple[float, float]]:
         """(sink, tilt) that put the pads in equilibrium at t = 0, so a run starts without the

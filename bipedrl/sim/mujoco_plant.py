@@ -273,13 +273,8 @@ class MujocoBiped(PadBiped):
     def reset(self, init: InitialState, pivot: np.ndarray | None = None,
               sink: float = 0.0, tilt: tuple[float, float] = (0.0, 0.0)) -> None:
         """As :meth:`bipedrl.sim.biped.Biped.reset` (the same placement on the plane)."""
-        pivot = np.zeros(3) if pivot is None else np.asarray(pivot, float)
-        tx, ty = tilt
-        rx = np.array([[1, 0, 0], [0, np.cos(tx), -np.sin(tx)], [0, np.sin(tx), np.cos(tx)]])
-        ry = np.array([[np.cos(ty), 0, np.sin(ty)], [0, 1, 0], [-np.sin(ty), 0, np.cos(ty)]])
-        R = self.R_gw @ rx @ ry
-        n = self.R_gw[:, 2]
-        pos = pivot + R @ (init.base_pos - pivot) - (sink + float(n @ pivot)) * R[:, 2]
+        R, place = self.placement(pivot, sink, tilt)
+        pos = place(init.base_pos)
         rot = R @ quat_to_matrix(init.base_quat)
         mujoco.mj_resetData(self.m, self.d)
         self._set_state(pos, matrix_to_quat(rot), init.q, R @ init.base_lin_vel,
