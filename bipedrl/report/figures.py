@@ -207,8 +207,9 @@ def nominal_figures(folder: Path, m: pd.DataFrame, cfg: dict) -> list[Path]:
     return out
 
 
-def real_stick_figure(folder: Path, label: str) -> Path | None:
-    """Stick figure of the simulated motion from ``log.mcap`` /tf (side and front view)."""
+def real_stick_figure(folder: Path, label: str, cfg: dict | None = None) -> Path | None:
+    """Stick figure of the simulated motion from ``log.mcap`` /tf (side and front view) on the
+    run's ground (``cfg``: the run's saved config, read from ``folder`` if None)."""
     from bipedrl.report.gait_figures import fig06_stick, tf_links, with_extras
     from bipedrl.robot.params import RobotParams
 
@@ -224,7 +225,7 @@ def real_stick_figure(folder: Path, label: str) -> Path | None:
     from bipedrl.robot.frames import ground_rotation
 
     links = with_extras(P, Q, RobotParams())
-    terrain = _config(folder).get("terrain", {})
+    terrain = (_config(folder) if cfg is None else cfg).get("terrain", {})
     normal = ground_rotation(float(terrain.get("slope_x_deg", 0.0)),
                              float(terrain.get("slope_y_deg", 0.0)))[:, 2]
     return fig06_stick(links, t, folder / "figures" / "stick_real.png", n_frames=7, spread=0.5,
@@ -285,7 +286,7 @@ def _run_figures(folder: Path, m: pd.DataFrame, s: pd.Series, cfg: dict, figs: P
         out.append(topview_figure(m, figs / "zmp_topview.png", _z1(cfg),
                                   f"ZMP path over the footprints, {label}",
                                   "nominal ZMP 0_zmp"))
-        stick = real_stick_figure(folder, label)
+        stick = real_stick_figure(folder, label, cfg)
         if stick is not None:
             out.append(stick)
         bar.update(len(out) - bar.n)
