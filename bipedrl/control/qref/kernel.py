@@ -110,16 +110,18 @@ class Out(NamedTuple):
     xi_err: np.ndarray  # (2,) the measured DCM − ξ_0, m
     zmp0: np.ndarray  # (2,) 0_zmp at the footholds, m
     p_d: np.ndarray  # (2,) the desired ZMP, m
+    dq_dz: np.ndarray  # (12,) ∂q_leg / ∂z of the pelvis target for each held leg (0 else), rad/m
 
 
-OUT_SIZE = 60
-"""Floats of :class:`Out`'s fields together (18 + 18 + 18 + 2 + 2 + 2)."""
+OUT_SIZE = 72
+"""Floats of :class:`Out`'s fields together (18 + 18 + 18 + 2 + 2 + 2 + 12)."""
 
 
 @kernel
 def out_views(buf):  # pragma: no cover - compiled
     """:class:`Out` as views of ``buf`` (:data:`OUT_SIZE`,): q, q̇, q̈, ξ error, 0_zmp, p_d."""
-    return Out(buf[0:18], buf[18:36], buf[36:54], buf[54:56], buf[56:58], buf[58:60])
+    return Out(buf[0:18], buf[18:36], buf[36:54], buf[54:56], buf[56:58], buf[58:60],
+               buf[60:72])
 
 
 def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -270,6 +272,10 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
         p_swing = p_pel + pelvis_err
     q = out.q
     leg = np.empty(6)
+    leg_h = np.empty(6)
+    pp_h = np.empty(3)
+    for r in range(12):
+        out.dq_dz[r] = 0.0
     for i in range(2):
         if contact[i]:
             p_t, R_t = held_target(i, k, plan, mem, st)
@@ -281,6 +287,13 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
         if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg):
             for r in range(6):
                 q[6 * i + r] = leg[r]
+            if st.dq_dz_on:  # the held leg's rates for a pelvis raised by h
+                for r in range(3):
+                    pp_h[r] = pp[r]
+                pp_h[2] += 1e-5
+                if leg_kernel(plan.hips[i], Rp, pp_h, ank, R_t, st.L1, st.L2, st.L3, leg_h):
+                    for r in range(6):
+                        out.dq_dz[6 * i + r] = (leg_h[r] - leg[r]) / 1e-5
     ankle = mem.ankle  # the ankle references' corrections [foot, pitch / roll], rad
     ankle_cop_loop(sensed.F, sensed.P, plan.F0[k], contact, xi_err, gains, k_dcm, st, ankle)
     q[4] += ankle[0, 0]

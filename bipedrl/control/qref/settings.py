@@ -122,6 +122,16 @@ class QRefConfig:
     reach_ramp: float = 1.0
     """Time over which the pelvis moves to a new δ (a smoothstep, from the start or from the
     touch-down that measured a new plane), s."""
+    leg_damper: float = 0.0
+    """The held legs yield to the fast part of the summed sole force like a damper in series
+    with the pads, Δż = −(F − F̄) / leg_damper, N·s/m (0 = off): the body's vertical mode on
+    its pads damped at the force level."""
+    leg_damper_tau: float = 0.05
+    """Low-pass of the summed force F̄ the damper leaves alone, s."""
+    leg_damper_leak: float = 0.3
+    """Leak of the legs' yield Δz back to 0, s."""
+    leg_damper_qdd: bool = True
+    """Feed the yield's acceleration forward on the held legs."""
     clock: PhaseClockConfig = field(default_factory=PhaseClockConfig)
     """Phases by contact (:mod:`bipedrl.gait.clock`): the plan's time τ waits for a late
     touch-down or lift-off and gains an early one, within bounds; q_ref and the nominal
@@ -181,6 +191,7 @@ SETTINGS = np.dtype([
     ("k_cop_y", np.float64),
     ("pelvis_err_on", np.bool_),  # swing_pelvis_tau > 0
     ("swing_qdd", np.bool_),
+    ("dq_dz_on", np.bool_),  # leg_damper > 0
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -206,6 +217,7 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["k_dcm_single"], r["k_dcm_double"] = c.k_dcm_single, c.k_dcm_double
     r["k_cop_x"], r["k_cop_y"] = c.k_cop
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
+    r["dq_dz_on"] = c.leg_damper > 0.0
     return r
 
 
