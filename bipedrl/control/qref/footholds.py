@@ -50,6 +50,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.balance.support import DebouncedContact
+from bipedrl.control.qref.compliance import YIELD_SIZE
 from bipedrl.control.qref.contacts import pad_sink, sense_contacts
 from bipedrl.control.qref.kernel import (
     OUT_SIZE,
@@ -152,15 +153,14 @@ class FootholdQRef:
         self._qd_mod_prev = np.zeros(18)
         self._qdd_mod = np.zeros(18)
         self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
+        self.yield_s = np.zeros(YIELD_SIZE)
+        """The legs' yield (``leg_damper``, :mod:`.compliance`): F̄ N, then Δz m, Δż m/s and
+        Δz̈ m/s² of [left, right]."""
         self.pelvis_drop = 0.0
         """The pelvis lowered for the measured ground at this step (``reach_ratio``), m."""
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
         self._reach_n: np.ndarray | None = None  # the ground normal δ was solved for
         self._reach_contact: tuple[bool, bool] | None = None  # the contacts it was solved at
-        self._F_lp = None  # the summed sole force low-passed (leg_damper), N
-        self.yield_z = np.zeros(2)  # each leg's yield Δz (leg_damper), m
-        self._yield_v = np.zeros(2)
-        self._yield_a = np.zeros(2)
 
     # --- P2 and P3 through q_ref (Sect. 4.4) ---------------------------------------------
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
@@ -231,43 +231,15 @@ class FootholdQRef:
         q, qd, qdd = out[0:18], out[18:36], out[36:54]  # q_ref, q̇_ref, q̈_ref
         self.xi_err, self.zmp0, self.p_d = out[54:56], out[56:58], out[58:60]
         self.pelvis_drop = self._drop_at(state.t)
-        if c.leg_damper > 0.0:
-            self._damper(state, k)
         start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
                  self.pelvis_drop)
         swing_ff = footholds_step(k, kk, self._settings_array, self._plan_fields, sensed,
                                   self._mem_fields, start, (q0, ref.dq0, ref.ddq0), out,
                                   self._own_off(), first)
         self._reach_update(state.t)
-        if c.leg_damper > 0.0:
-            if not swing_ff:
-                qdd[:] = ref.ddq0
-                swing_ff = True
-            g = out[60:72].reshape(2, 6)
-            q[:12] += (g * self.yield_z[:, None]).ravel()
-            qd[:12] += (g * self._yield_v[:, None]).ravel()
-            if c.leg_damper_qdd:
-                qdd[:12] += (g * self._yield_a[:, None]).ravel()
         return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
-
-    def _damper(self, state: State, k: int) -> None:
-        """Each leg's yield (``leg_damper``): Δż_i = −(F_i − F_i^d) / c − Δz_i / leak, F_i^d
-        the plan's share of the low-passed summed force."""
-        c, dt = self.cfg, self.dt
-        F = state.sole_forces.sum(axis=1)
-        Fs = float(F.sum())
-        if self._F_lp is None:
-            self._F_lp = Fs
-        self._F_lp += dt / c.leg_damper_tau * (Fs - self._F_lp)
-        F0 = self._F0_sum[k]
-        w = F0 / max(float(F0.sum()), 1e-9)
-        v = -(F - w * self._F_lp) / c.leg_damper - self.yield_z / c.leg_damper_leak
-        a = (v - self._yield_v) / dt
-        self._yield_a += dt / (0.002 + dt) * (a - self._yield_a)
-        self._yield_v = v
-        self.yield_z = self.yield_z + dt * v
 
     def _begin(self, state: State, k: int, sensed: Sensed, st) -> None:
         """The first step of an episode: the contacts as the sensors say (the half-step starts
@@ -331,7 +303,7 @@ class FootholdQRef:
                 self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                 self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                 self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                self._swing_age)
+                self._swing_age, self.yield_s)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced

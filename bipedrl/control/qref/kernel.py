@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bipedrl.control.qref.compliance import leg_yield
 from bipedrl.control.qref.contacts import sense_contacts
 from bipedrl.control.qref.cop import ankle_cop_loop
 from bipedrl.control.qref.targets import exp3, held_target, leg_kernel, quat_rot, swing_target
@@ -82,6 +83,7 @@ class Memory(NamedTuple):
     qd_mod_prev: np.ndarray  # (18,) that of the previous step
     qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
+    yield_s: np.ndarray  # (7,) the legs' yield: F̄, Δz, Δż, Δz̈ of each leg (:mod:`.compliance`)
 
 
 class Start(NamedTuple):
@@ -110,7 +112,7 @@ class Out(NamedTuple):
     xi_err: np.ndarray  # (2,) the measured DCM − ξ_0, m
     zmp0: np.ndarray  # (2,) 0_zmp at the footholds, m
     p_d: np.ndarray  # (2,) the desired ZMP, m
-    dq_dz: np.ndarray  # (12,) ∂q_leg / ∂z of the pelvis target for each held leg (0 else), rad/m
+    dq_dz: np.ndarray  # (2, 6) ∂q_leg/∂z of each leg's pelvis target (with ``leg_damper``), rad/m
 
 
 OUT_SIZE = 72
@@ -121,7 +123,7 @@ OUT_SIZE = 72
 def out_views(buf):  # pragma: no cover - compiled
     """:class:`Out` as views of ``buf`` (:data:`OUT_SIZE`,): q, q̇, q̈, ξ error, 0_zmp, p_d."""
     return Out(buf[0:18], buf[18:36], buf[36:54], buf[54:56], buf[56:58], buf[58:60],
-               buf[60:72])
+               buf[60:72].reshape((2, 6)))
 
 
 def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -216,7 +218,8 @@ def foothold_target(k, plan, mem):  # pragma: no cover - compiled
 def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f, out_buf,
                    own_off, first):  # pragma: no cover - compiled
     """One step of q_ref (module docstring): the contacts, the footholds, the DCM error and
-    p_d, the legs, the ankle CoP loop, q̇_ref and the swing leg's q̈ feed-forward. ``k`` the
+    p_d, the legs, the ankle CoP loop, q̇_ref, the legs' yield (:mod:`.compliance`) and the swing
+    leg's q̈ feed-forward. ``k`` the
     sample, ``kk`` = min(k, N − 2); ``own_off``: the own CoP loop is off in single support
     (P2 takes it); ``first``: the first step of an episode (the caller latched the feet and
     sensed the contacts; the foothold offset and the pelvis error start at their targets, the
@@ -274,8 +277,6 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
     leg = np.empty(6)
     leg_h = np.empty(6)
     pp_h = np.empty(3)
-    for r in range(12):
-        out.dq_dz[r] = 0.0
     for i in range(2):
         if contact[i]:
             p_t, R_t = held_target(i, k, plan, mem, st)
@@ -284,16 +285,19 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
             p_t, R_t = swing_target(i, k, plan, sensed, mem, st)
             pp, Rp = p_swing, R_base
         ank = p_t + st.ankle_h * R_t[:, 2]
+        dq_dz = out.dq_dz[i]
+        for r in range(6):
+            dq_dz[r] = 0.0
         if leg_kernel(plan.hips[i], Rp, pp, ank, R_t, st.L1, st.L2, st.L3, leg):
             for r in range(6):
                 q[6 * i + r] = leg[r]
-            if st.dq_dz_on:  # the held leg's rates for a pelvis raised by h
+            if st.yield_on:  # the leg for its pelvis target raised by h = 10 µm
                 for r in range(3):
                     pp_h[r] = pp[r]
                 pp_h[2] += 1e-5
                 if leg_kernel(plan.hips[i], Rp, pp_h, ank, R_t, st.L1, st.L2, st.L3, leg_h):
                     for r in range(6):
-                        out.dq_dz[6 * i + r] = (leg_h[r] - leg[r]) / 1e-5
+                        dq_dz[r] = (leg_h[r] - leg[r]) / 1e-5
     ankle = mem.ankle  # the ankle references' corrections [foot, pitch / roll], rad
     ankle_cop_loop(sensed.F, sensed.P, plan.F0[k], contact, xi_err, gains, k_dcm, st, ankle)
     q[4] += ankle[0, 0]
@@ -308,21 +312,36 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
             qd_mod[r] += beta * ((mod - mod_prev[r]) / dt - qd_mod[r])
         mod_prev[r] = mod
         qd[r] = nominal.dq0[r] + qd_mod[r]
-    if not st.swing_qdd:
-        return False
-    # the swing leg's q̈ of its modification
-    qdd_filter(mem.qd_mod, mem.qd_mod_prev, mem.qdd_mod, st.qdd_beta, dt, first)
+    ys = mem.yield_s
+    if st.yield_on:  # each leg's yield (``leg_damper``), after q̇_ref's rate of q_ref − q0
+        leg_yield(sensed.F, plan.F0_sum[k], ys, st, first)
+        for i in range(2):
+            for r in range(6):
+                g = out.dq_dz[i, r]
+                q[6 * i + r] += g * ys[1 + i]
+                qd[6 * i + r] += g * ys[3 + i]
     acted = False
-    qdd, swing_age = out.qdd, mem.swing_age
-    for i in range(2):
-        swing_age[i] = 0 if contact[i] else swing_age[i] + 1
-        if swing_age[i] > st.qdd_settle and not mem.late_on[i] and plan.swing_nom[k] == i:
-            if not acted:
-                acted = True
-                for r in range(18):
-                    qdd[r] = nominal.ddq0[r]
-            for r in range(6 * i, 6 * i + 6):
-                qdd[r] += mem.qdd_mod[r]
+    qdd = out.qdd
+    if st.swing_qdd:  # the swing leg's q̈ of its modification
+        qdd_filter(mem.qd_mod, mem.qd_mod_prev, mem.qdd_mod, st.qdd_beta, dt, first)
+        swing_age = mem.swing_age
+        for i in range(2):
+            swing_age[i] = 0 if contact[i] else swing_age[i] + 1
+            if swing_age[i] > st.qdd_settle and not mem.late_on[i] and plan.swing_nom[k] == i:
+                if not acted:
+                    acted = True
+                    for r in range(18):
+                        qdd[r] = nominal.ddq0[r]
+                for r in range(6 * i, 6 * i + 6):
+                    qdd[r] += mem.qdd_mod[r]
+    if st.yield_on:
+        if not acted:
+            acted = True
+            for r in range(18):
+                qdd[r] = nominal.ddq0[r]
+        for i in range(2):
+            for r in range(6):
+                qdd[6 * i + r] += out.dq_dz[i, r] * ys[5 + i]
     return acted
 
 

@@ -123,15 +123,13 @@ class QRefConfig:
     """Time over which the pelvis moves to a new δ (a smoothstep, from the start or from the
     touch-down that measured a new plane), s."""
     leg_damper: float = 0.0
-    """The held legs yield to the fast part of the summed sole force like a damper in series
-    with the pads, Δż = −(F − F̄) / leg_damper, N·s/m (0 = off): the body's vertical mode on
-    its pads damped at the force level."""
+    """Each leg yields to the normal force its sole carries beyond the plan's share of the
+    (low-passed) summed force, like a damper of this constant in series with its pad,
+    N·s/m (0 = off; :mod:`.compliance`)."""
     leg_damper_tau: float = 0.05
-    """Low-pass of the summed force F̄ the damper leaves alone, s."""
+    """Low-pass of the summed sole force whose plan's share each foot is to carry, s."""
     leg_damper_leak: float = 0.3
-    """Leak of the legs' yield Δz back to 0, s."""
-    leg_damper_qdd: bool = True
-    """Feed the yield's acceleration forward on the held legs."""
+    """Leak of each leg's yield back to the plan, s."""
     clock: PhaseClockConfig = field(default_factory=PhaseClockConfig)
     """Phases by contact (:mod:`bipedrl.gait.clock`): the plan's time τ waits for a late
     touch-down or lift-off and gains an early one, within bounds; q_ref and the nominal
@@ -140,14 +138,15 @@ class QRefConfig:
     def __post_init__(self) -> None:
         for key in ("com_height", "pad_k", "pad_thickness", "tau_ankle", "tau_ankle_swing",
                     "tau_foothold", "tau_sole", "tau_start", "qd_filter", "swing_qdd_filter",
-                    "p3_stiffness", "reach_ramp"):
+                    "p3_stiffness", "reach_ramp", "leg_damper_tau",
+                    "leg_damper_leak"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"QRefConfig.{key} must be > 0, got {getattr(self, key)}")
         if not self.liftoff_force < self.touchdown_force:
             raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
         if self.debounce < 1:
             raise ValueError("QRefConfig.debounce must be >= 1")
-        for key in ("reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau"):
+        for key in ("leg_damper", "reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau"):
             if not getattr(self, key) >= 0.0:
                 raise ValueError(f"QRefConfig.{key} must be >= 0, got {getattr(self, key)}")
         if not (self.reach_ratio == 0.0 or 0.5 <= self.reach_ratio <= 1.0):
@@ -191,7 +190,10 @@ SETTINGS = np.dtype([
     ("k_cop_y", np.float64),
     ("pelvis_err_on", np.bool_),  # swing_pelvis_tau > 0
     ("swing_qdd", np.bool_),
-    ("dq_dz_on", np.bool_),  # leg_damper > 0
+    ("yield_on", np.bool_),  # leg_damper > 0
+    ("leg_damper", np.float64),
+    ("b_yield", np.float64),  # dt / leg_damper_tau
+    ("yield_leak", np.float64),  # leg_damper_leak, s
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -217,7 +219,8 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["k_dcm_single"], r["k_dcm_double"] = c.k_dcm_single, c.k_dcm_double
     r["k_cop_x"], r["k_cop_y"] = c.k_cop
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
-    r["dq_dz_on"] = c.leg_damper > 0.0
+    r["yield_on"], r["leg_damper"] = c.leg_damper > 0.0, c.leg_damper
+    r["b_yield"], r["yield_leak"] = dt / c.leg_damper_tau, c.leg_damper_leak
     return r
 
 
