@@ -313,6 +313,7 @@ class NumpyFootholdQRef(FootholdQRef):
         self.hold_p = None  # type: ignore[assignment]
         self.pelvis_err = None  # type: ignore[assignment]
         self._mod_prev = None  # type: ignore[assignment]
+        self._dq_dz = np.zeros((2, 6))  # ∂q_leg/∂z of each leg's pelvis target (leg_damper)
 
     def _deflection(self, forces: np.ndarray) -> float:
         """Mean static deflection of a sole's four pads, m (:func:`.contacts.pad_sink` in
@@ -392,10 +393,40 @@ class NumpyFootholdQRef(FootholdQRef):
             self._reland(k)
         self.pelvis_drop = self._drop_at(state.t)
         r = self._step_numpy(state, ref, k, kk, first)
+        if c.leg_damper > 0.0:
+            self._leg_yield(state, k, first)
+            g = self._dq_dz
+            r.q0[:12] += (g * self.yield_s[1:3, None]).ravel()
+            r.dq0[:12] += (g * self.yield_s[3:5, None]).ravel()
         if c.swing_qdd:
             self._swing_feedforward(r, first, int(self._swing_nom[k]))
+        if c.leg_damper > 0.0:
+            qdd = np.array(r.ddq0, float)
+            qdd[:12] += (self._dq_dz * self.yield_s[5:7, None]).ravel()
+            r.ddq0 = qdd
         self._reach_update(state.t)
         return r
+
+    def _leg_yield(self, state: State, k: int, first: bool) -> None:
+        """``leg_damper`` (:mod:`bipedrl.control.qref.compliance`): each leg lengthens at
+        Δż_i = −(F_i − w_i F̄) / c − Δz_i / τ_leak, w_i the plan's share of foot i, F̄ the
+        low-passed summed sole force; Δz̈_i the low-passed difference of Δż_i."""
+        c, dt, ys = self.cfg, self.dt, self.yield_s
+        F = state.sole_forces
+        f = [((F[i, 0] + F[i, 1]) + F[i, 2]) + F[i, 3] for i in (0, 1)]
+        fs = f[0] + f[1]
+        if first:
+            ys[0] = fs
+        ys[0] += (dt / c.leg_damper_tau) * (fs - ys[0])
+        F0 = self._F0_sum[k]
+        den = max(F0[0] + F0[1], 1e-9)
+        beta = dt / (c.swing_qdd_filter + dt)
+        for i in (0, 1):
+            v = -(f[i] - (F0[i] / den) * ys[0]) / c.leg_damper - ys[1 + i] / c.leg_damper_leak
+            a = 0.0 if first else (v - ys[3 + i]) / dt
+            ys[5 + i] += beta * (a - ys[5 + i])
+            ys[3 + i] = v
+            ys[1 + i] += dt * v
 
     def _swing_feedforward(self, r: Reference, first: bool, swing_nom: int) -> None:
         """``swing_qdd``: the swing leg's q̈_ref gets d/dt of the low-passed d/dt (q_ref − q0):
@@ -482,9 +513,16 @@ class NumpyFootholdQRef(FootholdQRef):
                 p_t, R_t = self._swing_target(i, k, state)
                 p_pelvis, R_pelvis = p_swing, R_base
             ankle = p_t + self.ankle_h * R_t[:, 2]
+            self._dq_dz[i] = 0.0
             if leg_kernel(self.hips[i], R_pelvis, np.asarray(p_pelvis, float), ankle, R_t,
                           self._L[0], self._L[1], self._L[2], self._leg):
                 q[LEG_SLICES[i]] = self._leg
+                p_h = np.array(p_pelvis, float)
+                p_h[2] += 1e-5  # leg_damper: the leg for its pelvis target raised by 10 µm
+                leg_h = np.empty(6)
+                if c.leg_damper > 0.0 and leg_kernel(self.hips[i], R_pelvis, p_h, ankle, R_t,
+                                                     self._L[0], self._L[1], self._L[2], leg_h):
+                    self._dq_dz[i] = (leg_h - self._leg) / 1e-5
             # (unreachable: the leg stays on its nominal angles this step)
         self._cop_control(state, k, single)
         q[list(ANKLE_PITCH)] += self.ankle[:, 0]
