@@ -322,8 +322,8 @@ def test_packed_plan_and_outputs_are_the_plan_s_arrays(tmp_path) -> None:
         assert np.asarray(a).shape == c.shape and np.array_equal(a, c), name
     buf = np.arange(OUT_SIZE, dtype=float)
     out = out_views(buf)
-    assert np.array_equal(np.concatenate(out), buf)
-    assert [len(x) for x in out] == [18, 18, 18, 2, 2, 2]
+    assert np.array_equal(np.concatenate([np.ravel(x) for x in out]), buf)
+    assert [np.size(x) for x in out] == [18, 18, 18, 2, 2, 2, 12]
 
 
 def test_debounced_contact_changes_after_the_debounce_only() -> None:

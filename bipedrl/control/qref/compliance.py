@@ -3,10 +3,10 @@ beyond the plan's share, like a damper in series with its pad (``leg_damper``).
 
 The pads are stiff (≈ 5·10⁵ N/m a sole) and P1 tracks positions at ω_n = 20 rad/s: a foot
 landing at the plan's 0.05 m/s stopped against the body's whole mass (a ≈ 300 N strike), the
-weight it took in the first 10 ms of double support did not follow the plan's transfer, and the
-body's vertical mode on the pads (≈ 27 Hz in double support) rang for ≈ 150 ms after every touch-down:
-83 % of the double-support |ZMP − p_d|² of the flat walk was made in the first 50 ms after a
-touch-down. Here each leg i (held or swinging) lengthens at
+weight it took in the first 10 ms of double support did not follow the plan's transfer, and
+the body's vertical mode on the pads (≈ 27 Hz in double support) rang for ≈ 150 ms after every
+touch-down: 83 % of the double-support |ZMP − p_d|² of the flat walk was made in the first
+50 ms after a touch-down. Here each leg i (held or swinging) lengthens at
 
     Δż_i = −(F_i − w_i F̄) / c − Δz_i / τ_leak,
 

@@ -143,6 +143,9 @@ class FootholdQRef:
         self.xi_err = np.zeros(2)  # the measured DCM − ξ_0, m
         self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
         self.pelvis_err = np.zeros(3)  # low-passed pelvis position error, m
+        self.dq_dz = np.zeros((2, 6))
+        """(2, 6) ∂q_leg/∂z of each leg's pelvis target at this step (``leg_damper``; 0 off),
+        rad/m."""
         self.p_d = np.zeros(2)
         """(2,) the desired ZMP q_ref asks of the ground, p_d = 0_zmp + k_dcm (ξ − ξ_0), m
         (P2 regulates the ZMP to it)."""
@@ -230,6 +233,7 @@ class FootholdQRef:
         out = np.empty(OUT_SIZE)  # the step's outputs, new each step (views of it, in order):
         q, qd, qdd = out[0:18], out[18:36], out[36:54]  # q_ref, q̇_ref, q̈_ref
         self.xi_err, self.zmp0, self.p_d = out[54:56], out[56:58], out[58:60]
+        self.dq_dz = out[60:72].reshape(2, 6)  # ∂q_leg/∂z of each leg's pelvis target
         self.pelvis_drop = self._drop_at(state.t)
         start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
                  self.pelvis_drop)

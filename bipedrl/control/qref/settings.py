@@ -146,7 +146,8 @@ class QRefConfig:
             raise ValueError("QRefConfig.liftoff_force must be < touchdown_force")
         if self.debounce < 1:
             raise ValueError("QRefConfig.debounce must be >= 1")
-        for key in ("leg_damper", "reland_load", "liftoff_swing", "swing_qdd_settle", "swing_pelvis_tau"):
+        for key in ("leg_damper", "reland_load", "liftoff_swing", "swing_qdd_settle",
+                    "swing_pelvis_tau"):
             if not getattr(self, key) >= 0.0:
                 raise ValueError(f"QRefConfig.{key} must be >= 0, got {getattr(self, key)}")
         if not (self.reach_ratio == 0.0 or 0.5 <= self.reach_ratio <= 1.0):
