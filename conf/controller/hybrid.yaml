@@ -11,3 +11,8 @@ stabilizer:
   # unchanged to the bit; a narrow optimum: 0.98 stood 103 (the (-5°, 3°) seeds 0, 1 fell),
   # 0.985 104 ((5°, -3°) seed 2 fell at 8.81 s), 0.99 let (3°, 3°) seed 0 fall at 12.27 s
   reach_ratio: 0.9825
+  # each leg yields to its sole's force beyond the plan's share (bipedrl/control/qref/compliance.py):
+  # flat_walk 12.6 / 7.7 -> 5.6 / 2.3 mm, slope_walk 16.2 / 11.2 -> 8.1 / 3.6 mm, the landing
+  # strike 291 -> 119 N (flat); c = 2000: 5.2 / 2.3 and 8.4 / 3.7 mm with a bouncing closing step,
+  # 3000: 6.2 / 2.5 and 8.4 / 3.8, 4000: 9.3 / 4.0 and 12.2 / 4.7 mm
+  leg_damper: 2500.0

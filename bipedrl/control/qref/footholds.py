@@ -16,6 +16,10 @@ measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
   (``swing_pelvis_tau``);
 * **the ankle CoP loop with DCM feedback** (:mod:`.cop`): p_d = 0_zmp + k_dcm (ξ − ξ_0) is
   the desired ZMP q_ref asks of the ground (:attr:`FootholdQRef.p_d`);
+* **each leg's yield** (:mod:`.compliance`, ``leg_damper``): a leg lengthens at
+  −(F_i − w_i F̄) / c, its sole's force beyond the plan's share of the summed force, put on
+  q_ref, q̇_ref and q̈_ref through ∂q_leg/∂z of its pelvis target — the landing softened, the
+  double support's weight transfer followed at the force level, the pads' vertical mode damped;
 * the pelvis upright in the world with its planned yaw; a start pose other than the nominal
   one (the robot standing perpendicular to a slope) is blended into it with ``tau_start``;
   with ``reach_ratio`` it is lowered by the constant δ that keeps the plan's legs within
@@ -25,7 +29,8 @@ P1 tracks q_ref (eq. 3 with q_ref in place of q0); q̇_ref = q̇0 + d/dt (q_ref 
 low-passed with ``qd_filter``, q̈_ref = q̈0 plus, on the swing leg from shortly after its
 lift-off (``swing_qdd``), d/dt of that low-passed rate (the derivatives of q_ref itself, once
 and twice, were measured worse: the flat walk fell at 5.4 s; the second derivative on every
-leg jumps where a foot is latched).
+leg jumps where a foot is latched); the legs' yield adds its own rate and acceleration to
+both legs (:mod:`.compliance`).
 
 **P2 and P3 act through q_ref** (in the ``hybrid`` mix): P2's ankle torques become rates of the
 ankle references in single support (:meth:`FootholdQRef.absorb_p2`, where they replace the own
