@@ -87,13 +87,16 @@ PARTS = (
     Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
                            "hydra/launcher=joblib"), True),
     Part("model", ("experiment=robust_model", "controller=hybrid", "contact.sensor_noise=5",
-                   "controller.observer_tau=0,0.05", f"robot.model_error={MODEL_ERRORS}",
+                   "controller.observer_tau=0,0.05", "controller.stabilizer.leg_damper=0,2500",
+                   f"robot.model_error={MODEL_ERRORS}",
                    "seed=0,1,2", "recording.mcap=false", "hydra/launcher=joblib"), True),
     Part("payloads", ("experiment=robust_payload", "controller=hybrid",
-                      "controller.observer_tau=0,0.05", "recording.mcap=false",
+                      "controller.observer_tau=0,0.05", "controller.stabilizer.leg_damper=0,2500",
+                      "recording.mcap=false",
                       "hydra/launcher=joblib"), True),
     Part("pushes", ("experiment=robust_push_signs", "controller=hybrid",
-                    "controller.observer_tau=0,0.05", "recording.mcap=false",
+                    "controller.observer_tau=0,0.05", "controller.stabilizer.leg_damper=0,2500",
+                    "recording.mcap=false",
                     "hydra/launcher=joblib"), True),
     Part("curves", ("experiment=train_residual", "algo=ppo,garic", "seed=0,1,2",
                     f"train.total_steps={CURVE_STEPS}", f"train.eval_every={CURVE_EVAL[0]}",
@@ -290,7 +293,8 @@ def curves_table(sweep: Path) -> str:
 def _cell(job: Path, summary: pd.Series) -> tuple[str, str]:
     """(the cell, the mix) of a job of the ``model`` / ``payloads`` / ``pushes`` parts, read
     from its overrides: a link group's model error, a payload or a push; the mix is the
-    controller (of its ``summary``) with the observer named when it is on."""
+    controller (of its ``summary``) with the observer and the legs' yield named when an override
+    turns them on."""
     from bipedrl.report import saved
 
     cell, mix = "", str(summary["controller"])
@@ -310,6 +314,8 @@ def _cell(job: Path, summary: pd.Series) -> tuple[str, str]:
                 cell = f"{'+' if v > 0 else '−'}{axis} {abs(v):g} N·s at {float(ph.group(1)):g}"
         elif key == "controller.observer_tau" and float(val) > 0:
             mix += f" + observer ({float(val):g} s)"
+        elif key == "controller.stabilizer.leg_damper" and float(val) > 0:
+            mix += " + legs' yield"
     return cell, mix
 
 

@@ -148,3 +148,27 @@ def test_robustness_cells_count_stands_and_forces_in_body_weights(tmp_path: Path
     assert rows[2] == "| legs model ×0.8 | 1/1; ΣF 1.00, strike 0.50 m·g | 0/0 |"
     assert rows[3] == "| −x 20 N·s at 0.25 | 1/1; ΣF 2.00, strike 1.00 m·g | 0/1 (fell 7.50 s) |"
     assert rows[-1] == "| **stand** | **2/2** | **0/1** |"
+
+
+def test_a_cells_mix_names_the_pieces_its_overrides_turn_on(tmp_path: Path) -> None:
+    """The robustness tables' columns: the controller, with the observer and the legs' yield
+    named where the job's overrides turn them on (off by an override: not named)."""
+    import yaml
+
+    from bipedrl.paper import _cell
+
+    cell = "robot.model_error={trunk:{mass:1.2}}"
+    seen = {}
+    for tau in ("0", "0.05"):
+        for c in ("0", "2500"):
+            d = tmp_path / f"{tau}_{c}" / ".hydra"
+            d.mkdir(parents=True)
+            (d / "overrides.yaml").write_text(yaml.safe_dump(
+                ["controller=hybrid", cell, f"controller.observer_tau={tau}",
+                 f"controller.stabilizer.leg_damper={c}"]))
+            seen[(tau, c)] = _cell(d.parent, pd.Series({"controller": "hybrid"}))
+    assert seen[("0", "0")] == ("trunk model ×1.2", "hybrid")
+    assert seen[("0", "2500")] == ("trunk model ×1.2", "hybrid + legs' yield")
+    assert seen[("0.05", "0")] == ("trunk model ×1.2", "hybrid + observer (0.05 s)")
+    assert seen[("0.05", "2500")] == ("trunk model ×1.2",
+                                      "hybrid + observer (0.05 s) + legs' yield")

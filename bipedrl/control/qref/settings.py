@@ -125,7 +125,13 @@ class QRefConfig:
     leg_damper: float = 0.0
     """Each leg yields to the normal force its sole carries beyond the plan's share of the
     (low-passed) summed force, like a damper of this constant in series with its pad,
-    N·s/m (0 = off; :mod:`.compliance`)."""
+    N·s/m (0 = off; :mod:`.compliance`). Measured under ``hybrid`` (seed 0), ZMP error RMS
+    x / y of ``flat_walk`` and ``slope_walk``: off 12.6 / 7.7 and 16.2 / 11.2 mm; 2500
+    (on in ``hybrid``) 5.6 / 2.3 and 8.1 / 3.6 mm, 11 touch-downs a walk as off; 2000 5.2 / 2.3
+    and 8.4 / 3.7 mm with 19 touch-downs on flat ground (the closing step's foot, which the
+    plan leaves unloaded, lands, unloads and lands again); 3000 6.2 / 2.5 and 8.4 / 3.8;
+    4000 9.3 / 4.0 and 12.2 / 4.7; 1000 and 1500 9.0 / 4.4 and 13.6 / 9.0 mm (flat, 27 and
+    19 touch-downs); 8000 9.9 / 3.8 mm (flat)."""
     leg_damper_tau: float = 0.05
     """Low-pass of the summed sole force whose plan's share each foot is to carry, s."""
     leg_damper_leak: float = 0.3
