@@ -24,7 +24,9 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
 * ``slopes_mujoco`` — ``robust_slopes`` under ``hybrid`` on MuJoCo, matched job by job with
   ``slopes``;
 * ``model``, ``payloads``, ``pushes`` — the flat walk under ``hybrid`` with P1's model-error
-  observer off (as shipped) and on (``controller.observer_tau=0.05``, ``hybrid_observer``):
+  observer (``controller.observer_tau`` 0 / 0.05) and the legs' yield
+  (``controller.stabilizer.leg_damper`` 0 / 2500) each off and on (both on: ``hybrid`` as
+  shipped; both off: ``hybrid`` before the yield):
   each link group's model 20 % light and heavy and 10 / 15 kg on the trunk, with 5 N of sensor
   noise, seeds 0–2 (``robust_model``, ``robust_payload``), and 20 N·s sagittal / 10 N·s lateral
   pushes of both signs in the 4th single support (``robust_push_signs``): stands, fall times,
@@ -481,9 +483,12 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                    "lateral, each sign, seed 0 (`robust_push_signs`)")) if k in runs]
     if robust:
         lines += ["## Model error, payloads and pushes", "",
-                  "The 10-step flat walk under `hybrid` as shipped (P1's model-error observer "
-                  "off) and with the observer on (`controller.observer_tau=0.05`, the mix "
-                  "`hybrid_observer`). Each cell: walks standing of those run, the fall times, "
+                  "The 10-step flat walk under `hybrid` with its two newest pieces each switched "
+                  "off and on: P1's model-error observer (`controller.observer_tau` 0 / 0.05 s) "
+                  "and the legs' yield (`controller.stabilizer.leg_damper` 0 / 2500 N·s/m, "
+                  "`bipedrl/control/qref/compliance.py`). `hybrid + observer (0.05 s) + legs' "
+                  "yield` is `hybrid` as shipped; plain `hybrid` here has both off, as it was "
+                  "before the yield. Each cell: walks standing of those run, the fall times, "
                   "and for the walks that stand the largest summed sole force (ΣF) and landing "
                   "strike over the walk in body weights.", ""]
         for k, text in robust:

@@ -398,8 +398,8 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     # phases by contact (the gait clock), through the landing of the 2 cm pit
     ("experiment=flat_halfstep", "terrain.height_step.height=-0.02", "duration=1.0",
      "gait.halfstep_ds_tail=0.15", "controller.stabilizer.clock.on=true"),
-    # each leg's force compliance (leg_damper), through the landing
-    ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.leg_damper=2500"),
+    # without the legs' yield (on in hybrid: every case above has it)
+    ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.leg_damper=0"),
 ])
 def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -> None:
     """The footholds q_ref runs each step, the first included, in one compiled pass

@@ -16,7 +16,7 @@ What each term does, by mix (conf/controller/):
 * ``tracking``: τ = P1(q0);
 * ``tracking_pi``, ``tracking_rl``: τ = P1(q0) + P2 — P2's torques added to P1's;
 * ``tracking_impact``: τ = P1(q0) + K·P3 — P3's torques added to P1's;
-* ``hybrid``, ``hybrid_observer``, ``hybrid_weight``: τ = P1(q_ref) — P2 and P3 act *through
+* ``hybrid``, ``hybrid_weight``: τ = P1(q_ref) — P2 and P3 act *through
   q_ref*: P2's torques are absorbed into the ankle references
   (:meth:`~bipedrl.control.base.QRef.absorb_p2`), P3's wrench into the landing foot's target
   (:meth:`~bipedrl.control.base.QRef.absorb_p3`), both in the next step's q_ref; P2 is gated

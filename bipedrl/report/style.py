@@ -15,7 +15,7 @@ DPI = 120
 CONTROLLER_COLOURS = {
     "tracking": "tab:blue", "tracking_pi": "tab:orange", "tracking_rl": "tab:green",
     "hybrid": "tab:red", "tracking_impact": "tab:purple", "stand_pd": "tab:brown",
-    "hybrid_observer": "tab:pink", "hybrid_weight": "tab:cyan", "none": "black",
+    "hybrid_weight": "tab:cyan", "none": "black",
     "hybrid_residual": "tab:olive",
 }
 """Colour of each controller mix (conf/controller), fixed so that a controller has one colour

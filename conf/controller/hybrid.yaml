@@ -5,6 +5,13 @@ defaults:
 name: hybrid
 impact: true
 qref: true
+# P1's model-error observer (bipedrl/control/tracking.py; beyond the paper, whose eq. 3 has
+# none): with the legs' yield below, the 10-step flat walk with 5 N of sensor noise stands every
+# link group 20 % light and heavy (18 of 18 walks, seeds 0-2; 18 without the observer) and the
+# 10 / 15 kg payloads (6 of 6; 5 without), 12 of the 16 pushes of robust_push_signs (12), and
+# robust_slopes 105 of 105 (105); without the yield it kept the model errors (17 of 18) but
+# lost the pushes (2 of 16 against 5)
+observer_tau: 0.05
 stabilizer:
   # the pelvis lowered for the ground the latched feet measure (bipedrl/control/qref/reach.py):
   # robust_slopes 86 -> 105 of 105, slope_walk 29.4 / 19.8 -> 25.1 / 16.8 mm, flat ground

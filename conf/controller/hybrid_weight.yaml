@@ -1,4 +1,5 @@
-# The full hybrid controller (hybrid.yaml) with P1's model-error observer on the weight only:
+# The full hybrid controller (hybrid.yaml) with P1's model-error observer on the weight only
+# (hybrid has it on every row):
 # the residual of the model's equation of motion on the base's vertical row, low-passed with
 # observer_tau, added to ĥ in eq. 3 (bipedrl/control/tracking.py, observer_rows). A mass error
 # shows first as a weight the model misses (the trunk 20 % heavy: −86 N there), a push on the
