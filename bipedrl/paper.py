@@ -24,7 +24,9 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
 * ``slopes_mujoco`` — ``robust_slopes`` under ``hybrid`` on MuJoCo, matched job by job with
   ``slopes``;
 * ``model``, ``payloads``, ``pushes`` — the flat walk under ``hybrid`` with P1's model-error
-  observer off (as shipped) and on (``controller.observer_tau=0.05``, ``hybrid_observer``):
+  observer (``controller.observer_tau`` 0 / 0.05) and the legs' yield
+  (``controller.stabilizer.leg_damper`` 0 / 2500) each off and on (both on: ``hybrid`` as
+  shipped; both off: ``hybrid`` before the yield):
   each link group's model 20 % light and heavy and 10 / 15 kg on the trunk, with 5 N of sensor
   noise, seeds 0–2 (``robust_model``, ``robust_payload``), and 20 N·s sagittal / 10 N·s lateral
   pushes of both signs in the 4th single support (``robust_push_signs``): stands, fall times,
@@ -87,13 +89,16 @@ PARTS = (
     Part("slopes_mujoco", ("experiment=robust_slopes", "controller=hybrid", "sim=mujoco",
                            "hydra/launcher=joblib"), True),
     Part("model", ("experiment=robust_model", "controller=hybrid", "contact.sensor_noise=5",
-                   "controller.observer_tau=0,0.05", f"robot.model_error={MODEL_ERRORS}",
+                   "controller.observer_tau=0,0.05", "controller.stabilizer.leg_damper=0,2500",
+                   f"robot.model_error={MODEL_ERRORS}",
                    "seed=0,1,2", "recording.mcap=false", "hydra/launcher=joblib"), True),
     Part("payloads", ("experiment=robust_payload", "controller=hybrid",
-                      "controller.observer_tau=0,0.05", "recording.mcap=false",
+                      "controller.observer_tau=0,0.05", "controller.stabilizer.leg_damper=0,2500",
+                      "recording.mcap=false",
                       "hydra/launcher=joblib"), True),
     Part("pushes", ("experiment=robust_push_signs", "controller=hybrid",
-                    "controller.observer_tau=0,0.05", "recording.mcap=false",
+                    "controller.observer_tau=0,0.05", "controller.stabilizer.leg_damper=0,2500",
+                    "recording.mcap=false",
                     "hydra/launcher=joblib"), True),
     Part("curves", ("experiment=train_residual", "algo=ppo,garic", "seed=0,1,2",
                     f"train.total_steps={CURVE_STEPS}", f"train.eval_every={CURVE_EVAL[0]}",
@@ -290,7 +295,8 @@ def curves_table(sweep: Path) -> str:
 def _cell(job: Path, summary: pd.Series) -> tuple[str, str]:
     """(the cell, the mix) of a job of the ``model`` / ``payloads`` / ``pushes`` parts, read
     from its overrides: a link group's model error, a payload or a push; the mix is the
-    controller (of its ``summary``) with the observer named when it is on."""
+    controller (of its ``summary``) with the observer and the legs' yield named when an override
+    turns them on."""
     from bipedrl.report import saved
 
     cell, mix = "", str(summary["controller"])
@@ -310,6 +316,8 @@ def _cell(job: Path, summary: pd.Series) -> tuple[str, str]:
                 cell = f"{'+' if v > 0 else '−'}{axis} {abs(v):g} N·s at {float(ph.group(1)):g}"
         elif key == "controller.observer_tau" and float(val) > 0:
             mix += f" + observer ({float(val):g} s)"
+        elif key == "controller.stabilizer.leg_damper" and float(val) > 0:
+            mix += " + legs' yield"
     return cell, mix
 
 
@@ -475,9 +483,12 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                    "lateral, each sign, seed 0 (`robust_push_signs`)")) if k in runs]
     if robust:
         lines += ["## Model error, payloads and pushes", "",
-                  "The 10-step flat walk under `hybrid` as shipped (P1's model-error observer "
-                  "off) and with the observer on (`controller.observer_tau=0.05`, the mix "
-                  "`hybrid_observer`). Each cell: walks standing of those run, the fall times, "
+                  "The 10-step flat walk under `hybrid` with its two newest pieces each switched "
+                  "off and on: P1's model-error observer (`controller.observer_tau` 0 / 0.05 s) "
+                  "and the legs' yield (`controller.stabilizer.leg_damper` 0 / 2500 N·s/m, "
+                  "`bipedrl/control/qref/compliance.py`). `hybrid + observer (0.05 s) + legs' "
+                  "yield` is `hybrid` as shipped; plain `hybrid` here has both off, as it was "
+                  "before the yield. Each cell: walks standing of those run, the fall times, "
                   "and for the walks that stand the largest summed sole force (ΣF) and landing "
                   "strike over the walk in body weights.", ""]
         for k, text in robust:

@@ -322,8 +322,8 @@ def test_packed_plan_and_outputs_are_the_plan_s_arrays(tmp_path) -> None:
         assert np.asarray(a).shape == c.shape and np.array_equal(a, c), name
     buf = np.arange(OUT_SIZE, dtype=float)
     out = out_views(buf)
-    assert np.array_equal(np.concatenate(out), buf)
-    assert [len(x) for x in out] == [18, 18, 18, 2, 2, 2]
+    assert np.array_equal(np.concatenate([np.ravel(x) for x in out]), buf)
+    assert [np.size(x) for x in out] == [18, 18, 18, 2, 2, 2, 12]
 
 
 def test_debounced_contact_changes_after_the_debounce_only() -> None:
@@ -398,6 +398,8 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
     # phases by contact (the gait clock), through the landing of the 2 cm pit
     ("experiment=flat_halfstep", "terrain.height_step.height=-0.02", "duration=1.0",
      "gait.halfstep_ds_tail=0.15", "controller.stabilizer.clock.on=true"),
+    # without the legs' yield (on in hybrid: every case above has it)
+    ("experiment=flat_halfstep", "duration=1.0", "controller.stabilizer.leg_damper=0"),
 ])
 def test_compiled_footholds_step_is_the_numpy_step_bit_for_bit(tmp_path, over) -> None:
     """The footholds q_ref runs each step, the first included, in one compiled pass

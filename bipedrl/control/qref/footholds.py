@@ -16,6 +16,10 @@ measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
   (``swing_pelvis_tau``);
 * **the ankle CoP loop with DCM feedback** (:mod:`.cop`): p_d = 0_zmp + k_dcm (ξ − ξ_0) is
   the desired ZMP q_ref asks of the ground (:attr:`FootholdQRef.p_d`);
+* **each leg's yield** (:mod:`.compliance`, ``leg_damper``): a leg lengthens at
+  −(F_i − w_i F̄) / c, its sole's force beyond the plan's share of the summed force, put on
+  q_ref, q̇_ref and q̈_ref through ∂q_leg/∂z of its pelvis target — the landing softened, the
+  double support's weight transfer followed at the force level, the pads' vertical mode damped;
 * the pelvis upright in the world with its planned yaw; a start pose other than the nominal
   one (the robot standing perpendicular to a slope) is blended into it with ``tau_start``;
   with ``reach_ratio`` it is lowered by the constant δ that keeps the plan's legs within
@@ -25,7 +29,8 @@ P1 tracks q_ref (eq. 3 with q_ref in place of q0); q̇_ref = q̇0 + d/dt (q_ref 
 low-passed with ``qd_filter``, q̈_ref = q̈0 plus, on the swing leg from shortly after its
 lift-off (``swing_qdd``), d/dt of that low-passed rate (the derivatives of q_ref itself, once
 and twice, were measured worse: the flat walk fell at 5.4 s; the second derivative on every
-leg jumps where a foot is latched).
+leg jumps where a foot is latched); the legs' yield adds its own rate and acceleration to
+both legs (:mod:`.compliance`).
 
 **P2 and P3 act through q_ref** (in the ``hybrid`` mix): P2's ankle torques become rates of the
 ankle references in single support (:meth:`FootholdQRef.absorb_p2`, where they replace the own
@@ -50,6 +55,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedrl.balance.support import DebouncedContact
+from bipedrl.control.qref.compliance import YIELD_SIZE
 from bipedrl.control.qref.contacts import pad_sink, sense_contacts
 from bipedrl.control.qref.kernel import (
     OUT_SIZE,
@@ -142,6 +148,9 @@ class FootholdQRef:
         self.xi_err = np.zeros(2)  # the measured DCM − ξ_0, m
         self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
         self.pelvis_err = np.zeros(3)  # low-passed pelvis position error, m
+        self.dq_dz = np.zeros((2, 6))
+        """(2, 6) ∂q_leg/∂z of each leg's pelvis target at this step (``leg_damper``; 0 off),
+        rad/m."""
         self.p_d = np.zeros(2)
         """(2,) the desired ZMP q_ref asks of the ground, p_d = 0_zmp + k_dcm (ξ − ξ_0), m
         (P2 regulates the ZMP to it)."""
@@ -152,6 +161,9 @@ class FootholdQRef:
         self._qd_mod_prev = np.zeros(18)
         self._qdd_mod = np.zeros(18)
         self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
+        self.yield_s = np.zeros(YIELD_SIZE)
+        """The legs' yield (``leg_damper``, :mod:`.compliance`): F̄ N, then Δz m, Δż m/s and
+        Δz̈ m/s² of [left, right]."""
         self.pelvis_drop = 0.0
         """The pelvis lowered for the measured ground at this step (``reach_ratio``), m."""
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
@@ -226,6 +238,7 @@ class FootholdQRef:
         out = np.empty(OUT_SIZE)  # the step's outputs, new each step (views of it, in order):
         q, qd, qdd = out[0:18], out[18:36], out[36:54]  # q_ref, q̇_ref, q̈_ref
         self.xi_err, self.zmp0, self.p_d = out[54:56], out[56:58], out[58:60]
+        self.dq_dz = out[60:72].reshape(2, 6)  # ∂q_leg/∂z of each leg's pelvis target
         self.pelvis_drop = self._drop_at(state.t)
         start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
                  self.pelvis_drop)
@@ -299,7 +312,7 @@ class FootholdQRef:
                 self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                 self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                 self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                self._swing_age)
+                self._swing_age, self.yield_s)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced
