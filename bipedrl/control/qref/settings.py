@@ -133,9 +133,16 @@ class QRefConfig:
     4000 9.3 / 4.0 and 12.2 / 4.7; 1000 and 1500 9.0 / 4.4 and 13.6 / 9.0 mm (flat, 27 and
     19 touch-downs); 8000 9.9 / 3.8 mm (flat)."""
     leg_damper_tau: float = 0.05
-    """Low-pass of the summed sole force whose plan's share each foot is to carry, s."""
+    """Low-pass of the summed sole force whose plan's share each foot is to carry, s.
+    Measured (``hybrid``, seed 0; ZMP error RMS of ``flat_walk`` and ``slope_walk``, and
+    their double-support |ZMP − p_d| RMS): 0.05 5.6 / 2.3 and 8.2 / 3.6 mm, 17.0 and 22.9 mm;
+    0.02 8.3 / 3.2 and 9.0 / 4.0 mm, 20.7 and 24.2; 0.15 8.6 / 3.9 and 10.7 / 4.7 mm, 20.7
+    and 24.4 (15 touch-downs on flat ground, 11 at 0.05)."""
     leg_damper_leak: float = 0.3
-    """Leak of each leg's yield back to the plan, s."""
+    """Leak of each leg's yield back to the plan, s. Measured as ``leg_damper_tau``: 0.3
+    (above); 0.1 9.0 / 3.9 and 8.5 / 3.9 mm, 20.6 and 24.9; 1.0 5.9 / 2.5 and 10.9 / 5.1 mm,
+    18.2 and 26.5 (13 touch-downs on flat ground). The yield's q̈ is low-passed with
+    ``swing_qdd_filter`` (2 ms; 1 ms: 6.5 / 2.4 and 7.2 / 3.3 mm, 18.1 and 20.6)."""
     clock: PhaseClockConfig = field(default_factory=PhaseClockConfig)
     """Phases by contact (:mod:`bipedrl.gait.clock`): the plan's time τ waits for a late
     touch-down or lift-off and gains an early one, within bounds; q_ref and the nominal
