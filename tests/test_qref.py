@@ -373,7 +373,7 @@ def test_swing_leg_follows_the_pelvis_where_it_is(tmp_path) -> None:
         qr.cfg = dataclasses.replace(qr.cfg, **opts)
         for _ in range(400):  # 8 time constants of 0.05 s
             r = qr.reference(s, ref)
-        return np.asarray(r.q0)[LEGS[1]]
+        return r.q0[LEGS[1]].copy()  # (q_ref's arrays are written again by the next step)
 
     measured = swing_leg(swing_pelvis_tau=cfg.dt)  # dt / τ = 1: the error itself
     qr.pelvis_err[:] = 0.0

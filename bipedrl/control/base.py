@@ -68,7 +68,8 @@ class QRef(Protocol):
 
     def reference(self, state: State, ref: Reference) -> Reference:
         """q_ref, q̇_ref, q̈_ref of this step in place of ``ref``'s q0, q̇0, q̈0; its arrays (and
-        :attr:`p_d`) are new each step, so a residual may offset them in place."""
+        :attr:`p_d`) are q_ref's own, written whole by each step, so a residual may offset
+        them in place."""
 
     def absorb_p2(self, tau_p2: np.ndarray) -> None:
         """P2's torques (18,) N·m into the ankle references."""

@@ -80,7 +80,8 @@ class GatedCompensator:
             return np.zeros(18)
         # the ZMP to p_d (``zmp_to_p2``), else to the reference's 0_zmp
         self.tau = self.P2.torques(state, ref, qref.p_d if qref.cfg.zmp_to_p2 else None)
-        return self.k * self.tau
+        # at full weight the torque itself (1.0 · τ is τ to the bit; the caller only reads it)
+        return self.tau if self.k == 1.0 else self.k * self.tau
 
 
 __all__ = ["GatedCompensator"]

@@ -232,8 +232,9 @@ class Residual:
 
     def apply(self, state: State, ref: Reference, qref: QRef) -> Reference:
         """``ref`` (q_ref's Reference of this step) with the offsets added in place to its
-        q0, dq0 and to ``qref.p_d`` (arrays q_ref made fresh this step); at the last step of a
-        period the observation is taken (and the policy, if any, sets the action)."""
+        q0, dq0 and to ``qref.p_d`` (q_ref's arrays, written whole by each of its steps); at
+        the last step of a period the observation is taken (and the policy, if any, sets the
+        action)."""
         if self.active:  # q_ref's arrays of this step, offset in place (QRef.reference)
             _offsets_kernel(self.o, self.u, self.beta, self.dt, ref.q0, ref.dq0, qref.p_d)
         k = self.k

@@ -60,7 +60,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedrl.jit import kernel
-from bipedrl.model.dynamics import N_BASE, RobotModel
+from bipedrl.model.dynamics import N_BASE, RobotModel, model_views
 from bipedrl.model.linalg import cholesky_solve
 from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
@@ -86,8 +86,10 @@ class ComputedTorque:
                  swing: tuple[float, float] | None = None, swing_force: float = 20.0,
                  observer_rows: str = "all"):
         self.model = model
-        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (18,)).copy()
-        self.kv = np.broadcast_to(np.asarray(kv, dtype=float), (18,)).copy()
+        self._gains = np.empty((2, 18))  # Kp, Kv: the kernel's one array for them
+        self.kp, self.kv = self._gains  # (views)
+        self.kp[:] = np.broadcast_to(np.asarray(kp, dtype=float), (18,))
+        self.kv[:] = np.broadcast_to(np.asarray(kv, dtype=float), (18,))
         if np.any(self.kp <= 0.0) or np.any(self.kv <= 0.0):
             raise ValueError("Kp and Kv must be positive (f(s) = s² + kv s + kp stable)")
         self.update_model = update_model
@@ -111,14 +113,16 @@ class ComputedTorque:
             self._rows[:] = False
             self._rows[BASE_VERTICAL] = True
         self._h = np.zeros(n)  # ĥ + d̂ of this step
-        self._Jtf = np.zeros(n)  # Ĵᵀ F of this step
+        self._work = np.zeros(48)  # what the kernel writes besides P1 (views: p1_views)
+        work = p1_views(self._work)
+        self._Jtf = work.Jtf  # (24,) Ĵᵀ F of this step
         self._M_prev = np.zeros((n, n))
         self._rhs_prev = np.zeros(n)  # Ĵᵀ F − ĥ of the previous step
         self._v_prev = np.zeros(n)
         self._tau_applied = np.zeros(18)
         self._has_prev = False
-        self.qdd_cmd = np.zeros(18)  # (18,) last commanded joint acceleration, rad/s²
-        self.a_base = np.zeros(N_BASE)  # (6,) last predicted base acceleration (local)
+        self.qdd_cmd = work.qdd  # (18,) last commanded joint acceleration, rad/s²
+        self.a_base = work.a_b  # (6,) last predicted base acceleration (local)
         # views into the model's preallocated M (24, 24) and h (24,), updated in place
         b, M, h = N_BASE, model.M, model.h
         self._M_bb, self._M_bj, self._M_jb, self._M_jj = M[:b, :b], M[:b, b:], M[b:, :b], M[b:, b:]
@@ -141,9 +145,8 @@ class ComputedTorque:
         if self.swing is not None:
             self._swing_gains(state)
         tau = np.empty(18)  # new each step (the hybrid sum keeps it as P1's part)
-        _p1_kernel(m.M, h, m.J_feet_local, m.foot_rot, m._W, state.corner_forces, state.q,
-                   state.dq, ref.q0, ref.dq0, ref.ddq0, self.kp, self.kv,
-                   (self._Jtf, tau, self.qdd_cmd, self.a_base))  # P1Out's fields
+        _p1_kernel(m.arrays, h, state.corner_forces, state.q, state.dq, ref.q0, ref.dq0,
+                   ref.ddq0, self._gains, self._work, tau)
         if self.observer_tau > 0.0:  # this step's model, for the residual of the next
             np.copyto(self._M_prev, m.M)
             np.subtract(self._Jtf, m.h, out=self._rhs_prev)
@@ -176,28 +179,37 @@ class ComputedTorque:
         self._has_prev = False
 
 
-class P1Out(NamedTuple):
-    """What :func:`_p1_kernel` writes."""
+class P1Work(NamedTuple):
+    """What :func:`_p1_kernel` writes besides P1: views of one (48,) array (:func:`p1_views`)."""
 
     Jtf: np.ndarray  # (24,) Ĵᵀ F, N / N·m
-    tau: np.ndarray  # (18,) P1, N·m
     qdd: np.ndarray  # (18,) q̈_cmd, rad/s²
     a_b: np.ndarray  # (6,) the base's acceleration (local)
 
 
 @kernel
-def _p1_kernel(M, h, JL, Rf, W, cf, q, dq, q0, dq0, ddq0, kp, kv,
-               out):  # pragma: no cover - compiled
-    """P1 (18,), q̈_cmd (18,), a_b (6,) of eq. 3 (the numpy form:
-    ``tests/reference_kernels.p1_torques``) into ``out`` (the fields of a :class:`P1Out`, in
-    order; the law passes a plain tuple, which Numba's dispatcher types faster), with Ĵᵀ F.
+def p1_views(work):  # pragma: no cover - compiled
+    """:class:`P1Work` as views of ``work`` (48,)."""
+    return P1Work(work[0:24], work[24:42], work[42:48])
+
+
+@kernel
+def _p1_kernel(arrays, h, cf, q, dq, q0, dq0, ddq0, gains, work,
+               tau):  # pragma: no cover - compiled
+    """P1 (18,) into ``tau``, q̈_cmd (18,), a_b (6,) of eq. 3 (the numpy form:
+    ``tests/reference_kernels.p1_torques``) and Ĵᵀ F into ``work`` (:func:`p1_views`).
     (Written into, not returned: each returned array costs ≈ 0.4 µs to box.)
 
-    M (24, 24), h (24,) model; JL (2, 6, 24) foot Jacobians (LOCAL), Rf (2, 3, 3) foot
-    rotations, W (6, 12) corner forces -> foot wrench; cf (2, 4, 3) measured corner forces,
-    world. M_bb a_b = rhs is solved by Cholesky (M_bb is symmetric positive definite).
+    ``arrays`` the model's (:func:`~bipedrl.model.dynamics.model_views`: M (24, 24), JL
+    (2, 6, 24) foot Jacobians (LOCAL), Rf (2, 3, 3) foot rotations, W (6, 12) corner forces ->
+    foot wrench), h (24,) ĥ (with the observer's d̂); cf (2, 4, 3) measured corner forces,
+    world; ``gains`` (2, 18) Kp, Kv. M_bb a_b = rhs is solved by Cholesky (M_bb is symmetric
+    positive definite). (Three arrays for the model's, one for the gains and one for what is
+    written: ≈ 0.1 µs a step for each array argument less.)
     """
-    Jtf, tau, qdd, a_b = out
+    M, _, _, Rf, JL, W = model_views(arrays)
+    Jtf, qdd, a_b = p1_views(work)
+    kp, kv = gains[0], gains[1]
     nj = q.shape[0]
     nb = M.shape[0] - nj
     for i in range(nj):

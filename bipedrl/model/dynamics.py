@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -84,14 +85,46 @@ def _configure(p, quat, qj, lin, ang, dq, q_out, v_out):  # pragma: no cover - c
         v_out[6 + i] = dq[i]
 
 
+class ModelArrays(NamedTuple):
+    """The model's per-step arrays (and the constant W), views of one float array
+    (:data:`MODEL_FLOATS`, :func:`model_views`): the kernels that read several of them take
+    that one array (≈ 0.1 µs a step for each array argument less)."""
+
+    M: np.ndarray  # (24, 24) Ĥ
+    h: np.ndarray  # (24,) ĥ
+    foot_pos: np.ndarray  # (2, 3) foot frame origins, world, m
+    foot_rot: np.ndarray  # (2, 3, 3) foot orientations, world
+    J_local: np.ndarray  # (2, 6, 24) foot Jacobians, foot frame
+    W: np.ndarray  # (6, 12) the 4 corner forces of one foot -> its wrench (constant)
+
+
+MODEL_FLOATS = NV * NV + NV + 6 + 18 + 12 * NV + 72
+"""Floats of :class:`ModelArrays`' fields together, in its order."""
+
+
 @kernel
-def _store(M_upper, nle, H0, H1, J0, J1, M, h, foot_pos, foot_rot,
-           J_local):  # pragma: no cover - compiled
-    """Pinocchio's results of a step into the model's arrays, in one call (copies; three calls
-    were 1.5 µs a step more): ``M`` the symmetric matrix whose upper triangle is that of
-    ``M_upper`` (crba fills only the upper triangle), ``h`` = ``nle``, the feet's placements
-    H0, H1 (4, 4, homogeneous, world) into ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3),
-    their LOCAL Jacobians J0, J1 (6, nv) into ``J_local`` (2, 6, nv)."""
+def model_views(buf):  # pragma: no cover - compiled
+    """:class:`ModelArrays` as views of ``buf`` (:data:`MODEL_FLOATS`,)."""
+    o1 = NV * NV
+    o2 = o1 + NV
+    o3 = o2 + 6
+    o4 = o3 + 18
+    o5 = o4 + 12 * NV
+    return ModelArrays(buf[0:o1].reshape((NV, NV)), buf[o1:o2], buf[o2:o3].reshape((2, 3)),
+                       buf[o3:o4].reshape((2, 3, 3)), buf[o4:o5].reshape((2, 6, NV)),
+                       buf[o5:o5 + 72].reshape((6, 12)))
+
+
+@kernel
+def _store(M_upper, nle, p0, R0, p1, R1, J0, J1, arrays):  # pragma: no cover - compiled
+    """Pinocchio's results of a step into the model's arrays (``arrays``, the buffer of
+    :func:`model_views`), in one call (copies; three calls were 1.5 µs a step more): ``M``
+    the symmetric matrix whose upper triangle is that of ``M_upper`` (crba fills only the
+    upper triangle), ``h`` = ``nle``, the feet's placements (p0, R0), (p1, R1) (world) into
+    ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3), their LOCAL Jacobians J0, J1 (6, nv) into
+    ``J_local`` (2, 6, nv). (M_upper, nle and the placements are views of Pinocchio's data:
+    the arrays its calls return are copies of them, ≈ 0.4 µs each.)"""
+    M, h, foot_pos, foot_rot, J_local, _ = model_views(arrays)
     n = M_upper.shape[0]
     for i in range(n):
         h[i] = nle[i]
@@ -99,11 +132,11 @@ def _store(M_upper, nle, H0, H1, J0, J1, M, h, foot_pos, foot_rot,
             M[i, j] = M_upper[i, j]
             M[j, i] = M_upper[i, j]
     for r in range(3):
-        foot_pos[0, r] = H0[r, 3]
-        foot_pos[1, r] = H1[r, 3]
+        foot_pos[0, r] = p0[r]
+        foot_pos[1, r] = p1[r]
         for c in range(3):
-            foot_rot[0, r, c] = H0[r, c]
-            foot_rot[1, r, c] = H1[r, c]
+            foot_rot[0, r, c] = R0[r, c]
+            foot_rot[1, r, c] = R1[r, c]
     for r in range(6):
         for c in range(J0.shape[1]):
             J_local[0, r, c] = J0[r, c]
@@ -142,20 +175,29 @@ class RobotModel:
         # preallocated per-step values
         self.q_pin = pin.neutral(self.model)  # (25,)
         self.v_pin = np.zeros(NV)  # (24,)
-        self.M = np.zeros((NV, NV))  # (24, 24)
-        self.h = np.zeros(NV)  # (24,)
-        self.J_feet_local = np.zeros((2, 6, NV))  # (2, 6, 24) foot Jacobians, foot frame
-        self.foot_pos = np.zeros((2, 3))  # (2, 3) foot frame origins, world, m
-        self.foot_rot = np.zeros((2, 3, 3))  # (2, 3, 3) foot orientations, world
+        self.arrays = np.zeros(MODEL_FLOATS)
+        """The buffer whose views are M, h, foot_pos, foot_rot, J_feet_local and the constant
+        W (:func:`model_views`: kernels take it for them)."""
+        views = model_views(self.arrays)
+        self.M = views.M  # (24, 24)
+        self.h = views.h  # (24,)
+        self.J_feet_local = views.J_local  # (2, 6, 24) foot Jacobians, foot frame
+        self.foot_pos = views.foot_pos  # (2, 3) foot frame origins, world, m
+        self.foot_rot = views.foot_rot  # (2, 3, 3) foot orientations, world
         # Live views into ``data`` (Pinocchio's vectors are sized once, at createData; each
         # ``data.oMi[j]`` / ``data.vcom[0]`` builds its proxy anew, 0.2 µs a read):
         self._foot_oMi = [self.data.oMi[j] for j in self.foot_joint_ids]  # foot placements
+        (o0, o1) = self._foot_oMi
+        self._placements = (o0.translation, o0.rotation, o1.translation, o1.rotation)
+        """(p0, R0, p1, R1) the feet's placements (views into ``data``, as ``crba`` leaves
+        them)."""
+        self._M_data, self._nle_data = self.data.M, self.data.nle  # what crba, nle fill
         self.vcom = self.data.vcom[0]
         """(3,) COM velocity of the last ``centerOfMass`` with velocities on :attr:`data`,
         world, m/s (a view into ``data``)."""
         # W (6, 12): the 4 corner forces of one foot (foot axes, stacked c1x c1y c1z c2x ...)
         # -> the wrench [Σ f_c; Σ r_c × f_c] about the foot origin, foot axes (constant).
-        self._W = np.zeros((6, 12))
+        self._W = views.W
         for c, r in enumerate(self.corners_in_foot):
             self._W[0:3, 3 * c:3 * c + 3] = np.eye(3)
             self._W[3:6, 3 * c:3 * c + 3] = _skew(r)
@@ -180,13 +222,12 @@ class RobotModel:
         """
         model, data = self.model, self.data
         q, v = self.configuration(state)
-        M_upper = pin.crba(model, data, q, pin.Convention.WORLD)
-        nle = pin.nonLinearEffects(model, data, q, v)
-        (j0, j1), (o0, o1) = self.foot_joint_ids, self._foot_oMi
-        _store(M_upper, nle, o0.homogeneous, o1.homogeneous,
+        pin.crba(model, data, q, pin.Convention.WORLD)  # into data.M (its upper triangle)
+        pin.nonLinearEffects(model, data, q, v)  # into data.nle
+        j0, j1 = self.foot_joint_ids
+        _store(self._M_data, self._nle_data, *self._placements,
                pin.getJointJacobian(model, data, j0, LOCAL),
-               pin.getJointJacobian(model, data, j1, LOCAL), self.M, self.h, self.foot_pos,
-               self.foot_rot, self.J_feet_local)
+               pin.getJointJacobian(model, data, j1, LOCAL), self.arrays)
 
     @property
     def J_feet(self) -> np.ndarray:

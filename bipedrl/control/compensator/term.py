@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from bipedrl.balance.reinforcement import reinforcement
-from bipedrl.control.compensator.distribute import distribute
+from bipedrl.control.compensator.distribute import SUPPORTS, distribution_matrix
 from bipedrl.jit import kernel
 from bipedrl.state import Reference, State
 
@@ -60,7 +60,9 @@ class Compensator:
         self.graded = graded
         self.learn = learn
         """False: the learner is frozen (no weight change, no exploration: σ = 0)."""
-        self._distribute = distribute
+        self._D = {s: distribution_matrix(mode, s) for s in SUPPORTS}  # type: ignore[arg-type]
+        """D (18, 2) of eq. 9 / 10 by support, read-only (:func:`.distribute.distribute`'s
+        matrices, taken once: its cached lookup and conversion were ≈ 1 µs a step)."""
         self.R = 0.0
         self.P_dr = np.zeros(2)
         self._e = np.zeros(2)  # the critic's last tracking-error input
@@ -90,7 +92,7 @@ class Compensator:
         self.R = reinforcement(err, self.limit, self.graded)
         self._e = track
         self.P_dr = self.learner.step(dM, track, self.R, self.learn)
-        return self._distribute(self.P_dr, self.mode, state.support)  # type: ignore[arg-type]
+        return self._D[state.support] @ self.P_dr  # eq. 9 / 10: distribute(P_dr, mode, support)
 
     @property
     def signals(self) -> tuple[float, float, float, float]:

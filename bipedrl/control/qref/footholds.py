@@ -52,12 +52,15 @@ import pinocchio as pin
 from bipedrl.balance.support import DebouncedContact
 from bipedrl.control.qref.contacts import pad_sink, sense_contacts
 from bipedrl.control.qref.kernel import (
+    MEMORY_FLOATS,
     OUT_SIZE,
     Memory,
     Plan,
     Sensed,
     foothold_target,
     footholds_step,
+    memory_views,
+    out_views,
     pack_plan,
 )
 from bipedrl.control.qref.reach import leg_geometry, pelvis_drop, smoothstep
@@ -127,31 +130,43 @@ class FootholdQRef:
         self.clock.reset()
         self._k_plan = 0
         self._started = False  # the first step latches the feet (:meth:`_begin`)
-        self.hold_p = np.zeros((2, 3))  # (2, 3) held soles, world
-        self.hold_R = np.tile(np.eye(3), (2, 1, 1))
-        self.hold_delta = np.zeros(2)  # pad deflection at the latch, m
-        self.sole_f = np.zeros((2, 3))  # low-passed measured soles
-        self.offset = np.zeros(3)  # foothold offset of the nominal motion, m
-        self._late_on = np.zeros(2, dtype=np.bool_)  # the foot is in a late descent
-        self._late_p = np.zeros((2, 3))  # where its late descent started, world
-        self.descent = np.zeros(2)
+        # q_ref's state arrays (the kernel's Memory): views of three arrays, made once an
+        # episode (:func:`~.kernel.memory_views`), written in place by the steps
+        self._floats = np.zeros(MEMORY_FLOATS)
+        self._flags = np.zeros(4, dtype=np.bool_)
+        self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
+        mem = memory_views(self._phase.contact, self._phase._count, self._floats, self._flags,
+                           self._swing_age)
+        self.hold_p = mem.hold_p  # (2, 3) held soles, world
+        self.hold_R = mem.hold_R  # (2, 3, 3) their orientations
+        self.hold_R[:] = np.eye(3)
+        self.hold_delta = mem.hold_delta  # pad deflection at the latch, m
+        self.sole_f = mem.sole_f  # (2, 3) low-passed measured soles
+        self.offset = mem.offset  # foothold offset of the nominal motion, m
+        self._late_on = mem.late_on  # the foot is in a late descent
+        self._late_p = mem.late_p  # where its late descent started, world
+        self.descent = mem.descent
         # it left the ground since it landed (its nominal swing started, or ``reland_load``):
         # past the nominal swing it descends until it lands
-        self._swung = np.zeros(2, dtype=np.bool_)
-        self.ankle = np.zeros((2, 2))  # [pitch, roll] corrections of each ankle, rad
-        self.xi_err = np.zeros(2)  # the measured DCM − ξ_0, m
-        self.p3_dz = np.zeros(2)  # P3's displacement of each held foot along the normal, m
-        self.pelvis_err = np.zeros(3)  # low-passed pelvis position error, m
-        self.p_d = np.zeros(2)
+        self._swung = mem.swung
+        self.ankle = mem.ankle  # [pitch, roll] corrections of each ankle, rad
+        # the step's outputs: views of one array, written whole by each step (its Reference
+        # holds them until the next step, which writes them again)
+        self._out = np.zeros(OUT_SIZE)
+        out = out_views(self._out)
+        self._q, self._qd, self._qdd = out.q, out.qd, out.qdd  # q_ref, q̇_ref, q̈_ref
+        self.xi_err = out.xi_err  # the measured DCM − ξ_0, m
+        self.p3_dz = mem.p3_dz  # P3's displacement of each held foot along the normal, m
+        self.pelvis_err = mem.pelvis_err  # low-passed pelvis position error, m
+        self.p_d = out.p_d
         """(2,) the desired ZMP q_ref asks of the ground, p_d = 0_zmp + k_dcm (ξ − ξ_0), m
         (P2 regulates the ZMP to it)."""
-        self.zmp0 = np.zeros(2)  # nominal ZMP at the footholds, m
-        self._start: tuple[np.ndarray, np.ndarray] | None = None  # start pose − nominal
-        self._mod_prev = np.zeros(18)  # q_ref − q0 of the last step, rad
-        self._qd_mod = np.zeros(18)
-        self._qd_mod_prev = np.zeros(18)
-        self._qdd_mod = np.zeros(18)
-        self._swing_age = np.zeros(2, dtype=np.int64)  # control steps each foot is in the air
+        self.zmp0 = out.zmp0  # nominal ZMP at the footholds, m
+        self._start: np.ndarray | None = None  # start pose − nominal (6,): p, log R
+        self._mod_prev = mem.mod_prev  # q_ref − q0 of the last step, rad
+        self._qd_mod = mem.qd_mod
+        self._qd_mod_prev = mem.qd_mod_prev
+        self._qdd_mod = mem.qdd_mod
         self.pelvis_drop = 0.0
         """The pelvis lowered for the measured ground at this step (``reach_ratio``), m."""
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
@@ -213,27 +228,23 @@ class FootholdQRef:
         m = self.model
         com = pin.centerOfMass(m.model, m.data, pin.KinematicLevel.VELOCITY, False)
         # the fields of Sensed, Out, Start and Nominal, in order (the step takes tuples)
-        sensed = (m.foot_pos, m.foot_rot, state.sole_forces, state.corner_points,
-                  state.base_pos, state.base_quat, com, m.vcom)
+        sensed = (m.arrays, state.sole_forces, state.corner_points, state.base_pos,
+                  state.base_quat, com, m.vcom)  # (the model's arrays for its feet)
         first = not self._started
         if first:
-            self._begin(state, k, Sensed(*sensed), st)
+            self._begin(state, k, Sensed(m.foot_pos, m.foot_rot, *sensed[1:]), st)
             # the state arrays as the step takes them: the same arrays until the next episode
             # (the steps write into them; only the start of an episode replaces them)
             self._mem_fields = self._memory_fields()
         assert self._start is not None
         q0 = ref.q0
-        out = np.empty(OUT_SIZE)  # the step's outputs, new each step (views of it, in order):
-        q, qd, qdd = out[0:18], out[18:36], out[36:54]  # q_ref, q̇_ref, q̈_ref
-        self.xi_err, self.zmp0, self.p_d = out[54:56], out[56:58], out[58:60]
         self.pelvis_drop = self._drop_at(state.t)
-        start = (math.exp(-state.t / c.tau_start), self._start[0], self._start[1],
-                 self.pelvis_drop)
+        start = (math.exp(-state.t / c.tau_start), self._start, self.pelvis_drop)
         swing_ff = footholds_step(k, kk, self._settings_array, self._plan_fields, sensed,
-                                  self._mem_fields, start, (q0, ref.dq0, ref.ddq0), out,
+                                  self._mem_fields, start, (q0, ref.dq0, ref.ddq0), self._out,
                                   self._own_off(), first)
         self._reach_update(state.t)
-        return Reference(q0=q, dq0=qd, ddq0=qdd if swing_ff else ref.ddq0,
+        return Reference(q0=self._q, dq0=self._qd, ddq0=self._qdd if swing_ff else ref.ddq0,
                          zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
                          F0_landing=ref.F0_landing)
 
@@ -244,16 +255,17 @@ class FootholdQRef:
         c = self.cfg
         p_meas, R_meas = self.soles()
         self._phase.reset(state.foot_normal_force() > c.touchdown_force)
-        self.hold_p = p_meas.copy()
-        self.hold_R = R_meas.copy()
-        self.hold_delta = np.array([pad_sink(state.sole_forces[i], c.pad_k, c.pad_thickness)
-                                    for i in (0, 1)])
-        self.sole_f = p_meas.copy()
+        self.hold_p[:] = p_meas  # (into the views of the step's state arrays)
+        self.hold_R[:] = R_meas
+        self.hold_delta[:] = [pad_sink(state.sole_forces[i], c.pad_k, c.pad_thickness)
+                              for i in (0, 1)]
+        self.sole_f[:] = p_meas
         mem = self._memory()
         sense_contacts(k, self._plan, sensed, mem, st)
         p_pel = self.gait.base_pos[k] + foothold_target(k, self._plan, mem)
         R0 = quat_matrix(state.base_quat)
-        self._start = (state.base_pos - p_pel, pin.log3(self._R_base[k].T @ R0))
+        self._start = np.concatenate((state.base_pos - p_pel, pin.log3(self._R_base[k].T @ R0)))
+        """(6,) the start pose − the nominal: position (3,), m, rotation (3,) (log), rad."""
         self._started = True
 
     # --- the pelvis height for the measured ground (``reach_ratio``, :mod:`.reach`) ---------
@@ -290,15 +302,13 @@ class FootholdQRef:
 
     def _memory(self) -> Memory:
         """q_ref's state arrays as the compiled kernels read them (the same arrays)."""
-        return Memory(*self._memory_fields())
+        return memory_views(*self._memory_fields())
 
     def _memory_fields(self) -> tuple:
-        """The fields of :meth:`_memory`, in order (the tuple :func:`~.kernel.footholds_step`
-        takes)."""
-        return (self._phase.contact, self._phase._count, self.hold_p, self.hold_R,
-                self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
-                self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
-                self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
+        """The arrays of :meth:`_memory` as :func:`~.kernel.footholds_step` takes them (the
+        detector's contact and counters, the floats and flags whose views are the other
+        fields, the swing ages)."""
+        return (self._phase.contact, self._phase._count, self._floats, self._flags,
                 self._swing_age)
 
     def _kernel_record(self):

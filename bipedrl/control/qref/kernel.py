@@ -28,6 +28,7 @@ from bipedrl.control.qref.contacts import sense_contacts
 from bipedrl.control.qref.cop import ankle_cop_loop
 from bipedrl.control.qref.targets import exp3, held_target, leg_kernel, quat_rot, swing_target
 from bipedrl.jit import kernel
+from bipedrl.model.dynamics import model_views
 
 
 class Plan(NamedTuple):
@@ -122,20 +123,19 @@ def out_views(buf):  # pragma: no cover - compiled
     return Out(buf[0:18], buf[18:36], buf[36:54], buf[54:56], buf[56:58], buf[58:60])
 
 
-def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(floats, swing_nom, hips) of ``plan`` as :func:`footholds_step` takes it: the N samples
-    of each float field but ``hips``, in the order of :class:`Plan`, end to end in one
-    C-ordered float64 array (read back by :func:`plan_views`; three arrays to unbox a step
+def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
+    """(floats, swing_nom) of ``plan`` as :func:`footholds_step` takes it: the N samples of
+    each float field, in the order of :class:`Plan`, then ``hips``, end to end in one
+    C-ordered float64 array (read back by :func:`plan_views`; two arrays to unbox a step
     instead of eleven, ≈ 0.1 µs each)."""
     fields = (plan.foot_pos, plan.left_weight, plan.base_pos, plan.com, plan.zmp, plan.R_feet,
-              plan.R_base, plan.F0, plan.F0_sum)
+              plan.R_base, plan.F0, plan.F0_sum, plan.hips)
     parts = [np.ascontiguousarray(f, np.float64).reshape(-1) for f in fields]
-    return (np.concatenate(parts), np.ascontiguousarray(plan.swing_nom),
-            np.ascontiguousarray(plan.hips, np.float64))
+    return np.concatenate(parts), np.ascontiguousarray(plan.swing_nom)
 
 
 @kernel
-def plan_views(buf, swing_nom, hips):  # pragma: no cover - compiled
+def plan_views(buf, swing_nom):  # pragma: no cover - compiled
     """:class:`Plan` of :func:`pack_plan`'s arrays (views of ``buf``)."""
     n = swing_nom.shape[0]
     o1 = 6 * n
@@ -150,7 +150,26 @@ def plan_views(buf, swing_nom, hips):  # pragma: no cover - compiled
     return Plan(buf[0:o1].reshape((n, 2, 3)), buf[o1:o2], buf[o2:o3].reshape((n, 3)),
                 buf[o3:o4].reshape((n, 3)), buf[o4:o5].reshape((n, 2)),
                 buf[o5:o6].reshape((n, 2, 3, 3)), buf[o6:o7].reshape((n, 3, 3)), swing_nom,
-                buf[o7:o8].reshape((n, 2, 4)), buf[o8:o9].reshape((n, 2)), hips)
+                buf[o7:o8].reshape((n, 2, 4)), buf[o8:o9].reshape((n, 2)),
+                buf[o9:o9 + 6].reshape((2, 3)))
+
+
+MEMORY_FLOATS = 6 + 18 + 2 + 6 + 3 + 3 + 6 + 2 + 4 + 2 + 18 + 18 + 18 + 18
+"""Floats of :class:`Memory`'s float fields together (hold_p … qdd_mod, in its order)."""
+
+
+@kernel
+def memory_views(contact, counts, floats, flags, swing_age):  # pragma: no cover - compiled
+    """:class:`Memory` of q_ref's state as :func:`footholds_step` takes it: the detector's
+    ``contact`` and ``counts`` as they are, the float fields views of ``floats``
+    (:data:`MEMORY_FLOATS`,) in the order of :class:`Memory`, ``late_on`` and ``swung`` views
+    of ``flags`` (4,) (five arrays to unbox a step instead of nineteen, ≈ 0.1 µs each; the
+    owner keeps these views as its attributes, the same memory)."""
+    f = floats
+    return Memory(contact, counts, f[0:6].reshape((2, 3)), f[6:24].reshape((2, 3, 3)),
+                  f[24:26], f[26:32].reshape((2, 3)), f[32:35], f[35:38], flags[0:2],
+                  f[38:44].reshape((2, 3)), f[44:46], flags[2:4], f[46:50].reshape((2, 2)),
+                  f[50:52], f[52:70], f[70:88], f[88:106], f[106:124], swing_age)
 
 
 @kernel
@@ -224,12 +243,19 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
     ``settings`` the (1,) array holding the settings record ``st`` (an array is typed in
     0.3 µs, a record in 2), ``plan_f`` the arrays of :func:`pack_plan`, ``out_buf`` the
     (:data:`OUT_SIZE`,) array of :func:`out_views` (each array argument costs ≈ 0.1 µs to
-    unbox), the others plain tuples of the fields of :class:`Sensed`, :class:`Memory`,
-    :class:`Start`, :class:`Nominal`, in their order (a NamedTuple costs the dispatcher ≈ 0.4
+    unbox), ``mem_f`` the arrays of :func:`memory_views`, ``sensed_f`` the fields of
+    :class:`Sensed` with the model's arrays (:func:`~bipedrl.model.dynamics.model_views`) for
+    its feet, ``start_f`` (a, [p, R] in one (6,) array, dz), ``nominal_f`` the fields of
+    :class:`Nominal`, all plain tuples (a NamedTuple costs the dispatcher ≈ 0.4
     µs and 0.1 µs a field more than a tuple). ``out.q`` starts as a copy of q0."""
     st = settings[0]
-    plan, sensed, mem = plan_views(*plan_f), Sensed(*sensed_f), Memory(*mem_f)
-    start, nominal, out = Start(*start_f), Nominal(*nominal_f), out_views(out_buf)
+    model, F, P, base_pos, base_quat, com, vcom = sensed_f
+    feet = model_views(model)
+    sensed = Sensed(feet.foot_pos, feet.foot_rot, F, P, base_pos, base_quat, com, vcom)
+    plan, mem = plan_views(*plan_f), memory_views(*mem_f)
+    a, pose, dz = start_f
+    start = Start(a, pose[0:3], pose[3:6], dz)
+    nominal, out = Nominal(*nominal_f), out_views(out_buf)
     for r in range(18):
         out.q[r] = nominal.q0[r]
     dt, omega = st.dt, st.omega
@@ -313,5 +339,6 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
     return acted
 
 
-__all__ = ["OUT_SIZE", "Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "footholds_step",
-           "out_views", "pack_plan", "plan_views", "qdd_filter"]
+__all__ = ["MEMORY_FLOATS", "OUT_SIZE", "Memory", "Nominal", "Out", "Plan", "Sensed", "Start",
+           "footholds_step", "memory_views", "out_views", "pack_plan", "plan_views",
+           "qdd_filter"]
