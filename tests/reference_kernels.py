@@ -199,11 +199,13 @@ def signed_distance_batch(points: np.ndarray, mask: np.ndarray, z: np.ndarray) -
 
 
 def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: int, ep: int,
-             phase: str, perm: np.ndarray, signals: tuple, ref0: Reference | None = None) -> None:
+             phase: str, perm: np.ndarray, signals: tuple, ref0: Reference | None = None,
+             p_d: np.ndarray | None = None, t_plan: float = 0.0) -> None:
     """Raw values of one step; the balance columns are derived per batch by the writer.
     The numpy form of :func:`bipedrl.experiment.run._record_step` (which the loop calls).
     ``signals`` = (R̂, v, σ); ``ref0``: the nominal reference when ``ref`` is a q_ref (its
-    modification q_ref − q0 is recorded)."""
+    modification q_ref − q0 is recorded); ``p_d`` q_ref's desired ZMP (None: nan);
+    ``t_plan`` the plan's time."""
     row[_BASE_T] = s.t
     row[COL["episode"]] = ep
     row[COL["phase"]] = PHASES.index(phase)
@@ -227,6 +229,8 @@ def fill_row(row: np.ndarray, s: State, ref: Reference, tau: np.ndarray, nsat: i
     row[_FW:_FW + 6] = s.corner_forces.sum(axis=1).ravel()  # F of each foot (Fig. 13)
     if ref0 is not None:
         row[_QMOD:_QMOD + 18] = (ref.q0 - ref0.q0)[perm]
+    row[COL["zmpd_x"]: COL["zmpd_y"] + 1] = np.nan if p_d is None else p_d
+    row[COL["t_plan"]] = t_plan
 
 
 def centre_of_pressure(F: np.ndarray, P: np.ndarray) -> np.ndarray:

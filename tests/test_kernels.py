@@ -154,19 +154,22 @@ def test_record_step_matches_fill_row() -> None:
     s.corner_forces[1, :, 0] = -0.0  # a foot in the air: numpy's sum of −0.0 is +0.0
     meas = Measured(s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces,
                     s.q, s.dq)
+    p_d = np.array([0.01, -0.02])  # q_ref's desired ZMP (recorded with a q_ref only)
     for modified in (False, True):
         nominal = ref0 if modified else ref
         row = np.full(N_METRICS, np.nan)
         tau_sat = np.empty(18)
         finite = _record_step(row, tau_sat, s.t, 2, PHASES.index("ssp"),
                               SUPPORTS.index(s.support), meas, signals, tau, lim,
-                              Tracked(ref.q0, ref.dq0, ref.zmp0, nominal.q0), perm, modified)
+                              Tracked(ref.q0, ref.dq0, ref.zmp0, nominal.q0,
+                                      p_d if modified else np.full(2, np.nan)),
+                              perm, modified, 1.25)
         assert finite
         assert np.array_equal(tau_sat, np.clip(tau, -lim, lim))
         want = np.full(N_METRICS, np.nan)
         nsat = int(np.count_nonzero(np.abs(tau) > lim))
         reference_kernels.fill_row(want, s, ref, tau_sat, nsat, 2, "ssp", perm, signals[1:],
-                                   ref0 if modified else None)
+                                   ref0 if modified else None, p_d if modified else None, 1.25)
         assert np.array_equal(np.isnan(row), np.isnan(want))
         assert np.allclose(row, want, equal_nan=True, rtol=0, atol=1e-12)
         fw = slice(COL["Fx_left"], COL["Fx_left"] + 6)  # the sums to the bit, signed zeros too
@@ -174,7 +177,7 @@ def test_record_step_matches_fill_row() -> None:
                                                                     np.signbit(want[fw]))
     tau[3] = np.nan
     assert not _record_step(row, np.empty(18), s.t, 2, 1, 1, meas, signals, tau, lim,
-                            Tracked(ref.q0, ref.dq0, ref.zmp0, ref.q0), perm, False)
+                            Tracked(ref.q0, ref.dq0, ref.zmp0, ref.q0, p_d), perm, False, 0.0)
 
 
 def test_support_detector_hysteresis() -> None:

@@ -172,6 +172,7 @@ class ImpactController:
         self.I_Q = np.zeros(6)  # ∫Q dt  (F_c = −∫Q dt)
         self.dF = np.zeros(6)
         self.F_c = np.zeros(6)
+        self._cleared = True  # ΔF and F_c are zero (an idle step need not clear them again)
 
     @property
     def K(self) -> float:
@@ -213,9 +214,12 @@ class ImpactController:
         i = self.foot
         if i < 0 or state.t - self.t_on >= self.g.window or not any(contact):
             self.foot = -1
-            self.dF[:] = 0.0
-            self.F_c[:] = 0.0
+            if not self._cleared:  # (two numpy fills of ≈ 0.3 µs each, idle step after step)
+                self.dF[:] = 0.0
+                self.F_c[:] = 0.0
+                self._cleared = True
             return False
+        self._cleared = False
         g, dt = self.g, self.dt
         self.dF = self.sole_wrench(state, i) - ref.F0_landing  # ΔF = F − F0 (eq. 11)
         self.I_dF += self.dF * dt

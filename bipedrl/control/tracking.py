@@ -60,7 +60,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bipedrl.jit import kernel
-from bipedrl.model.dynamics import N_BASE, RobotModel, model_views
+from bipedrl.model.dynamics import N_BASE, RobotModel, model_feet, model_J, model_M, model_W
 from bipedrl.model.linalg import cholesky_solve
 from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
@@ -207,7 +207,7 @@ def _p1_kernel(arrays, h, cf, q, dq, q0, dq0, ddq0, gains, work,
     positive definite). (Three arrays for the model's, one for the gains and one for what is
     written: ≈ 0.1 µs a step for each array argument less.)
     """
-    M, _, _, Rf, JL, W = model_views(arrays)
+    M, (_, Rf), JL, W = model_M(arrays), model_feet(arrays), model_J(arrays), model_W(arrays)
     Jtf, qdd, a_b = p1_views(work)
     kp, kv = gains[0], gains[1]
     nj = q.shape[0]

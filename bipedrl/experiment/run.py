@@ -269,6 +269,7 @@ class BipedAgent:
         self.contacts = cfg.fall.non_foot_contact
         # q_ref's desired ZMP p_d (zmpd_x, zmpd_y), where the controller runs a q_ref
         self.qref = self.ctrl.qref if isinstance(self.ctrl, HybridController) else None
+        self._no_pd = np.full(2, np.nan)  # the p_d recorded without a q_ref (empty columns)
         self.dt = cfg.dt
         self.begin(0, 0)
 
@@ -301,11 +302,9 @@ class BipedAgent:
             PHASES.index(self.ref_src.phase_at(self.k_plan)), SUPPORTS.index(s.support),
             (s.base_pos, s.base_quat, s.sole_forces, s.corner_points, s.corner_forces, s.q,
              s.dq),  # the fields of Measured, then those of Tracked (tuples: see _record_step)
-            self.ctrl.signals(), tau, self.lim, (ref.q0, ref.dq0, ref.zmp0, ref0.q0),
-            self.perms[self.side], ref is not ref0)
-        if self.qref is not None:
-            row[_ZD:_ZD + 2] = self.qref.p_d
-        row[_TP] = self.k_plan * self.dt
+            self.ctrl.signals(), tau, self.lim,
+            (ref.q0, ref.dq0, ref.zmp0, ref0.q0, self._no_pd if self.qref is None
+             else self.qref.p_d), self.perms[self.side], ref is not ref0, self.k_plan * self.dt)
         if not finite:
             raise Diverged(f"non-finite state or torque at t = {s.t:.3f} s")
         self.ctrl.applied(tau_sat)
@@ -405,19 +404,21 @@ class Tracked(NamedTuple):
     dq0: np.ndarray  # (18,) rad/s
     zmp0: np.ndarray  # (2,) m
     q_nominal: np.ndarray  # (18,) the nominal q0 (q_ref's modification is q0 − this), rad
+    p_d: np.ndarray  # (2,) q_ref's desired ZMP, m (nan without a q_ref)
 
 
 @kernel
 def _record_step(row, tau_sat, t, ep, phase, support, meas, signals, tau, lim, ref, perm,
-                 modified):  # pragma: no cover - compiled
+                 modified, t_plan):  # pragma: no cover - compiled
     """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as
     ``tests/reference_kernels.fill_row`` does (with the saturated torques; ``meas`` the fields
     of a :class:`Measured`, ``ref`` those of a :class:`Tracked`, in order: the loop passes
     plain tuples, which Numba's dispatcher types faster than NamedTuples; ``modified``: q0 is a
-    q_ref, its modification q0 − q_nominal is recorded) and return whether every τ and q is
-    finite. (τ_sat is written into, not returned: a returned array costs ≈ 0.4 µs to box.)"""
+    q_ref, its modification q0 − q_nominal is recorded; ``t_plan`` the plan's time τ, s) and
+    return whether every τ and q is finite. (τ_sat is written into, not returned: a returned
+    array costs ≈ 0.4 µs to box.)"""
     base_pos, base_quat, sole_forces, corners, corner_forces, q, dq = meas
-    q0, dq0, zmp0, q_nominal = ref
+    q0, dq0, zmp0, q_nominal, p_d = ref
     n = tau.shape[0]
     nsat = 0
     finite = True
@@ -457,6 +458,9 @@ def _record_step(row, tau_sat, t, ep, phase, support, meas, signals, tau, lim, r
         row[_Q + 2 * i + 1] = dq[i]
     row[_Z0] = zmp0[0]
     row[_Z0 + 1] = zmp0[1]
+    row[_ZD] = p_d[0]
+    row[_ZD + 1] = p_d[1]
+    row[_TP] = t_plan
     for s in range(2):  # F of each foot: its corners summed in order from 0 (numpy's sum:
         for a in range(3):  # the sum of four −0.0 is +0.0)
             f = 0.0

@@ -102,17 +102,44 @@ MODEL_FLOATS = NV * NV + NV + 6 + 18 + 12 * NV + 72
 """Floats of :class:`ModelArrays`' fields together, in its order."""
 
 
+_O_H = NV * NV  # where each field of ModelArrays starts in the buffer
+_O_POS = _O_H + NV
+_O_ROT = _O_POS + 6
+_O_J = _O_ROT + 18
+_O_W = _O_J + 12 * NV
+
+
+@kernel
+def model_M(buf):  # pragma: no cover - compiled
+    """M (24, 24) of the buffer of :func:`model_views` (each view a kernel takes is made
+    alone: a reshape is a call of Numba's helper, ≈ 0.1 µs)."""
+    return buf[0:_O_H].reshape((NV, NV))
+
+
+@kernel
+def model_feet(buf):  # pragma: no cover - compiled
+    """(foot_pos (2, 3), foot_rot (2, 3, 3)) of the buffer of :func:`model_views`."""
+    return buf[_O_POS:_O_ROT].reshape((2, 3)), buf[_O_ROT:_O_J].reshape((2, 3, 3))
+
+
+@kernel
+def model_J(buf):  # pragma: no cover - compiled
+    """J_local (2, 6, 24) of the buffer of :func:`model_views`."""
+    return buf[_O_J:_O_W].reshape((2, 6, NV))
+
+
+@kernel
+def model_W(buf):  # pragma: no cover - compiled
+    """W (6, 12) of the buffer of :func:`model_views`."""
+    return buf[_O_W:_O_W + 72].reshape((6, 12))
+
+
 @kernel
 def model_views(buf):  # pragma: no cover - compiled
     """:class:`ModelArrays` as views of ``buf`` (:data:`MODEL_FLOATS`,)."""
-    o1 = NV * NV
-    o2 = o1 + NV
-    o3 = o2 + 6
-    o4 = o3 + 18
-    o5 = o4 + 12 * NV
-    return ModelArrays(buf[0:o1].reshape((NV, NV)), buf[o1:o2], buf[o2:o3].reshape((2, 3)),
-                       buf[o3:o4].reshape((2, 3, 3)), buf[o4:o5].reshape((2, 6, NV)),
-                       buf[o5:o5 + 72].reshape((6, 12)))
+    foot_pos, foot_rot = model_feet(buf)
+    return ModelArrays(model_M(buf), buf[_O_H:_O_POS], foot_pos, foot_rot, model_J(buf),
+                       model_W(buf))
 
 
 @kernel
@@ -124,7 +151,8 @@ def _store(M_upper, nle, p0, R0, p1, R1, J0, J1, arrays):  # pragma: no cover - 
     ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3), their LOCAL Jacobians J0, J1 (6, nv) into
     ``J_local`` (2, 6, nv). (M_upper, nle and the placements are views of Pinocchio's data:
     the arrays its calls return are copies of them, ≈ 0.4 µs each.)"""
-    M, h, foot_pos, foot_rot, J_local, _ = model_views(arrays)
+    M, h, J_local = model_M(arrays), arrays[_O_H:_O_POS], model_J(arrays)
+    foot_pos, foot_rot = model_feet(arrays)
     n = M_upper.shape[0]
     for i in range(n):
         h[i] = nle[i]

@@ -274,7 +274,7 @@ class Biped(PadBiped):
     def apply_pad_forces(self, p: np.ndarray, f: np.ndarray, fn: np.ndarray) -> None:
         """Apply the pad's corner forces f (2, 4, 3) at the corners p (2, 4, 3), world, where
         the pad pushes (fn > 0)."""
-        apply_corner_forces(self.pb, self.cid, self.robot, self.foot_ids, f, p, fn > 0.0)
+        apply_corner_forces(self.pb, self.cid, self.robot, self.foot_ids, f, p, fn)
 
     def _read_rigid_contacts(self) -> None:
         f = np.zeros((2, 4, 3))

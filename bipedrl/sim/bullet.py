@@ -47,9 +47,11 @@ def new_world(pb, dt: float, R_gw: np.ndarray, gui: bool = False,
 def apply_corner_forces(pb, cid: int, body: int, links: list[int], f: np.ndarray,
                         p: np.ndarray, on: np.ndarray) -> None:
     """Apply the corner forces ``f`` (feet, 4, 3) at the corners ``p`` (feet, 4, 3), world
-    frame, to the ``links`` of ``body`` (one per foot), where ``on`` (feet, 4) is true."""
+    frame, to the ``links`` of ``body`` (one per foot), where ``on`` (feet, 4) is positive: a
+    mask, or the pads' normal forces (a corner where its pad pushes; compared in Python
+    floats, not by a numpy comparison, ≈ 0.5 µs a step)."""
     frame = pb.WORLD_FRAME  # (the client id passed by position: 0.25 µs a call less)
     for link, F, P, ON in zip(links, f.tolist(), p.tolist(), on.tolist(), strict=True):
         for Fk, Pk, ONk in zip(F, P, ON, strict=True):
-            if ONk:
+            if ONk > 0.0:
                 pb.applyExternalForce(body, link, Fk, Pk, frame, cid)

@@ -115,18 +115,36 @@ def _zeros(*shape: int, dtype: type = float) -> np.ndarray:
 
 @dataclass
 class PadState:
-    """Per-corner memory of both pads; ``PadState()`` is the state with no contact."""
+    """Per-corner memory of both pads; ``PadState()`` is the state with no contact.
 
-    anchor: np.ndarray = field(default_factory=lambda: _zeros(2, 4, 2))
-    """(2, 4, 2) tangential anchor of each corner in ground-frame (x, y), m."""
-    stuck: np.ndarray = field(default_factory=lambda: _zeros(2, 4, dtype=bool))
-    """(2, 4) in contact and sticking (the spring–damper force is below μ·F_n)."""
-    in_contact: np.ndarray = field(default_factory=lambda: _zeros(2, 4, dtype=bool))
-    """(2, 4) penetration δ > 0 at the last call."""
-    e_m: np.ndarray = field(default_factory=lambda: _zeros(2, 4))
-    """(2, 4) elongation of the Maxwell spring, m (force k_m·e_m; 0 out of contact)."""
-    delta: np.ndarray = field(default_factory=lambda: _zeros(2, 4))
-    """(2, 4) pad deflection δ at the last call, m (0 out of contact)."""
+    Its arrays are views of two (:attr:`floats`, :attr:`flags`), which the compiled law
+    takes (:func:`_pad_views`: two arrays to unbox a step instead of five)."""
+
+    floats: np.ndarray = field(default_factory=lambda: _zeros(32))
+    """(32,) anchor, e_m, delta end to end."""
+    flags: np.ndarray = field(default_factory=lambda: _zeros(16, dtype=bool))
+    """(16,) stuck, in_contact end to end."""
+
+    def __post_init__(self) -> None:
+        f, b = self.floats, self.flags
+        self.anchor = f[0:16].reshape(2, 4, 2)
+        """(2, 4, 2) tangential anchor of each corner in ground-frame (x, y), m."""
+        self.e_m = f[16:24].reshape(2, 4)
+        """(2, 4) elongation of the Maxwell spring, m (force k_m·e_m; 0 out of contact)."""
+        self.delta = f[24:32].reshape(2, 4)
+        """(2, 4) pad deflection δ at the last call, m (0 out of contact)."""
+        self.stuck = b[0:8].reshape(2, 4)
+        """(2, 4) in contact and sticking (the spring–damper force is below μ·F_n)."""
+        self.in_contact = b[8:16].reshape(2, 4)
+        """(2, 4) penetration δ > 0 at the last call."""
+
+
+@kernel
+def _pad_views(floats, flags):  # pragma: no cover - compiled
+    """(e_m, anchor, stuck, in_contact, delta) of a :class:`PadState` from its two arrays."""
+    return (floats[16:24].reshape((2, 4)), floats[0:16].reshape((2, 4, 2)),
+            flags[0:8].reshape((2, 4)), flags[8:16].reshape((2, 4)),
+            floats[24:32].reshape((2, 4)))
 
 
 def spring_energy(params: FootpadParams, delta: np.ndarray) -> np.ndarray:
@@ -183,8 +201,7 @@ def pad_step(p: np.ndarray, v: np.ndarray, R_gw: np.ndarray, prm: tuple[float, .
     plant's per-step call; a reshape is 0.2 µs). The pad state ``st`` is updated in place;
     the forces are new arrays (they go into the State)."""
     f, fn = np.empty((2, 4, 3)), np.empty((2, 4))
-    _pad_kernel(p, v, R_gw, prm, level, st.e_m, st.anchor, st.stuck, st.in_contact, st.delta,
-                f, fn)
+    _pad_kernel(p, v, R_gw, prm, level, st.floats, st.flags, f, fn)
     return f, fn
 
 
@@ -194,19 +211,20 @@ def kernel_params(P: FootpadParams, dt: float) -> tuple[float, ...]:
 
 
 @kernel
-def _pad_kernel(p, v, R, prm, lev, e_m, anc, stuck, contact, delta, f, fn
-                ):  # pragma: no cover - compiled
+def _pad_kernel(p, v, R, prm, lev, floats, flags, f, fn):  # pragma: no cover - compiled
     """The per-corner law of :func:`pad_forces` as a loop (its numpy form:
     ``tests/reference_kernels.py::pad_forces_vectorised``).
 
     p, v (2, 4, 3) world corner positions/velocities; R (3, 3) R_gw; prm = (t, k, λ, c0, k_m,
     τ_m, k_t, d_t, μ, dt); lev (2, 4) the ground level of each corner, m (0.0 − x is exactly
     −x: on the plane the law is unchanged to the last bit). The pad state e_m, anchor,
-    stuck, in_contact, delta (2, 4, ...) is updated in place (each corner reads its own
+    stuck, in_contact, delta (2, 4, ...) (views of a :class:`PadState`'s ``floats`` and
+    ``flags``, :func:`_pad_views`) is updated in place (each corner reads its own
     previous e_m, anchor and contact before writing them); f (2, 4, 3), f_n (2, 4) are
     written whole. In place rather than returned: a kernel's returned array costs ≈ 0.4 µs
     to box (seven of them were 2.7 µs a step against 0.7 µs written into).
     """
+    e_m, anc, stuck, contact, delta = _pad_views(floats, flags)
     t, kk, lam, c0, km, tau_m, kt, dt_, mu, dt = prm
     knee = _KNEE * t
     a = math.exp(-dt / tau_m)

@@ -87,6 +87,7 @@ class FootholdQRef:
         self.ankle_h = model.params.geometry.ankle_height
         self.omega = math.sqrt(9.81 / cfg.com_height)
         self._data = model.model.createData()  # the measured COM
+        self._com = model.data.com[0]  # (3,) the COM of the model's data (a view into it)
         links = model.params.links
         self._L = (links["thigh"].length, links["shin"].length, links["ankle"].length)
         self._leg = np.zeros(6)
@@ -157,11 +158,14 @@ class FootholdQRef:
         self._q, self._qd, self._qdd = out.q, out.qd, out.qdd  # q_ref, q̇_ref, q̈_ref
         self.xi_err = out.xi_err  # the measured DCM − ξ_0, m
         self.p3_dz = mem.p3_dz  # P3's displacement of each held foot along the normal, m
+        self._p3_on = False  # p3_dz was set by the last absorb_p3 (else it is zero)
         self.pelvis_err = mem.pelvis_err  # low-passed pelvis position error, m
         self.p_d = out.p_d
         """(2,) the desired ZMP q_ref asks of the ground, p_d = 0_zmp + k_dcm (ξ − ξ_0), m
         (P2 regulates the ZMP to it)."""
         self.zmp0 = out.zmp0  # nominal ZMP at the footholds, m
+        self._ref = Reference(q0=self._q, dq0=self._qd, ddq0=self._qdd, zmp0=self.zmp0)
+        """What :meth:`reference` returns (q_ref's arrays; the nominal's fields set each step)."""
         self._start: np.ndarray | None = None  # start pose − nominal (6,): p, log R
         self._mod_prev = mem.mod_prev  # q_ref − q0 of the last step, rad
         self._qd_mod = mem.qd_mod
@@ -193,7 +197,10 @@ class FootholdQRef:
     def absorb_p3(self, foot: int, F_c: np.ndarray) -> None:
         """P3's corrective wrench F_c (6,) on ``foot`` (−1: none) as the landing foot's target
         displacement −F_c,n / ``p3_stiffness`` along the ground normal (next step's q_ref)."""
+        if foot < 0 and not self._p3_on:
+            return  # no wrench now nor at the last step: p3_dz is zero
         self.p3_dz.fill(0.0)
+        self._p3_on = foot >= 0
         if foot >= 0:
             n = self.hold_R[foot][:, 2]
             self.p3_dz[foot] = -float(n @ F_c[:3]) / self.cfg.p3_stiffness
@@ -216,7 +223,8 @@ class FootholdQRef:
     def reference(self, state: State, ref: Reference) -> Reference:
         """q_ref, q̇_ref, q̈_ref (a :class:`~bipedrl.state.Reference` with 0_zmp at the
         footholds) in place of q0, q̇0, q̈0 of ``ref`` at this step, in one compiled pass
-        (:func:`~.kernel.footholds_step`)."""
+        (:func:`~.kernel.footholds_step`). The same Reference and arrays every step of an
+        episode, written again by the next step (copy what must outlive it)."""
         c, dt, n = self.cfg, self.dt, self._n
         k_t = int(round(state.t / dt)) if not c.clock.on else self._k_plan  # the plan's sample
         k = min(k_t, n - 1)
@@ -226,7 +234,8 @@ class FootholdQRef:
         # left in its data (the same numbers as centerOfMass(q, v) on our own data, without
         # a second forward pass)
         m = self.model
-        com = pin.centerOfMass(m.model, m.data, pin.KinematicLevel.VELOCITY, False)
+        pin.centerOfMass(m.model, m.data, pin.KinematicLevel.VELOCITY, False)
+        com = self._com  # (into data.com[0]: the array the call returns is a copy of it)
         # the fields of Sensed, Out, Start and Nominal, in order (the step takes tuples)
         sensed = (m.arrays, state.sole_forces, state.corner_points, state.base_pos,
                   state.base_quat, com, m.vcom)  # (the model's arrays for its feet)
@@ -244,9 +253,10 @@ class FootholdQRef:
                                   self._mem_fields, start, (q0, ref.dq0, ref.ddq0), self._out,
                                   self._own_off(), first)
         self._reach_update(state.t)
-        return Reference(q0=self._q, dq0=self._qd, ddq0=self._qdd if swing_ff else ref.ddq0,
-                         zmp0=self.zmp0, sole_forces0=ref.sole_forces0, support=ref.support,
-                         F0_landing=ref.F0_landing)
+        r = self._ref  # (one an episode, its fields set each step: ≈ 0.5 µs less than a new one)
+        r.ddq0 = self._qdd if swing_ff else ref.ddq0
+        r.sole_forces0, r.support, r.F0_landing = ref.sole_forces0, ref.support, ref.F0_landing
+        return r
 
     def _begin(self, state: State, k: int, sensed: Sensed, st) -> None:
         """The first step of an episode: the contacts as the sensors say (the half-step starts

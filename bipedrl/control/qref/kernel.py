@@ -28,7 +28,7 @@ from bipedrl.control.qref.contacts import sense_contacts
 from bipedrl.control.qref.cop import ankle_cop_loop
 from bipedrl.control.qref.targets import exp3, held_target, leg_kernel, quat_rot, swing_target
 from bipedrl.jit import kernel
-from bipedrl.model.dynamics import model_views
+from bipedrl.model.dynamics import model_feet
 
 
 class Plan(NamedTuple):
@@ -250,8 +250,8 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
     µs and 0.1 µs a field more than a tuple). ``out.q`` starts as a copy of q0."""
     st = settings[0]
     model, F, P, base_pos, base_quat, com, vcom = sensed_f
-    feet = model_views(model)
-    sensed = Sensed(feet.foot_pos, feet.foot_rot, F, P, base_pos, base_quat, com, vcom)
+    foot_pos, foot_rot = model_feet(model)
+    sensed = Sensed(foot_pos, foot_rot, F, P, base_pos, base_quat, com, vcom)
     plan, mem = plan_views(*plan_f), memory_views(*mem_f)
     a, pose, dz = start_f
     start = Start(a, pose[0:3], pose[3:6], dz)
