@@ -248,8 +248,9 @@ class RobotModel:
         :attr:`data` is left with the forward kinematics of (q, v) (``nonLinearEffects``'
         pass: the footholds q_ref reads the measured COM from it).
         """
-        model, data = self.model, self.data
-        q, v = self.configuration(state)
+        model, data, q, v = self.model, self.data, self.q_pin, self.v_pin
+        _configure(state.base_pos, state.base_quat, state.q, state.base_lin_vel,
+                   state.base_ang_vel, state.dq, q, v)  # :meth:`configuration`, in place
         pin.crba(model, data, q, pin.Convention.WORLD)  # into data.M (its upper triangle)
         pin.nonLinearEffects(model, data, q, v)  # into data.nle
         j0, j1 = self.foot_joint_ids

@@ -212,6 +212,12 @@ class GaricCompensator:
         """SAM standard deviation in use (eq. 8), N·m."""
         return self._r.sigma
 
+    def critic_signals(self) -> tuple[float, float, float]:
+        """(R̂, v, σ) of the last step, in floats (the metrics row's, every step: one call
+        for the three properties)."""
+        r = self._r
+        return (float(r.R_hat), float(r.v), float(r.sigma))
+
     @property
     def mu(self) -> np.ndarray:
         """(2,) last recommended P_dr of the ASN, N·m."""

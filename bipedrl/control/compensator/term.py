@@ -100,8 +100,8 @@ class Compensator:
         (the PI) and on a step where P2 paused (R nan: the learner did not run)."""
         if not self.learns or not math.isfinite(self.R):
             return (self.R, math.nan, math.nan, math.nan)
-        ln = self.learner
-        return (self.R, float(ln.R_hat), float(ln.v), float(ln.sigma))
+        R_hat, v, sigma = self.learner.critic_signals()
+        return (self.R, R_hat, v, sigma)
 
     def reset_episode(self) -> None:
         self.learner.reset_episode()
