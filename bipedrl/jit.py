@@ -119,13 +119,14 @@ def compile_seconds() -> tuple[int, float]:
     return (0, 0.0) if _FIRST is None else (_FIRST.count, _FIRST.seconds)
 
 
-_KERNEL_MARK = re.compile(r"^@(?:inline_)?kernel\b", re.M)
+_KERNEL_MARK = re.compile(r"^@(?:inline_|leaf_)?kernel\b", re.M)
 _IMPORT = re.compile(r"^\s*(?:from|import)\s+(bipedrl(?:\.\w+)*)", re.M)
 
 
 def kernel_source_key(root: Path) -> str:
     """16 hex digits of SHA-256 over the package under ``root`` (the folder of ``bipedrl``):
-    every file that defines a kernel (a line ``@kernel`` or ``@inline_kernel``), every
+    every file that defines a kernel (a line ``@kernel``, ``@leaf_kernel`` or
+    ``@inline_kernel``), every
     bipedrl module such a file imports, their paths and bytes, and the Numba and Python
     versions. What a compiled kernel can depend on is in it; an edit anywhere else (a report,
     the CLI) leaves the key, and the cache, as they are."""
@@ -133,7 +134,8 @@ def kernel_source_key(root: Path) -> str:
 
     text = {f.relative_to(root).as_posix(): f.read_bytes()
             for f in (root / "bipedrl").rglob("*.py")}
-    files = {f for f, b in text.items() if b"@kernel" in b or b"@inline_kernel" in b}
+    files = {f for f, b in text.items()
+             if b"@kernel" in b or b"@inline_kernel" in b or b"@leaf_kernel" in b}
     files = {f for f in files if _KERNEL_MARK.search(text[f].decode())}
     for f in list(files):
         for name in _IMPORT.findall(text[f].decode()):
@@ -299,6 +301,24 @@ def kernel(fn: F) -> F:
     return cast(F, d)
 
 
+def leaf_kernel(fn: F) -> F:
+    """:func:`kernel` without Numba's runtime (NRT), for a kernel that allocates no array and
+    calls no other kernel (it reads and writes the arrays it is given): each array argument
+    is then passed as it is, where with the runtime Numba allocates a MemInfo for it and
+    releases it after the call (≈ 40 ns an array; the metrics row's kernel takes 15). The same
+    machine code for the arithmetic, so the same numbers. A leaf kernel that made an array
+    would not compile."""
+    import numba
+
+    _use_cache_dir()
+    _listen()
+    no_runtime: dict[str, Any] = {"_nrt": False}  # (Numba's flag: not in its type stubs)
+    d = numba.njit(cache=True, nogil=True, **no_runtime)(fn)
+    d._cache = _loading_cache(d.py_func)  # type: ignore[attr-defined]
+    _KERNELS.append(d)
+    return cast(F, d)
+
+
 def inline_kernel(fn: F) -> F:
     """A helper of kernels, inlined into its callers by Numba (``inline="always"``): a
     call that passes arrays costs their reference counting, ≈ 25 ns, where the helper
@@ -311,4 +331,4 @@ def inline_kernel(fn: F) -> F:
 
 
 __all__ = ["cache_dir", "cache_root", "compile_seconds", "inline_kernel", "kernel",
-           "kernel_seconds", "kernel_source_key"]
+           "kernel_seconds", "kernel_source_key", "leaf_kernel"]

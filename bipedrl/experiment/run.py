@@ -30,7 +30,7 @@ from bipedrl.control.hybrid import HybridController
 from bipedrl.experiment.build import Built, build, torque_limits
 from bipedrl.experiment.loop import FLUSH, Diverged, EpisodeEnd, Loop
 from bipedrl.interrupts import StopOnce, interrupt_inside
-from bipedrl.jit import compile_seconds, kernel
+from bipedrl.jit import compile_seconds, leaf_kernel
 from bipedrl.recording.balance import derive_balance
 from bipedrl.recording.columns import COL, LEARNING_COLUMNS, N_METRICS, PHASES, SUPPORTS
 from bipedrl.recording.policyfile import write_state_dict
@@ -407,7 +407,7 @@ class Tracked(NamedTuple):
     p_d: np.ndarray  # (2,) q_ref's desired ZMP, m (nan without a q_ref)
 
 
-@kernel
+@leaf_kernel
 def _record_step(row, tau_sat, t, ep, phase, support, meas, signals, tau, lim, ref, perm,
                  modified, t_plan):  # pragma: no cover - compiled
     """Saturate the torques to ±lim into ``tau_sat`` (18,), fill ``row`` as

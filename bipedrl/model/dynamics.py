@@ -39,7 +39,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from bipedrl.jit import kernel
+from bipedrl.jit import kernel, leaf_kernel
 from bipedrl.model.kinematics import build_model
 from bipedrl.robot.joints import N_JOINTS, URDF_JOINTS
 from bipedrl.robot.params import RobotParams
@@ -66,20 +66,20 @@ def _skew(r: np.ndarray) -> np.ndarray:
     return out
 
 
-@kernel
+@leaf_kernel
 def _configure(p, quat, qj, lin, ang, dq, q_out, v_out):  # pragma: no cover - compiled
-    """q_pin = [p, quat/|quat|, q], v_pin = [Rᵀ v, Rᵀ ω, q̇] (R from the quaternion), in place."""
+    """q_pin = [p, quat/|quat|, q], v_pin = [Rᵀ v, Rᵀ ω, q̇] (R from the quaternion), in place
+    (R's rows as tuples: a leaf kernel makes no array)."""
     n = math.sqrt(quat[0] ** 2 + quat[1] ** 2 + quat[2] ** 2 + quat[3] ** 2)
     x, y, z, w = quat[0] / n, quat[1] / n, quat[2] / n, quat[3] / n
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    R0 = (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w))
+    R1 = (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w))
+    R2 = (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
     q_out[0], q_out[1], q_out[2] = p[0], p[1], p[2]
     q_out[3], q_out[4], q_out[5], q_out[6] = x, y, z, w
     for i in range(3):
-        v_out[i] = R[0, i] * lin[0] + R[1, i] * lin[1] + R[2, i] * lin[2]
-        v_out[3 + i] = R[0, i] * ang[0] + R[1, i] * ang[1] + R[2, i] * ang[2]
+        v_out[i] = R0[i] * lin[0] + R1[i] * lin[1] + R2[i] * lin[2]
+        v_out[3 + i] = R0[i] * ang[0] + R1[i] * ang[1] + R2[i] * ang[2]
     for i in range(qj.shape[0]):
         q_out[7 + i] = qj[i]
         v_out[6 + i] = dq[i]
@@ -142,7 +142,7 @@ def model_views(buf):  # pragma: no cover - compiled
                        model_W(buf))
 
 
-@kernel
+@leaf_kernel
 def _store(M_upper, nle, p0, R0, p1, R1, J0, J1, arrays):  # pragma: no cover - compiled
     """Pinocchio's results of a step into the model's arrays (``arrays``, the buffer of
     :func:`model_views`), in one call (copies; three calls were 1.5 µs a step more): ``M``
@@ -151,8 +151,11 @@ def _store(M_upper, nle, p0, R0, p1, R1, J0, J1, arrays):  # pragma: no cover - 
     ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3), their LOCAL Jacobians J0, J1 (6, nv) into
     ``J_local`` (2, 6, nv). (M_upper, nle and the placements are views of Pinocchio's data:
     the arrays its calls return are copies of them, ≈ 0.4 µs each.)"""
-    M, h, J_local = model_M(arrays), arrays[_O_H:_O_POS], model_J(arrays)
-    foot_pos, foot_rot = model_feet(arrays)
+    M = arrays[0:_O_H].reshape((NV, NV))  # (the views of model_views, here: a leaf kernel
+    h = arrays[_O_H:_O_POS]  # calls no other kernel)
+    foot_pos = arrays[_O_POS:_O_ROT].reshape((2, 3))
+    foot_rot = arrays[_O_ROT:_O_J].reshape((2, 3, 3))
+    J_local = arrays[_O_J:_O_W].reshape((2, 6, NV))
     n = M_upper.shape[0]
     for i in range(n):
         h[i] = nle[i]

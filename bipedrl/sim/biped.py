@@ -28,7 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from bipedrl.jit import kernel
+from bipedrl.jit import leaf_kernel
 from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
@@ -41,7 +41,7 @@ from bipedrl.sim.legged import PadBiped
 from bipedrl.state import FEET, InitialState, State
 
 
-@kernel
+@leaf_kernel
 def _corner_kernel(fl, fr, corners, p, v):  # pragma: no cover - compiled
     """Corner positions and velocities (2, 4, 3), world, into ``p`` and ``v``: p = o + R r,
     v = v_com + ω × (p − c) (numpy form: ``tests/reference_kernels.py``).

@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bipedrl.jit import kernel
+from bipedrl.jit import kernel, leaf_kernel
 from bipedrl.sim.ground import Block, corner_levels
 
 _FLIP = np.array([1.0, 1.0, -1.0])
@@ -210,7 +210,7 @@ def kernel_params(P: FootpadParams, dt: float) -> tuple[float, ...]:
     return (P.thickness, P.k, P.lam, P.c0, P.k_m, P.tau_m, P.k_t, P.d_t, P.mu, float(dt))
 
 
-@kernel
+@leaf_kernel
 def _pad_kernel(p, v, R, prm, lev, floats, flags, f, fn):  # pragma: no cover - compiled
     """The per-corner law of :func:`pad_forces` as a loop (its numpy form:
     ``tests/reference_kernels.py::pad_forces_vectorised``).
@@ -224,7 +224,9 @@ def _pad_kernel(p, v, R, prm, lev, floats, flags, f, fn):  # pragma: no cover - 
     written whole. In place rather than returned: a kernel's returned array costs ≈ 0.4 µs
     to box (seven of them were 2.7 µs a step against 0.7 µs written into).
     """
-    e_m, anc, stuck, contact, delta = _pad_views(floats, flags)
+    e_m, anc, delta = floats[16:24].reshape((2, 4)), floats[0:16].reshape((2, 4, 2)), \
+        floats[24:32].reshape((2, 4))  # (:func:`_pad_views`, here: a leaf kernel calls none)
+    stuck, contact = flags[0:8].reshape((2, 4)), flags[8:16].reshape((2, 4))
     t, kk, lam, c0, km, tau_m, kt, dt_, mu, dt = prm
     knee = _KNEE * t
     a = math.exp(-dt / tau_m)

@@ -16,11 +16,11 @@ import numpy as np
 
 from bipedrl.balance.reinforcement import reinforcement
 from bipedrl.control.compensator.distribute import SUPPORTS, distribution_matrix
-from bipedrl.jit import kernel
+from bipedrl.jit import leaf_kernel
 from bipedrl.state import Reference, State
 
 
-@kernel
+@leaf_kernel
 def _inputs(f, corners, zmp0, q, q0, dq, dq0, dM, track):  # pragma: no cover - compiled
     """|ZMP − 0_zmp| (nan without contact), returned; ΔM into ``dM`` (2,) and
     [rms(q − q0), rms(q̇ − q̇0)] into ``track`` (2,): :func:`~bipedrl.balance.zmp.zmp_world`,
