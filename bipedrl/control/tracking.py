@@ -59,9 +59,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bipedrl.jit import kernel
-from bipedrl.model.dynamics import N_BASE, RobotModel, model_feet, model_J, model_M, model_W
-from bipedrl.model.linalg import cholesky_solve
+from bipedrl.jit import kernel, leaf_kernel
+from bipedrl.model.dynamics import N_BASE, NV, OFF_H, OFF_J, OFF_ROT, OFF_W, RobotModel
+from bipedrl.model.linalg import cholesky_solve_into
 from bipedrl.robot.joints import LEG_SLICES
 from bipedrl.state import Reference, State
 
@@ -113,7 +113,7 @@ class ComputedTorque:
             self._rows[:] = False
             self._rows[BASE_VERTICAL] = True
         self._h = np.zeros(n)  # ĥ + d̂ of this step
-        self._work = np.zeros(48)  # what the kernel writes besides P1 (views: p1_views)
+        self._work = np.zeros(P1_WORK)  # what the kernel writes besides P1 (p1_views)
         work = p1_views(self._work)
         self._Jtf = work.Jtf  # (24,) Ĵᵀ F of this step
         self._M_prev = np.zeros((n, n))
@@ -187,13 +187,19 @@ class P1Work(NamedTuple):
     a_b: np.ndarray  # (6,) the base's acceleration (local)
 
 
+P1_WORK = 24 + 18 + 6 + 12 + 6 + 36 + 6
+"""Floats of :func:`_p1_kernel`'s work array: :class:`P1Work`'s fields, then its scratch
+(the feet's corner forces in foot axes (12,), the base rows' right-hand side (6,), the
+Cholesky factor (6, 6) and the solution (6,))."""
+
+
 @kernel
 def p1_views(work):  # pragma: no cover - compiled
-    """:class:`P1Work` as views of ``work`` (48,)."""
+    """:class:`P1Work` as views of ``work`` (:data:`P1_WORK`,)."""
     return P1Work(work[0:24], work[24:42], work[42:48])
 
 
-@kernel
+@leaf_kernel
 def _p1_kernel(arrays, h, cf, q, dq, q0, dq0, ddq0, gains, work,
                tau):  # pragma: no cover - compiled
     """P1 (18,) into ``tau``, q̈_cmd (18,), a_b (6,) of eq. 3 (the numpy form:
@@ -205,10 +211,16 @@ def _p1_kernel(arrays, h, cf, q, dq, q0, dq0, ddq0, gains, work,
     foot wrench), h (24,) ĥ (with the observer's d̂); cf (2, 4, 3) measured corner forces,
     world; ``gains`` (2, 18) Kp, Kv. M_bb a_b = rhs is solved by Cholesky (M_bb is symmetric
     positive definite). (Three arrays for the model's, one for the gains and one for what is
-    written: ≈ 0.1 µs a step for each array argument less.)
+    written: ≈ 0.1 µs a step for each array argument less; a leaf kernel: the views of
+    :func:`~bipedrl.model.dynamics.model_views` and :func:`p1_views` made here, the scratch in
+    ``work``.)
     """
-    M, (_, Rf), JL, W = model_M(arrays), model_feet(arrays), model_J(arrays), model_W(arrays)
-    Jtf, qdd, a_b = p1_views(work)
+    M = arrays[0:OFF_H].reshape((NV, NV))
+    Rf = arrays[OFF_ROT:OFF_J].reshape((2, 3, 3))
+    JL = arrays[OFF_J:OFF_W].reshape((2, 6, NV))
+    W = arrays[OFF_W:OFF_W + 72].reshape((6, 12))
+    Jtf, qdd, a_b = work[0:24], work[24:42], work[42:48]
+    fl, rhs, L, x = work[48:60], work[60:66], work[66:102].reshape((6, 6)), work[102:108]
     kp, kv = gains[0], gains[1]
     nj = q.shape[0]
     nb = M.shape[0] - nj
@@ -216,7 +228,6 @@ def _p1_kernel(arrays, h, cf, q, dq, q0, dq0, ddq0, gains, work,
         qdd[i] = ddq0[i] - kv[i] * (dq[i] - dq0[i]) - kp[i] * (q[i] - q0[i])
     # Ĵᵀ F = Σ_feet J_footᵀ W Rᵀ f (the foot wrench from the corner forces in foot axes)
     Jtf[:] = 0.0
-    fl = np.empty(12)
     for s in range(2):
         for c in range(4):
             for a in range(3):
@@ -229,13 +240,14 @@ def _p1_kernel(arrays, h, cf, q, dq, q0, dq0, ddq0, gains, work,
             for i in range(M.shape[0]):
                 Jtf[i] += w * JL[s, r, i]
     # base rows: M_bb a_b = Jtf_b − h_b − M_bj q̈
-    rhs = np.empty(nb)
     for r in range(nb):
         acc = Jtf[r] - h[r]
         for i in range(nj):
             acc -= M[r, nb + i] * qdd[i]
         rhs[r] = acc
-    a_b[:] = cholesky_solve(M[:nb, :nb], rhs)  # M_bb symmetric (its upper triangle is read)
+    cholesky_solve_into(M[:nb, :nb], rhs, L, x)  # M_bb symmetric (its upper triangle read)
+    for r in range(nb):
+        a_b[r] = x[r]
     # joint rows: P1 = M_jb a_b + M_jj q̈ + h_j − Jtf_j
     for r in range(nj):
         acc = h[nb + r] - Jtf[nb + r]

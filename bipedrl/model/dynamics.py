@@ -102,43 +102,43 @@ MODEL_FLOATS = NV * NV + NV + 6 + 18 + 12 * NV + 72
 """Floats of :class:`ModelArrays`' fields together, in its order."""
 
 
-_O_H = NV * NV  # where each field of ModelArrays starts in the buffer
-_O_POS = _O_H + NV
-_O_ROT = _O_POS + 6
-_O_J = _O_ROT + 18
-_O_W = _O_J + 12 * NV
+OFF_H = NV * NV  # where the fields of ModelArrays after M start in the buffer (h, foot_pos,
+OFF_POS = OFF_H + NV  # foot_rot, J_local, W)
+OFF_ROT = OFF_POS + 6
+OFF_J = OFF_ROT + 18
+OFF_W = OFF_J + 12 * NV
 
 
 @kernel
 def model_M(buf):  # pragma: no cover - compiled
     """M (24, 24) of the buffer of :func:`model_views` (each view a kernel takes is made
     alone: a reshape is a call of Numba's helper, ≈ 0.1 µs)."""
-    return buf[0:_O_H].reshape((NV, NV))
+    return buf[0:OFF_H].reshape((NV, NV))
 
 
 @kernel
 def model_feet(buf):  # pragma: no cover - compiled
     """(foot_pos (2, 3), foot_rot (2, 3, 3)) of the buffer of :func:`model_views`."""
-    return buf[_O_POS:_O_ROT].reshape((2, 3)), buf[_O_ROT:_O_J].reshape((2, 3, 3))
+    return buf[OFF_POS:OFF_ROT].reshape((2, 3)), buf[OFF_ROT:OFF_J].reshape((2, 3, 3))
 
 
 @kernel
 def model_J(buf):  # pragma: no cover - compiled
     """J_local (2, 6, 24) of the buffer of :func:`model_views`."""
-    return buf[_O_J:_O_W].reshape((2, 6, NV))
+    return buf[OFF_J:OFF_W].reshape((2, 6, NV))
 
 
 @kernel
 def model_W(buf):  # pragma: no cover - compiled
     """W (6, 12) of the buffer of :func:`model_views`."""
-    return buf[_O_W:_O_W + 72].reshape((6, 12))
+    return buf[OFF_W:OFF_W + 72].reshape((6, 12))
 
 
 @kernel
 def model_views(buf):  # pragma: no cover - compiled
     """:class:`ModelArrays` as views of ``buf`` (:data:`MODEL_FLOATS`,)."""
     foot_pos, foot_rot = model_feet(buf)
-    return ModelArrays(model_M(buf), buf[_O_H:_O_POS], foot_pos, foot_rot, model_J(buf),
+    return ModelArrays(model_M(buf), buf[OFF_H:OFF_POS], foot_pos, foot_rot, model_J(buf),
                        model_W(buf))
 
 
@@ -151,11 +151,11 @@ def _store(M_upper, nle, p0, R0, p1, R1, J0, J1, arrays):  # pragma: no cover - 
     ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3), their LOCAL Jacobians J0, J1 (6, nv) into
     ``J_local`` (2, 6, nv). (M_upper, nle and the placements are views of Pinocchio's data:
     the arrays its calls return are copies of them, ≈ 0.4 µs each.)"""
-    M = arrays[0:_O_H].reshape((NV, NV))  # (the views of model_views, here: a leaf kernel
-    h = arrays[_O_H:_O_POS]  # calls no other kernel)
-    foot_pos = arrays[_O_POS:_O_ROT].reshape((2, 3))
-    foot_rot = arrays[_O_ROT:_O_J].reshape((2, 3, 3))
-    J_local = arrays[_O_J:_O_W].reshape((2, 6, NV))
+    M = arrays[0:OFF_H].reshape((NV, NV))  # (the views of model_views, here: a leaf kernel
+    h = arrays[OFF_H:OFF_POS]  # calls no other kernel)
+    foot_pos = arrays[OFF_POS:OFF_ROT].reshape((2, 3))
+    foot_rot = arrays[OFF_ROT:OFF_J].reshape((2, 3, 3))
+    J_local = arrays[OFF_J:OFF_W].reshape((2, 6, NV))
     n = M_upper.shape[0]
     for i in range(n):
         h[i] = nle[i]
