@@ -80,7 +80,8 @@ def test_q_ref_starts_on_its_own_reference_when_upright(tmp_path) -> None:
     for start in ("upright", "perpendicular"):
         cfg, b = _built(tmp_path / start, f"terrain.start={start}")
         _loop(cfg, b, 1)
-        dp, dR = b.controller.qref._start
+        offset = b.controller.qref._start  # (6,): position, then rotation (log)
+        dp, dR = offset[:3], offset[3:]
         offsets[start] = (np.linalg.norm(dp), np.linalg.norm(dR))
     tilt = np.radians(np.hypot(3.0, 2.0))
     assert offsets["perpendicular"][1] == pytest.approx(tilt, rel=0.05)
