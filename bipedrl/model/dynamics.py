@@ -34,11 +34,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
-from bipedrl.jit import kernel
+from bipedrl.jit import kernel, leaf_kernel
 from bipedrl.model.kinematics import build_model
 from bipedrl.robot.joints import N_JOINTS, URDF_JOINTS
 from bipedrl.robot.params import RobotParams
@@ -65,33 +66,96 @@ def _skew(r: np.ndarray) -> np.ndarray:
     return out
 
 
-@kernel
+@leaf_kernel
 def _configure(p, quat, qj, lin, ang, dq, q_out, v_out):  # pragma: no cover - compiled
-    """q_pin = [p, quat/|quat|, q], v_pin = [Rᵀ v, Rᵀ ω, q̇] (R from the quaternion), in place."""
+    """q_pin = [p, quat/|quat|, q], v_pin = [Rᵀ v, Rᵀ ω, q̇] (R from the quaternion), in place
+    (R's rows as tuples: a leaf kernel makes no array)."""
     n = math.sqrt(quat[0] ** 2 + quat[1] ** 2 + quat[2] ** 2 + quat[3] ** 2)
     x, y, z, w = quat[0] / n, quat[1] / n, quat[2] / n, quat[3] / n
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+    R0 = (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w))
+    R1 = (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w))
+    R2 = (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y))
     q_out[0], q_out[1], q_out[2] = p[0], p[1], p[2]
     q_out[3], q_out[4], q_out[5], q_out[6] = x, y, z, w
     for i in range(3):
-        v_out[i] = R[0, i] * lin[0] + R[1, i] * lin[1] + R[2, i] * lin[2]
-        v_out[3 + i] = R[0, i] * ang[0] + R[1, i] * ang[1] + R[2, i] * ang[2]
+        v_out[i] = R0[i] * lin[0] + R1[i] * lin[1] + R2[i] * lin[2]
+        v_out[3 + i] = R0[i] * ang[0] + R1[i] * ang[1] + R2[i] * ang[2]
     for i in range(qj.shape[0]):
         q_out[7 + i] = qj[i]
         v_out[6 + i] = dq[i]
 
 
+class ModelArrays(NamedTuple):
+    """The model's per-step arrays (and the constant W), views of one float array
+    (:data:`MODEL_FLOATS`, :func:`model_views`): the kernels that read several of them take
+    that one array (≈ 0.1 µs a step for each array argument less)."""
+
+    M: np.ndarray  # (24, 24) Ĥ
+    h: np.ndarray  # (24,) ĥ
+    foot_pos: np.ndarray  # (2, 3) foot frame origins, world, m
+    foot_rot: np.ndarray  # (2, 3, 3) foot orientations, world
+    J_local: np.ndarray  # (2, 6, 24) foot Jacobians, foot frame
+    W: np.ndarray  # (6, 12) the 4 corner forces of one foot -> its wrench (constant)
+
+
+MODEL_FLOATS = NV * NV + NV + 6 + 18 + 12 * NV + 72
+"""Floats of :class:`ModelArrays`' fields together, in its order."""
+
+
+OFF_H = NV * NV  # where the fields of ModelArrays after M start in the buffer (h, foot_pos,
+OFF_POS = OFF_H + NV  # foot_rot, J_local, W)
+OFF_ROT = OFF_POS + 6
+OFF_J = OFF_ROT + 18
+OFF_W = OFF_J + 12 * NV
+
+
 @kernel
-def _store(M_upper, nle, H0, H1, J0, J1, M, h, foot_pos, foot_rot,
-           J_local):  # pragma: no cover - compiled
-    """Pinocchio's results of a step into the model's arrays, in one call (copies; three calls
-    were 1.5 µs a step more): ``M`` the symmetric matrix whose upper triangle is that of
-    ``M_upper`` (crba fills only the upper triangle), ``h`` = ``nle``, the feet's placements
-    H0, H1 (4, 4, homogeneous, world) into ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3),
-    their LOCAL Jacobians J0, J1 (6, nv) into ``J_local`` (2, 6, nv)."""
+def model_M(buf):  # pragma: no cover - compiled
+    """M (24, 24) of the buffer of :func:`model_views` (each view a kernel takes is made
+    alone: a reshape is a call of Numba's helper, ≈ 0.1 µs)."""
+    return buf[0:OFF_H].reshape((NV, NV))
+
+
+@kernel
+def model_feet(buf):  # pragma: no cover - compiled
+    """(foot_pos (2, 3), foot_rot (2, 3, 3)) of the buffer of :func:`model_views`."""
+    return buf[OFF_POS:OFF_ROT].reshape((2, 3)), buf[OFF_ROT:OFF_J].reshape((2, 3, 3))
+
+
+@kernel
+def model_J(buf):  # pragma: no cover - compiled
+    """J_local (2, 6, 24) of the buffer of :func:`model_views`."""
+    return buf[OFF_J:OFF_W].reshape((2, 6, NV))
+
+
+@kernel
+def model_W(buf):  # pragma: no cover - compiled
+    """W (6, 12) of the buffer of :func:`model_views`."""
+    return buf[OFF_W:OFF_W + 72].reshape((6, 12))
+
+
+@kernel
+def model_views(buf):  # pragma: no cover - compiled
+    """:class:`ModelArrays` as views of ``buf`` (:data:`MODEL_FLOATS`,)."""
+    foot_pos, foot_rot = model_feet(buf)
+    return ModelArrays(model_M(buf), buf[OFF_H:OFF_POS], foot_pos, foot_rot, model_J(buf),
+                       model_W(buf))
+
+
+@leaf_kernel
+def _store(M_upper, nle, p0, R0, p1, R1, J0, J1, arrays):  # pragma: no cover - compiled
+    """Pinocchio's results of a step into the model's arrays (``arrays``, the buffer of
+    :func:`model_views`), in one call (copies; three calls were 1.5 µs a step more): ``M``
+    the symmetric matrix whose upper triangle is that of ``M_upper`` (crba fills only the
+    upper triangle), ``h`` = ``nle``, the feet's placements (p0, R0), (p1, R1) (world) into
+    ``foot_pos`` (2, 3) and ``foot_rot`` (2, 3, 3), their LOCAL Jacobians J0, J1 (6, nv) into
+    ``J_local`` (2, 6, nv). (M_upper, nle and the placements are views of Pinocchio's data:
+    the arrays its calls return are copies of them, ≈ 0.4 µs each.)"""
+    M = arrays[0:OFF_H].reshape((NV, NV))  # (the views of model_views, here: a leaf kernel
+    h = arrays[OFF_H:OFF_POS]  # calls no other kernel)
+    foot_pos = arrays[OFF_POS:OFF_ROT].reshape((2, 3))
+    foot_rot = arrays[OFF_ROT:OFF_J].reshape((2, 3, 3))
+    J_local = arrays[OFF_J:OFF_W].reshape((2, 6, NV))
     n = M_upper.shape[0]
     for i in range(n):
         h[i] = nle[i]
@@ -99,11 +163,11 @@ def _store(M_upper, nle, H0, H1, J0, J1, M, h, foot_pos, foot_rot,
             M[i, j] = M_upper[i, j]
             M[j, i] = M_upper[i, j]
     for r in range(3):
-        foot_pos[0, r] = H0[r, 3]
-        foot_pos[1, r] = H1[r, 3]
+        foot_pos[0, r] = p0[r]
+        foot_pos[1, r] = p1[r]
         for c in range(3):
-            foot_rot[0, r, c] = H0[r, c]
-            foot_rot[1, r, c] = H1[r, c]
+            foot_rot[0, r, c] = R0[r, c]
+            foot_rot[1, r, c] = R1[r, c]
     for r in range(6):
         for c in range(J0.shape[1]):
             J_local[0, r, c] = J0[r, c]
@@ -142,20 +206,29 @@ class RobotModel:
         # preallocated per-step values
         self.q_pin = pin.neutral(self.model)  # (25,)
         self.v_pin = np.zeros(NV)  # (24,)
-        self.M = np.zeros((NV, NV))  # (24, 24)
-        self.h = np.zeros(NV)  # (24,)
-        self.J_feet_local = np.zeros((2, 6, NV))  # (2, 6, 24) foot Jacobians, foot frame
-        self.foot_pos = np.zeros((2, 3))  # (2, 3) foot frame origins, world, m
-        self.foot_rot = np.zeros((2, 3, 3))  # (2, 3, 3) foot orientations, world
+        self.arrays = np.zeros(MODEL_FLOATS)
+        """The buffer whose views are M, h, foot_pos, foot_rot, J_feet_local and the constant
+        W (:func:`model_views`: kernels take it for them)."""
+        views = model_views(self.arrays)
+        self.M = views.M  # (24, 24)
+        self.h = views.h  # (24,)
+        self.J_feet_local = views.J_local  # (2, 6, 24) foot Jacobians, foot frame
+        self.foot_pos = views.foot_pos  # (2, 3) foot frame origins, world, m
+        self.foot_rot = views.foot_rot  # (2, 3, 3) foot orientations, world
         # Live views into ``data`` (Pinocchio's vectors are sized once, at createData; each
         # ``data.oMi[j]`` / ``data.vcom[0]`` builds its proxy anew, 0.2 µs a read):
         self._foot_oMi = [self.data.oMi[j] for j in self.foot_joint_ids]  # foot placements
+        (o0, o1) = self._foot_oMi
+        self._placements = (o0.translation, o0.rotation, o1.translation, o1.rotation)
+        """(p0, R0, p1, R1) the feet's placements (views into ``data``, as ``crba`` leaves
+        them)."""
+        self._M_data, self._nle_data = self.data.M, self.data.nle  # what crba, nle fill
         self.vcom = self.data.vcom[0]
         """(3,) COM velocity of the last ``centerOfMass`` with velocities on :attr:`data`,
         world, m/s (a view into ``data``)."""
         # W (6, 12): the 4 corner forces of one foot (foot axes, stacked c1x c1y c1z c2x ...)
         # -> the wrench [Σ f_c; Σ r_c × f_c] about the foot origin, foot axes (constant).
-        self._W = np.zeros((6, 12))
+        self._W = views.W
         for c, r in enumerate(self.corners_in_foot):
             self._W[0:3, 3 * c:3 * c + 3] = np.eye(3)
             self._W[3:6, 3 * c:3 * c + 3] = _skew(r)
@@ -178,15 +251,15 @@ class RobotModel:
         :attr:`data` is left with the forward kinematics of (q, v) (``nonLinearEffects``'
         pass: the footholds q_ref reads the measured COM from it).
         """
-        model, data = self.model, self.data
-        q, v = self.configuration(state)
-        M_upper = pin.crba(model, data, q, pin.Convention.WORLD)
-        nle = pin.nonLinearEffects(model, data, q, v)
-        (j0, j1), (o0, o1) = self.foot_joint_ids, self._foot_oMi
-        _store(M_upper, nle, o0.homogeneous, o1.homogeneous,
+        model, data, q, v = self.model, self.data, self.q_pin, self.v_pin
+        _configure(state.base_pos, state.base_quat, state.q, state.base_lin_vel,
+                   state.base_ang_vel, state.dq, q, v)  # :meth:`configuration`, in place
+        pin.crba(model, data, q, pin.Convention.WORLD)  # into data.M (its upper triangle)
+        pin.nonLinearEffects(model, data, q, v)  # into data.nle
+        j0, j1 = self.foot_joint_ids
+        _store(self._M_data, self._nle_data, *self._placements,
                pin.getJointJacobian(model, data, j0, LOCAL),
-               pin.getJointJacobian(model, data, j1, LOCAL), self.M, self.h, self.foot_pos,
-               self.foot_rot, self.J_feet_local)
+               pin.getJointJacobian(model, data, j1, LOCAL), self.arrays)
 
     @property
     def J_feet(self) -> np.ndarray:
