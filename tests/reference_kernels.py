@@ -503,6 +503,7 @@ class NumpyFootholdQRef(FootholdQRef):
             p_swing = p_pel + self.pelvis_err
         for i in (0, 1):
             if self.contact[i]:
+                self.step_adj[i] = 0.0
                 p_t, R_t = self.hold_p[i].copy(), self.hold_R[i]
                 n_i = R_t[:, 2]
                 # lowered by the pad's sink under the nominal load
@@ -555,14 +556,59 @@ class NumpyFootholdQRef(FootholdQRef):
         R = Rg @ R_rel
         if self._swing_nom[k] == i:
             self._swung[i] = True
+            if c.capture.on:
+                p = p + self._capture_shift(i, k, Rg)
         elif self._swung[i]:  # its nominal swing is over: descend until it lands
             if not self._late_on[i]:
                 self._late_on[i] = True
                 self._late_p[i] = p
+                if c.capture.on:  # from the capture step's last place
+                    a = self.step_adj[i]
+                    self._late_p[i] = p + (a[0] * Rg[:, 0] + a[1] * Rg[:, 1])
                 self.descent[i] = 0.0
             self.descent[i] += c.descent_speed * self.dt
             p = self._late_p[i] - self.descent[i] * Rg[:, 2]
         return p, R
+
+    def _capture_shift(self, i: int, k: int, Rg: np.ndarray) -> np.ndarray:
+        """The capture step's move of swing foot i's target (:func:`.targets.capture_shift`
+        in Python floats): the DCM error in the support's ground frame beyond ``ankle_reach``,
+        grown by e^{ω T} to the nominal touch-down, bounded, rate-limited, low-passed, weighted
+        by the swing's progress."""
+        cap, dt = self.cfg.capture, self.dt
+        j = 1 - i
+        lo, td = int(self._swing_lo[k]), int(self._swing_td[k])
+        kt = min(td, len(self._swing_nom) - 1)
+        grow = math.exp(self.omega * ((td - k) * dt))
+        e = [float(x) for x in self.xi_err]
+        ex = float(Rg[0, 0]) * e[0] + float(Rg[1, 0]) * e[1]
+        ey = float(Rg[0, 1]) * e[0] + float(Rg[1, 1]) * e[1]
+
+        def beyond(x: float, reach: float) -> float:
+            return x - reach if x > reach else (x + reach if x < -reach else 0.0)
+
+        dx = cap.gain * (grow * beyond(ex, cap.ankle_reach[0]))
+        dy = cap.gain * (grow * beyond(ey, cap.ankle_reach[1]))
+        dx = min(cap.max_dx, max(-cap.max_dx, dx))
+        dy = min(cap.max_dy, max(-cap.max_dy, dy))
+        Rj, fp = self._R_feet[kt, j], self.gait.foot_pos[kt]
+        d = [float(fp[i, r]) - float(fp[j, r]) for r in range(3)]
+        rel_y = (float(Rj[0, 1]) * d[0] + float(Rj[1, 1]) * d[1]) + float(Rj[2, 1]) * d[2]
+        side = 1.0 if rel_y >= 0.0 else -1.0
+        width = min(cap.min_width, side * rel_y)
+        if side * (rel_y + dy) < width:
+            dy = side * width - rel_y
+        s = (k - lo) / (td - lo)
+        a = self.step_adj[i]
+        if s < cap.freeze:
+            v = cap.speed * dt
+            a[2] += min(v, max(-v, dx - a[2]))
+            a[3] += min(v, max(-v, dy - a[3]))
+        b = dt / cap.tau
+        a[0] += b * (a[2] - a[0])
+        a[1] += b * (a[3] - a[1])
+        w = s * s * (3.0 - 2.0 * s)
+        return np.array([w * (a[0] * Rg[r, 0] + a[1] * Rg[r, 1]) for r in range(3)])
 
     def _cop_control(self, state: State, k: int, single: bool) -> None:
         ankle_loop(self, state, k, single)

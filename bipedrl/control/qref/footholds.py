@@ -14,6 +14,10 @@ measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
   the swing foot aimed at the ground under the support foot, solved from the *measured* pelvis
   orientation and the pelvis target moved by its low-passed position error
   (``swing_pelvis_tau``);
+* **the capture step** (``capture.*``, off; :func:`.targets.capture_shift`): in single
+  support the swing foot's landing moves by the DCM error the support ankle cannot hold,
+  grown to the nominal touch-down (ξ_td ≈ p + (ξ − p) e^{ω T}), bounded, no leg crossing; the
+  footholds then carry the plan (pelvis, COM, ξ_0, 0_zmp) to where the foot landed;
 * **the ankle CoP loop with DCM feedback** (:mod:`.cop`): p_d = 0_zmp + k_dcm (ξ − ξ_0) is
   the desired ZMP q_ref asks of the ground (:attr:`FootholdQRef.p_d`);
 * **each leg's yield** (:mod:`.compliance`, ``leg_damper``): a leg lengthens at
@@ -76,6 +80,24 @@ from bipedrl.robot.frames import quat_to_matrix
 from bipedrl.state import Reference, State
 
 
+def swing_bounds(swing_nom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((N,), (N,)) int64: for each sample of a nominal swing, its first sample and the sample
+    after its last (the nominal touch-down); -1 outside the swings."""
+    n = len(swing_nom)
+    lo, td = np.full(n, -1, np.int64), np.full(n, -1, np.int64)
+    k = 0
+    while k < n:
+        if swing_nom[k] < 0:
+            k += 1
+            continue
+        e = k
+        while e < n and swing_nom[e] == swing_nom[k]:
+            e += 1
+        lo[k:e], td[k:e] = k, e
+        k = e
+    return lo, td
+
+
 class FootholdQRef:
     """q_ref each control step (module docstring). Call :meth:`reference` after
     ``model.update(state)`` of this step."""
@@ -102,9 +124,11 @@ class FootholdQRef:
         # the nominal load of each foot, per sample (N, 2), N (numpy's sum of each sole's four
         # sensors: the same sums as gait.sole_forces0[k].sum(axis=1), taken once)
         self._F0_sum = np.asarray(gait.sole_forces0, float).sum(axis=2)
+        self._swing_lo, self._swing_td = swing_bounds(self._swing_nom)
         self._plan = Plan(gait.foot_pos, gait.left_weight, gait.base_pos, gait.com,
                           gait.zmp_model, self._R_feet, self._R_base, self._swing_nom,
-                          gait.sole_forces0, self._F0_sum, self.hips)
+                          gait.sole_forces0, self._F0_sum, self.hips, self._swing_lo,
+                          self._swing_td)
         self._plan_fields = pack_plan(self._plan)  # as footholds_step takes it
         self._n = len(gait.t)  # plan samples
         self.p2_in_mix = False
@@ -164,6 +188,10 @@ class FootholdQRef:
         self.yield_s = np.zeros(YIELD_SIZE)
         """The legs' yield (``leg_damper``, :mod:`.compliance`): F̄ N, then Δz m, Δż m/s and
         Δz̈ m/s² of [left, right]."""
+        self.step_adj = np.zeros((2, 4))
+        """(2, 4) the capture step's move of each foot's landing, [x, y] in the support sole's
+        ground frame low-passed, then the same rate-limited before the low-pass, m (0 while
+        the foot is held)."""
         self.pelvis_drop = 0.0
         """The pelvis lowered for the measured ground at this step (``reach_ratio``), m."""
         self._drop_ramp = (0.0, 0.0, 0.0)  # (from, to, start time) of its smoothstep: m, m, s
@@ -312,7 +340,7 @@ class FootholdQRef:
                 self.hold_delta, self.sole_f, self.offset, self.pelvis_err, self._late_on,
                 self._late_p, self.descent, self._swung, self.ankle, self.p3_dz,
                 self._mod_prev, self._qd_mod, self._qd_mod_prev, self._qdd_mod,
-                self._swing_age, self.yield_s)
+                self._swing_age, self.yield_s, self.step_adj)
 
     def _kernel_record(self):
         """The settings record of the current ``cfg`` (rebuilt when the config is replaced
@@ -331,4 +359,4 @@ class FootholdQRef:
         return self.p2_in_mix and not self.cfg.cop_with_p2
 
 
-__all__ = ["FootholdQRef"]
+__all__ = ["FootholdQRef", "swing_bounds"]

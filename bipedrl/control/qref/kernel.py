@@ -45,6 +45,8 @@ class Plan(NamedTuple):
     F0: np.ndarray  # (N, 2, 4) nominal sole sensor forces, N
     F0_sum: np.ndarray  # (N, 2) nominal load of each foot, N
     hips: np.ndarray  # (2, 3) hip offsets in the pelvis frame, m
+    swing_lo: np.ndarray  # (N,) int: the first sample of the nominal swing at k (-1: none)
+    swing_td: np.ndarray  # (N,) int: the sample after its end, the nominal touch-down
 
 
 class Sensed(NamedTuple):
@@ -84,6 +86,8 @@ class Memory(NamedTuple):
     qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
     yield_s: np.ndarray  # (7,) the legs' yield: F̄, Δz, Δż, Δz̈ of each leg (:mod:`.compliance`)
+    step_adj: np.ndarray  # (2, 4) the capture step's move of each landing [x, y] low-passed,
+    # [x, y] rate-limited (before the low-pass), m
 
 
 class Start(NamedTuple):
@@ -127,21 +131,24 @@ def out_views(buf):  # pragma: no cover - compiled
 
 
 def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(floats, swing_nom, hips) of ``plan`` as :func:`footholds_step` takes it: the N samples
-    of each float field but ``hips``, in the order of :class:`Plan`, end to end in one
-    C-ordered float64 array (read back by :func:`plan_views`; three arrays to unbox a step
-    instead of eleven, ≈ 0.1 µs each)."""
+    """(floats, ints, hips) of ``plan`` as :func:`footholds_step` takes it: the N samples of
+    each float field but ``hips``, in the order of :class:`Plan`, end to end in one C-ordered
+    float64 array, and the int fields (``swing_nom``, ``swing_lo``, ``swing_td``) as the rows
+    of one (3, N) int64 array (read back by :func:`plan_views`; three arrays to unbox a step
+    instead of thirteen, ≈ 0.1 µs each)."""
     fields = (plan.foot_pos, plan.left_weight, plan.base_pos, plan.com, plan.zmp, plan.R_feet,
               plan.R_base, plan.F0, plan.F0_sum)
     parts = [np.ascontiguousarray(f, np.float64).reshape(-1) for f in fields]
-    return (np.concatenate(parts), np.ascontiguousarray(plan.swing_nom),
-            np.ascontiguousarray(plan.hips, np.float64))
+    ints = np.ascontiguousarray(np.stack([plan.swing_nom, plan.swing_lo, plan.swing_td]),
+                                np.int64)
+    return np.concatenate(parts), ints, np.ascontiguousarray(plan.hips, np.float64)
 
 
 @kernel
-def plan_views(buf, swing_nom, hips):  # pragma: no cover - compiled
-    """:class:`Plan` of :func:`pack_plan`'s arrays (views of ``buf``)."""
-    n = swing_nom.shape[0]
+def plan_views(buf, ints, hips):  # pragma: no cover - compiled
+    """:class:`Plan` of :func:`pack_plan`'s arrays (views of ``buf`` and of the rows of
+    ``ints``)."""
+    n = ints.shape[1]
     o1 = 6 * n
     o2 = o1 + n
     o3 = o2 + 3 * n
@@ -153,8 +160,9 @@ def plan_views(buf, swing_nom, hips):  # pragma: no cover - compiled
     o9 = o8 + 2 * n
     return Plan(buf[0:o1].reshape((n, 2, 3)), buf[o1:o2], buf[o2:o3].reshape((n, 3)),
                 buf[o3:o4].reshape((n, 3)), buf[o4:o5].reshape((n, 2)),
-                buf[o5:o6].reshape((n, 2, 3, 3)), buf[o6:o7].reshape((n, 3, 3)), swing_nom,
-                buf[o7:o8].reshape((n, 2, 4)), buf[o8:o9].reshape((n, 2)), hips)
+                buf[o5:o6].reshape((n, 2, 3, 3)), buf[o6:o7].reshape((n, 3, 3)), ints[0],
+                buf[o7:o8].reshape((n, 2, 4)), buf[o8:o9].reshape((n, 2)), hips, ints[1],
+                ints[2])
 
 
 @kernel
@@ -281,8 +289,10 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
         if contact[i]:
             p_t, R_t = held_target(i, k, plan, mem, st)
             pp, Rp = p_pel, R_pel
+            for r in range(4):
+                mem.step_adj[i, r] = 0.0
         else:  # hung from the measured pelvis orientation
-            p_t, R_t = swing_target(i, k, plan, sensed, mem, st)
+            p_t, R_t = swing_target(i, k, plan, sensed, mem, st, xi_err)
             pp, Rp = p_swing, R_base
         ank = p_t + st.ankle_h * R_t[:, 2]
         dq_dz = out.dq_dz[i]

@@ -11,6 +11,50 @@ from bipedrl.gait.clock import PhaseClockConfig
 
 
 @dataclass
+class CaptureConfig:
+    """The capture step (``controller.stabilizer.capture.*``; issue 27, the next footstep
+    adapted): in single support the swing foot's landing target is moved by the part of the
+    measured DCM error ξ − ξ_0 that the support ankle cannot hold, grown to the nominal
+    touch-down as the linear inverted pendulum grows it, ξ_td − ξ_0,td ≈ Δp + (ξ − ξ_0 − Δp)
+    e^{ω T} (T the time to the nominal touch-down, Δp the CoP offset the ankle holds,
+    ``ankle_reach``). The foot then lands under the DCM the plan expects there; the footholds
+    (the held feet's offset from their planned places) carry the pelvis, the COM, ξ_0 and
+    0_zmp of the next steps to the moved foot. Lengths in m, times in s."""
+
+    on: bool = False
+    """Move the swing foot's landing target by the capture step (off: the plan's place)."""
+    gain: float = 0.25
+    """Share of the grown DCM error the landing is moved by, 1."""
+    ankle_reach: list[float] = field(default_factory=lambda: [0.03, 0.02])
+    """[x, y] DCM error (ground frame of the support sole) the support ankle holds by its CoP
+    alone: only the error beyond it moves the foot, m."""
+    max_dx: float = 0.1
+    """Bound on the landing's move along the support sole's x (step length), m."""
+    max_dy: float = 0.1
+    """Bound on the landing's move along the support sole's y (step width), m."""
+    min_width: float = 0.14
+    """The moved landing keeps at least this lateral distance from the support sole's origin
+    (no leg crossing; a plan narrower than it is kept as planned), m."""
+    speed: float = 0.5
+    """The landing's move follows its aim at most this fast, m/s (then low-passed by ``tau``:
+    a 0.1 m jump through the 30 ms low-pass alone swung the leg at 3 m/s and lifted the support
+    foot off)."""
+    tau: float = 0.03
+    """Low-pass of the landing's move, s (the DCM error jumps under a push)."""
+    freeze: float = 0.7
+    """The move's aim is held from this share of the nominal swing on, 1 (the foot then lands
+    without a horizontal velocity of its own: a move that still changed at the touch-down
+    scuffed the landing and the walk fell a step later)."""
+
+    def __post_init__(self) -> None:
+        if len(self.ankle_reach) != 2:
+            raise ValueError(f"CaptureConfig.ankle_reach must have 2 values [x, y], got "
+                             f"{self.ankle_reach}")
+        if not self.tau > 0:
+            raise ValueError(f"CaptureConfig.tau must be > 0, got {self.tau}")
+
+
+@dataclass
 class QRefConfig:
     """Settings of q_ref (``controller.stabilizer.*``): the sensed contacts, the controller's
     pad estimate, the footholds, the swing targets and the ankle CoP/DCM loop. Units SI."""
@@ -141,6 +185,10 @@ class QRefConfig:
     touch-down or lift-off and gains an early one, within bounds; q_ref and the nominal
     references are read at τ instead of t (off: τ = t)."""
 
+    capture: CaptureConfig = field(default_factory=CaptureConfig)
+    """The capture step (:class:`CaptureConfig`): the swing foot's landing moved by the DCM
+    error the support ankle cannot hold."""
+
     def __post_init__(self) -> None:
         for key in ("com_height", "pad_k", "pad_thickness", "tau_ankle", "tau_ankle_swing",
                     "tau_foothold", "tau_sole", "tau_start", "qd_filter", "swing_qdd_filter",
@@ -201,6 +249,16 @@ SETTINGS = np.dtype([
     ("leg_damper", np.float64),
     ("b_yield", np.float64),  # dt / leg_damper_tau
     ("yield_leak", np.float64),  # leg_damper_leak, s
+    ("cap_on", np.bool_),  # capture.on
+    ("cap_gain", np.float64),
+    ("cap_reach_x", np.float64),
+    ("cap_reach_y", np.float64),
+    ("cap_max_dx", np.float64),
+    ("cap_max_dy", np.float64),
+    ("cap_min_width", np.float64),
+    ("cap_beta", np.float64),  # dt / capture.tau
+    ("cap_speed", np.float64),
+    ("cap_freeze", np.float64),
 ])
 """The record the compiled step reads q_ref's settings from, by field name."""
 
@@ -228,7 +286,12 @@ def kernel_settings(c: QRefConfig, dt: float, omega: float, ankle_h: float,
     r["pelvis_err_on"], r["swing_qdd"] = c.swing_pelvis_tau > 0.0, c.swing_qdd
     r["yield_on"], r["leg_damper"] = c.leg_damper > 0.0, c.leg_damper
     r["b_yield"], r["yield_leak"] = dt / c.leg_damper_tau, c.leg_damper_leak
+    cap = c.capture
+    r["cap_on"], r["cap_gain"] = cap.on, cap.gain
+    r["cap_reach_x"], r["cap_reach_y"] = cap.ankle_reach
+    r["cap_max_dx"], r["cap_max_dy"], r["cap_min_width"] = cap.max_dx, cap.max_dy, cap.min_width
+    r["cap_beta"], r["cap_speed"], r["cap_freeze"] = dt / cap.tau, cap.speed, cap.freeze
     return r
 
 
-__all__ = ["SETTINGS", "QRefConfig", "kernel_settings"]
+__all__ = ["SETTINGS", "CaptureConfig", "QRefConfig", "kernel_settings"]

@@ -9,7 +9,9 @@
   measured deflection — the support sole sits that far below the ground surface (aimed at the
   sole instead, the tangential landing of the plan arrived 46 ms early and bounced). A foot
   still in the air at the end of its nominal swing descends along the ground normal at
-  ``descent_speed``; one that lands early stops (it is held);
+  ``descent_speed``; one that lands early stops (it is held). With the capture step
+  (``capture.on``, :func:`capture_shift`) its landing place is moved, in the support sole's
+  ground plane, by the DCM error the support ankle cannot hold;
 * the leg angles by the analytic leg IK (:func:`~bipedrl.gait.ik.leg_ik`) of a pelvis pose and
   a foot pose (:func:`leg_kernel`; its numpy form ``tests/reference_kernels.leg_angles``).
 
@@ -150,9 +152,67 @@ def held_target(i, k, plan, mem, st):  # pragma: no cover - compiled
 
 
 @kernel
-def swing_target(i, k, plan, sensed, mem, st):  # pragma: no cover - compiled
+def dead_zone(e, reach):  # pragma: no cover - compiled
+    """The part of ``e`` beyond ±``reach`` (0 inside), same unit."""
+    if e > reach:
+        return e - reach
+    if e < -reach:
+        return e + reach
+    return 0.0
+
+
+@kernel
+def capture_shift(i, k, plan, mem, st, xi_err, Rg):  # pragma: no cover - compiled
+    """(3,) world move of swing foot i's target at sample k of its nominal swing (the capture
+    step, :class:`~bipedrl.control.qref.settings.CaptureConfig`), in the ground plane ``Rg``
+    of the support sole. The DCM error ``xi_err`` (2,) in that frame, beyond what the ankle
+    holds (``ankle_reach`` = Δp), grown to the nominal touch-down T ahead as the LIPM grows it
+    with the CoP held at Δp: (ξ − ξ_0 − Δp) e^{ω T}; times ``gain``, bounded by ``max_dx``,
+    ``max_dy`` and, laterally, ``min_width`` from the support sole; followed at most at
+    ``speed`` until the swing's progress s reaches ``freeze`` (then held), low-passed (``tau``)
+    in ``mem.step_adj[i]``, and weighted by 3s² − 2s³ (0 at lift-off: the foot leaves from
+    where it stands)."""
+    j = 1 - i
+    n = plan.swing_nom.shape[0]
+    lo, td = plan.swing_lo[k], plan.swing_td[k]
+    kt = min(td, n - 1)
+    grow = math.exp(st.omega * ((td - k) * st.dt))
+    ex = Rg[0, 0] * xi_err[0] + Rg[1, 0] * xi_err[1]  # in the ground frame under the support
+    ey = Rg[0, 1] * xi_err[0] + Rg[1, 1] * xi_err[1]
+    dx = st.cap_gain * (grow * dead_zone(ex, st.cap_reach_x))
+    dy = st.cap_gain * (grow * dead_zone(ey, st.cap_reach_y))
+    dx = min(st.cap_max_dx, max(-st.cap_max_dx, dx))
+    dy = min(st.cap_max_dy, max(-st.cap_max_dy, dy))
+    # the nominal landing's lateral place in the support sole's frame: no closer than
+    # min_width (or the plan's own width, if narrower), on its own side
+    Rj = plan.R_feet[kt, j]
+    fp = plan.foot_pos[kt]
+    rel_y = (Rj[0, 1] * (fp[i, 0] - fp[j, 0]) + Rj[1, 1] * (fp[i, 1] - fp[j, 1])) \
+        + Rj[2, 1] * (fp[i, 2] - fp[j, 2])
+    side = 1.0 if rel_y >= 0.0 else -1.0
+    width = min(st.cap_min_width, side * rel_y)
+    if side * (rel_y + dy) < width:
+        dy = side * width - rel_y
+    s = (k - lo) / (td - lo)
+    a = mem.step_adj[i]  # [x, y] low-passed, [x, y] rate-limited
+    if s < st.cap_freeze:  # the aim, held late in the swing
+        v = st.cap_speed * st.dt
+        a[2] += min(v, max(-v, dx - a[2]))
+        a[3] += min(v, max(-v, dy - a[3]))
+    a[0] += st.cap_beta * (a[2] - a[0])
+    a[1] += st.cap_beta * (a[3] - a[1])
+    w = s * s * (3.0 - 2.0 * s)
+    out = np.empty(3)
+    for r in range(3):
+        out[r] = w * (a[0] * Rg[r, 0] + a[1] * Rg[r, 1])
+    return out
+
+
+@kernel
+def swing_target(i, k, plan, sensed, mem, st, xi_err):  # pragma: no cover - compiled
     """(p (3,), R (3, 3)) world sole pose of swing foot i at sample k (module docstring); marks
-    the foot as swung in its nominal swing, and runs its late descent past it."""
+    the foot as swung in its nominal swing (there moved by the capture step, ``xi_err`` (2,)
+    the measured DCM − ξ_0, m), and runs its late descent past it."""
     j = 1 - i
     Rg = mem.hold_R[j]  # the support sole lies on the ground
     fp = plan.foot_pos[k]
@@ -164,15 +224,21 @@ def swing_target(i, k, plan, sensed, mem, st):  # pragma: no cover - compiled
     R_t = np.dot(Rg, R_rel)
     if plan.swing_nom[k] == i:
         mem.swung[i] = True
+        if st.cap_on:
+            p_t = p_t + capture_shift(i, k, plan, mem, st, xi_err, Rg)
     elif mem.swung[i]:  # its nominal swing is over: descend until it lands
         if not mem.late_on[i]:
             mem.late_on[i] = True
             mem.late_p[i] = p_t
+            if st.cap_on:  # from the capture step's last place
+                a = mem.step_adj[i]
+                for r in range(3):
+                    mem.late_p[i, r] += a[0] * Rg[r, 0] + a[1] * Rg[r, 1]
             mem.descent[i] = 0.0
         mem.descent[i] += st.descent_speed * st.dt
         p_t = mem.late_p[i] - mem.descent[i] * Rg[:, 2]
     return p_t, R_t
 
 
-__all__ = ["ANKLE_PITCH", "ANKLE_ROLL", "exp3", "held_target", "ik_kernel", "leg_kernel",
-           "quat_matrix", "quat_rot", "swing_target"]
+__all__ = ["ANKLE_PITCH", "ANKLE_ROLL", "capture_shift", "dead_zone", "exp3", "held_target",
+           "ik_kernel", "leg_kernel", "quat_matrix", "quat_rot", "swing_target"]
