@@ -22,9 +22,16 @@ class CaptureConfig:
     0_zmp of the next steps to the moved foot. Lengths in m, times in s."""
 
     on: bool = False
-    """Move the swing foot's landing target by the capture step (off: the plan's place)."""
+    """Move the swing foot's landing target by the capture step (off: the plan's place).
+    Measured on (``hybrid``, seed 0, ``gain`` 0.25, ``freeze`` 0.85): 14 of the 16 pushes of
+    issue 27 item 4 (20 N·s sagittal, 10 N·s lateral, both signs, phases 0–0.75 of the flat
+    walk's step 3) stand against 12 without it (every sagittal push stands but −x at phases 0
+    and 0.5); ``flat_walk`` and ``slope_walk`` are byte-identical with it on (their DCM error
+    never leaves ``ankle_reach``); ``robust_slopes`` keeps 105 of 105."""
     gain: float = 0.25
-    """Share of the grown DCM error the landing is moved by, 1."""
+    """Share of the grown DCM error the landing is moved by, 1. Measured on the 16 pushes
+    (``hybrid``; 12 stand without the capture step): with ``freeze`` 0.85, 0.25 stands 14 and
+    0.5 13; with ``freeze`` 0.7, 0.25 stands 12 (other cells), 0.5 11 and 1.0 7."""
     ankle_reach: list[float] = field(default_factory=lambda: [0.03, 0.02])
     """[x, y] DCM error (ground frame of the support sole) the support ankle holds by its CoP
     alone: only the error beyond it moves the foot, m."""
@@ -41,10 +48,11 @@ class CaptureConfig:
     foot off)."""
     tau: float = 0.03
     """Low-pass of the landing's move, s (the DCM error jumps under a push)."""
-    freeze: float = 0.7
+    freeze: float = 0.85
     """The move's aim is held from this share of the nominal swing on, 1 (the foot then lands
-    without a horizontal velocity of its own: a move that still changed at the touch-down
-    scuffed the landing and the walk fell a step later)."""
+    without a horizontal velocity of its own). Measured on the 16 pushes with ``gain`` 0.25:
+    0.7 stands 12 (a push at phase 0.75, in mid-swing, has not moved the landing by then),
+    0.8 and 0.85 stand 14, 0.95 12 (the late moves fall at 10–12 s)."""
 
     def __post_init__(self) -> None:
         if len(self.ankle_reach) != 2:
