@@ -28,7 +28,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from bipedrl.jit import kernel
+from bipedrl.jit import leaf_kernel
 from bipedrl.robot.frames import ground_rotation, matrix_to_quat, quat_to_matrix
 from bipedrl.robot.joints import URDF_JOINTS
 from bipedrl.robot.params import RobotParams
@@ -41,7 +41,7 @@ from bipedrl.sim.legged import PadBiped
 from bipedrl.state import FEET, InitialState, State
 
 
-@kernel
+@leaf_kernel
 def _corner_kernel(fl, fr, corners, p, v):  # pragma: no cover - compiled
     """Corner positions and velocities (2, 4, 3), world, into ``p`` and ``v``: p = o + R r,
     v = v_com + ω × (p − c) (numpy form: ``tests/reference_kernels.py``).
@@ -274,7 +274,7 @@ class Biped(PadBiped):
     def apply_pad_forces(self, p: np.ndarray, f: np.ndarray, fn: np.ndarray) -> None:
         """Apply the pad's corner forces f (2, 4, 3) at the corners p (2, 4, 3), world, where
         the pad pushes (fn > 0)."""
-        apply_corner_forces(self.pb, self.cid, self.robot, self.foot_ids, f, p, fn > 0.0)
+        apply_corner_forces(self.pb, self.cid, self.robot, self.foot_ids, f, p, fn)
 
     def _read_rigid_contacts(self) -> None:
         f = np.zeros((2, 4, 3))

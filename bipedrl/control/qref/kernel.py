@@ -24,11 +24,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bipedrl.control.qref.compliance import leg_yield
+from bipedrl.control.qref.compliance import YIELD_SIZE, leg_yield
 from bipedrl.control.qref.contacts import sense_contacts
 from bipedrl.control.qref.cop import ankle_cop_loop
 from bipedrl.control.qref.targets import exp3, held_target, leg_kernel, quat_rot, swing_target
 from bipedrl.jit import kernel
+from bipedrl.model.dynamics import model_feet
 
 
 class Plan(NamedTuple):
@@ -45,6 +46,8 @@ class Plan(NamedTuple):
     F0: np.ndarray  # (N, 2, 4) nominal sole sensor forces, N
     F0_sum: np.ndarray  # (N, 2) nominal load of each foot, N
     hips: np.ndarray  # (2, 3) hip offsets in the pelvis frame, m
+    swing_lo: np.ndarray  # (N,) int: the first sample of the nominal swing at k (-1: none)
+    swing_td: np.ndarray  # (N,) int: the sample after its end, the nominal touch-down
 
 
 class Sensed(NamedTuple):
@@ -84,6 +87,8 @@ class Memory(NamedTuple):
     qdd_mod: np.ndarray  # (18,) the low-passed second derivative, rad/s²
     swing_age: np.ndarray  # (2,) control steps each foot is in the air
     yield_s: np.ndarray  # (7,) the legs' yield: F̄, Δz, Δż, Δz̈ of each leg (:mod:`.compliance`)
+    step_adj: np.ndarray  # (2, 4) the capture step's move of each landing [x, y] low-passed,
+    # [x, y] rate-limited (before the low-pass), m
 
 
 class Start(NamedTuple):
@@ -126,22 +131,25 @@ def out_views(buf):  # pragma: no cover - compiled
                buf[60:72].reshape((2, 6)))
 
 
-def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(floats, swing_nom, hips) of ``plan`` as :func:`footholds_step` takes it: the N samples
-    of each float field but ``hips``, in the order of :class:`Plan`, end to end in one
-    C-ordered float64 array (read back by :func:`plan_views`; three arrays to unbox a step
-    instead of eleven, ≈ 0.1 µs each)."""
+def pack_plan(plan: Plan) -> tuple[np.ndarray, np.ndarray]:
+    """(floats, ints) of ``plan`` as :func:`footholds_step` takes it: the N samples of each
+    float field, in the order of :class:`Plan`, then ``hips``, end to end in one C-ordered
+    float64 array, and the int fields (``swing_nom``, ``swing_lo``, ``swing_td``) as the rows
+    of one (3, N) int64 array (read back by :func:`plan_views`; two arrays to unbox a step
+    instead of thirteen, ≈ 0.1 µs each)."""
     fields = (plan.foot_pos, plan.left_weight, plan.base_pos, plan.com, plan.zmp, plan.R_feet,
-              plan.R_base, plan.F0, plan.F0_sum)
+              plan.R_base, plan.F0, plan.F0_sum, plan.hips)
     parts = [np.ascontiguousarray(f, np.float64).reshape(-1) for f in fields]
-    return (np.concatenate(parts), np.ascontiguousarray(plan.swing_nom),
-            np.ascontiguousarray(plan.hips, np.float64))
+    ints = np.ascontiguousarray(np.stack([plan.swing_nom, plan.swing_lo, plan.swing_td]),
+                                np.int64)
+    return np.concatenate(parts), ints
 
 
 @kernel
-def plan_views(buf, swing_nom, hips):  # pragma: no cover - compiled
-    """:class:`Plan` of :func:`pack_plan`'s arrays (views of ``buf``)."""
-    n = swing_nom.shape[0]
+def plan_views(buf, ints):  # pragma: no cover - compiled
+    """:class:`Plan` of :func:`pack_plan`'s arrays (views of ``buf`` and of the rows of
+    ``ints``)."""
+    n = ints.shape[1]
     o1 = 6 * n
     o2 = o1 + n
     o3 = o2 + 3 * n
@@ -153,8 +161,29 @@ def plan_views(buf, swing_nom, hips):  # pragma: no cover - compiled
     o9 = o8 + 2 * n
     return Plan(buf[0:o1].reshape((n, 2, 3)), buf[o1:o2], buf[o2:o3].reshape((n, 3)),
                 buf[o3:o4].reshape((n, 3)), buf[o4:o5].reshape((n, 2)),
-                buf[o5:o6].reshape((n, 2, 3, 3)), buf[o6:o7].reshape((n, 3, 3)), swing_nom,
-                buf[o7:o8].reshape((n, 2, 4)), buf[o8:o9].reshape((n, 2)), hips)
+                buf[o5:o6].reshape((n, 2, 3, 3)), buf[o6:o7].reshape((n, 3, 3)), ints[0],
+                buf[o7:o8].reshape((n, 2, 4)), buf[o8:o9].reshape((n, 2)),
+                buf[o9:o9 + 6].reshape((2, 3)), ints[1], ints[2])
+
+
+MEMORY_FLOATS = 6 + 18 + 2 + 6 + 3 + 3 + 6 + 2 + 4 + 2 + 18 + 18 + 18 + 18 + YIELD_SIZE + 8
+"""Floats of :class:`Memory`'s float fields together (hold_p … qdd_mod, then yield_s and
+step_adj, in its order)."""
+
+
+@kernel
+def memory_views(contact, counts, floats, flags, swing_age):  # pragma: no cover - compiled
+    """:class:`Memory` of q_ref's state as :func:`footholds_step` takes it: the detector's
+    ``contact`` and ``counts`` as they are, the float fields views of ``floats``
+    (:data:`MEMORY_FLOATS`,) in the order of :class:`Memory`, ``late_on`` and ``swung`` views
+    of ``flags`` (4,) (five arrays to unbox a step instead of nineteen, ≈ 0.1 µs each; the
+    owner keeps these views as its attributes, the same memory)."""
+    f = floats
+    return Memory(contact, counts, f[0:6].reshape((2, 3)), f[6:24].reshape((2, 3, 3)),
+                  f[24:26], f[26:32].reshape((2, 3)), f[32:35], f[35:38], flags[0:2],
+                  f[38:44].reshape((2, 3)), f[44:46], flags[2:4], f[46:50].reshape((2, 2)),
+                  f[50:52], f[52:70], f[70:88], f[88:106], f[106:124], swing_age, f[124:131],
+                  f[131:139].reshape((2, 4)))
 
 
 @kernel
@@ -229,12 +258,19 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
     ``settings`` the (1,) array holding the settings record ``st`` (an array is typed in
     0.3 µs, a record in 2), ``plan_f`` the arrays of :func:`pack_plan`, ``out_buf`` the
     (:data:`OUT_SIZE`,) array of :func:`out_views` (each array argument costs ≈ 0.1 µs to
-    unbox), the others plain tuples of the fields of :class:`Sensed`, :class:`Memory`,
-    :class:`Start`, :class:`Nominal`, in their order (a NamedTuple costs the dispatcher ≈ 0.4
+    unbox), ``mem_f`` the arrays of :func:`memory_views`, ``sensed_f`` the fields of
+    :class:`Sensed` with the model's arrays (:func:`~bipedrl.model.dynamics.model_views`) for
+    its feet, ``start_f`` (a, [p, R] in one (6,) array, dz), ``nominal_f`` the fields of
+    :class:`Nominal`, all plain tuples (a NamedTuple costs the dispatcher ≈ 0.4
     µs and 0.1 µs a field more than a tuple). ``out.q`` starts as a copy of q0."""
     st = settings[0]
-    plan, sensed, mem = plan_views(*plan_f), Sensed(*sensed_f), Memory(*mem_f)
-    start, nominal, out = Start(*start_f), Nominal(*nominal_f), out_views(out_buf)
+    model, F, P, base_pos, base_quat, com, vcom = sensed_f
+    foot_pos, foot_rot = model_feet(model)
+    sensed = Sensed(foot_pos, foot_rot, F, P, base_pos, base_quat, com, vcom)
+    plan, mem = plan_views(*plan_f), memory_views(*mem_f)
+    a, pose, dz = start_f
+    start = Start(a, pose[0:3], pose[3:6], dz)
+    nominal, out = Nominal(*nominal_f), out_views(out_buf)
     for r in range(18):
         out.q[r] = nominal.q0[r]
     dt, omega = st.dt, st.omega
@@ -281,8 +317,10 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
         if contact[i]:
             p_t, R_t = held_target(i, k, plan, mem, st)
             pp, Rp = p_pel, R_pel
+            for r in range(4):
+                mem.step_adj[i, r] = 0.0
         else:  # hung from the measured pelvis orientation
-            p_t, R_t = swing_target(i, k, plan, sensed, mem, st)
+            p_t, R_t = swing_target(i, k, plan, sensed, mem, st, xi_err)
             pp, Rp = p_swing, R_base
         ank = p_t + st.ankle_h * R_t[:, 2]
         dq_dz = out.dq_dz[i]
@@ -345,5 +383,6 @@ def footholds_step(k, kk, settings, plan_f, sensed_f, mem_f, start_f, nominal_f,
     return acted
 
 
-__all__ = ["OUT_SIZE", "Memory", "Nominal", "Out", "Plan", "Sensed", "Start", "footholds_step",
-           "out_views", "pack_plan", "plan_views", "qdd_filter"]
+__all__ = ["MEMORY_FLOATS", "OUT_SIZE", "Memory", "Nominal", "Out", "Plan", "Sensed", "Start",
+           "footholds_step", "memory_views", "out_views", "pack_plan", "plan_views",
+           "qdd_filter"]
