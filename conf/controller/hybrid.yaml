@@ -23,3 +23,9 @@ stabilizer:
   # strike 291 -> 119 N (flat); c = 2000: 5.2 / 2.3 and 8.4 / 3.7 mm with a bouncing closing step,
   # 3000: 6.2 / 2.5 and 8.4 / 3.8, 4000: 9.3 / 4.0 and 12.2 / 4.7 mm
   leg_damper: 2500.0
+  # the capture step (bipedrl/control/qref/targets.py, capture_shift): the swing foot's landing
+  # moved by the DCM error beyond the ankle's reach; with it the 16 pushes of issue 27 item 4
+  # stand 14 (12 without), model errors 18 / 18, payloads 6 / 6, robust_slopes 105 / 105, and
+  # the 2 cm block under the 4th step stands (the pit still falls)
+  capture:
+    "on": true  # (quoted: YAML reads a bare on as a boolean)
