@@ -26,7 +26,7 @@ The parts (each a run or a sweep; ``--only`` picks some, ``--sweep`` reuses a fi
 * ``model``, ``payloads``, ``pushes`` — the flat walk under ``hybrid`` with P1's model-error
   observer (``controller.observer_tau`` 0 / 0.05) and the legs' yield
   (``controller.stabilizer.leg_damper`` 0 / 2500) each off and on (both on: ``hybrid`` as
-  shipped; both off: ``hybrid`` before the yield):
+  shipped; the capture step on in all four):
   each link group's model 20 % light and heavy and 10 / 15 kg on the trunk, with 5 N of sensor
   noise, seeds 0–2 (``robust_model``, ``robust_payload``), and 20 N·s sagittal / 10 N·s lateral
   pushes of both signs in the 4th single support (``robust_push_signs``): stands, fall times,
@@ -487,8 +487,9 @@ def results_markdown(runs: dict[str, Path], stamp: str, command: str, removed: s
                   "off and on: P1's model-error observer (`controller.observer_tau` 0 / 0.05 s) "
                   "and the legs' yield (`controller.stabilizer.leg_damper` 0 / 2500 N·s/m, "
                   "`bipedrl/control/qref/compliance.py`). `hybrid + observer (0.05 s) + legs' "
-                  "yield` is `hybrid` as shipped; plain `hybrid` here has both off, as it was "
-                  "before the yield. Each cell: walks standing of those run, the fall times, "
+                  "yield` is `hybrid` as shipped; plain `hybrid` here has both off (the capture "
+                  "step, `controller.stabilizer.capture`, on in every column). Each cell: walks "
+                  "standing of those run, the fall times, "
                   "and for the walks that stand the largest summed sole force (ΣF) and landing "
                   "strike over the walk in body weights.", ""]
         for k, text in robust:
