@@ -14,7 +14,7 @@ measured on the flat 10-step walk (without it P1 alone falls at 6.66 s):
   the swing foot aimed at the ground under the support foot, solved from the *measured* pelvis
   orientation and the pelvis target moved by its low-passed position error
   (``swing_pelvis_tau``);
-* **the capture step** (``capture.*``, off; :func:`.targets.capture_shift`): in single
+* **the capture step** (``capture.*``, on in ``hybrid``; :func:`.targets.capture_shift`): in single
   support the swing foot's landing moves by the DCM error the support ankle cannot hold,
   grown to the nominal touch-down (ξ_td ≈ p + (ξ − p) e^{ω T}), bounded, no leg crossing; the
   footholds then carry the plan (pelvis, COM, ξ_0, 0_zmp) to where the foot landed;
